@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.22)
+project(duet VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+option(DUET_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(DUET_WITH_DEVICES "Build PortAudio device I/O (tracker input, animator output)" ON)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wno-missing-field-initializers)
+
+find_package(PkgConfig REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED)           # Asio is header-only
+pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
+pkg_check_modules(SAMPLERATE REQUIRED IMPORTED_TARGET samplerate)
+pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3f)
+pkg_check_modules(FLUIDSYNTH REQUIRED IMPORTED_TARGET fluidsynth)
+if(DUET_WITH_DEVICES)
+  pkg_check_modules(PORTAUDIO REQUIRED IMPORTED_TARGET portaudio-2.0)
+endif()
+
+# One version string for every binary; the protocol version comes from protocol/.
+configure_file(common/include/common/version.hpp.in
+               ${CMAKE_BINARY_DIR}/generated/common/version.hpp @ONLY)
+
+# Dependencies point one way: common <- protocol <- cores <- io/synth <- apps.
+add_subdirectory(common)
+add_subdirectory(protocol)
+add_subdirectory(tracker)
+add_subdirectory(animator)
+add_subdirectory(tools)
+
+if(DUET_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

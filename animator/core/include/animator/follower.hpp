@@ -1,0 +1,72 @@
+#pragma once
+// Turns a stream of position packets into a smooth, monotone play position on the reference
+// timeline, evaluated at any instant (dead reckoning between packets).
+//
+// LiveClock maps the animator's own clock to the tracker's live time: offset = the smallest
+// (arrival - live_s) seen in the current session, i.e. the packet that travelled fastest.
+//
+// PositionFollower: the target at live time t from the latest packet p is
+// p.ref_s + p.tempo_ratio * (t - p.live_s). The output never steps backwards for small errors:
+// it runs at tempo + error / correctionSeconds (never below 0), so a 40 ms lag is made up over
+// ~0.5 s; an error larger than resyncSeconds jumps (a seek). While the tracker is waiting the
+// output holds; while it is lost, or packets stop, it continues at the last tempo for
+// holdSeconds, then stops.
+//
+// Pure: no clocks of its own, times are passed in (tests use a fake clock).
+#include <cstdint>
+
+#include "common/config.hpp"
+#include "protocol/v1/messages.hpp"
+
+namespace animator {
+
+class LiveClock {
+ public:
+  // Returns true when the mapping changed a lot (new session or first packet).
+  bool observe(const protocol::v1::Position& p, double localArrivalS) noexcept;
+  bool valid() const { return m_valid; }
+  double liveAt(double localS) const { return localS - m_offset; }
+  double localAt(double liveS) const { return liveS + m_offset; }
+
+ private:
+  bool m_valid = false;
+  double m_offset = 0;
+  std::array<char, 17> m_session{};
+};
+
+struct FollowerConfig {
+  double correctionSeconds = 0.5;  // time constant for making up small errors
+  double resyncSeconds = 0.4;      // errors larger than this jump
+  double holdSeconds = 3.0;        // keep playing at the last tempo when lost or silent
+  double maxRateRatio = 2.0;       // correction never runs faster than this times the tempo
+};
+void readConfig(duet::config::Reader& r, FollowerConfig& c);
+
+class PositionFollower {
+ public:
+  explicit PositionFollower(const FollowerConfig& cfg) : m_cfg(cfg) {}
+
+  void onPacket(const protocol::v1::Position& p) noexcept;
+
+  struct Output {
+    bool playing = false;  // false: hold (waiting, stopped, or no packet yet)
+    bool jumped = false;   // the position jumped (seek) at this evaluation
+    double refS = 0;
+    double tempoRatio = 0;
+  };
+  // Advances to live time t (non-decreasing between calls).
+  Output at(double liveS) noexcept;
+
+  std::uint64_t resyncs() const { return m_resyncs; }
+
+ private:
+  FollowerConfig m_cfg;
+  bool m_have = false;
+  protocol::v1::Position m_last{};
+  double m_lastTrackingLive = 0;  // live time of the last packet in the tracking state
+  bool m_started = false;
+  double m_out = 0, m_outLive = 0;
+  std::uint64_t m_resyncs = 0;
+};
+
+}  // namespace animator

@@ -1,0 +1,83 @@
+#include "animator/follower.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace animator {
+using protocol::v1::TrackerState;
+
+bool LiveClock::observe(const protocol::v1::Position& p, double arrival) noexcept {
+  const double offset = arrival - p.liveS;
+  const bool newSession = std::memcmp(p.session.data(), m_session.data(), m_session.size()) != 0;
+  if (!m_valid || newSession) {
+    m_session = p.session;
+    m_offset = offset;
+    m_valid = true;
+    return true;
+  }
+  if (offset < m_offset) m_offset = offset;
+  return false;
+}
+
+void readConfig(duet::config::Reader& r, FollowerConfig& c) {
+  r.number("correctionSeconds", c.correctionSeconds, 0.01, 10);
+  r.number("resyncSeconds", c.resyncSeconds, 0.05, 30);
+  r.number("holdSeconds", c.holdSeconds, 0, 60);
+  r.number("maxRateRatio", c.maxRateRatio, 1, 8);
+  r.finish();
+}
+
+void PositionFollower::onPacket(const protocol::v1::Position& p) noexcept {
+  if (m_have && std::memcmp(p.session.data(), m_last.session.data(), m_last.session.size()) == 0 &&
+      p.seq <= m_last.seq)
+    return;  // older than what we have
+  m_last = p;
+  m_have = true;
+  if (p.state == TrackerState::kTracking) m_lastTrackingLive = p.liveS;
+}
+
+PositionFollower::Output PositionFollower::at(double t) noexcept {
+  Output o;
+  if (!m_have) return o;
+  if (m_last.state == TrackerState::kWaiting) {
+    o.refS = m_started ? m_out : m_last.refS;
+    m_outLive = t;
+    return o;
+  }
+  // Lost, or no packet for a while: carry on at the last tempo for holdSeconds.
+  const double sinceTracking = t - m_lastTrackingLive;
+  if (sinceTracking > m_cfg.holdSeconds) {
+    o.refS = m_out;
+    m_outLive = t;
+    return o;
+  }
+  const double tempo = std::max(0.0, m_last.tempoRatio);
+  const double target = m_last.refS + tempo * (t - m_last.liveS);
+  if (!m_started) {
+    m_started = true;
+    m_out = target;
+    m_outLive = t;
+    o.jumped = true;
+  } else {
+    const double dt = std::max(0.0, t - m_outLive);
+    const double predicted = m_out + tempo * dt;
+    const double err = target - predicted;
+    if (std::abs(err) > m_cfg.resyncSeconds) {
+      m_out = target;
+      o.jumped = true;
+      ++m_resyncs;
+    } else {
+      const double rate = std::clamp(tempo + err / m_cfg.correctionSeconds, 0.0,
+                                     std::max(tempo, 0.05) * m_cfg.maxRateRatio);
+      m_out += rate * dt;
+    }
+    m_outLive = t;
+  }
+  o.playing = true;
+  o.refS = m_out;
+  o.tempoRatio = tempo;
+  return o;
+}
+
+}  // namespace animator

@@ -1,0 +1,6 @@
+add_library(common STATIC
+  src/audio_file.cpp src/bundle.cpp src/cli.cpp src/config.cpp src/log.cpp src/midi.cpp
+  src/monotone_map.cpp src/tempo_curve.cpp)
+target_include_directories(common PUBLIC include ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(common PUBLIC nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE PkgConfig::SNDFILE PkgConfig::SAMPLERATE)

@@ -1,0 +1,130 @@
+#include "common/audio_file.hpp"
+
+#include <samplerate.h>
+#include <sndfile.h>
+
+#include <algorithm>
+
+#include "common/error.hpp"
+
+namespace duet::audio {
+
+Buffer read(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) throw Error(path.string() + ": audio file not found");
+  SF_INFO info{};
+  SNDFILE* f = sf_open(path.c_str(), SFM_READ, &info);
+  if (!f) throw Error(path.string() + ": cannot read audio: " + sf_strerror(nullptr));
+  Buffer b;
+  b.sampleRate = info.samplerate;
+  b.channels = info.channels;
+  if (info.channels <= 0 || info.samplerate <= 0) {
+    sf_close(f);
+    throw Error(path.string() + ": audio file has no channels or no sample rate");
+  }
+  b.samples.resize(static_cast<std::size_t>(info.frames) * info.channels);
+  const sf_count_t got = sf_readf_float(f, b.samples.data(), info.frames);
+  const int err = sf_error(f);
+  std::string msg = err ? sf_strerror(f) : "";
+  sf_close(f);
+  if (err) throw Error(path.string() + ": error while decoding audio: " + msg);
+  b.samples.resize(static_cast<std::size_t>(std::max<sf_count_t>(got, 0)) * info.channels);
+  return b;
+}
+
+namespace {
+int sndFormat(const std::filesystem::path& path, SampleFormat format) {
+  const int sub = format == SampleFormat::kFloat   ? SF_FORMAT_FLOAT
+                  : format == SampleFormat::kPcm24 ? SF_FORMAT_PCM_24
+                                                   : SF_FORMAT_PCM_16;
+  auto ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  if (ext == ".flac") return SF_FORMAT_FLAC | (format == SampleFormat::kFloat ? SF_FORMAT_PCM_24 : sub);
+  return SF_FORMAT_WAV | sub;
+}
+}  // namespace
+
+void write(const std::filesystem::path& path, const Buffer& b, SampleFormat format) {
+  StreamWriter w(path, b.sampleRate, b.channels, format);
+  w.writeFrames(b.samples.data(), b.frames());
+  w.close();
+}
+
+std::vector<float> mixToMono(const Buffer& b) {
+  if (b.channels == 1) return b.samples;
+  std::vector<float> mono(b.frames());
+  for (std::size_t i = 0; i < mono.size(); ++i) {
+    float s = 0;
+    for (int c = 0; c < b.channels; ++c) s += b.samples[i * b.channels + c];
+    mono[i] = s / b.channels;
+  }
+  return mono;
+}
+
+std::vector<float> resample(const std::vector<float>& mono, int fromRate, int toRate) {
+  if (fromRate == toRate || mono.empty()) return mono;
+  SRC_DATA d{};
+  const double ratio = double(toRate) / fromRate;
+  std::vector<float> out(static_cast<std::size_t>(mono.size() * ratio) + 16);
+  d.data_in = mono.data();
+  d.input_frames = static_cast<long>(mono.size());
+  d.data_out = out.data();
+  d.output_frames = static_cast<long>(out.size());
+  d.src_ratio = ratio;
+  d.end_of_input = 1;
+  const int err = src_simple(&d, SRC_SINC_MEDIUM_QUALITY, 1);
+  if (err) throw Error(std::string("resampling failed: ") + src_strerror(err));
+  out.resize(static_cast<std::size_t>(d.output_frames_gen));
+  return out;
+}
+
+std::vector<float> readMono(const std::filesystem::path& path, int rate) {
+  const Buffer b = read(path);
+  return resample(mixToMono(b), b.sampleRate, rate);
+}
+
+struct StreamWriter::Impl {
+  SNDFILE* file = nullptr;
+};
+
+StreamWriter::StreamWriter(const std::filesystem::path& path, int sampleRate, int channels,
+                           SampleFormat format)
+    : m_impl(std::make_unique<Impl>()), m_path(path), m_channels(channels) {
+  if (sampleRate <= 0 || channels <= 0)
+    throw Error(path.string() + ": invalid sample rate or channel count for writing");
+  SF_INFO info{};
+  info.samplerate = sampleRate;
+  info.channels = channels;
+  info.format = sndFormat(path, format);
+  m_impl->file = sf_open(path.c_str(), SFM_WRITE, &info);
+  if (!m_impl->file) throw Error(path.string() + ": cannot create audio file: " + sf_strerror(nullptr));
+  // Clip rather than wrap when float samples exceed [-1, 1].
+  sf_command(m_impl->file, SFC_SET_CLIPPING, nullptr, SF_TRUE);
+}
+
+StreamWriter::~StreamWriter() { close(); }
+
+void StreamWriter::writeFrames(const float* data, std::size_t frames) {
+  if (!m_impl->file) throw Error(m_path.string() + ": write after close");
+  const sf_count_t n = sf_writef_float(m_impl->file, data, static_cast<sf_count_t>(frames));
+  if (n != static_cast<sf_count_t>(frames))
+    throw Error(m_path.string() + ": write failed: " + sf_strerror(m_impl->file));
+  m_frames += frames;
+}
+
+void StreamWriter::writeSilence(std::size_t frames) {
+  std::vector<float> zeros(std::min<std::size_t>(frames, 4096) * m_channels, 0.0f);
+  while (frames > 0) {
+    const std::size_t n = std::min<std::size_t>(frames, 4096);
+    writeFrames(zeros.data(), n);
+    frames -= n;
+  }
+}
+
+void StreamWriter::close() {
+  if (m_impl && m_impl->file) {
+    sf_close(m_impl->file);
+    m_impl->file = nullptr;
+  }
+}
+
+}  // namespace duet::audio

@@ -1,0 +1,121 @@
+#include "common/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "common/error.hpp"
+
+namespace duet::config {
+
+nlohmann::json loadJsonFile(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open config file");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(path.string() + ": not valid JSON: " + e.what());
+  }
+}
+
+Reader::Reader(const nlohmann::json* node, std::string path, std::vector<std::string>* errors)
+    : m_node(node), m_path(std::move(path)), m_errors(errors) {
+  if (m_node && !m_node->is_object()) {
+    m_errors->push_back((m_path.empty() ? std::string("config") : m_path) +
+                        ": expected an object, got " + m_node->type_name());
+    m_node = nullptr;
+  }
+}
+
+const nlohmann::json* Reader::find(const char* key) {
+  m_seen.insert(key);
+  if (!m_node) return nullptr;
+  auto it = m_node->find(key);
+  return it == m_node->end() ? nullptr : &*it;
+}
+
+namespace {
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+}  // namespace
+
+void Reader::number(const char* key, double& value, double min, double max, bool minOpen,
+                    bool maxOpen) {
+  const auto* j = find(key);
+  if (!j) return;
+  if (!j->is_number()) {
+    error(dotted(key) + ": expected a number, got " + j->type_name());
+    return;
+  }
+  const double v = j->get<double>();
+  const bool ok = std::isfinite(v) && (minOpen ? v > min : v >= min) && (maxOpen ? v < max : v <= max);
+  if (!ok) {
+    error(dotted(key) + " = " + fmt(v) + ": must be in " + (minOpen ? "(" : "[") + fmt(min) + ", " +
+          fmt(max) + (maxOpen ? ")" : "]"));
+    return;
+  }
+  value = v;
+}
+
+void Reader::integer(const char* key, int& value, int min, int max) {
+  const auto* j = find(key);
+  if (!j) return;
+  if (!j->is_number_integer()) {
+    error(dotted(key) + ": expected an integer, got " + (j->is_number() ? "a fraction" : j->type_name()));
+    return;
+  }
+  const auto v = j->get<long long>();
+  if (v < min || v > max) {
+    error(dotted(key) + " = " + std::to_string(v) + ": must be in [" + std::to_string(min) + ", " +
+          std::to_string(max) + "]");
+    return;
+  }
+  value = static_cast<int>(v);
+}
+
+void Reader::boolean(const char* key, bool& value) {
+  const auto* j = find(key);
+  if (!j) return;
+  if (!j->is_boolean()) {
+    error(dotted(key) + ": expected true or false, got " + j->type_name());
+    return;
+  }
+  value = j->get<bool>();
+}
+
+void Reader::string(const char* key, std::string& value, const std::vector<std::string>& allowed) {
+  const auto* j = find(key);
+  if (!j) return;
+  if (!j->is_string()) {
+    error(dotted(key) + ": expected a string, got " + j->type_name());
+    return;
+  }
+  auto v = j->get<std::string>();
+  if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    error(dotted(key) + " = \"" + v + "\": must be one of " + list);
+    return;
+  }
+  value = std::move(v);
+}
+
+Reader Reader::child(const char* key) { return Reader(find(key), dotted(key), m_errors); }
+
+void Reader::finish() {
+  if (!m_node) return;
+  for (const auto& [k, v] : m_node->items())
+    if (!m_seen.count(k)) error(dotted(k.c_str()) + ": unknown key");
+}
+
+void Errors::throwIfErrors(const std::string& source) const {
+  if (m_list.empty()) return;
+  std::string msg = source + ": invalid configuration:";
+  for (const auto& e : m_list) msg += "\n  " + e;
+  throw Error(msg);
+}
+
+}  // namespace duet::config

@@ -1,0 +1,7 @@
+add_library(protocol STATIC src/codec.cpp)
+target_include_directories(protocol PUBLIC include)
+target_link_libraries(protocol PUBLIC common)
+
+add_library(protocol_udp STATIC udp/src/udp.cpp)
+target_include_directories(protocol_udp PUBLIC udp/include)
+target_link_libraries(protocol_udp PUBLIC protocol Boost::headers Threads::Threads)

@@ -1,0 +1,166 @@
+#include "protocol/v1/codec.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <stdexcept>
+
+namespace protocol::v1 {
+
+std::string_view toString(TrackerState s) {
+  switch (s) {
+    case TrackerState::kWaiting: return "waiting";
+    case TrackerState::kTracking: return "tracking";
+    case TrackerState::kLost: return "lost";
+  }
+  return "?";
+}
+
+std::string_view toString(Reject r) {
+  static constexpr std::string_view kNames[] = {"none",         "oversized",   "not_json",
+                                                "not_object",   "foreign",     "bad_version",
+                                                "unknown_type", "missing_field", "bad_type",
+                                                "out_of_range"};
+  const auto i = static_cast<std::size_t>(r);
+  return i < std::size(kNames) ? kNames[i] : "?";
+}
+
+std::string validate(const Position& p) {
+  auto finite = [](double v) { return std::isfinite(v); };
+  if (!finite(p.liveS) || p.liveS < 0) return "live_s must be finite and >= 0";
+  if (!finite(p.rehearsalS) || p.rehearsalS < 0) return "rehearsal_s must be finite and >= 0";
+  if (!finite(p.refS) || p.refS < 0) return "ref_s must be finite and >= 0";
+  if (!finite(p.refBeats) || p.refBeats < 0) return "ref_beats must be finite and >= 0";
+  if (!finite(p.tempoRatio) || p.tempoRatio < 0 || p.tempoRatio > 16) return "tempo_ratio must be in [0, 16]";
+  if (!finite(p.tempoBpm) || p.tempoBpm < 0 || p.tempoBpm > 2000) return "tempo_bpm must be in [0, 2000]";
+  if (!finite(p.confidence) || p.confidence < 0 || p.confidence > 1) return "confidence must be in [0, 1]";
+  for (std::size_t i = 0; i < kSessionIdLength; ++i) {
+    const char c = p.session[i];
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return "session must be 16 lowercase hex characters";
+  }
+  if (p.session[kSessionIdLength] != '\0') return "session must be 16 lowercase hex characters";
+  return {};
+}
+
+std::string encode(const Position& p) {
+  if (auto err = validate(p); !err.empty()) throw std::invalid_argument("encode: " + err);
+  // Fixed field order and %.6f precision (1 us), so goldens are byte-stable.
+  char buf[kMaxMessageSize];
+  const int n = std::snprintf(
+      buf, sizeof buf,
+      "{\"v\":\"duet/1\",\"type\":\"position\",\"seq\":%llu,\"session\":\"%s\",\"sent_ns\":%lld,"
+      "\"live_s\":%.6f,\"rehearsal_s\":%.6f,\"ref_s\":%.6f,\"ref_beats\":%.6f,"
+      "\"tempo_ratio\":%.6f,\"tempo_bpm\":%.4f,\"state\":\"%s\",\"confidence\":%.4f}",
+      static_cast<unsigned long long>(p.seq), p.session.data(), static_cast<long long>(p.sentNs),
+      p.liveS, p.rehearsalS, p.refS, p.refBeats, p.tempoRatio, p.tempoBpm,
+      std::string(toString(p.state)).c_str(), p.confidence);
+  if (n < 0 || static_cast<std::size_t>(n) >= sizeof buf) throw std::length_error("encode: packet too large");
+  return std::string(buf, static_cast<std::size_t>(n));
+}
+
+namespace {
+DecodeResult fail(Reject r, std::string msg) {
+  DecodeResult d;
+  d.reject = r;
+  d.message = std::move(msg);
+  return d;
+}
+}  // namespace
+
+DecodeResult decode(std::string_view datagram) {
+  if (datagram.size() > kMaxMessageSize)
+    return fail(Reject::kOversized, "datagram of " + std::to_string(datagram.size()) + " bytes exceeds " +
+                                        std::to_string(kMaxMessageSize));
+  nlohmann::json j = nlohmann::json::parse(datagram.begin(), datagram.end(), nullptr, false);
+  if (j.is_discarded()) return fail(Reject::kNotJson, "datagram is not valid JSON");
+  if (!j.is_object()) return fail(Reject::kNotObject, "packet is not a JSON object");
+  auto v = j.find("v");
+  if (v == j.end() || !v->is_string()) return fail(Reject::kForeign, "no \"v\" version field: not a duet packet");
+  const auto& ver = v->get_ref<const std::string&>();
+  if (ver.rfind("duet/", 0) != 0) return fail(Reject::kForeign, "version \"" + ver + "\" is not a duet protocol");
+  {
+    const char* first = ver.data() + 5;
+    const char* last = ver.data() + ver.size();
+    int major = -1;
+    auto [ptr, ec] = std::from_chars(first, last, major);
+    if (ec != std::errc() || (ptr != last && *ptr != '.'))
+      return fail(Reject::kForeign, "version \"" + ver + "\" is malformed");
+    if (major != kMajor)
+      return fail(Reject::kBadVersion, "protocol version \"" + ver + "\" is not supported (this end speaks duet/1)");
+  }
+  auto type = j.find("type");
+  if (type == j.end()) return fail(Reject::kMissingField, "missing field \"type\"");
+  if (!type->is_string()) return fail(Reject::kBadType, "field \"type\" must be a string");
+  if (type->get_ref<const std::string&>() != "position")
+    return fail(Reject::kUnknownType, "unknown packet type \"" + type->get<std::string>() + "\"");
+
+  DecodeResult d;
+  Position& p = d.position;
+  auto number = [&](const char* key, double& out) -> bool {
+    auto it = j.find(key);
+    if (it == j.end()) {
+      d = fail(Reject::kMissingField, std::string("missing field \"") + key + "\"");
+      return false;
+    }
+    if (!it->is_number()) {
+      d = fail(Reject::kBadType, std::string("field \"") + key + "\" must be a number");
+      return false;
+    }
+    out = it->get<double>();
+    return true;
+  };
+  auto integer = [&](const char* key, auto& out, bool allowNegative) -> bool {
+    auto it = j.find(key);
+    if (it == j.end()) {
+      d = fail(Reject::kMissingField, std::string("missing field \"") + key + "\"");
+      return false;
+    }
+    if (!it->is_number_integer() || (!allowNegative && it->is_number_integer() && !it->is_number_unsigned())) {
+      d = fail(it->is_number() ? Reject::kOutOfRange : Reject::kBadType,
+               std::string("field \"") + key + "\" must be a " + (allowNegative ? "" : "non-negative ") + "integer");
+      return false;
+    }
+    out = it->get<std::remove_reference_t<decltype(out)>>();
+    return true;
+  };
+  if (!integer("seq", p.seq, false)) return d;
+  if (!integer("sent_ns", p.sentNs, true)) return d;
+  {
+    auto it = j.find("session");
+    if (it == j.end()) return fail(Reject::kMissingField, "missing field \"session\"");
+    if (!it->is_string()) return fail(Reject::kBadType, "field \"session\" must be a string");
+    const auto& s = it->get_ref<const std::string&>();
+    if (s.size() != kSessionIdLength) return fail(Reject::kOutOfRange, "session must be 16 lowercase hex characters");
+    std::copy(s.begin(), s.end(), p.session.begin());
+    p.session[kSessionIdLength] = '\0';
+  }
+  if (!number("live_s", p.liveS) || !number("rehearsal_s", p.rehearsalS) || !number("ref_s", p.refS) ||
+      !number("ref_beats", p.refBeats) || !number("tempo_ratio", p.tempoRatio) ||
+      !number("tempo_bpm", p.tempoBpm) || !number("confidence", p.confidence))
+    return d;
+  {
+    auto it = j.find("state");
+    if (it == j.end()) return fail(Reject::kMissingField, "missing field \"state\"");
+    if (!it->is_string()) return fail(Reject::kBadType, "field \"state\" must be a string");
+    const auto& s = it->get_ref<const std::string&>();
+    if (s == "waiting") p.state = TrackerState::kWaiting;
+    else if (s == "tracking") p.state = TrackerState::kTracking;
+    else if (s == "lost") p.state = TrackerState::kLost;
+    else return fail(Reject::kOutOfRange, "state \"" + s + "\" is not waiting, tracking or lost");
+  }
+  if (auto err = validate(p); !err.empty()) return fail(Reject::kOutOfRange, err);
+  return d;
+}
+
+std::array<char, kSessionIdLength + 1> makeSessionId() {
+  std::random_device rd;
+  std::mt19937_64 gen((static_cast<std::uint64_t>(rd()) << 32) ^ rd());
+  const std::uint64_t v = gen();
+  std::array<char, kSessionIdLength + 1> id{};
+  std::snprintf(id.data(), id.size(), "%016llx", static_cast<unsigned long long>(v));
+  return id;
+}
+
+}  // namespace protocol::v1

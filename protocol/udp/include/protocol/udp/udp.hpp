@@ -1,0 +1,74 @@
+#pragma once
+// UDP transport for duet/1 on Boost.Asio.
+//
+// Sender: thread-safe send of one encoded packet to one or more endpoints (synchronous
+// non-blocking send_to; a full socket buffer drops the packet and counts it).
+// Receiver: binds HOST:PORT, decodes and validates each datagram, keeps per-reason rejection
+// counters, applies SequenceTracker, and calls the handler for each accepted packet from the
+// thread running the io_context. A bad datagram is logged (rate-limited), counted and skipped.
+#include <array>
+#include <atomic>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/udp.hpp>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "protocol/v1/codec.hpp"
+#include "protocol/v1/sequence.hpp"
+
+namespace protocol::udp {
+
+boost::asio::ip::udp::endpoint resolve(boost::asio::io_context& io, const std::string& host,
+                                       unsigned short port);
+
+class Sender {
+ public:
+  Sender(boost::asio::io_context& io, std::vector<boost::asio::ip::udp::endpoint> targets);
+  // Encodes and sends; returns false if any target failed (counted in failures()).
+  bool send(const v1::Position& p);
+  std::uint64_t sent() const { return m_sent; }
+  std::uint64_t failures() const { return m_failures; }
+
+ private:
+  boost::asio::ip::udp::socket m_socket4;
+  boost::asio::ip::udp::socket m_socket6;
+  std::vector<boost::asio::ip::udp::endpoint> m_targets;
+  std::atomic<std::uint64_t> m_sent{0}, m_failures{0};
+};
+
+struct ReceiverCounters {
+  std::uint64_t received = 0;
+  std::uint64_t accepted = 0;
+  std::array<std::uint64_t, v1::kRejectCount> rejected{};
+  std::uint64_t stale = 0, duplicates = 0, lostBySeqGap = 0, sessionChanges = 0;
+  nlohmann::json toJson() const;
+};
+
+class Receiver {
+ public:
+  using Handler = std::function<void(const v1::Position&)>;
+  Receiver(boost::asio::io_context& io, const boost::asio::ip::udp::endpoint& bindTo, Handler handler);
+  void start();
+  void stop();
+  boost::asio::ip::udp::endpoint localEndpoint() const { return m_socket.local_endpoint(); }
+  // Safe from any thread: a snapshot of the counters.
+  ReceiverCounters counters() const;
+
+  // Exposed for tests: handles one datagram as if it had arrived.
+  void handleDatagram(const char* data, std::size_t size);
+
+ private:
+  void receiveNext();
+  boost::asio::ip::udp::socket m_socket;
+  Handler m_handler;
+  std::array<char, 65536> m_buffer{};
+  boost::asio::ip::udp::endpoint m_from;
+  v1::SequenceTracker m_sequence;
+  std::atomic<std::uint64_t> m_received{0}, m_accepted{0};
+  std::array<std::atomic<std::uint64_t>, v1::kRejectCount> m_rejected{};
+  std::atomic<std::uint64_t> m_stale{0}, m_duplicates{0}, m_lost{0}, m_sessions{0};
+};
+
+}  // namespace protocol::udp

@@ -1,0 +1,124 @@
+#include "protocol/udp/udp.hpp"
+
+#include <boost/asio/ip/address.hpp>
+#include <boost/asio/ip/udp.hpp>
+
+#include "common/error.hpp"
+#include "common/log.hpp"
+
+namespace protocol::udp {
+namespace asio = boost::asio;
+using asio::ip::udp;
+
+udp::endpoint resolve(asio::io_context& io, const std::string& host, unsigned short port) {
+  boost::system::error_code ec;
+  auto addr = asio::ip::make_address(host, ec);
+  if (!ec) return {addr, port};
+  udp::resolver resolver(io);
+  auto results = resolver.resolve(host, std::to_string(port), ec);
+  if (ec || results.empty()) throw duet::Error("cannot resolve host '" + host + "': " + ec.message());
+  return *results.begin();
+}
+
+Sender::Sender(asio::io_context& io, std::vector<udp::endpoint> targets)
+    : m_socket4(io), m_socket6(io), m_targets(std::move(targets)) {
+  for (const auto& t : m_targets) {
+    auto& s = t.address().is_v4() ? m_socket4 : m_socket6;
+    if (!s.is_open()) {
+      s.open(t.protocol());
+      s.non_blocking(true);
+    }
+  }
+}
+
+bool Sender::send(const v1::Position& p) {
+  const std::string bytes = v1::encode(p);
+  bool ok = true;
+  for (const auto& t : m_targets) {
+    boost::system::error_code ec;
+    auto& s = t.address().is_v4() ? m_socket4 : m_socket6;
+    s.send_to(asio::buffer(bytes), t, 0, ec);
+    if (ec) {
+      ok = false;
+      ++m_failures;
+    } else {
+      ++m_sent;
+    }
+  }
+  return ok;
+}
+
+nlohmann::json ReceiverCounters::toJson() const {
+  nlohmann::json rej = nlohmann::json::object();
+  for (std::size_t i = 1; i < v1::kRejectCount; ++i)
+    rej[std::string(v1::toString(static_cast<v1::Reject>(i)))] = rejected[i];
+  std::uint64_t total = 0;
+  for (auto r : rejected) total += r;
+  return {{"received", received},         {"accepted", accepted},
+          {"rejected", total},            {"rejected_by_reason", rej},
+          {"stale", stale},               {"duplicates", duplicates},
+          {"lost_by_seq_gap", lostBySeqGap}, {"session_changes", sessionChanges}};
+}
+
+Receiver::Receiver(asio::io_context& io, const udp::endpoint& bindTo, Handler handler)
+    : m_socket(io), m_handler(std::move(handler)) {
+  boost::system::error_code ec;
+  m_socket.open(bindTo.protocol(), ec);
+  if (!ec) m_socket.bind(bindTo, ec);
+  if (ec)
+    throw duet::Error("cannot listen on " + bindTo.address().to_string() + ":" +
+                      std::to_string(bindTo.port()) + ": " + ec.message());
+}
+
+void Receiver::start() { receiveNext(); }
+
+void Receiver::stop() {
+  boost::system::error_code ec;
+  m_socket.close(ec);
+}
+
+void Receiver::receiveNext() {
+  m_socket.async_receive_from(asio::buffer(m_buffer), m_from,
+                              [this](const boost::system::error_code& ec, std::size_t n) {
+                                if (ec == asio::error::operation_aborted) return;
+                                if (!ec) handleDatagram(m_buffer.data(), n);
+                                if (m_socket.is_open()) receiveNext();
+                              });
+}
+
+void Receiver::handleDatagram(const char* data, std::size_t size) {
+  ++m_received;
+  // Datagrams larger than the buffer arrive truncated; size == buffer size means oversized anyway.
+  const v1::DecodeResult r = v1::decode(std::string_view(data, size));
+  if (!r.ok()) {
+    const auto count = ++m_rejected[static_cast<std::size_t>(r.reject)];
+    // Rate-limited: the first 5 of each reason, then every 10000th (a flood must not flood the log).
+    if (count <= 5 || count % 10000 == 0)
+      duet::log::warn("rejected packet #" + std::to_string(count) + " (" +
+                      std::string(v1::toString(r.reject)) + "): " + r.message);
+    return;
+  }
+  switch (m_sequence.observe(r.position)) {
+    case v1::SequenceTracker::Verdict::kStale: ++m_stale; return;
+    case v1::SequenceTracker::Verdict::kDuplicate: ++m_duplicates; return;
+    case v1::SequenceTracker::Verdict::kAccept: break;
+  }
+  m_lost = m_sequence.lost();
+  m_sessions = m_sequence.sessionChanges();
+  ++m_accepted;
+  m_handler(r.position);
+}
+
+ReceiverCounters Receiver::counters() const {
+  ReceiverCounters c;
+  c.received = m_received;
+  c.accepted = m_accepted;
+  for (std::size_t i = 0; i < v1::kRejectCount; ++i) c.rejected[i] = m_rejected[i];
+  c.stale = m_stale;
+  c.duplicates = m_duplicates;
+  c.lostBySeqGap = m_lost;
+  c.sessionChanges = m_sessions;
+  return c;
+}
+
+}  // namespace protocol::udp

@@ -1,0 +1,284 @@
+// duet: the offline tool. Subcommands: render, prepare, mix, excerpt, inspect.
+#include <cmath>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "animator/synth/synth.hpp"
+#include "common/audio_file.hpp"
+#include "common/cli.hpp"
+#include "common/config.hpp"
+#include "common/error.hpp"
+#include "common/log.hpp"
+#include "common/version.hpp"
+#include "duet/prepare.hpp"
+#include "duet/render.hpp"
+#include "duet/room.hpp"
+#include "protocol/v1/messages.hpp"
+
+namespace {
+using duet::cli::Option;
+
+const char* kTopUsage =
+    "duet: offline tool of the Duet system.\n\n"
+    "Usage: duet COMMAND [options]   (duet COMMAND --help for its options)\n\n"
+    "Commands:\n"
+    "  render    render a MIDI file (all or some tracks) to audio with FluidSynth, optionally on a\n"
+    "            tempo curve and in a simulated room, with the exact timing written alongside\n"
+    "  prepare   make a piece bundle: roles, reference piano, rehearsal alignment, features\n"
+    "  mix       mix audio files into one stereo WAV (sample 0 of each at time 0)\n"
+    "  excerpt   cut a self-contained excerpt [start, end) in bars out of a MIDI file\n"
+    "  inspect   list a MIDI file's tracks, programs, notes and the roles prepare would give\n\n"
+    "Options: --help, --version\n";
+
+void progressLine(const std::string& what, double frac) {
+  std::cerr << "\r" << what << " " << static_cast<int>(std::lround(frac * 100)) << "%" << std::flush;
+  if (frac >= 1.0) std::cerr << "\n";
+}
+
+std::vector<int> tracksFor(const std::string& choice, const duet::midi::File& f) {
+  if (choice == "all") return {};
+  if (choice == "piano" || choice == "violin") {
+    std::vector<std::string> warnings;
+    const auto roles = duet::tools::detectRoles(f, {}, &warnings);
+    if (choice == "piano") return roles.pianoTracks;
+    if (roles.violinTrack < 0) throw duet::Error("--tracks violin: the file has no violin part");
+    return {roles.violinTrack};
+  }
+  return duet::tools::parseTrackList(choice, "--tracks");
+}
+
+int cmdRender(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--midi", "FILE", "MIDI file to render (required)"},
+      {"--out", "FILE", "output audio file, WAV or FLAC (required)"},
+      {"--tracks", "LIST", "all (default), piano, violin, or track numbers like 2,3"},
+      {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore (default: fluid)"},
+      {"--tempo-curve", "FILE", "performance tempo: 'beat,bpm' or 'beat,ratio' CSV"},
+      {"--lead-in", "SECONDS", "silence before the music (default 0)"},
+      {"--sample-rate", "HZ", "output rate (default 44100)"},
+      {"--gain", "G", "FluidSynth gain (default 0.5)"},
+      {"--room", "RT60", "simulated room: reverberation time in seconds (default none)"},
+      {"--room-wet-db", "DB", "reverb tail level relative to the direct sound (default -6)"},
+      {"--noise-db", "DBFS", "add white noise at this RMS level (e.g. -50)"},
+      {"--seed", "N", "random seed of the room and noise (default 1)"},
+      {"--truth", "FILE", "write live_s,reference_s,reference_beats of the render"},
+      {"--help", "", "show this help"},
+  };
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet render --midi FILE --out FILE [options]", opts);
+    return 0;
+  }
+  const auto midi = duet::midi::read(a.require("--midi"));
+  const std::string outPath = a.require("--out");
+  duet::tools::RenderOptions ro;
+  ro.tracks = tracksFor(a.value("--tracks", "all"), midi);
+  ro.soundfont = animator::synth::resolveSoundfont(a.value("--soundfont", ""));
+  if (auto c = a.get("--tempo-curve")) ro.curve = duet::TempoCurve::load(*c);
+  ro.leadInSeconds = a.number("--lead-in", 0.0);
+  ro.sampleRate = static_cast<int>(a.number("--sample-rate", 44100));
+  ro.gain = a.number("--gain", 0.5);
+  if (ro.leadInSeconds < 0 || ro.leadInSeconds > 600) throw duet::UsageError("--lead-in must be in [0, 600]");
+  if (ro.sampleRate < 8000 || ro.sampleRate > 192000) throw duet::UsageError("--sample-rate must be in [8000, 192000]");
+  if (!(ro.gain > 0 && ro.gain <= 10)) throw duet::UsageError("--gain must be in (0, 10]");
+  auto result = duet::tools::renderMidi(midi, ro, [](double f) { progressLine("render: synthesizing", f); });
+  duet::tools::RoomOptions room;
+  room.rt60Seconds = a.number("--room", 0.0);
+  room.wetDb = a.number("--room-wet-db", -6.0);
+  room.noiseDb = a.number("--noise-db", -200.0);
+  room.seed = static_cast<std::uint32_t>(a.number("--seed", 1));
+  if (room.rt60Seconds < 0 || room.rt60Seconds > 10) throw duet::UsageError("--room must be in [0, 10] seconds");
+  if (room.rt60Seconds > 0 || room.noiseDb > -200) {
+    std::cerr << "render: applying room (RT60 " << room.rt60Seconds << " s, noise " << room.noiseDb << " dBFS)\n";
+    duet::tools::applyRoom(result.audio, room);
+  }
+  duet::audio::write(outPath, result.audio);
+  if (auto t = a.get("--truth")) duet::tools::writeTruth(*t, midi, result);
+  std::cerr << "render: wrote " << outPath << " (" << result.audio.seconds() << " s, soundfont "
+            << ro.soundfont.filename().string() << ")\n";
+  return 0;
+}
+
+int cmdPrepare(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--midi", "FILE", "reference MIDI with piano and violin parts (required)"},
+      {"--rehearsal", "FILE", "the pianist's rehearsal recording (default: the synthesized piano)"},
+      {"--out", "DIR", "bundle folder to write (required)"},
+      {"--piano-tracks", "LIST", "piano tracks, e.g. 2,3 (default: from GM programs / names)"},
+      {"--violin-track", "N", "violin track, or -1 for none (default: from GM program / name)"},
+      {"--soundfont", "FILE|NAME", "soundfont for the reference piano (default: fluid)"},
+      {"--title", "TEXT", "piece title for the manifest"},
+      {"--config", "FILE", "JSON with a \"features\" and/or \"dtw\" section"},
+      {"--help", "", "show this help"},
+  };
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet prepare --midi ref.mid [--rehearsal piano.wav] --out BUNDLE", opts);
+    return 0;
+  }
+  duet::tools::PrepareOptions po;
+  po.midi = a.require("--midi");
+  po.out = a.require("--out");
+  if (auto r = a.get("--rehearsal")) po.rehearsal = *r;
+  po.soundfont = animator::synth::resolveSoundfont(a.value("--soundfont", ""));
+  po.title = a.value("--title", "");
+  if (auto p = a.get("--piano-tracks")) po.roles.pianoTracks = duet::tools::parseTrackList(*p, "--piano-tracks");
+  if (a.has("--violin-track")) {
+    const double v = a.number("--violin-track", -1);
+    if (v != std::floor(v) || v < -1) throw duet::UsageError("--violin-track must be a track number or -1");
+    po.roles.violinTrack = static_cast<int>(v);
+  }
+  if (auto c = a.get("--config")) {
+    const auto j = duet::config::loadJsonFile(*c);
+    duet::config::Errors errors;
+    duet::config::Reader root(&j, "", errors.sink());
+    auto f = root.child("features");
+    tracker::readConfig(f, po.features);
+    auto d = root.child("dtw");
+    d.integer("radius", po.dtw.radius, 1, 1000);
+    int full = static_cast<int>(po.dtw.fullBelow);
+    d.integer("fullBelow", full, 4, 20000);
+    po.dtw.fullBelow = static_cast<std::size_t>(full);
+    d.finish();
+    root.finish();
+    errors.throwIfErrors(*c);
+  }
+  const auto rep = duet::tools::prepare(po, [](const std::string& s) { std::cerr << "prepare: " << s << "\n"; });
+  for (const auto& w : rep.warnings) duet::log::warn(w);
+  nlohmann::json summary = {{"bundle", po.out.string()},
+                            {"piano_tracks", rep.roles.pianoTracks},
+                            {"violin_track", rep.roles.violinTrack},
+                            {"reference_s", rep.referenceSeconds},
+                            {"rehearsal_s", rep.rehearsalSeconds},
+                            {"dtw_s", rep.alignSeconds},
+                            {"dtw_cells", rep.dtwCells},
+                            {"dtw_mean_cost", rep.meanCost}};
+  std::cout << summary.dump() << std::endl;
+  return 0;
+}
+
+int cmdMix(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--out", "FILE", "stereo WAV to write (required)"},
+      {"--input", "FILE[@PAN[@GAIN_DB]]", "an input; PAN in [-1, 1] (default 0), repeatable"},
+      {"--help", "", "show this help"},
+  };
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet mix --out duet.wav --input piano.wav@-0.3 --input violin.wav@0.3", opts);
+    return 0;
+  }
+  const auto out = a.require("--out");
+  const auto inputs = a.all("--input");
+  if (inputs.empty()) throw duet::UsageError("mix: give at least one --input");
+  duet::audio::Buffer mix{0, 2, {}};
+  for (const auto& spec : inputs) {
+    std::string path = spec;
+    double pan = 0, gainDb = 0;
+    if (auto at = spec.find('@'); at != std::string::npos) {
+      path = spec.substr(0, at);
+      std::string rest = spec.substr(at + 1);
+      auto at2 = rest.find('@');
+      pan = std::stod(rest.substr(0, at2));
+      if (at2 != std::string::npos) gainDb = std::stod(rest.substr(at2 + 1));
+      if (pan < -1 || pan > 1) throw duet::UsageError("mix: pan of '" + path + "' must be in [-1, 1]");
+    }
+    const auto b = duet::audio::read(path);
+    if (mix.sampleRate == 0) mix.sampleRate = b.sampleRate;
+    const auto mono = duet::audio::resample(duet::audio::mixToMono(b), b.sampleRate, mix.sampleRate);
+    const double g = std::pow(10.0, gainDb / 20.0);
+    const double angle = (pan + 1) * M_PI / 4;  // equal-power pan
+    const float gl = static_cast<float>(g * std::cos(angle)), gr = static_cast<float>(g * std::sin(angle));
+    if (mix.samples.size() < mono.size() * 2) mix.samples.resize(mono.size() * 2, 0.0f);
+    for (std::size_t i = 0; i < mono.size(); ++i) {
+      mix.samples[2 * i] += gl * mono[i];
+      mix.samples[2 * i + 1] += gr * mono[i];
+    }
+  }
+  duet::audio::write(out, mix);
+  std::cerr << "mix: wrote " << out << " (" << mix.seconds() << " s)\n";
+  return 0;
+}
+
+int cmdExcerpt(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--midi", "FILE", "source MIDI (required)"},
+      {"--out", "FILE", "excerpt MIDI to write (required)"},
+      {"--from-bar", "N", "first bar, 1-based (required)"},
+      {"--to-bar", "N", "bar after the last one (required)"},
+      {"--help", "", "show this help"},
+  };
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet excerpt --midi IN --out OUT --from-bar N --to-bar M", opts);
+    return 0;
+  }
+  const auto f = duet::midi::read(a.require("--midi"));
+  const double from = a.number("--from-bar", 0), to = a.number("--to-bar", 0);
+  if (from < 1 || to <= from) throw duet::UsageError("excerpt: need 1 <= --from-bar < --to-bar");
+  const auto e = duet::midi::excerpt(f, f.beatsAtBar(from), f.beatsAtBar(to));
+  duet::midi::write(a.require("--out"), e);
+  std::cerr << "excerpt: bars " << from << " to " << to << ", " << e.durationSeconds << " s\n";
+  return 0;
+}
+
+int cmdInspect(int argc, char** argv) {
+  const std::vector<Option> opts = {{"--midi", "FILE", "MIDI file (required)"}, {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet inspect --midi FILE", opts);
+    return 0;
+  }
+  const auto f = duet::midi::read(a.require("--midi"));
+  nlohmann::json j = {{"format", f.format}, {"ticks_per_quarter", f.ticksPerQuarter},
+                      {"duration_s", f.durationSeconds}, {"tempo_changes", f.tempo.points().size()},
+                      {"bars", f.barAtBeats(f.tempo.secondsToBeats(f.durationSeconds)) - 1}};
+  for (std::size_t i = 0; i < f.tracks.size(); ++i) {
+    const auto& t = f.tracks[i];
+    j["tracks"].push_back({{"index", i}, {"name", t.name}, {"program", t.program},
+                           {"program_name", duet::midi::gmProgramName(t.program)}, {"notes", t.notes.size()}});
+  }
+  std::vector<std::string> warnings;
+  try {
+    const auto roles = duet::tools::detectRoles(f, {}, &warnings);
+    j["roles"] = {{"piano_tracks", roles.pianoTracks}, {"violin_track", roles.violinTrack}};
+  } catch (const duet::Error& e) {
+    j["roles"] = {{"error", e.what()}};
+  }
+  if (!warnings.empty()) j["warnings"] = warnings;
+  std::cout << j.dump(2) << std::endl;
+  return 0;
+}
+
+int run(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+    std::cout << kTopUsage;
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string cmd = argv[1];
+  if (cmd == "--version") {
+    std::cout << "duet " << duet::kVersion << " (protocol " << protocol::v1::kVersion << ")\n";
+    return 0;
+  }
+  duet::log::setProgramName("duet " + cmd);
+  if (cmd == "render") return cmdRender(argc, argv);
+  if (cmd == "prepare") return cmdPrepare(argc, argv);
+  if (cmd == "mix") return cmdMix(argc, argv);
+  if (cmd == "excerpt") return cmdExcerpt(argc, argv);
+  if (cmd == "inspect") return cmdInspect(argc, argv);
+  throw duet::UsageError("unknown command '" + cmd + "' (see duet --help)");
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  duet::log::setProgramName("duet");
+  try {
+    return run(argc, argv);
+  } catch (const duet::UsageError& e) {
+    duet::log::error(e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    duet::log::error(e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,109 @@
+#include "duet/prepare.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "common/audio_file.hpp"
+#include "common/error.hpp"
+#include "common/version.hpp"
+#include "duet/render.hpp"
+
+namespace duet::tools {
+namespace fs = std::filesystem;
+
+PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const std::string&)>& progress) {
+  PrepareReport rep;
+  auto say = [&](const std::string& s) {
+    if (progress) progress(s);
+  };
+  say("[1/5] reading " + opt.midi.string());
+  const auto midiFile = midi::read(opt.midi);
+  rep.roles = detectRoles(midiFile, opt.roles, &rep.warnings);
+  if (opt.rehearsal && !fs::exists(*opt.rehearsal)) throw Error(opt.rehearsal->string() + ": rehearsal file not found");
+  fs::create_directories(opt.out);
+  if (!fs::is_directory(opt.out)) throw Error(opt.out.string() + ": cannot create the bundle folder");
+
+  say("[2/5] synthesizing the reference piano (tracks " + [&] {
+    std::string s;
+    for (int t : rep.roles.pianoTracks) s += (s.empty() ? "" : ",") + std::to_string(t);
+    return s;
+  }() + ")");
+  RenderOptions ro;
+  ro.tracks = rep.roles.pianoTracks;
+  ro.soundfont = opt.soundfont;
+  ro.sampleRate = 44100;
+  ro.tailSeconds = 1.0;
+  const auto rendered = renderMidi(midiFile, ro);
+  const int rate = opt.features.sampleRate;
+  const auto refMono = audio::resample(audio::mixToMono(rendered.audio), rendered.audio.sampleRate, rate);
+  audio::write(opt.out / "reference-piano.wav", audio::Buffer{rate, 1, refMono});
+  rep.referenceSeconds = double(refMono.size()) / rate;
+
+  std::vector<float> rehMono;
+  if (opt.rehearsal) {
+    say("[3/5] reading the rehearsal " + opt.rehearsal->string());
+    rehMono = audio::readMono(*opt.rehearsal, rate);
+    if (rehMono.size() < static_cast<std::size_t>(rate)) throw Error(opt.rehearsal->string() + ": rehearsal is shorter than 1 s");
+  } else {
+    say("[3/5] no rehearsal given: the synthesized piano is the rehearsal");
+    rehMono = refMono;
+  }
+  audio::write(opt.out / "rehearsal.wav", audio::Buffer{rate, 1, rehMono});
+  rep.rehearsalSeconds = double(rehMono.size()) / rate;
+
+  say("[4/5] computing features");
+  tracker::FeatureExtractor fx(opt.features);
+  bundle::FeatureMatrix feats;
+  feats.cols = static_cast<std::size_t>(fx.dimensions());
+  feats.hopSeconds = opt.features.hopSeconds();
+  feats.data = fx.computeAll(rehMono, &feats.rows);
+  bundle::writeFeatures(opt.out / "rehearsal.features", feats);
+
+  const double hop = opt.features.hopSeconds();
+  std::vector<std::pair<double, double>> points;
+  if (opt.rehearsal) {
+    say("[5/5] aligning rehearsal (" + std::to_string(int(rep.rehearsalSeconds)) + " s) to reference (" +
+        std::to_string(int(rep.referenceSeconds)) + " s) by multiscale DTW");
+    std::size_t refFrames = 0;
+    const auto refFeats = fx.computeAll(refMono, &refFrames);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto path = tracker::multiscaleDtw(feats.data.data(), feats.rows, refFeats.data(), refFrames,
+                                             fx.dimensions(), opt.dtw);
+    rep.alignSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rep.dtwCells = path.cellsVisited;
+    rep.meanCost = path.meanCost;
+    // One point per rehearsal frame: the mean reference frame the path pairs it with.
+    std::size_t k = 0;
+    while (k < path.points.size()) {
+      const int i = path.points[k].first;
+      double sum = 0;
+      std::size_t count = 0;
+      while (k < path.points.size() && path.points[k].first == i) {
+        sum += path.points[k].second;
+        ++count;
+        ++k;
+      }
+      points.emplace_back((i + 1) * hop, (sum / count + 1) * hop);
+    }
+    points.insert(points.begin(), {0.0, 0.0});
+  } else {
+    say("[5/5] identity alignment (the rehearsal is the reference)");
+    points = {{0.0, 0.0}, {rep.rehearsalSeconds, rep.rehearsalSeconds}};
+  }
+  bundle::Bundle::writeAlignment(opt.out / "alignment.csv", points);
+  fs::copy_file(opt.midi, opt.out / "reference.mid", fs::copy_options::overwrite_existing);
+
+  bundle::Manifest m;
+  m.title = opt.title.empty() ? opt.midi.stem().string() : opt.title;
+  m.createdBy = std::string("duet ") + kVersion;
+  m.rehearsalSource = opt.rehearsal ? opt.rehearsal->filename().string() : "synthesized";
+  m.roles = rep.roles;
+  m.featureConfig = tracker::toJson(opt.features);
+  m.referenceSeconds = rep.referenceSeconds;
+  m.rehearsalSeconds = rep.rehearsalSeconds;
+  m.alignmentCost = rep.meanCost;
+  bundle::Bundle::writeManifest(opt.out, m);
+  return rep;
+}
+
+}  // namespace duet::tools

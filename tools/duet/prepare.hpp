@@ -1,0 +1,38 @@
+#pragma once
+// `duet prepare`: reads the reference MIDI, assigns roles, synthesizes the reference piano,
+// aligns the rehearsal to it with multiscale DTW, precomputes the rehearsal features and writes
+// a piece bundle (see common/bundle.hpp).
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "duet/roles.hpp"
+#include "tracker/dtw.hpp"
+#include "tracker/features.hpp"
+
+namespace duet::tools {
+
+struct PrepareOptions {
+  std::filesystem::path midi;
+  std::optional<std::filesystem::path> rehearsal;
+  std::filesystem::path out;
+  std::filesystem::path soundfont;  // for the reference piano
+  RoleChoice roles;
+  tracker::FeatureConfig features;
+  tracker::DtwConfig dtw;
+  std::string title;
+};
+
+struct PrepareReport {
+  bundle::Roles roles;
+  std::vector<std::string> warnings;
+  double referenceSeconds = 0, rehearsalSeconds = 0;
+  double alignSeconds = 0;   // wall time of the DTW
+  std::size_t dtwCells = 0;
+  double meanCost = 0;
+};
+
+PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const std::string&)>& progress);
+
+}  // namespace duet::tools

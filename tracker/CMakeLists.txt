@@ -1,0 +1,11 @@
+add_library(tracker_core STATIC
+  core/src/features.cpp core/src/dtw.cpp core/src/odtw.cpp core/src/tracker.cpp)
+target_include_directories(tracker_core PUBLIC core/include)
+target_link_libraries(tracker_core PUBLIC common PkgConfig::FFTW)
+
+add_library(tracker_io STATIC io/src/runner.cpp)
+target_include_directories(tracker_io PUBLIC io/include)
+target_link_libraries(tracker_io PUBLIC tracker_core protocol_udp)
+
+add_executable(duet-tracker app/main.cpp)
+target_link_libraries(duet-tracker PRIVATE tracker_io)

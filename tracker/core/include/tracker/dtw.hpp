@@ -1,0 +1,40 @@
+#pragma once
+// Offline dynamic time warping between two feature sequences (rows of unit vectors, cost
+// 1 - dot), in memory linear in the sequence length: multiscale DTW (after Salvador & Chan's
+// FastDTW and Müller's MsDTW). The sequences are halved until short, aligned in full there, and
+// each finer level is solved only in a band of `radius` frames around the coarser path.
+//
+// Step pattern: symmetric (diagonal weight 2, horizontal and vertical 1), so the cumulative cost
+// divided by (i + j + 2) is the mean local cost along the path.
+//
+// Example: two 30 000-frame sequences (10 minutes at 20 ms) with radius 16 fill about
+// 30 000 * 70 cells per level, ~2 MB of direction bytes, instead of 900 M cells.
+#include <cstddef>
+#include <functional>
+#include <utility>
+#include <vector>
+
+namespace tracker {
+
+struct DtwConfig {
+  int radius = 16;            // band half-width at each level, frames
+  std::size_t fullBelow = 400;  // align in full when both sequences are at most this long
+};
+
+struct DtwPath {
+  std::vector<std::pair<int, int>> points;  // (i, j) from (0, 0) to (n-1, m-1), monotone
+  double meanCost = 0.0;
+  std::size_t cellsVisited = 0;  // at the finest level, for memory reports
+};
+
+// a: n x dims, b: m x dims, row-major. `progress` (optional) gets 0..1.
+DtwPath multiscaleDtw(const float* a, std::size_t n, const float* b, std::size_t m, int dims,
+                      const DtwConfig& cfg = {},
+                      const std::function<void(double)>& progress = {});
+
+// Banded DTW over per-row column ranges [lo[i], hi[i]] (inclusive, non-decreasing, lo[0] = 0,
+// hi[n-1] = m-1). Exposed for tests.
+DtwPath bandedDtw(const float* a, std::size_t n, const float* b, std::size_t m, int dims,
+                  const std::vector<int>& lo, const std::vector<int>& hi);
+
+}  // namespace tracker

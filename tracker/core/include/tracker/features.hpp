@@ -1,0 +1,80 @@
+#pragma once
+// Frame features for tracking and alignment, after Dixon's MATCH and Arzt & Widmer:
+// a semitone log-frequency spectrum (linear bins below `linearBelowHz`, where FFT resolution is
+// coarser than a semitone, one bin per semitone above), its half-wave rectified difference from
+// the previous frame (onsets), each normalised to unit length, combined with weights into one
+// unit vector so that the local cost between two frames is 1 - dot(a, b) in [0, 1].
+//
+// Each part gets one extra "nothing here" dimension: a silent frame's spectrum part is exactly
+// (0, ..., 0, 1) and a frame without onsets has a difference part (0, ..., 0, 1), so silence
+// matches silence and sustained sound matches sustained sound at cost 0.
+//
+// Example (defaults): 22050 Hz, 2048-sample Hann window (93 ms), 441-sample hop (20 ms):
+// 34 linear bins up to 370 Hz plus 58 semitone bins up to 10.5 kHz = 92 bins; the feature vector
+// has 2 * (92 + 1) = 186 dimensions. Frame t covers the samples ending at t * hop (causal).
+#include <fftw3.h>
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "common/config.hpp"
+
+namespace tracker {
+
+struct FeatureConfig {
+  int sampleRate = 22050;
+  int hopSamples = 441;
+  int windowSamples = 2048;
+  double linearBelowHz = 370.0;
+  double maxHz = 10500.0;
+  double compression = 1.0;      // s = log(1 + compression * power)
+  double onsetWeight = 0.5;      // share of the onset part in the dot product, 0..1
+  double silenceDb = -55.0;      // frames with RMS below this (dBFS) count as silent
+  double spectrumFloor = 0.5;    // the "nothing here" value in the spectrum part
+  double onsetFloor = 1.0;       // the "nothing here" value in the onset part
+
+  double hopSeconds() const { return double(hopSamples) / sampleRate; }
+};
+void readConfig(duet::config::Reader& r, FeatureConfig& c);
+nlohmann::json toJson(const FeatureConfig& c);
+
+// Streaming extractor. Not thread-safe; process() is realtime-safe (no allocation after
+// construction, no locks, no syscalls).
+class FeatureExtractor {
+ public:
+  explicit FeatureExtractor(const FeatureConfig& cfg);
+  ~FeatureExtractor();
+  FeatureExtractor(const FeatureExtractor&) = delete;
+  FeatureExtractor& operator=(const FeatureExtractor&) = delete;
+
+  int dimensions() const { return m_dims; }
+  int bins() const { return m_bins; }
+  // Consumes exactly hopSamples new samples and writes one feature vector (dimensions() floats).
+  // Returns the frame's RMS level in dBFS.
+  double process(const float* hop, float* featureOut) noexcept;
+  void reset() noexcept;
+
+  // Whole-signal convenience (offline): frames = floor(len / hop).
+  std::vector<float> computeAll(const std::vector<float>& signal, std::size_t* frames);
+
+ private:
+  FeatureConfig m_cfg;
+  int m_bins = 0, m_dims = 0;
+  std::vector<int> m_binOfFft;        // FFT bin -> feature bin (-1: unused)
+  std::vector<float> m_window, m_ring, m_frame, m_spec, m_prevSpec;
+  std::size_t m_ringPos = 0;
+  float* m_fftIn = nullptr;
+  fftwf_complex* m_fftOut = nullptr;
+  fftwf_plan m_plan = nullptr;
+};
+
+// Cost between two feature vectors: 1 - dot, clamped to [0, 1]. Realtime-safe.
+inline float frameCost(const float* a, const float* b, int dims) noexcept {
+  float dot = 0.f;
+  for (int i = 0; i < dims; ++i) dot += a[i] * b[i];
+  const float c = 1.f - dot;
+  return c < 0.f ? 0.f : (c > 1.f ? 1.f : c);
+}
+
+}  // namespace tracker

@@ -1,0 +1,57 @@
+#pragma once
+// Online DTW that follows a live feature stream against a fixed rehearsal feature sequence
+// (after Dixon 2005, "Live tracking of musical performances using on-line time warping", and
+// Arzt & Widmer 2010). Each live frame adds one row of the cost matrix, computed only over a
+// window of rehearsal frames around the current position [pos - back, pos + ahead]; cells
+// outside the window are unreachable. Step pattern: symmetric (diagonal 2, horizontal and
+// vertical 1), so D / L (L = accumulated step weight) is the mean local cost along the best path
+// to a cell, comparable across cells of one row. The position is argmin_j D(t, j) / L(t, j).
+//
+// Example: hop 20 ms, back 1 s and ahead 5 s: each live frame evaluates 301 cells of 186-dim
+// dot products (~56 k multiply-adds, a few microseconds).
+#include <cstddef>
+#include <vector>
+
+#include "common/config.hpp"
+
+namespace tracker {
+
+struct OdtwConfig {
+  double backSeconds = 1.0;   // window behind the current position
+  double aheadSeconds = 5.0;  // window ahead of the current position
+};
+void readConfig(duet::config::Reader& r, OdtwConfig& c);
+
+// Not thread-safe. start() and step() are realtime-safe (all buffers sized in the constructor).
+class OnlineDtw {
+ public:
+  // `rehearsal` must outlive this object: n x dims row-major unit vectors.
+  OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t frames, int dims,
+            double hopSeconds);
+
+  // Starts a new alignment at rehearsal frame `j0` with this live frame.
+  void start(const float* live, std::size_t j0) noexcept;
+  // Adds one live frame; returns the new position (rehearsal frame index).
+  std::size_t step(const float* live) noexcept;
+
+  bool started() const { return m_started; }
+  std::size_t position() const { return m_pos; }
+  double normalizedCost() const { return m_bestNorm; }  // mean local cost on the best path
+  std::size_t steps() const { return m_steps; }
+
+ private:
+  void computeRow(const float* live, bool first) noexcept;
+  OdtwConfig m_cfg;
+  const float* m_ref;
+  std::size_t m_n;
+  int m_dims;
+  std::size_t m_back, m_ahead;
+  std::vector<double> m_prevD, m_curD, m_prevL, m_curL;
+  std::size_t m_prevLo = 0, m_prevHi = 0, m_lo = 0, m_hi = 0;
+  std::size_t m_pos = 0;
+  double m_bestNorm = 1.0;
+  bool m_started = false;
+  std::size_t m_steps = 0;
+};
+
+}  // namespace tracker

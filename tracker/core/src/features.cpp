@@ -1,0 +1,151 @@
+#include "tracker/features.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+
+#include "common/error.hpp"
+
+namespace tracker {
+namespace {
+std::mutex& fftwPlanMutex() {  // FFTW's planner is not thread-safe
+  static std::mutex m;
+  return m;
+}
+}  // namespace
+
+void readConfig(duet::config::Reader& r, FeatureConfig& c) {
+  r.integer("sampleRate", c.sampleRate, 8000, 96000);
+  r.integer("hopSamples", c.hopSamples, 32, 8192);
+  r.integer("windowSamples", c.windowSamples, 256, 16384);
+  r.number("linearBelowHz", c.linearBelowHz, 0, 2000);
+  r.number("maxHz", c.maxHz, 1000, 48000);
+  r.number("compression", c.compression, 0, 1e6, true);
+  r.number("onsetWeight", c.onsetWeight, 0, 1);
+  r.number("silenceDb", c.silenceDb, -140, 0);
+  r.number("spectrumFloor", c.spectrumFloor, 0, 1e6, true);
+  r.number("onsetFloor", c.onsetFloor, 0, 1e6, true);
+  r.finish();
+  if (c.windowSamples < c.hopSamples) r.error(r.path() + ".windowSamples must be >= hopSamples");
+  if (c.maxHz > c.sampleRate / 2.0) r.error(r.path() + ".maxHz must be <= sampleRate / 2");
+}
+
+nlohmann::json toJson(const FeatureConfig& c) {
+  return {{"sampleRate", c.sampleRate},       {"hopSamples", c.hopSamples},
+          {"windowSamples", c.windowSamples}, {"linearBelowHz", c.linearBelowHz},
+          {"maxHz", c.maxHz},                 {"compression", c.compression},
+          {"onsetWeight", c.onsetWeight},     {"silenceDb", c.silenceDb},
+          {"spectrumFloor", c.spectrumFloor}, {"onsetFloor", c.onsetFloor}};
+}
+
+FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
+  const int n = cfg.windowSamples;
+  const double binHz = double(cfg.sampleRate) / n;
+  m_binOfFft.assign(n / 2 + 1, -1);
+  const int linearBins = static_cast<int>(std::floor(cfg.linearBelowHz / binHz));
+  int maxBin = 0;
+  for (int k = 1; k <= n / 2; ++k) {
+    const double f = k * binHz;
+    if (f > cfg.maxHz) break;
+    int b;
+    if (k <= linearBins) {
+      b = k - 1;
+    } else {
+      const double ref = std::max(cfg.linearBelowHz, binHz);
+      b = linearBins + static_cast<int>(std::lround(12.0 * std::log2(f / ref)));
+      b = std::max(b, linearBins);
+    }
+    m_binOfFft[k] = b;
+    maxBin = std::max(maxBin, b);
+  }
+  m_bins = maxBin + 1;
+  m_dims = 2 * (m_bins + 1);
+  m_window.resize(n);
+  for (int i = 0; i < n; ++i) m_window[i] = 0.5f - 0.5f * std::cos(2.0 * M_PI * i / n);
+  m_ring.assign(n, 0.f);
+  m_frame.resize(n);
+  m_spec.assign(m_bins, 0.f);
+  m_prevSpec.assign(m_bins, 0.f);
+  std::lock_guard lock(fftwPlanMutex());
+  m_fftIn = fftwf_alloc_real(n);
+  m_fftOut = fftwf_alloc_complex(n / 2 + 1);
+  m_plan = fftwf_plan_dft_r2c_1d(n, m_fftIn, m_fftOut, FFTW_ESTIMATE);
+  if (!m_plan) throw duet::Error("FFTW could not make a plan of size " + std::to_string(n));
+}
+
+FeatureExtractor::~FeatureExtractor() {
+  std::lock_guard lock(fftwPlanMutex());
+  if (m_plan) fftwf_destroy_plan(m_plan);
+  fftwf_free(m_fftIn);
+  fftwf_free(m_fftOut);
+}
+
+void FeatureExtractor::reset() noexcept {
+  std::fill(m_ring.begin(), m_ring.end(), 0.f);
+  std::fill(m_prevSpec.begin(), m_prevSpec.end(), 0.f);
+  m_ringPos = 0;
+}
+
+double FeatureExtractor::process(const float* hop, float* out) noexcept {
+  const int n = m_cfg.windowSamples;
+  const int h = m_cfg.hopSamples;
+  for (int i = 0; i < h; ++i) {
+    m_ring[m_ringPos] = hop[i];
+    m_ringPos = (m_ringPos + 1) % n;
+  }
+  double energy = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const float s = m_ring[(m_ringPos + i) % n];
+    energy += double(s) * s;
+    m_fftIn[i] = s * m_window[i];
+  }
+  const double rms = std::sqrt(energy / n);
+  const double db = 20.0 * std::log10(rms + 1e-12);
+  fftwf_execute(m_plan);
+  std::fill(m_spec.begin(), m_spec.end(), 0.f);
+  for (int k = 1; k <= n / 2; ++k) {
+    const int b = m_binOfFft[k];
+    if (b < 0) continue;
+    const float re = m_fftOut[k][0], im = m_fftOut[k][1];
+    m_spec[b] += re * re + im * im;
+  }
+  const bool silent = db < m_cfg.silenceDb;
+  for (int b = 0; b < m_bins; ++b)
+    m_spec[b] = silent ? 0.f : static_cast<float>(std::log1p(m_cfg.compression * m_spec[b]));
+
+  // Spectrum part.
+  float* spec = out;
+  float* onset = out + m_bins + 1;
+  double ss = 0.0, os = 0.0;
+  for (int b = 0; b < m_bins; ++b) {
+    spec[b] = m_spec[b];
+    ss += double(m_spec[b]) * m_spec[b];
+    const float d = m_spec[b] - m_prevSpec[b];
+    onset[b] = d > 0.f ? d : 0.f;
+    os += double(onset[b]) * onset[b];
+  }
+  spec[m_bins] = static_cast<float>(m_cfg.spectrumFloor);
+  onset[m_bins] = static_cast<float>(m_cfg.onsetFloor);
+  ss += m_cfg.spectrumFloor * m_cfg.spectrumFloor;
+  os += m_cfg.onsetFloor * m_cfg.onsetFloor;
+  const float ks = static_cast<float>(std::sqrt(1.0 - m_cfg.onsetWeight) / std::sqrt(ss));
+  const float ko = static_cast<float>(std::sqrt(m_cfg.onsetWeight) / std::sqrt(os));
+  for (int b = 0; b <= m_bins; ++b) {
+    spec[b] *= ks;
+    onset[b] *= ko;
+  }
+  std::swap(m_spec, m_prevSpec);  // both preallocated: a pointer swap, no allocation
+  return db;
+}
+
+std::vector<float> FeatureExtractor::computeAll(const std::vector<float>& signal, std::size_t* frames) {
+  reset();
+  const std::size_t h = static_cast<std::size_t>(m_cfg.hopSamples);
+  const std::size_t count = signal.size() / h;
+  std::vector<float> out(count * m_dims);
+  for (std::size_t t = 0; t < count; ++t) process(signal.data() + t * h, out.data() + t * m_dims);
+  if (frames) *frames = count;
+  return out;
+}
+
+}  // namespace tracker

@@ -1,0 +1,102 @@
+#include "tracker/odtw.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "tracker/features.hpp"
+
+namespace tracker {
+
+void readConfig(duet::config::Reader& r, OdtwConfig& c) {
+  r.number("backSeconds", c.backSeconds, 0, 30);
+  r.number("aheadSeconds", c.aheadSeconds, 0, 60, true);
+  r.finish();
+}
+
+OnlineDtw::OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t frames, int dims,
+                     double hopSeconds)
+    : m_cfg(cfg), m_ref(rehearsal), m_n(frames), m_dims(dims) {
+  m_back = static_cast<std::size_t>(std::lround(cfg.backSeconds / hopSeconds));
+  m_ahead = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(cfg.aheadSeconds / hopSeconds)));
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  m_prevD.assign(m_n, kInf);
+  m_curD.assign(m_n, kInf);
+  m_prevL.assign(m_n, 1.0);
+  m_curL.assign(m_n, 1.0);
+}
+
+void OnlineDtw::computeRow(const float* live, bool first) noexcept {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double bestNorm = kInf;
+  std::size_t best = m_pos;
+  for (std::size_t j = m_lo; j <= m_hi; ++j) {
+    const double d = frameCost(live, m_ref + j * m_dims, m_dims);
+    double D = kInf, L = 1.0;
+    if (first) {
+      if (j == m_lo) {
+        D = d;
+        L = 1.0;
+      } else {
+        D = m_curD[j - 1] + d;
+        L = m_curL[j - 1] + 1.0;
+      }
+    } else {
+      const bool up = j >= m_prevLo && j <= m_prevHi;
+      const bool diag = j >= 1 && j - 1 >= m_prevLo && j - 1 <= m_prevHi;
+      if (diag && m_prevD[j - 1] + 2 * d < D) { D = m_prevD[j - 1] + 2 * d; L = m_prevL[j - 1] + 2; }
+      if (up && m_prevD[j] + d < D) { D = m_prevD[j] + d; L = m_prevL[j] + 1; }
+      if (j > m_lo && m_curD[j - 1] + d < D) { D = m_curD[j - 1] + d; L = m_curL[j - 1] + 1; }
+    }
+    m_curD[j] = D;
+    m_curL[j] = L;
+    if (D < kInf) {
+      const double norm = D / L;
+      if (norm < bestNorm) {
+        bestNorm = norm;
+        best = j;
+      }
+    }
+  }
+  m_pos = best;
+  m_bestNorm = std::isfinite(bestNorm) ? bestNorm : 1.0;
+}
+
+void OnlineDtw::start(const float* live, std::size_t j0) noexcept {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  // Invalidate what a previous run left.
+  if (m_started)
+    for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;
+  m_started = true;
+  m_steps = 1;
+  m_pos = std::min(j0, m_n - 1);
+  m_lo = m_pos;
+  m_hi = std::min(m_n - 1, m_pos + m_ahead);
+  computeRow(live, true);
+  m_pos = m_lo;  // a single frame says little: stay at the start
+  std::swap(m_prevD, m_curD);
+  std::swap(m_prevL, m_curL);
+  m_prevLo = m_lo;
+  m_prevHi = m_hi;
+}
+
+std::size_t OnlineDtw::step(const float* live) noexcept {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  ++m_steps;
+  // The window follows the position but never moves back past the previous window's start
+  // (paths cannot go backwards), nor further forward than the previous window allowed.
+  m_lo = std::max(m_prevLo, m_pos > m_back ? m_pos - m_back : 0);
+  m_hi = std::min(m_n - 1, m_pos + m_ahead);
+  if (m_hi < m_lo) m_hi = m_lo;
+  for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] = kInf;
+  computeRow(live, false);
+  // Clear the previous row's cells and swap.
+  for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;
+  std::swap(m_prevD, m_curD);
+  std::swap(m_prevL, m_curL);
+  m_prevLo = m_lo;
+  m_prevHi = m_hi;
+  return m_pos;
+}
+
+}  // namespace tracker

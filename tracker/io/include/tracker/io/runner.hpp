@@ -1,0 +1,63 @@
+#pragma once
+// Drives a Tracker from a sample source and delivers its estimates: a trace CSV (DESIGN.md's
+// `live_s,rehearsal_s,reference_s,tempo,state` then extra columns) and duet/1 packets over UDP.
+//
+// Offline: the whole file is fed as fast as the CPU allows. Real time: a player thread releases
+// the file in hop-sized blocks at the live pace into a lock-free SPSC ring, exactly as a device
+// callback would, and the worker thread drains the ring. Both modes run Tracker::process on the
+// same samples in the same order, so they produce the same estimates.
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "protocol/udp/udp.hpp"
+#include "tracker/tracker.hpp"
+
+namespace tracker::io {
+
+class TraceWriter {
+ public:
+  explicit TraceWriter(const std::filesystem::path& path);
+  ~TraceWriter();
+  void write(const Estimate& e);
+
+ private:
+  std::FILE* m_file = nullptr;
+  std::filesystem::path m_path;
+};
+
+protocol::v1::Position toPacket(const Estimate& e, const std::array<char, 17>& session, std::uint64_t seq);
+
+struct RunStats {
+  std::uint64_t frames = 0;
+  std::uint64_t packetsSent = 0;
+  std::uint64_t sendFailures = 0;
+  std::uint64_t overruns = 0;    // samples the ring could not take (real-time mode)
+  double wallSeconds = 0;
+  double audioSeconds = 0;
+  std::vector<double> computeMicros;  // per frame
+};
+
+class Runner {
+ public:
+  Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender);
+  // Offline: as fast as possible.
+  RunStats runOffline(const std::vector<float>& samples, const std::atomic<bool>& stop);
+  // Real time: paced by the steady clock; `leadInSeconds` of silence before the file.
+  RunStats runRealtime(const std::vector<float>& samples, const std::atomic<bool>& stop);
+
+ private:
+  void handleHop(const float* hop, RunStats& stats);
+  Tracker& m_tracker;
+  TraceWriter* m_trace;
+  protocol::udp::Sender* m_sender;
+  std::array<char, 17> m_session;
+  std::uint64_t m_seq = 0;
+};
+
+}  // namespace tracker::io

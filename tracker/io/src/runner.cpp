@@ -1,0 +1,113 @@
+#include "tracker/io/runner.hpp"
+
+#include <chrono>
+#include <thread>
+
+#include "common/error.hpp"
+#include "common/spsc_ring.hpp"
+
+namespace tracker::io {
+using Clock = std::chrono::steady_clock;
+
+TraceWriter::TraceWriter(const std::filesystem::path& path) : m_path(path) {
+  m_file = std::fopen(path.c_str(), "w");
+  if (!m_file) throw duet::Error(path.string() + ": cannot write trace");
+  std::fputs("live_s,rehearsal_s,reference_s,tempo,state,reference_beats,tempo_bpm,confidence,cost\n", m_file);
+}
+
+TraceWriter::~TraceWriter() {
+  if (m_file) std::fclose(m_file);
+}
+
+void TraceWriter::write(const Estimate& e) {
+  std::fprintf(m_file, "%.3f,%.4f,%.4f,%.4f,%s,%.4f,%.2f,%.3f,%.4f\n", e.liveS, e.rehearsalS, e.refS,
+               e.tempoRatio, toString(e.state), e.refBeats, e.tempoBpm, e.confidence, e.cost);
+}
+
+protocol::v1::Position toPacket(const Estimate& e, const std::array<char, 17>& session, std::uint64_t seq) {
+  protocol::v1::Position p;
+  p.seq = seq;
+  p.session = session;
+  p.sentNs = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                 std::chrono::system_clock::now().time_since_epoch())
+                 .count();
+  p.liveS = e.liveS;
+  p.rehearsalS = e.rehearsalS;
+  p.refS = e.refS;
+  p.refBeats = e.refBeats;
+  p.tempoRatio = e.tempoRatio;
+  p.tempoBpm = e.tempoBpm;
+  p.state = static_cast<protocol::v1::TrackerState>(e.state);
+  p.confidence = e.confidence;
+  return p;
+}
+
+Runner::Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender)
+    : m_tracker(tracker), m_trace(trace), m_sender(sender), m_session(protocol::v1::makeSessionId()) {}
+
+void Runner::handleHop(const float* hop, RunStats& stats) {
+  const auto t0 = Clock::now();
+  const Estimate& e = m_tracker.process(hop);
+  stats.computeMicros.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+  ++stats.frames;
+  if (m_trace) m_trace->write(e);
+  if (m_sender) {
+    if (m_sender->send(toPacket(e, m_session, m_seq++))) ++stats.packetsSent;
+    else ++stats.sendFailures;
+  }
+}
+
+RunStats Runner::runOffline(const std::vector<float>& samples, const std::atomic<bool>& stop) {
+  RunStats stats;
+  const std::size_t hop = static_cast<std::size_t>(m_tracker.hopSamples());
+  stats.computeMicros.reserve(samples.size() / hop + 1);
+  const auto start = Clock::now();
+  for (std::size_t pos = 0; pos + hop <= samples.size() && !stop; pos += hop) handleHop(&samples[pos], stats);
+  stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  stats.audioSeconds = double(stats.frames * hop) / m_tracker.sampleRate();
+  return stats;
+}
+
+RunStats Runner::runRealtime(const std::vector<float>& samples, const std::atomic<bool>& stop) {
+  RunStats stats;
+  const std::size_t hop = static_cast<std::size_t>(m_tracker.hopSamples());
+  const double rate = m_tracker.sampleRate();
+  stats.computeMicros.reserve(samples.size() / hop + 1);
+  // The ring holds 2 s: the player (standing in for the device callback) never blocks.
+  duet::SpscRing<float> ring(static_cast<std::size_t>(rate * 2));
+  std::atomic<bool> playerDone{false};
+  std::atomic<std::uint64_t> overruns{0};
+  const auto start = Clock::now();
+  std::thread player([&] {
+    std::size_t pos = 0;
+    std::uint64_t block = 0;
+    while (pos < samples.size() && !stop) {
+      const std::size_t n = std::min(hop, samples.size() - pos);
+      ++block;
+      std::this_thread::sleep_until(start + std::chrono::duration<double>(double(block * hop) / rate));
+      const std::size_t pushed = ring.push(&samples[pos], n);
+      if (pushed < n) overruns += n - pushed;
+      pos += n;
+    }
+    playerDone = true;
+  });
+  std::vector<float> buf(hop);
+  std::size_t have = 0;
+  while (!stop) {
+    have += ring.pop(buf.data() + have, hop - have);
+    if (have == hop) {
+      handleHop(buf.data(), stats);
+      have = 0;
+      continue;
+    }
+    if (playerDone && ring.available() == 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  player.join();
+  stats.overruns = overruns;
+  stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  stats.audioSeconds = double(stats.frames * hop) / rate;
+  return stats;
+}
+
+}  // namespace tracker::io
