@@ -238,7 +238,8 @@ double File::barAtBeats(double beats) const {
     const double beatsPerBar = ts.numerator * 4.0 / ts.denominator;
     const double segEnd = i + 1 < timeSignatures.size() ? timeSignatures[i + 1].beats : 1e300;
     if (beats < segEnd) return bar + (beats - ts.beats) / beatsPerBar;
-    bar += (segEnd - ts.beats) / beatsPerBar;
+    // A time signature change starts a new bar: an incomplete bar before it counts as a bar.
+    bar += std::ceil((segEnd - ts.beats) / beatsPerBar - 1e-6);
   }
   return bar;
 }
@@ -249,7 +250,7 @@ double File::beatsAtBar(double barNumber) const {
     const auto& ts = timeSignatures[i];
     const double beatsPerBar = ts.numerator * 4.0 / ts.denominator;
     const double segEnd = i + 1 < timeSignatures.size() ? timeSignatures[i + 1].beats : 1e300;
-    const double barsInSeg = (segEnd - ts.beats) / beatsPerBar;
+    const double barsInSeg = std::ceil((segEnd - ts.beats) / beatsPerBar - 1e-6);
     if (barNumber < bar + barsInSeg) return ts.beats + (barNumber - bar) * beatsPerBar;
     bar += barsInSeg;
   }

@@ -233,10 +233,17 @@ int cmdInspect(int argc, char** argv) {
   nlohmann::json j = {{"format", f.format}, {"ticks_per_quarter", f.ticksPerQuarter},
                       {"duration_s", f.durationSeconds}, {"tempo_changes", f.tempo.points().size()},
                       {"bars", f.barAtBeats(f.tempo.secondsToBeats(f.durationSeconds)) - 1}};
+  for (const auto& p : f.tempo.points())
+    j["tempo"].push_back({{"beat", double(p.tick) / f.ticksPerQuarter}, {"seconds", p.seconds},
+                          {"bpm", 60e6 / p.usPerQuarter}});
+  for (const auto& ts : f.timeSignatures)
+    j["time_signatures"].push_back({{"bar", f.barAtBeats(ts.beats)}, {"beat", ts.beats},
+                                    {"signature", std::to_string(ts.numerator) + "/" + std::to_string(ts.denominator)}});
   for (std::size_t i = 0; i < f.tracks.size(); ++i) {
     const auto& t = f.tracks[i];
     j["tracks"].push_back({{"index", i}, {"name", t.name}, {"program", t.program},
-                           {"program_name", duet::midi::gmProgramName(t.program)}, {"notes", t.notes.size()}});
+                           {"program_name", duet::midi::gmProgramName(t.program)}, {"notes", t.notes.size()},
+                           {"first_note_s", t.notes.empty() ? 0.0 : t.notes.front().onSeconds}});
   }
   std::vector<std::string> warnings;
   try {
