@@ -1,1 +1,20 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_library(test_support STATIC support/midi_builder.cpp support/alloc_counter.cpp)
+target_include_directories(test_support PUBLIC support)
+
+add_executable(duet_unit_tests
+  unit/test_midi.cpp unit/test_common.cpp unit/test_protocol.cpp unit/test_features_dtw.cpp
+  unit/test_animator.cpp unit/test_tracking.cpp)
+target_link_libraries(duet_unit_tests PRIVATE test_support duet_tools protocol_udp GTest::gtest_main)
+target_compile_definitions(duet_unit_tests PRIVATE
+  DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(duet_unit_tests DISCOVERY_TIMEOUT 60)
+
+# Process-level tests: the real binaries, as a user runs them.
+foreach(t cli_errors loopback)
+  add_test(NAME integration.${t}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${t}.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+  set_tests_properties(integration.${t} PROPERTIES TIMEOUT 300)
+endforeach()

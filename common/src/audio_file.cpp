@@ -38,6 +38,7 @@ int sndFormat(const std::filesystem::path& path, SampleFormat format) {
                                                    : SF_FORMAT_PCM_16;
   auto ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  if (ext == ".ogg" || ext == ".oga") return SF_FORMAT_OGG | SF_FORMAT_VORBIS;
   if (ext == ".flac") return SF_FORMAT_FLAC | (format == SampleFormat::kFloat ? SF_FORMAT_PCM_24 : sub);
   return SF_FORMAT_WAV | sub;
 }

@@ -34,9 +34,10 @@ void ScorePlayer::seek(double to, EventSink& sink) noexcept {
   sink.allNotesOff();
   m_sounding = 0;
   ++m_seeks;
-  // Restate programs and controllers in force at `to` (events at or before it, non-note).
-  const auto it = std::upper_bound(m_events.begin(), m_events.end(), to,
-                                   [](double v, const ScoreEvent& e) { return v < e.refS; });
+  // Restate programs and controllers in force at `to` (events before it, non-note); events at
+  // `to` itself stay pending, so the next advance() plays a note that starts exactly there.
+  const auto it = std::lower_bound(m_events.begin(), m_events.end(), to,
+                                   [](const ScoreEvent& e, double v) { return e.refS < v; });
   for (auto e = m_events.begin(); e != it; ++e) {
     const auto k = e->event.kind;
     if (k == EventKind::kProgramChange || k == EventKind::kControlChange || k == EventKind::kPitchBend) {

@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Bad inputs give one clear message and exit code 1 (bad data) or 2 (bad usage), never a crash.
+source "$(dirname "$0")/lib.sh" "$@"
+make_piece
+
+for b in duet duet-tracker duet-animator; do
+  "$BIN/$b" --help | grep -q "Usage" || fail "$b --help"
+  "$BIN/$b" --version | grep -q "protocol duet/1" || fail "$b --version lacks the protocol version"
+done
+pass "--help and --version"
+
+expect_exit 2 "unknown option '--frobnicate'" -- "$BIN/duet-tracker" --frobnicate
+expect_exit 2 "unknown option '--colour'" -- "$BIN/duet-animator" --colour red
+expect_exit 2 "unknown command 'dance'" -- "$BIN/duet" dance
+expect_exit 2 "missing required option '--input'" -- "$BIN/duet-tracker" --bundle "$WORK/bundle"
+expect_exit 2 "needs a value" -- "$BIN/duet" render --midi
+expect_exit 2 "--offline and --realtime" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --realtime
+expect_exit 2 "must be HOST:PORT" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --send nowhere
+expect_exit 1 "audio file not found" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/missing.wav" --offline
+expect_exit 1 "bundle folder not found" -- "$BIN/duet-tracker" --bundle "$WORK/nobundle" --input "$WORK/live.wav" --offline
+expect_exit 1 "cannot open MIDI file" -- "$BIN/duet" prepare --midi "$WORK/none.mid" --out "$WORK/b2"
+
+head -c 300 /dev/urandom > "$WORK/corrupt.mid"
+expect_exit 1 "not a Standard MIDI File" -- "$BIN/duet" prepare --midi "$WORK/corrupt.mid" --out "$WORK/b3"
+head -c 40 "$WORK/score.mid" > "$WORK/truncated.mid"
+expect_exit 1 "corrupt MIDI file" -- "$BIN/duet" render --midi "$WORK/truncated.mid" --out "$WORK/x.wav"
+printf 'RIFF\x24\x00\x00\x00WAVEjunkjunkjunk' > "$WORK/corrupt.wav"
+expect_exit 1 "corrupt.wav" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/corrupt.wav" --offline
+
+echo '{"tracker": {"odtw": {"backSeconds": -2}, "gateFrame": 3}}' > "$WORK/bad.json"
+expect_exit 1 "tracker.odtw.backSeconds = -2: must be in [0, 30]" -- "$BIN/duet-tracker" --config "$WORK/bad.json" --dump-config
+expect_exit 1 "tracker.gateFrame: unknown key" -- "$BIN/duet-tracker" --config "$WORK/bad.json" --dump-config
+echo '{"animator": {"synth": {"gain": "loud"}}}' > "$WORK/bad2.json"
+expect_exit 1 "animator.synth.gain: expected a number, got string" -- "$BIN/duet-animator" --config "$WORK/bad2.json" --dump-config
+echo '{"animator": ' > "$WORK/bad3.json"
+expect_exit 1 "not valid JSON" -- "$BIN/duet-animator" --config "$WORK/bad3.json" --dump-config
+expect_exit 1 "soundfont not found" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --soundfont /nope.sf2
+
+# A bundle whose manifest is from the future, or damaged.
+cp -r "$WORK/bundle" "$WORK/future"
+sed -i 's/"version": 1/"version": 7/' "$WORK/future/manifest.json"
+expect_exit 1 "bundle format version 7 is not supported" -- "$BIN/duet-tracker" --bundle "$WORK/future" --input "$WORK/live.wav" --offline
+cp -r "$WORK/bundle" "$WORK/damaged"
+head -c 100 "$WORK/bundle/rehearsal.features" > "$WORK/damaged/rehearsal.features"
+expect_exit 1 "features file is truncated" -- "$BIN/duet-tracker" --bundle "$WORK/damaged" --input "$WORK/live.wav" --offline
+
+# The animator's port already taken.
+"$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port" --quiet >/dev/null &
+PIDS+=($!)
+for _ in $(seq 50); do [ -s "$WORK/port" ] && break; sleep 0.1; done
+expect_exit 1 "cannot listen on 127.0.0.1:$(cat "$WORK/port")" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "127.0.0.1:$(cat "$WORK/port")"
+echo "all CLI error checks passed"

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Two processes over 127.0.0.1: the tracker in real time from a rendered live take, the animator
+# playing the violin part. Asserts packets, sequence, positions and the violin recording.
+source "$(dirname "$0")/lib.sh" "$@"
+make_piece
+
+# Offline trace: the contract of DESIGN.md.
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/offline.csv" --quiet >/dev/null
+head -1 "$WORK/offline.csv" | grep -q '^live_s,rehearsal_s,reference_s,tempo,state' || fail "trace header"
+
+"$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port" \
+  --audio-out "$WORK/violin.wav" --idle-exit 1.0 --quiet > "$WORK/animator.json" &
+APID=$!
+PIDS+=($APID)
+for _ in $(seq 50); do [ -s "$WORK/port" ] && break; sleep 0.1; done
+[ -s "$WORK/port" ] || fail "animator did not start listening"
+PORT=$(cat "$WORK/port")
+# Garbage and foreign packets first: counted, named, and nothing stops.
+printf 'hello' > /dev/udp/127.0.0.1/$PORT
+printf '{"v":"duet/9","type":"position"}' > /dev/udp/127.0.0.1/$PORT
+printf '{"v":"osc/1"}' > /dev/udp/127.0.0.1/$PORT
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime \
+  --send 127.0.0.1:$PORT --trace "$WORK/realtime.csv" --quiet > "$WORK/tracker.json"
+wait $APID || fail "animator exited with an error"
+
+python3 - "$WORK" <<'PY'
+import csv, json, sys, bisect, wave, struct, math
+w = sys.argv[1]
+anim = json.load(open(f"{w}/animator.json"))
+trk = json.load(open(f"{w}/tracker.json"))
+def check(cond, what):
+    if not cond:
+        sys.exit(f"FAIL: {what}: animator {anim} tracker {trk}")
+    print("ok:", what)
+check(trk["packets_sent"] == trk["frames"] > 0, "one packet per 20 ms frame")
+check(anim["accepted"] == trk["packets_sent"] - anim["lost_by_seq_gap"], "every packet accepted or counted lost")
+check(anim["lost_by_seq_gap"] <= 5, "loopback loses (almost) nothing")
+r = anim["rejected_by_reason"]
+check(r["not_json"] == 1 and r["bad_version"] == 1 and r["foreign"] == 1, "garbage counted by reason")
+check(anim["notes_started"] > 10, "violin notes played")
+check(0.8 < trk["realtime_factor"] < 1.2, "tracker ran at the live pace")
+# Real time and offline run the same causal code: the same estimates.
+a = [row[:5] for row in csv.reader(open(f"{w}/offline.csv"))]
+b = [row[:5] for row in csv.reader(open(f"{w}/realtime.csv"))]
+check(a == b, "realtime trace equals offline trace")
+# Positions advance and follow the truth.
+truth = list(csv.DictReader(open(f"{w}/live.truth.csv")))
+tl = [float(x["live_s"]) for x in truth]; tr = [float(x["reference_s"]) for x in truth]
+def interp(xs, ys, v):
+    i = min(max(bisect.bisect_right(xs, v), 1), len(xs) - 1)
+    t = (v - xs[i-1]) / (xs[i] - xs[i-1]) if xs[i] > xs[i-1] else 0
+    return ys[i-1] + t * (ys[i] - ys[i-1])
+rows = [x for x in csv.DictReader(open(f"{w}/realtime.csv")) if x["state"] != "waiting"]
+errs = sorted(abs(interp(tr, tl, float(x["reference_s"])) - float(x["live_s"])) for x in rows
+              if 0.2 < interp(tl, tr, float(x["live_s"])) < tr[-1] - 0.5)
+check(len(errs) > 100 and errs[len(errs)//2] < 0.08, f"median tracking error {1000*errs[len(errs)//2]:.0f} ms < 80 ms")
+refs = [float(x["reference_s"]) for x in rows]
+check(refs[-1] > 0.8 * tr[-1], "position reaches the end of the piece")
+# The violin recording: on the live timeline, not silent, silent before the music starts.
+with wave.open(f"{w}/violin.wav") as f:
+    rate, n, ch = f.getframerate(), f.getnframes(), f.getnchannels()
+    data = struct.unpack(f"<{n*ch}h", f.readframes(n))
+def rms(a, b):
+    seg = data[int(a*rate)*ch:int(b*rate)*ch]
+    return math.sqrt(sum(s*s for s in seg) / max(1, len(seg))) / 32768
+check(ch == 2 and n / rate > tl[-1] * 0.9, f"violin.wav covers the performance ({n/rate:.1f} s)")
+check(rms(0, 0.9) < 1e-4, "silence during the lead-in")
+check(rms(2, tl[-1] - 1) > 1e-3, "the violin sounds during the piece")
+PY
+echo "loopback passed"

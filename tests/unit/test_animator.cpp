@@ -1,0 +1,125 @@
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "animator/follower.hpp"
+#include "animator/score_player.hpp"
+#include "common/midi.hpp"
+#include "midi_builder.hpp"
+
+using namespace animator;
+using protocol::v1::Position;
+using protocol::v1::TrackerState;
+
+namespace {
+Position packet(std::uint64_t seq, double live, double ref, double tempo, TrackerState s = TrackerState::kTracking,
+                const char* session = "00000000000000aa") {
+  Position p;
+  p.seq = seq;
+  std::memcpy(p.session.data(), session, 16);
+  p.liveS = live;
+  p.refS = ref;
+  p.tempoRatio = tempo;
+  p.state = s;
+  p.confidence = 0.9;
+  return p;
+}
+
+struct RecordingSink : EventSink {
+  std::vector<duet::midi::Event> events;
+  int allOff = 0;
+  void send(const duet::midi::Event& e) noexcept override { events.push_back(e); }
+  void allNotesOff() noexcept override { ++allOff; }
+  int notesOn() const {
+    int n = 0;
+    for (const auto& e : events) n += e.kind == duet::midi::EventKind::kNoteOn;
+    return n;
+  }
+};
+}  // namespace
+
+TEST(LiveClock, UsesTheFastestPacketAndResetsOnNewSession) {
+  LiveClock c;
+  EXPECT_TRUE(c.observe(packet(0, 1.0, 0, 1), 101.005));
+  EXPECT_FALSE(c.observe(packet(1, 1.02, 0, 1), 101.021));  // 1 ms faster
+  EXPECT_NEAR(c.liveAt(102.001), 2.0, 1e-9);
+  EXPECT_TRUE(c.observe(packet(0, 0.02, 0, 1, TrackerState::kTracking, "00000000000000bb"), 200.0));
+  EXPECT_NEAR(c.liveAt(200.98), 1.0, 1e-9);
+}
+
+TEST(PositionFollower, DeadReckonsBetweenPackets) {
+  PositionFollower f(FollowerConfig{});
+  f.onPacket(packet(0, 10.0, 5.0, 1.2));
+  auto o = f.at(10.0);
+  EXPECT_TRUE(o.playing);
+  EXPECT_NEAR(o.refS, 5.0, 1e-9);
+  o = f.at(10.5);  // no packet for 0.5 s: 5 + 1.2 * 0.5
+  EXPECT_NEAR(o.refS, 5.6, 1e-9);
+}
+
+TEST(PositionFollower, SmallErrorsAreMadeUpSmoothlyWithoutGoingBack) {
+  FollowerConfig cfg;
+  PositionFollower f(cfg);
+  f.onPacket(packet(0, 0.0, 0.0, 1.0));
+  double t = 0, last = f.at(0).refS;
+  // The tracker now says we are 0.1 s behind where dead reckoning put us.
+  f.onPacket(packet(1, 1.0, 0.9, 1.0));
+  for (int i = 1; i <= 150; ++i) {
+    t = i * 0.02;
+    const auto o = f.at(t);
+    ASSERT_GE(o.refS, last) << "went backwards at " << t;
+    ASSERT_FALSE(o.jumped);
+    last = o.refS;
+  }
+  // After 3 s (6 time constants) the output agrees with the target 0.9 + (3 - 1).
+  EXPECT_NEAR(last, 2.9, 0.01);
+}
+
+TEST(PositionFollower, LargeErrorsResync) {
+  PositionFollower f(FollowerConfig{});
+  f.onPacket(packet(0, 0.0, 0.0, 1.0));
+  f.at(0.0);
+  f.onPacket(packet(1, 1.0, 20.0, 1.0));  // the pianist skipped ahead
+  const auto o = f.at(1.0);
+  EXPECT_TRUE(o.jumped);
+  EXPECT_NEAR(o.refS, 20.0, 1e-9);
+  EXPECT_EQ(f.resyncs(), 1u);
+}
+
+TEST(PositionFollower, HoldsWhileWaitingAndStopsAfterHoldWhenLost) {
+  FollowerConfig cfg;
+  cfg.holdSeconds = 2.0;
+  PositionFollower f(cfg);
+  f.onPacket(packet(0, 0.0, 0.0, 1.0, TrackerState::kWaiting));
+  EXPECT_FALSE(f.at(1.0).playing);
+  f.onPacket(packet(1, 1.0, 0.0, 1.0));
+  EXPECT_TRUE(f.at(1.0).playing);
+  f.onPacket(packet(2, 1.5, 0.5, 1.0, TrackerState::kLost));
+  EXPECT_TRUE(f.at(2.5).playing);  // 1.5 s after the last tracking packet: carry on
+  EXPECT_NEAR(f.at(2.9).refS, 1.9, 0.02);
+  EXPECT_FALSE(f.at(3.1).playing);  // beyond holdSeconds: stop
+  // Stale packets (older seq) are ignored.
+  f.onPacket(packet(1, 1.0, 0.0, 1.0));
+  EXPECT_FALSE(f.at(3.2).playing);
+}
+
+TEST(ScorePlayer, PlaysInOrderAndReleasesOnSeek) {
+  const auto file = duet::midi::parse(duet::test::smallDuet(4, 120));
+  ScorePlayer player(ScorePlayerConfig{}, ScorePlayer::eventsOf(file, {1}));
+  RecordingSink sink;
+  player.advance(0.0, sink);  // first position: program change and the note at 0
+  for (double t = 0.0; t <= 2.1; t += 0.01) player.advance(t, sink);
+  EXPECT_EQ(sink.notesOn(), 3);  // half notes at 0, 1, 2 s
+  EXPECT_EQ(player.notesStarted(), 3u);
+  bool sawProgram = false;
+  for (const auto& e : sink.events) sawProgram |= e.kind == duet::midi::EventKind::kProgramChange && e.a == 40;
+  EXPECT_TRUE(sawProgram);
+  const int offsBefore = sink.allOff;
+  player.advance(1.0, sink);  // backwards: a seek
+  EXPECT_EQ(sink.allOff, offsBefore + 1);
+  EXPECT_EQ(player.sounding(), 0);
+  player.advance(6.0, sink);  // 5 s forward: also a seek, nothing in between played
+  EXPECT_EQ(sink.notesOn(), 3);
+  player.stop(sink);
+  EXPECT_EQ(player.sounding(), 0);
+}

@@ -1,0 +1,214 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "common/audio_file.hpp"
+#include "common/config.hpp"
+#include "common/error.hpp"
+#include "common/monotone_map.hpp"
+#include "common/spsc_ring.hpp"
+#include "common/tempo_curve.hpp"
+#include "common/triple_buffer.hpp"
+
+using namespace duet;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path tmpDir() {
+  auto d = fs::temp_directory_path() / ("duet-test-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+audio::Buffer sine(int rate, int channels, double hz, double seconds) {
+  audio::Buffer b{rate, channels, {}};
+  const auto n = static_cast<std::size_t>(rate * seconds);
+  b.samples.resize(n * channels);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int c = 0; c < channels; ++c) b.samples[i * channels + c] = 0.5f * std::sin(2 * M_PI * hz * i / rate);
+  return b;
+}
+// Frequency by zero crossings.
+double estimateHz(const std::vector<float>& x, int rate) {
+  int crossings = 0;
+  for (std::size_t i = 1; i < x.size(); ++i) crossings += (x[i - 1] < 0) != (x[i] < 0);
+  return crossings / 2.0 / (double(x.size()) / rate);
+}
+}  // namespace
+
+TEST(Audio, WavFlacOggRoundTripAnyRateAndChannels) {
+  for (const char* ext : {".wav", ".flac", ".ogg"}) {
+    for (int rate : {8000, 44100, 48000}) {
+      for (int ch : {1, 2, 3}) {
+        const auto path = tmpDir() / (std::string("t") + std::to_string(rate) + "_" + std::to_string(ch) + ext);
+        const auto b = sine(rate, ch, 440, 0.5);
+        audio::write(path, b);
+        const auto r = audio::read(path);
+        EXPECT_EQ(r.sampleRate, rate);
+        EXPECT_EQ(r.channels, ch);
+        if (std::string(ext) == ".ogg") {  // lossy: compare pitch, not samples
+          EXPECT_NEAR(double(r.frames()), double(b.frames()), b.frames() * 0.02) << path;
+          EXPECT_NEAR(estimateHz(audio::mixToMono(r), rate), 440, 5) << path;
+          continue;
+        }
+        ASSERT_EQ(r.frames(), b.frames()) << path;
+        EXPECT_NEAR(r.samples[100 * ch], b.samples[100 * ch], 1e-3);
+      }
+    }
+  }
+}
+
+TEST(Audio, ResampleKeepsPitchAndDuration) {
+  const auto b = sine(48000, 2, 440, 1.0);
+  const auto mono = audio::mixToMono(b);
+  const auto r = audio::resample(mono, 48000, 22050);
+  EXPECT_NEAR(double(r.size()), 22050, 30);
+  EXPECT_NEAR(estimateHz(r, 22050), 440, 2);
+}
+
+TEST(Audio, StreamWriterPadsSilence) {
+  const auto path = tmpDir() / "stream.wav";
+  {
+    audio::StreamWriter w(path, 44100, 2);
+    w.writeSilence(44100);
+    std::vector<float> one(2 * 100, 0.25f);
+    w.writeFrames(one.data(), 100);
+    EXPECT_EQ(w.framesWritten(), 44200u);
+  }
+  const auto r = audio::read(path);
+  EXPECT_EQ(r.frames(), 44200u);
+  EXPECT_EQ(r.samples[0], 0.0f);
+  EXPECT_NEAR(r.samples[2 * 44150], 0.25f, 1e-3);
+}
+
+TEST(Audio, MissingAndCorruptFilesGiveClearErrors) {
+  EXPECT_THROW(
+      {
+        try {
+          audio::read("/nonexistent/live.wav");
+        } catch (const Error& e) {
+          EXPECT_NE(std::string(e.what()).find("not found"), std::string::npos);
+          throw;
+        }
+      },
+      Error);
+  const auto bad = tmpDir() / "corrupt.wav";
+  std::ofstream(bad) << "RIFF\x10\x00\x00\x00WAVEfmt garbage that is not audio";
+  try {
+    audio::read(bad);
+    FAIL() << "corrupt WAV accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt.wav"), std::string::npos);
+  }
+}
+
+TEST(Config, ErrorsCarryDottedPathsTypesAndRanges) {
+  const auto j = nlohmann::json::parse(R"({"tracker":{"odtw":{"backSeconds":-2,"aheadSecnds":3},"gateFrames":"x"}})");
+  config::Errors errors;
+  config::Reader root(&j, "", errors.sink());
+  auto t = root.child("tracker");
+  auto o = t.child("odtw");
+  double back = 1, ahead = 5;
+  int gate = 3;
+  o.number("backSeconds", back, 0, 30);
+  o.number("aheadSeconds", ahead, 0, 60, true);
+  o.finish();
+  t.integer("gateFrames", gate, 1, 100);
+  t.finish();
+  root.finish();
+  ASSERT_EQ(errors.list().size(), 3u);
+  EXPECT_EQ(errors.list()[0], "tracker.odtw.backSeconds = -2: must be in [0, 30]");
+  EXPECT_EQ(errors.list()[1], "tracker.odtw.aheadSecnds: unknown key");
+  EXPECT_EQ(errors.list()[2], "tracker.gateFrames: expected an integer, got string");
+  EXPECT_EQ(back, 1);  // defaults kept on error
+  EXPECT_THROW(errors.throwIfErrors("cfg.json"), Error);
+}
+
+TEST(Config, InvalidJsonNamesTheFile) {
+  const auto p = tmpDir() / "bad.json";
+  std::ofstream(p) << "{\"tracker\": ";
+  try {
+    config::loadJsonFile(p);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos);
+  }
+}
+
+TEST(TempoCurve, AccelerandoHasTheClosedFormDuration) {
+  const auto c = TempoCurve::parse("beat,bpm\n0,80\n64,160\n", "test");
+  midi::TempoMap tm(480, {});
+  // 60/k * ln(160/80) with k = 80/64 bpm per beat.
+  EXPECT_NEAR(c.secondsAtBeat(64, tm), 60.0 * 64 / 80 * std::log(2.0), 1e-9);
+  EXPECT_NEAR(c.secondsAtBeat(74, tm), 60.0 * 64 / 80 * std::log(2.0) + 10 * 60.0 / 160, 1e-9);
+  EXPECT_NEAR(c.secondsAtBeat(8, tm), 60.0 / 1.25 * std::log((80 + 1.25 * 8) / 80), 1e-9);
+}
+
+TEST(TempoCurve, RatioScalesTheMidiTempo) {
+  const auto c = TempoCurve::parse("# half speed\nbeat,ratio\n0,0.5\n", "test");
+  midi::TempoMap tm(480, {{0, 0, 500000}});  // 120 bpm
+  EXPECT_NEAR(c.secondsAtBeat(4, tm), 4.0, 1e-9);
+  const auto table = c.table(tm, 8, 0.5);
+  EXPECT_NEAR(table.back().performanceSeconds, 8.0, 1e-6);
+  EXPECT_NEAR(table.back().referenceSeconds, 4.0, 1e-6);
+}
+
+TEST(TempoCurve, BadFilesAreRejected) {
+  EXPECT_THROW(TempoCurve::parse("beat,speed\n0,1\n", "t"), Error);
+  EXPECT_THROW(TempoCurve::parse("beat,bpm\n0,-5\n", "t"), Error);
+  EXPECT_THROW(TempoCurve::parse("beat,bpm\n0;100\n", "t"), Error);
+  EXPECT_THROW(TempoCurve::parse("beat,bpm\n", "t"), Error);
+}
+
+TEST(MonotoneMap, EvaluatesInvertsAndExtends) {
+  MonotoneMap m({{0, 0}, {1, 2}, {2, 2}, {3, 5}});
+  EXPECT_DOUBLE_EQ(m(0.5), 1.0);
+  EXPECT_DOUBLE_EQ(m(1.5), 2.0);
+  EXPECT_DOUBLE_EQ(m(4), 8.0);
+  EXPECT_DOUBLE_EQ(m.inverse(1.0), 0.5);
+  EXPECT_DOUBLE_EQ(m.inverse(3.5), 2.5);
+}
+
+TEST(Lockfree, SpscRingPassesEverythingInOrderAcrossThreads) {
+  SpscRing<int> ring(1000);
+  constexpr int kCount = 200000;
+  std::thread producer([&] {
+    int i = 0;
+    while (i < kCount)
+      if (ring.push(i)) ++i;
+  });
+  int expected = 0;
+  int buf[64];
+  while (expected < kCount) {
+    const auto n = ring.pop(buf, 64);
+    for (std::size_t k = 0; k < n; ++k) ASSERT_EQ(buf[k], expected++);
+  }
+  producer.join();
+  EXPECT_EQ(ring.available(), 0u);
+}
+
+TEST(Lockfree, TripleBufferReaderSeesLatestAndNeverTorn) {
+  struct Pair {
+    long a, b;
+  };
+  TripleBuffer<Pair> tb;
+  std::atomic<bool> done{false};
+  std::thread writer([&] {
+    for (long i = 1; i <= 300000; ++i) tb.write({i, -i});
+    done = true;
+  });
+  Pair p{0, 0};
+  long last = 0;
+  while (!done || tb.read(p)) {
+    if (tb.read(p)) {
+      ASSERT_EQ(p.a, -p.b);
+      ASSERT_GE(p.a, last);
+      last = p.a;
+    }
+  }
+  writer.join();
+  tb.read(p);
+  EXPECT_EQ(p.a, 300000);
+}

@@ -1,0 +1,176 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "alloc_counter.hpp"
+#include "tracker/dtw.hpp"
+#include "tracker/features.hpp"
+#include "tracker/odtw.hpp"
+
+using namespace tracker;
+
+namespace {
+std::vector<float> tone(double hz, double seconds, int rate = 22050, double amp = 0.3) {
+  std::vector<float> x(static_cast<std::size_t>(seconds * rate));
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<float>(amp * std::sin(2 * M_PI * hz * i / rate));
+  return x;
+}
+
+// A smooth random walk of unit vectors: neighbours are similar, distant frames are not.
+std::vector<float> randomWalk(std::size_t n, int dims, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0, 1);
+  std::vector<float> out(n * dims);
+  std::vector<float> v(dims);
+  for (auto& x : v) x = g(rng);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (auto& x : v) x = 0.8f * x + 0.6f * g(rng);
+    double norm = 0;
+    for (float x : v) norm += x * x;
+    for (int d = 0; d < dims; ++d) out[i * dims + d] = static_cast<float>(v[d] / std::sqrt(norm));
+  }
+  return out;
+}
+}  // namespace
+
+TEST(Features, SilenceIsTheSilenceVector) {
+  FeatureConfig cfg;
+  FeatureExtractor fx(cfg);
+  std::vector<float> hop(cfg.hopSamples, 0.0f), f(fx.dimensions());
+  double db = 0;
+  for (int i = 0; i < 10; ++i) db = fx.process(hop.data(), f.data());
+  EXPECT_LT(db, -100);
+  for (int b = 0; b < fx.bins(); ++b) EXPECT_EQ(f[b], 0.0f);
+  double norm = 0;
+  for (float x : f) norm += x * x;
+  EXPECT_NEAR(norm, 1.0, 1e-5);
+  EXPECT_NEAR(frameCost(f.data(), f.data(), fx.dimensions()), 0.0, 1e-5);
+}
+
+TEST(Features, ToneLandsInItsSemitoneBinAndOnsetsFade) {
+  FeatureConfig cfg;
+  FeatureExtractor fx(cfg);
+  EXPECT_EQ(fx.dimensions(), 2 * (fx.bins() + 1));
+  const auto x = tone(880.0, 1.0);
+  std::vector<float> f(fx.dimensions());
+  std::vector<std::vector<float>> frames;
+  for (std::size_t pos = 0; pos + cfg.hopSamples <= x.size(); pos += cfg.hopSamples) {
+    fx.process(&x[pos], f.data());
+    frames.push_back(f);
+  }
+  // Steady state: the strongest spectrum bin is 880 Hz = 12 semitones above 440 (bins above
+  // 370 Hz are semitones).
+  const auto& steady = frames.back();
+  const int peak = static_cast<int>(std::max_element(steady.begin(), steady.begin() + fx.bins()) - steady.begin());
+  const int linearBins = static_cast<int>(std::floor(370.0 / (22050.0 / 2048)));
+  EXPECT_EQ(peak, linearBins + static_cast<int>(std::lround(12 * std::log2(880.0 / 370.0))));
+  // The onset part is strong at the start and gone in the steady state.
+  auto onsetEnergy = [&](const std::vector<float>& v) {
+    double e = 0;
+    for (int b = fx.bins() + 1; b < fx.dimensions() - 1; ++b) e += v[b] * v[b];
+    return e;
+  };
+  EXPECT_GT(onsetEnergy(frames[1]), 0.2);
+  EXPECT_LT(onsetEnergy(steady), 0.01);
+  // A different pitch costs more than the same pitch.
+  FeatureExtractor fx2(cfg);
+  const auto y = tone(660.0, 1.0);
+  std::vector<float> g(fx.dimensions());
+  for (std::size_t pos = 0; pos + cfg.hopSamples <= y.size(); pos += cfg.hopSamples) fx2.process(&y[pos], g.data());
+  EXPECT_GT(frameCost(steady.data(), g.data(), fx.dimensions()), 0.3);
+}
+
+TEST(Features, ProcessDoesNotAllocate) {
+  FeatureConfig cfg;
+  FeatureExtractor fx(cfg);
+  const auto x = tone(440, 0.5);
+  std::vector<float> f(fx.dimensions());
+  fx.process(x.data(), f.data());
+  const auto before = duet::test::allocationsOnThisThread();
+  for (std::size_t pos = 0; pos + cfg.hopSamples <= x.size(); pos += cfg.hopSamples) fx.process(&x[pos], f.data());
+  EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}
+
+TEST(Dtw, SelfAlignmentIsTheDiagonal) {
+  const int dims = 12;
+  const auto a = randomWalk(1500, dims, 1);
+  const auto p = multiscaleDtw(a.data(), 1500, a.data(), 1500, dims);
+  ASSERT_EQ(p.points.size(), 1500u);
+  for (const auto& [i, j] : p.points) ASSERT_EQ(i, j);
+  EXPECT_NEAR(p.meanCost, 0.0, 1e-6);
+}
+
+TEST(Dtw, RecoversAKnownWarpInLinearMemory) {
+  const int dims = 12;
+  const std::size_t n = 6000;
+  const auto a = randomWalk(n, dims, 2);
+  // b is a slowed by 1.1 with a wobble: b[j] = a[w(j)], w(j) = j / 1.1 + 40 sin(j / 300).
+  auto w = [](double j) { return j / 1.1 + 40.0 * std::sin(j / 300.0); };
+  std::size_t m = 0;
+  while (w(double(m)) < n - 1) ++m;
+  std::vector<float> b(m * dims);
+  for (std::size_t j = 0; j < m; ++j) {
+    const auto i = static_cast<std::size_t>(std::lround(std::clamp(w(double(j)), 0.0, double(n - 1))));
+    std::copy(&a[i * dims], &a[i * dims] + dims, &b[j * dims]);
+  }
+  const auto p = multiscaleDtw(a.data(), n, b.data(), m, dims);
+  // Monotone and continuous.
+  for (std::size_t k = 1; k < p.points.size(); ++k) {
+    ASSERT_GE(p.points[k].first, p.points[k - 1].first);
+    ASSERT_GE(p.points[k].second, p.points[k - 1].second);
+    ASSERT_LE(p.points[k].first - p.points[k - 1].first + p.points[k].second - p.points[k - 1].second, 2);
+  }
+  std::size_t good = 0;
+  for (const auto& [i, j] : p.points) good += std::abs(i - w(j)) <= 2.0;
+  EXPECT_GT(double(good) / p.points.size(), 0.97);
+  // Linear memory: the band holds far fewer cells than n * m.
+  EXPECT_LT(double(p.cellsVisited), 200.0 * (n + m));
+}
+
+TEST(Dtw, MultiscaleMatchesFullDtwOnShortSequences) {
+  const int dims = 8;
+  const auto a = randomWalk(700, dims, 3);
+  const auto b = randomWalk(650, dims, 3);  // same walk start, different length
+  DtwConfig fine;
+  fine.fullBelow = 10000;  // forces the full matrix
+  const auto full = multiscaleDtw(a.data(), 700, b.data(), 650, dims, fine);
+  DtwConfig coarse;
+  coarse.fullBelow = 50;
+  const auto ms = multiscaleDtw(a.data(), 700, b.data(), 650, dims, coarse);
+  EXPECT_LE(ms.meanCost, full.meanCost * 1.02 + 1e-9);
+  EXPECT_GE(ms.meanCost, full.meanCost - 1e-9);
+}
+
+TEST(OnlineDtw, FollowsATempoChangeCausally) {
+  const int dims = 12;
+  const std::size_t n = 3000;
+  const auto ref = randomWalk(n, dims, 4);
+  // Live plays the reference at 0.8x for 1000 frames, then 1.25x.
+  std::vector<double> truth;
+  double pos = 0;
+  while (pos < n - 2) {
+    truth.push_back(pos);
+    pos += pos < 800 ? 0.8 : 1.25;
+  }
+  OdtwConfig cfg;
+  OnlineDtw odtw(cfg, ref.data(), n, dims, 0.02);
+  std::size_t within = 0;
+  for (std::size_t t = 0; t < truth.size(); ++t) {
+    const float* live = &ref[static_cast<std::size_t>(std::lround(truth[t])) * dims];
+    if (t == 0) odtw.start(live, 0);
+    else odtw.step(live);
+    within += std::abs(double(odtw.position()) - truth[t]) <= 2.0;
+  }
+  EXPECT_GT(double(within) / truth.size(), 0.95);
+}
+
+TEST(OnlineDtw, StepDoesNotAllocate) {
+  const int dims = 12;
+  const auto ref = randomWalk(2000, dims, 5);
+  OnlineDtw odtw(OdtwConfig{}, ref.data(), 2000, dims, 0.02);
+  odtw.start(ref.data(), 0);
+  const auto before = duet::test::allocationsOnThisThread();
+  for (std::size_t t = 1; t < 1500; ++t) odtw.step(&ref[t * dims]);
+  EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}

@@ -1,0 +1,168 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "protocol/v1/codec.hpp"
+#include "protocol/v1/sequence.hpp"
+
+using namespace protocol::v1;
+
+namespace {
+Position sample() {
+  Position p;
+  p.seq = 42;
+  const char* id = "0123456789abcdef";
+  std::copy(id, id + 16, p.session.begin());
+  p.sentNs = 1765432100123456789LL;
+  p.liveS = 12.34;
+  p.rehearsalS = 11.5;
+  p.refS = 10.25;
+  p.refBeats = 20.5;
+  p.tempoRatio = 1.05;
+  p.tempoBpm = 126.0;
+  p.state = TrackerState::kTracking;
+  p.confidence = 0.9;
+  return p;
+}
+std::string readFile(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string s = ss.str();
+  while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+  return s;
+}
+}  // namespace
+
+TEST(Protocol, EncodeDecodeRoundTrip) {
+  const Position p = sample();
+  const std::string bytes = encode(p);
+  EXPECT_LE(bytes.size(), kMaxMessageSize);
+  const auto d = decode(bytes);
+  ASSERT_TRUE(d.ok()) << d.message;
+  EXPECT_EQ(d.position.seq, 42u);
+  EXPECT_STREQ(d.position.session.data(), "0123456789abcdef");
+  EXPECT_EQ(d.position.sentNs, p.sentNs);
+  EXPECT_NEAR(d.position.liveS, 12.34, 1e-6);
+  EXPECT_NEAR(d.position.refBeats, 20.5, 1e-6);
+  EXPECT_NEAR(d.position.tempoRatio, 1.05, 1e-6);
+  EXPECT_EQ(d.position.state, TrackerState::kTracking);
+  EXPECT_EQ(encode(d.position), bytes);  // stable encoding
+}
+
+TEST(Protocol, UnknownFieldsAreIgnoredAndMinorVersionAccepted) {
+  auto j = nlohmann::json::parse(encode(sample()));
+  j["future_field"] = {1, 2, 3};
+  j["v"] = "duet/1.3";
+  const auto d = decode(j.dump());
+  EXPECT_TRUE(d.ok()) << d.message;
+}
+
+TEST(Protocol, RejectionsNameTheProblem) {
+  auto base = nlohmann::json::parse(encode(sample()));
+  struct Case {
+    std::function<void(nlohmann::json&)> mutate;
+    Reject reason;
+    const char* text;
+  };
+  const std::vector<Case> cases = {
+      {[](auto& j) { j["v"] = "duet/2"; }, Reject::kBadVersion, "duet/2"},
+      {[](auto& j) { j.erase("v"); }, Reject::kForeign, "\"v\""},
+      {[](auto& j) { j["v"] = "osc/1"; }, Reject::kForeign, "osc/1"},
+      {[](auto& j) { j["type"] = "hello"; }, Reject::kUnknownType, "hello"},
+      {[](auto& j) { j.erase("ref_s"); }, Reject::kMissingField, "ref_s"},
+      {[](auto& j) { j["seq"] = "7"; }, Reject::kBadType, "seq"},
+      {[](auto& j) { j["seq"] = -1; }, Reject::kOutOfRange, "seq"},
+      {[](auto& j) { j["confidence"] = 1.5; }, Reject::kOutOfRange, "confidence"},
+      {[](auto& j) { j["tempo_ratio"] = -0.1; }, Reject::kOutOfRange, "tempo_ratio"},
+      {[](auto& j) { j["state"] = "dancing"; }, Reject::kOutOfRange, "dancing"},
+      {[](auto& j) { j["session"] = "XYZ"; }, Reject::kOutOfRange, "session"},
+      {[](auto& j) { j["live_s"] = nullptr; }, Reject::kBadType, "live_s"},
+  };
+  for (const auto& c : cases) {
+    auto j = base;
+    c.mutate(j);
+    const auto d = decode(j.dump());
+    EXPECT_EQ(d.reject, c.reason) << j.dump() << " -> " << d.message;
+    EXPECT_NE(d.message.find(c.text), std::string::npos) << d.message;
+  }
+  EXPECT_EQ(decode("not json at all").reject, Reject::kNotJson);
+  EXPECT_EQ(decode("[1,2,3]").reject, Reject::kNotObject);
+  EXPECT_EQ(decode(std::string(kMaxMessageSize + 1, ' ')).reject, Reject::kOversized);
+  // JSON has no NaN: a sender writing one produces invalid JSON.
+  EXPECT_EQ(decode(R"({"v":"duet/1","type":"position","live_s":NaN})").reject, Reject::kNotJson);
+}
+
+TEST(Protocol, EncodeRefusesInvalidPackets) {
+  Position p = sample();
+  p.confidence = std::nan("");
+  EXPECT_THROW(encode(p), std::invalid_argument);
+}
+
+TEST(Protocol, DecoderSurvivesRandomBytes) {
+  std::mt19937 rng(7);
+  const std::string valid = encode(sample());
+  int accepted = 0;
+  for (int i = 0; i < 20000; ++i) {
+    std::string s;
+    if (i % 2 == 0) {
+      s.resize(rng() % 300);
+      for (auto& c : s) c = static_cast<char>(rng());
+    } else {
+      s = valid;
+      for (int k = 0; k < 3; ++k) s[rng() % s.size()] = static_cast<char>(rng());
+    }
+    const auto d = decode(s);
+    if (d.ok()) {
+      ++accepted;
+      EXPECT_TRUE(validate(d.position).empty());  // anything accepted is valid
+    } else {
+      EXPECT_FALSE(d.message.empty());
+    }
+  }
+  SUCCEED() << accepted << " mutated packets were still valid";
+}
+
+// Golden packets are kept forever: each file must decode (or be rejected) as its name says.
+TEST(Protocol, GoldenPackets) {
+  const std::filesystem::path dir = DUET_TEST_DATA "/protocol/v1";
+  int count = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() != ".json") continue;
+    ++count;
+    const std::string name = e.path().stem().string();
+    const auto d = decode(readFile(e.path()));
+    if (name.rfind("accept_", 0) == 0) {
+      EXPECT_TRUE(d.ok()) << name << ": " << d.message;
+    } else {
+      const std::string reason = name.substr(name.find('_') + 1, name.rfind("__") - name.find('_') - 1);
+      EXPECT_EQ(std::string(toString(d.reject)), reason) << name << ": " << d.message;
+    }
+  }
+  EXPECT_GE(count, 10);
+  // The canonical packet's bytes never change.
+  EXPECT_EQ(encode(sample()), readFile(dir / "accept_canonical.json"));
+}
+
+TEST(Protocol, SequenceTrackerCountsLossStaleDuplicatesAndRestarts) {
+  SequenceTracker s;
+  Position p = sample();
+  auto at = [&](std::uint64_t seq, const char* session = "0123456789abcdef") {
+    p.seq = seq;
+    std::copy(session, session + 16, p.session.begin());
+    return s.observe(p);
+  };
+  EXPECT_EQ(at(0), SequenceTracker::Verdict::kAccept);
+  EXPECT_EQ(at(1), SequenceTracker::Verdict::kAccept);
+  EXPECT_EQ(at(4), SequenceTracker::Verdict::kAccept);
+  EXPECT_EQ(s.lost(), 2u);
+  EXPECT_EQ(at(3), SequenceTracker::Verdict::kStale);
+  EXPECT_EQ(at(4), SequenceTracker::Verdict::kDuplicate);
+  EXPECT_EQ(at(0, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);  // tracker restarted
+  EXPECT_EQ(s.sessionChanges(), 1u);
+  EXPECT_EQ(at(1, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);
+}

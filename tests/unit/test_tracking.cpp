@@ -1,0 +1,127 @@
+// The tracker on a rendered performance whose timing is known exactly: the demo piece's piano
+// part, rehearsal with one soundfont, live with another soundfont, another tempo curve and a
+// simulated room. Error bounds are asserted in live milliseconds.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "alloc_counter.hpp"
+#include "animator/synth/synth.hpp"
+#include "common/audio_file.hpp"
+#include "duet/prepare.hpp"
+#include "duet/render.hpp"
+#include "duet/room.hpp"
+#include "tracker/tracker.hpp"
+
+namespace fs = std::filesystem;
+using namespace duet;
+
+namespace {
+struct Stats {
+  double mean, median, within100;
+};
+
+Stats trackAndScore(const fs::path& bundleDir, const std::vector<float>& live, const MonotoneMap& truth) {
+  const auto b = bundle::Bundle::open(bundleDir);
+  const auto piece = tracker::Piece::load(b);
+  tracker::Tracker trk(tracker::TrackerConfig{}, piece);
+  std::vector<double> errs;
+  const auto hop = static_cast<std::size_t>(trk.hopSamples());
+  for (std::size_t pos = 0; pos + hop <= live.size(); pos += hop) {
+    const auto& e = trk.process(&live[pos]);
+    if (e.state == tracker::State::kWaiting) continue;
+    const double trueRef = truth(e.liveS);
+    if (trueRef <= 0.0 || trueRef >= truth.ys().back() - 0.5) continue;
+    errs.push_back(std::abs(truth.inverse(e.refS) - e.liveS) * 1000.0);
+  }
+  std::sort(errs.begin(), errs.end());
+  Stats s{};
+  if (errs.empty()) return s;
+  for (double e : errs) s.mean += e;
+  s.mean /= errs.size();
+  s.median = errs[errs.size() / 2];
+  s.within100 = double(std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 100; })) / errs.size();
+  return s;
+}
+}  // namespace
+
+class Tracking : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir = fs::temp_directory_path() / ("duet-tracking-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    // The first 24 bars of the demo piece (about 20 s).
+    const auto full = midi::read(DUET_SOURCE_DIR "/pieces/kreutzer-presto/score.mid");
+    score = midi::excerpt(full, 0, full.beatsAtBar(25));
+    midi::write(dir / "score.mid", score);
+    tools::RenderOptions reh;
+    reh.tracks = {2, 3};
+    reh.soundfont = animator::synth::resolveSoundfont("fluid");
+    reh.curve = TempoCurve::parse("beat,ratio\n0,0.9\n96,0.9\n", "rehearsal");
+    auto rehearsal = tools::renderMidi(score, reh);
+    audio::write(dir / "rehearsal.wav", rehearsal.audio);
+    tools::PrepareOptions po;
+    po.midi = dir / "score.mid";
+    po.rehearsal = dir / "rehearsal.wav";
+    po.out = dir / "bundle";
+    po.soundfont = reh.soundfont;
+    tools::prepare(po, {});
+  }
+  static std::vector<float> renderLive(const std::string& curve, const std::string& soundfont, double rt60,
+                                       MonotoneMap* truth) {
+    tools::RenderOptions lo;
+    lo.tracks = {2, 3};
+    lo.soundfont = animator::synth::resolveSoundfont(soundfont);
+    lo.curve = TempoCurve::parse(curve, "live");
+    lo.leadInSeconds = 1.5;
+    auto live = tools::renderMidi(score, lo);
+    tools::RoomOptions room;
+    room.rt60Seconds = rt60;
+    room.noiseDb = -60;
+    tools::applyRoom(live.audio, room);
+    *truth = live.liveToReference;
+    return audio::resample(audio::mixToMono(live.audio), live.audio.sampleRate, 22050);
+  }
+  static inline fs::path dir;
+  static inline midi::File score;
+};
+
+TEST_F(Tracking, FollowsAnAccelerandoWithAnotherPianoInARoom) {
+  MonotoneMap truth;
+  const auto live = renderLive("beat,ratio\n0,0.75\n96,1.05\n", "timgm", 0.7, &truth);
+  const auto s = trackAndScore(dir / "bundle", live, truth);
+  RecordProperty("mean_ms", std::to_string(s.mean));
+  std::cout << "accelerando: mean " << s.mean << " ms, median " << s.median << " ms, within 100 ms "
+            << 100 * s.within100 << "%\n";
+  EXPECT_LT(s.mean, 150.0);
+  EXPECT_LT(s.median, 50.0);
+  EXPECT_GT(s.within100, 0.65);  // first level (one ODTW); issue 3 raises the bar
+}
+
+TEST_F(Tracking, FollowsTheRehearsalItself) {
+  MonotoneMap truth;
+  const auto live = renderLive("beat,ratio\n0,0.9\n96,0.9\n", "fluid", 0.0, &truth);
+  const auto s = trackAndScore(dir / "bundle", live, truth);
+  std::cout << "same performance: mean " << s.mean << " ms, median " << s.median << " ms\n";
+  EXPECT_LT(s.mean, 40.0);
+  EXPECT_LT(s.median, 25.0);
+}
+
+TEST_F(Tracking, ProcessDoesNotAllocateAndOfflineEqualsItself) {
+  MonotoneMap truth;
+  const auto live = renderLive("beat,ratio\n0,1.0\n", "timgm", 0.3, &truth);
+  const auto b = bundle::Bundle::open(dir / "bundle");
+  const auto piece = tracker::Piece::load(b);
+  tracker::Tracker a(tracker::TrackerConfig{}, piece), c(tracker::TrackerConfig{}, piece);
+  const auto hop = static_cast<std::size_t>(a.hopSamples());
+  a.process(live.data());
+  c.process(live.data());
+  const auto before = duet::test::allocationsOnThisThread();
+  for (std::size_t pos = hop; pos + hop <= live.size(); pos += hop) {
+    const auto ea = a.process(&live[pos]);
+    const auto ec = c.process(&live[pos]);
+    ASSERT_EQ(ea.refS, ec.refS);  // deterministic
+  }
+  EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}
