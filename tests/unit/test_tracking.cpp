@@ -9,6 +9,7 @@
 #include "alloc_counter.hpp"
 #include "animator/synth/synth.hpp"
 #include "common/audio_file.hpp"
+#include "duet/eval.hpp"
 #include "duet/prepare.hpp"
 #include "duet/render.hpp"
 #include "duet/room.hpp"
@@ -18,31 +19,17 @@ namespace fs = std::filesystem;
 using namespace duet;
 
 namespace {
-struct Stats {
-  double mean, median, within100;
-};
-
-Stats trackAndScore(const fs::path& bundleDir, const std::vector<float>& live, const MonotoneMap& truth) {
+tools::TrackingScore trackAndScore(const fs::path& bundleDir, const std::vector<float>& live, const MonotoneMap& truth) {
   const auto b = bundle::Bundle::open(bundleDir);
   const auto piece = tracker::Piece::load(b);
   tracker::Tracker trk(tracker::TrackerConfig{}, piece);
-  std::vector<double> errs;
+  std::vector<tools::TrackedFrame> frames;
   const auto hop = static_cast<std::size_t>(trk.hopSamples());
   for (std::size_t pos = 0; pos + hop <= live.size(); pos += hop) {
     const auto& e = trk.process(&live[pos]);
-    if (e.state == tracker::State::kWaiting) continue;
-    const double trueRef = truth(e.liveS);
-    if (trueRef <= 0.0 || trueRef >= truth.ys().back() - 0.5) continue;
-    errs.push_back(std::abs(truth.inverse(e.refS) - e.liveS) * 1000.0);
+    frames.push_back({e.liveS, e.refS, e.state == tracker::State::kWaiting});
   }
-  std::sort(errs.begin(), errs.end());
-  Stats s{};
-  if (errs.empty()) return s;
-  for (double e : errs) s.mean += e;
-  s.mean /= errs.size();
-  s.median = errs[errs.size() / 2];
-  s.within100 = double(std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 100; })) / errs.size();
-  return s;
+  return tools::scoreTracking(frames, truth);
 }
 }  // namespace
 
@@ -91,11 +78,11 @@ TEST_F(Tracking, FollowsAnAccelerandoWithAnotherPianoInARoom) {
   MonotoneMap truth;
   const auto live = renderLive("beat,ratio\n0,0.75\n96,1.05\n", "timgm", 0.7, &truth);
   const auto s = trackAndScore(dir / "bundle", live, truth);
-  RecordProperty("mean_ms", std::to_string(s.mean));
-  std::cout << "accelerando: mean " << s.mean << " ms, median " << s.median << " ms, within 100 ms "
+  RecordProperty("mean_ms", std::to_string(s.meanMs));
+  std::cout << "accelerando: mean " << s.meanMs << " ms, median " << s.medianMs << " ms, within 100 ms "
             << 100 * s.within100 << "%\n";
-  EXPECT_LT(s.mean, 150.0);
-  EXPECT_LT(s.median, 50.0);
+  EXPECT_LT(s.meanMs, 150.0);
+  EXPECT_LT(s.medianMs, 50.0);
   EXPECT_GT(s.within100, 0.65);  // first level (one ODTW); issue 3 raises the bar
 }
 
@@ -103,9 +90,9 @@ TEST_F(Tracking, FollowsTheRehearsalItself) {
   MonotoneMap truth;
   const auto live = renderLive("beat,ratio\n0,0.9\n96,0.9\n", "fluid", 0.0, &truth);
   const auto s = trackAndScore(dir / "bundle", live, truth);
-  std::cout << "same performance: mean " << s.mean << " ms, median " << s.median << " ms\n";
-  EXPECT_LT(s.mean, 40.0);
-  EXPECT_LT(s.median, 25.0);
+  std::cout << "same performance: mean " << s.meanMs << " ms, median " << s.medianMs << " ms\n";
+  EXPECT_LT(s.meanMs, 40.0);
+  EXPECT_LT(s.medianMs, 25.0);
 }
 
 TEST_F(Tracking, ProcessDoesNotAllocateAndOfflineEqualsItself) {
@@ -124,4 +111,20 @@ TEST_F(Tracking, ProcessDoesNotAllocateAndOfflineEqualsItself) {
     ASSERT_EQ(ea.refS, ec.refS);  // deterministic
   }
   EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}
+
+TEST(TrackingScore, MeasuresErrorInLiveTime) {
+  // Truth: 1 s lead-in, then the reference runs at half speed.
+  const MonotoneMap truth({{0.0, 0.0}, {1.0, 0.0}, {21.0, 10.0}});
+  std::vector<tools::TrackedFrame> exact, late;
+  for (double t = 0.02; t < 21.0; t += 0.02) {
+    exact.push_back({t, truth(t), t < 1.0});
+    late.push_back({t, truth(t - 0.05), t < 1.0});  // reports where the music was 50 ms ago
+  }
+  const auto a = tools::scoreTracking(exact, truth);
+  EXPECT_NEAR(a.meanMs, 0.0, 1e-6);
+  EXPECT_NEAR(a.lockOnS, 1.0, 0.03);
+  const auto b = tools::scoreTracking(late, truth);
+  EXPECT_NEAR(b.medianMs, 50.0, 0.5);
+  EXPECT_NEAR(b.within100, 1.0, 1e-9);
 }

@@ -10,6 +10,7 @@
 #include "common/error.hpp"
 #include "common/log.hpp"
 #include "common/version.hpp"
+#include "duet/eval.hpp"
 #include "duet/prepare.hpp"
 #include "duet/render.hpp"
 #include "duet/room.hpp"
@@ -27,7 +28,8 @@ const char* kTopUsage =
     "  prepare   make a piece bundle: roles, reference piano, rehearsal alignment, features\n"
     "  mix       mix audio files into one stereo WAV (sample 0 of each at time 0)\n"
     "  excerpt   cut a self-contained excerpt [start, end) in bars out of a MIDI file\n"
-    "  inspect   list a MIDI file's tracks, programs, notes and the roles prepare would give\n\n"
+    "  inspect   list a MIDI file's tracks, programs, notes and the roles prepare would give\n"
+    "  eval      eval trace: tracking error of a trace against a render's known truth\n\n"
     "Options: --help, --version\n";
 
 void progressLine(const std::string& what, double frac) {
@@ -257,6 +259,23 @@ int cmdInspect(int argc, char** argv) {
   return 0;
 }
 
+int cmdEval(int argc, char** argv) {
+  const std::vector<Option> opts = {{"--trace", "FILE", "tracker trace CSV (required)"},
+                                    {"--truth", "FILE", "truth CSV from 'duet render --truth' (required)"},
+                                    {"--help", "", "show this help"}};
+  if (argc < 3 || std::string(argv[2]) != "trace")
+    throw duet::UsageError("usage: duet eval trace --trace FILE --truth FILE");
+  duet::cli::Args a(argc, argv, opts, 3);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet eval trace --trace trace.csv --truth truth.csv", opts);
+    return 0;
+  }
+  const auto score = duet::tools::scoreTracking(duet::tools::readTrace(a.require("--trace")),
+                                                duet::tools::readTruth(a.require("--truth")));
+  std::cout << score.toJson().dump() << std::endl;
+  return 0;
+}
+
 int run(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::cout << kTopUsage;
@@ -273,6 +292,7 @@ int run(int argc, char** argv) {
   if (cmd == "mix") return cmdMix(argc, argv);
   if (cmd == "excerpt") return cmdExcerpt(argc, argv);
   if (cmd == "inspect") return cmdInspect(argc, argv);
+  if (cmd == "eval") return cmdEval(argc, argv);
   throw duet::UsageError("unknown command '" + cmd + "' (see duet --help)");
 }
 }  // namespace
