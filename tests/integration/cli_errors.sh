@@ -49,4 +49,9 @@ expect_exit 1 "features file is truncated" -- "$BIN/duet-tracker" --bundle "$WOR
 PIDS+=($!)
 for _ in $(seq 50); do [ -s "$WORK/port" ] && break; sleep 0.1; done
 expect_exit 1 "cannot listen on 127.0.0.1:$(cat "$WORK/port")" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "127.0.0.1:$(cat "$WORK/port")"
+# The shipped configs are the defaults and load cleanly.
+"$BIN/duet-tracker" --config "$SRC/configs/tracker.json" --dump-config | diff - "$SRC/configs/tracker.json" || fail "configs/tracker.json"
+"$BIN/duet-animator" --config "$SRC/configs/animator.json" --dump-config | diff - "$SRC/configs/animator.json" || fail "configs/animator.json"
+"$BIN/duet" prepare --midi "$WORK/score.mid" --config "$SRC/configs/prepare.json" --out "$WORK/b4" >/dev/null 2>&1 || fail "configs/prepare.json"
+pass "shipped configs load"
 echo "all CLI error checks passed"
