@@ -67,4 +67,19 @@ check(ch == 2 and n / rate > tl[-1] * 0.9, f"violin.wav covers the performance (
 check(rms(0, 0.9) < 1e-4, "silence during the lead-in")
 check(rms(2, tl[-1] - 1) > 1e-3, "the violin sounds during the piece")
 PY
+# SIGTERM stops the animator cleanly: exit 0, the file closed, one JSON line of counters.
+"$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port2" \
+  --audio-out "$WORK/violin2.wav" --quiet > "$WORK/animator2.json" &
+APID=$!
+PIDS+=($APID)
+for _ in $(seq 50); do [ -s "$WORK/port2" ] && break; sleep 0.1; done
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --lead-in 0 \
+  --send 127.0.0.1:$(cat "$WORK/port2") --quiet > /dev/null &
+TPID=$!
+PIDS+=($TPID)
+sleep 4
+kill -TERM $TPID $APID
+wait $APID || fail "animator did not exit 0 on SIGTERM"
+python3 -c "import json,sys; c=json.load(open('$WORK/animator2.json')); assert c['accepted']>100, c; print('ok: SIGTERM counters', c['accepted'])"
+python3 -c "import wave; f=wave.open('$WORK/violin2.wav'); assert f.getnframes()>44100*3; print('ok: violin2.wav closed and readable')"
 echo "loopback passed"

@@ -1,0 +1,60 @@
+#include <gtest/gtest.h>
+
+#include "common/error.hpp"
+#include "duet/roles.hpp"
+#include "midi_builder.hpp"
+
+using namespace duet;
+using duet::test::buildSmf;
+using duet::test::TrackBuilder;
+
+namespace {
+TrackBuilder part(const std::string& name, int channel, int program, int pitch) {
+  TrackBuilder t;
+  t.name(name);
+  if (program >= 0) t.program(0, channel, program);
+  t.on(0, channel, pitch, 90).off(480, channel, pitch).end();
+  return t;
+}
+}  // namespace
+
+TEST(Roles, FromGmProgramsAndNames) {
+  const auto byProgram = midi::parse(buildSmf(1, 480, {part("a", 0, 40, 76), part("b", 1, 0, 48), part("c", 2, 1, 36)}));
+  std::vector<std::string> warnings;
+  auto r = tools::detectRoles(byProgram, {}, &warnings);
+  EXPECT_EQ(r.violinTrack, 0);
+  EXPECT_EQ(r.pianoTracks, (std::vector<int>{1, 2}));
+  EXPECT_TRUE(warnings.empty());
+  const auto byName = midi::parse(buildSmf(1, 480, {part("Violino I", 0, -1, 76), part("Klavier", 1, -1, 48)}));
+  r = tools::detectRoles(byName, {}, &warnings);
+  EXPECT_EQ(r.violinTrack, 0);
+  EXPECT_EQ(r.pianoTracks, (std::vector<int>{1}));
+}
+
+TEST(Roles, NoViolinIsTrackingOnlyWithAWarning) {
+  const auto f = midi::parse(buildSmf(1, 480, {part("Piano", 0, 0, 60)}));
+  std::vector<std::string> warnings;
+  const auto r = tools::detectRoles(f, {}, &warnings);
+  EXPECT_EQ(r.violinTrack, -1);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("tracking only"), std::string::npos);
+}
+
+TEST(Roles, FlagsOverrideAndBadChoicesAreNamed) {
+  const auto f = midi::parse(buildSmf(1, 480, {part("x", 0, 71, 76), part("y", 1, 71, 48)}));  // clarinets
+  EXPECT_THROW(tools::detectRoles(f, {}, nullptr), Error);  // no piano part found
+  tools::RoleChoice c;
+  c.pianoTracks = std::vector<int>{1};
+  c.violinTrack = 0;
+  const auto r = tools::detectRoles(f, c, nullptr);
+  EXPECT_EQ(r.violinTrack, 0);
+  EXPECT_EQ(r.pianoTracks, (std::vector<int>{1}));
+  c.pianoTracks = std::vector<int>{5};
+  try {
+    tools::detectRoles(f, c, nullptr);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("track 5 does not exist"), std::string::npos);
+  }
+  EXPECT_THROW(tools::parseTrackList("1,x", "--piano-tracks"), UsageError);
+}
