@@ -4,3 +4,9 @@ target_link_libraries(duet_tools PUBLIC tracker_core animator_synth PkgConfig::F
 
 add_executable(duet duet/main.cpp)
 target_link_libraries(duet PRIVATE duet_tools)
+
+pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
+add_library(plot STATIC plot/plot.cpp)
+target_include_directories(plot PUBLIC .)
+target_link_libraries(plot PRIVATE PkgConfig::LIBPNG)
+target_link_libraries(duet_tools PUBLIC plot)

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "common/error.hpp"
+#include "plot/plot.hpp"
 
 namespace duet::tools {
 namespace {
@@ -93,6 +94,29 @@ MonotoneMap readTruth(const std::filesystem::path& path) {
   }
   if (pts.size() < 2) throw Error(path.string() + ": truth has fewer than two rows");
   return MonotoneMap(std::move(pts));
+}
+
+void plotTracking(const std::vector<TrackedFrame>& frames, const MonotoneMap& truth,
+                  const std::filesystem::path& png, const std::string& title) {
+  std::vector<double> t, est, tru, et, err;
+  const double endRef = truth.ys().back();
+  for (const auto& f : frames) {
+    t.push_back(f.liveS);
+    est.push_back(f.waiting ? std::nan("") : f.refS);
+    tru.push_back(truth(f.liveS));
+    if (!f.waiting && truth(f.liveS) < endRef - 0.5) {
+      et.push_back(f.liveS);
+      err.push_back((f.liveS - truth.inverse(f.refS)) * 1000.0);  // > 0: the estimate lags
+    }
+  }
+  plot::Figure fig(1200, 800, title);
+  fig.panel("live time (s)", "reference (s)")
+      .line(t, tru, plot::kGray, "truth")
+      .line(t, est, plot::kBlue, "tracker");
+  auto& e = fig.panel("live time (s)", "lag (ms)");
+  e.hline(100, plot::kLightGray).hline(-100, plot::kLightGray).hline(0, plot::kGray);
+  e.yRange(-500, 500).points(et, err, plot::kOrange, "estimate lag, ms (clipped at 500)");
+  fig.save(png);
 }
 
 }  // namespace duet::tools

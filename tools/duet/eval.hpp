@@ -26,5 +26,8 @@ struct TrackingScore {
 TrackingScore scoreTracking(const std::vector<TrackedFrame>& frames, const MonotoneMap& truth);
 std::vector<TrackedFrame> readTrace(const std::filesystem::path& path);
 MonotoneMap readTruth(const std::filesystem::path& path);
+// PNG: the estimated and true reference position over live time, and the signed error.
+void plotTracking(const std::vector<TrackedFrame>& frames, const MonotoneMap& truth,
+                  const std::filesystem::path& png, const std::string& title);
 
 }  // namespace duet::tools

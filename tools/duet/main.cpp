@@ -262,6 +262,7 @@ int cmdInspect(int argc, char** argv) {
 int cmdEval(int argc, char** argv) {
   const std::vector<Option> opts = {{"--trace", "FILE", "tracker trace CSV (required)"},
                                     {"--truth", "FILE", "truth CSV from 'duet render --truth' (required)"},
+                                    {"--plot", "PNG", "draw position and lag over time"},
                                     {"--help", "", "show this help"}};
   if (argc < 3 || std::string(argv[2]) != "trace")
     throw duet::UsageError("usage: duet eval trace --trace FILE --truth FILE");
@@ -270,8 +271,10 @@ int cmdEval(int argc, char** argv) {
     std::cout << duet::cli::usage("Usage: duet eval trace --trace trace.csv --truth truth.csv", opts);
     return 0;
   }
-  const auto score = duet::tools::scoreTracking(duet::tools::readTrace(a.require("--trace")),
-                                                duet::tools::readTruth(a.require("--truth")));
+  const auto frames = duet::tools::readTrace(a.require("--trace"));
+  const auto truth = duet::tools::readTruth(a.require("--truth"));
+  const auto score = duet::tools::scoreTracking(frames, truth);
+  if (auto p = a.get("--plot")) duet::tools::plotTracking(frames, truth, *p, "Tracking: " + a.require("--trace"));
   std::cout << score.toJson().dump() << std::endl;
   return 0;
 }

@@ -7,6 +7,7 @@
 #include "common/error.hpp"
 #include "common/version.hpp"
 #include "duet/render.hpp"
+#include "plot/plot.hpp"
 
 namespace duet::tools {
 namespace fs = std::filesystem;
@@ -91,6 +92,23 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
     points = {{0.0, 0.0}, {rep.rehearsalSeconds, rep.rehearsalSeconds}};
   }
   bundle::Bundle::writeAlignment(opt.out / "alignment.csv", points);
+  {
+    std::vector<double> r, t, diag, slope, slopeAt;
+    for (const auto& [x, y] : points) {
+      r.push_back(x);
+      t.push_back(y);
+      diag.push_back(x);
+    }
+    const MonotoneMap map(points);
+    for (double x = 1.0; x + 1.0 < rep.rehearsalSeconds; x += 0.25) {
+      slopeAt.push_back(x);
+      slope.push_back((map(x + 1.0) - map(x - 1.0)) / 2.0);
+    }
+    plot::Figure fig(1000, 800, "Rehearsal to reference alignment");
+    fig.panel("rehearsal (s)", "reference (s)").line(r, diag, plot::kLightGray, "identity").line(r, t, plot::kBlue, "DTW path");
+    fig.panel("rehearsal (s)", "tempo ratio").line(slopeAt, slope, plot::kOrange, "d reference / d rehearsal (2 s)");
+    fig.save(opt.out / "alignment.png");
+  }
   fs::copy_file(opt.midi, opt.out / "reference.mid", fs::copy_options::overwrite_existing);
 
   bundle::Manifest m;

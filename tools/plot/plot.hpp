@@ -1,0 +1,61 @@
+#pragma once
+// Small line/point plots written as PNG (libpng), for results people would rather see than
+// read: alignment paths, tracking error over time, latency and tempo. Panels are stacked
+// vertically and share nothing but the image; text uses a built-in 5x7 pixel font (upper case).
+//
+// Example:
+//   plot::Figure fig(1000, 600, "Tracking");
+//   auto& p = fig.panel("live time (s)", "reference (s)");
+//   p.line(xs, ys, plot::kBlue, "estimate");
+//   fig.save("tracking.png");
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace plot {
+
+using Color = std::array<std::uint8_t, 3>;
+inline constexpr Color kBlack{0, 0, 0}, kBlue{31, 119, 180}, kOrange{255, 127, 14}, kGreen{44, 160, 44},
+    kRed{214, 39, 40}, kGray{150, 150, 150}, kLightGray{225, 225, 225};
+
+struct Series {
+  std::vector<double> x, y;
+  Color color = kBlue;
+  bool points = false;  // false: a polyline
+  std::string label;
+};
+
+class Panel {
+ public:
+  Panel(std::string xLabel, std::string yLabel) : m_xLabel(std::move(xLabel)), m_yLabel(std::move(yLabel)) {}
+  Panel& line(std::vector<double> x, std::vector<double> y, Color c, std::string label = {});
+  Panel& points(std::vector<double> x, std::vector<double> y, Color c, std::string label = {});
+  Panel& vline(double x, Color c = kLightGray) { m_vlines.push_back({x, c}); return *this; }
+  Panel& hline(double y, Color c = kLightGray) { m_hlines.push_back({y, c}); return *this; }
+  Panel& yRange(double lo, double hi) { m_yLo = lo; m_yHi = hi; m_fixedY = true; return *this; }
+
+ private:
+  friend class Figure;
+  std::string m_xLabel, m_yLabel;
+  std::vector<Series> m_series;
+  std::vector<std::pair<double, Color>> m_vlines, m_hlines;
+  bool m_fixedY = false;
+  double m_yLo = 0, m_yHi = 1;
+};
+
+class Figure {
+ public:
+  Figure(int width, int height, std::string title);
+  Panel& panel(std::string xLabel, std::string yLabel);
+  // Throws std::runtime_error if the file cannot be written.
+  void save(const std::filesystem::path& path);
+
+ private:
+  int m_w, m_h;
+  std::string m_title;
+  std::vector<Panel> m_panels;
+};
+
+}  // namespace plot
