@@ -6,6 +6,7 @@ make_piece
 
 # Offline trace: the contract of DESIGN.md.
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/offline.csv" --quiet >/dev/null
+[ -s "$WORK/bundle/alignment.png" ] || fail "prepare drew no alignment.png"
 head -1 "$WORK/offline.csv" | grep -q '^live_s,rehearsal_s,reference_s,tempo,state' || fail "trace header"
 
 "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port" \
