@@ -34,6 +34,7 @@ add_subdirectory(protocol)
 add_subdirectory(tracker)
 add_subdirectory(animator)
 add_subdirectory(tools)
+add_subdirectory(bench)
 
 if(DUET_BUILD_TESTS)
   enable_testing()

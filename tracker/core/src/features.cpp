@@ -25,6 +25,8 @@ void readConfig(duet::config::Reader& r, FeatureConfig& c) {
   r.number("silenceDb", c.silenceDb, -140, 0);
   r.number("spectrumFloor", c.spectrumFloor, 0, 1e6, true);
   r.number("onsetFloor", c.onsetFloor, 0, 1e6, true);
+  r.number("noiseSubtract", c.noiseSubtract, 0, 100);
+  r.number("noiseWindowSeconds", c.noiseWindowSeconds, 0.5, 120);
   r.finish();
   if (c.windowSamples < c.hopSamples) r.error(r.path() + ".windowSamples must be >= hopSamples");
   if (c.maxHz > c.sampleRate / 2.0) r.error(r.path() + ".maxHz must be <= sampleRate / 2");
@@ -35,7 +37,8 @@ nlohmann::json toJson(const FeatureConfig& c) {
           {"windowSamples", c.windowSamples}, {"linearBelowHz", c.linearBelowHz},
           {"maxHz", c.maxHz},                 {"compression", c.compression},
           {"onsetWeight", c.onsetWeight},     {"silenceDb", c.silenceDb},
-          {"spectrumFloor", c.spectrumFloor}, {"onsetFloor", c.onsetFloor}};
+          {"spectrumFloor", c.spectrumFloor}, {"onsetFloor", c.onsetFloor},
+          {"noiseSubtract", c.noiseSubtract}, {"noiseWindowSeconds", c.noiseWindowSeconds}};
 }
 
 FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
@@ -66,6 +69,10 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
   m_frame.resize(n);
   m_spec.assign(m_bins, 0.f);
   m_prevSpec.assign(m_bins, 0.f);
+  m_blockFrames = std::max(1, static_cast<int>(std::lround(0.5 / cfg.hopSeconds())));
+  m_blocks = std::max(1, static_cast<int>(std::lround(cfg.noiseWindowSeconds / 0.5)));
+  m_blockMin.assign(m_bins, 1e30f);
+  m_blockMins.assign(static_cast<std::size_t>(m_blocks) * m_bins, 1e30f);
   std::lock_guard lock(fftwPlanMutex());
   m_fftIn = fftwf_alloc_real(n);
   m_fftOut = fftwf_alloc_complex(n / 2 + 1);
@@ -83,6 +90,9 @@ FeatureExtractor::~FeatureExtractor() {
 void FeatureExtractor::reset() noexcept {
   std::fill(m_ring.begin(), m_ring.end(), 0.f);
   std::fill(m_prevSpec.begin(), m_prevSpec.end(), 0.f);
+  std::fill(m_blockMin.begin(), m_blockMin.end(), 1e30f);
+  std::fill(m_blockMins.begin(), m_blockMins.end(), 1e30f);
+  m_blockPos = m_blocksFilled = m_blockHead = 0;
   m_ringPos = 0;
 }
 
@@ -110,8 +120,24 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
     m_spec[b] += re * re + im * im;
   }
   const bool silent = db < m_cfg.silenceDb;
-  for (int b = 0; b < m_bins; ++b)
-    m_spec[b] = silent ? 0.f : static_cast<float>(std::log1p(m_cfg.compression * m_spec[b]));
+  const float k = static_cast<float>(m_cfg.noiseSubtract);
+  const bool blockDone = ++m_blockPos >= m_blockFrames;
+  for (int b = 0; b < m_bins; ++b) {
+    m_blockMin[b] = std::min(m_blockMin[b], m_spec[b]);
+    float floor = m_blockMin[b];
+    for (int k2 = 0; k2 < m_blocksFilled; ++k2) floor = std::min(floor, m_blockMins[static_cast<std::size_t>(k2) * m_bins + b]);
+    const float clean = std::max(0.f, m_spec[b] - k * floor);
+    if (blockDone) {
+      m_blockMins[static_cast<std::size_t>(m_blockHead) * m_bins + b] = m_blockMin[b];
+      m_blockMin[b] = 1e30f;
+    }
+    m_spec[b] = silent ? 0.f : static_cast<float>(std::log1p(m_cfg.compression * clean));
+  }
+  if (blockDone) {
+    m_blockPos = 0;
+    m_blockHead = (m_blockHead + 1) % m_blocks;
+    m_blocksFilled = std::min(m_blocksFilled + 1, m_blocks);
+  }
 
   // Spectrum part.
   float* spec = out;
@@ -136,6 +162,38 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
   }
   std::swap(m_spec, m_prevSpec);  // both preallocated: a pointer swap, no allocation
   return db;
+}
+
+double FeatureExtractor::binHz(int bin) const {
+  const double binHz = double(m_cfg.sampleRate) / m_cfg.windowSamples;
+  const int linearBins = static_cast<int>(std::floor(m_cfg.linearBelowHz / binHz));
+  if (bin < linearBins) return (bin + 1) * binHz;
+  return std::max(m_cfg.linearBelowHz, binHz) * std::pow(2.0, (bin - linearBins) / 12.0);
+}
+
+ChromaProjector::ChromaProjector(const FeatureExtractor& fx, int fullDims) : m_bins(fx.bins()) {
+  (void)fullDims;
+  m_class.resize(static_cast<std::size_t>(m_bins));
+  for (int b = 0; b < m_bins; ++b) {
+    const double midi = 69.0 + 12.0 * std::log2(fx.binHz(b) / 440.0);
+    m_class[static_cast<std::size_t>(b)] = ((static_cast<int>(std::lround(midi)) % 12) + 12) % 12;
+  }
+}
+
+void ChromaProjector::accumulate(const float* full, float* out) const noexcept {
+  for (int b = 0; b < m_bins; ++b) {
+    out[m_class[b]] += full[b];
+    out[12 + m_class[b]] += full[m_bins + 1 + b];
+  }
+  out[24] += full[m_bins];
+  out[25] += full[2 * m_bins + 1];
+}
+
+void ChromaProjector::normalise(float* v) noexcept {
+  double n = 0;
+  for (int i = 0; i < kDims; ++i) n += double(v[i]) * v[i];
+  const float k = n > 0 ? static_cast<float>(1.0 / std::sqrt(n)) : 0.f;
+  for (int i = 0; i < kDims; ++i) v[i] *= k;
 }
 
 std::vector<float> FeatureExtractor::computeAll(const std::vector<float>& signal, std::size_t* frames) {

@@ -11,6 +11,9 @@ namespace tracker {
 void readConfig(duet::config::Reader& r, OdtwConfig& c) {
   r.number("backSeconds", c.backSeconds, 0, 30);
   r.number("aheadSeconds", c.aheadSeconds, 0, 60, true);
+  r.integer("maxRun", c.maxRun, 0, 100);
+  r.number("recentSeconds", c.recentSeconds, 0.1, 60);
+  r.number("longSeconds", c.longSeconds, 0.1, 600);
   r.finish();
 }
 
@@ -19,63 +22,76 @@ OnlineDtw::OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t 
     : m_cfg(cfg), m_ref(rehearsal), m_n(frames), m_dims(dims) {
   m_back = static_cast<std::size_t>(std::lround(cfg.backSeconds / hopSeconds));
   m_ahead = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(cfg.aheadSeconds / hopSeconds)));
+  m_recentAlpha = 1.0 - std::exp(-hopSeconds / cfg.recentSeconds);
+  m_longAlpha = 1.0 - std::exp(-hopSeconds / cfg.longSeconds);
   constexpr double kInf = std::numeric_limits<double>::infinity();
   m_prevD.assign(m_n, kInf);
   m_curD.assign(m_n, kInf);
   m_prevL.assign(m_n, 1.0);
   m_curL.assign(m_n, 1.0);
+  m_curRun.assign(m_n, 0);
 }
 
 void OnlineDtw::computeRow(const float* live, bool first) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  double bestNorm = kInf;
+  double bestNorm = kInf, bestLocal = 1.0;
   std::size_t best = m_pos;
+  const int maxRun = m_cfg.maxRun;
   for (std::size_t j = m_lo; j <= m_hi; ++j) {
     const double d = frameCost(live, m_ref + j * m_dims, m_dims);
     double D = kInf, L = 1.0;
+    int run = 0;
     if (first) {
       if (j == m_lo) {
         D = d;
-        L = 1.0;
-      } else {
+      } else if (m_curRun[j - 1] < maxRun) {
         D = m_curD[j - 1] + d;
         L = m_curL[j - 1] + 1.0;
+        run = m_curRun[j - 1] + 1;
       }
     } else {
       const bool up = j >= m_prevLo && j <= m_prevHi;
       const bool diag = j >= 1 && j - 1 >= m_prevLo && j - 1 <= m_prevHi;
-      if (diag && m_prevD[j - 1] + 2 * d < D) { D = m_prevD[j - 1] + 2 * d; L = m_prevL[j - 1] + 2; }
-      if (up && m_prevD[j] + d < D) { D = m_prevD[j] + d; L = m_prevL[j] + 1; }
-      if (j > m_lo && m_curD[j - 1] + d < D) { D = m_curD[j - 1] + d; L = m_curL[j - 1] + 1; }
+      if (diag && m_prevD[j - 1] + 2 * d < D) { D = m_prevD[j - 1] + 2 * d; L = m_prevL[j - 1] + 2; run = 0; }
+      if (up && m_prevD[j] + d < D) { D = m_prevD[j] + d; L = m_prevL[j] + 1; run = 0; }
+      if (j > m_lo && m_curRun[j - 1] < maxRun && m_curD[j - 1] + d < D) {
+        D = m_curD[j - 1] + d;
+        L = m_curL[j - 1] + 1;
+        run = m_curRun[j - 1] + 1;
+      }
     }
     m_curD[j] = D;
     m_curL[j] = L;
+    m_curRun[j] = run;
     if (D < kInf) {
       const double norm = D / L;
       if (norm < bestNorm) {
         bestNorm = norm;
         best = j;
+        bestLocal = d;
       }
     }
   }
   m_pos = best;
   m_bestNorm = std::isfinite(bestNorm) ? bestNorm : 1.0;
+  m_local = bestLocal;
 }
 
-void OnlineDtw::start(const float* live, std::size_t j0) noexcept {
+void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  // Invalidate what a previous run left.
-  if (m_started)
+  if (m_everStarted)  // invalidate what a previous run left
     for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;
-  m_started = true;
+  m_started = m_everStarted = true;
   m_steps = 1;
   m_pos = std::min(j0, m_n - 1);
   m_lo = m_pos;
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
   computeRow(live, true);
   m_pos = m_lo;  // a single frame says little: stay at the start
+  m_recent = m_long = priorCost;
   std::swap(m_prevD, m_curD);
   std::swap(m_prevL, m_curL);
+  for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] = kInf;
   m_prevLo = m_lo;
   m_prevHi = m_hi;
 }
@@ -84,13 +100,14 @@ std::size_t OnlineDtw::step(const float* live) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   ++m_steps;
   // The window follows the position but never moves back past the previous window's start
-  // (paths cannot go backwards), nor further forward than the previous window allowed.
+  // (paths cannot go backwards).
   m_lo = std::max(m_prevLo, m_pos > m_back ? m_pos - m_back : 0);
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
   if (m_hi < m_lo) m_hi = m_lo;
   for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] = kInf;
   computeRow(live, false);
-  // Clear the previous row's cells and swap.
+  m_recent += m_recentAlpha * (m_local - m_recent);
+  m_long += m_longAlpha * (m_local - m_long);
   for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;
   std::swap(m_prevD, m_curD);
   std::swap(m_prevL, m_curL);

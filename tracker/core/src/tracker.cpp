@@ -8,20 +8,70 @@
 namespace tracker {
 
 void readConfig(duet::config::Reader& r, TrackerConfig& c) {
+  r.integer("trackers", c.trackers, 1, 8);
   auto o = r.child("odtw");
   readConfig(o, c.odtw);
-  r.integer("gateFrames", c.gateFrames, 1, 500);
-  r.number("tempoWindowSeconds", c.tempoWindowSeconds, 0.2, 30);
+  auto d = r.child("detector");
+  readConfig(d, c.detector);
+  auto e = r.child("estimator");
+  readConfig(e, c.estimator);
+  auto t = r.child("tempo");
+  readConfig(t, c.tempo);
+  auto dm = r.child("decision");
+  dm.number("switchMargin", c.decision.switchMargin, 0, 1);
+  dm.number("switchHoldSeconds", c.decision.switchHoldSeconds, 0, 10);
+  dm.number("minAgeSeconds", c.decision.minAgeSeconds, 0, 30);
+  dm.number("spawnCost", c.decision.spawnCost, 0, 1);
+  dm.number("startCost", c.decision.startCost, 0, 1);
+  dm.number("spawnPenalty", c.decision.spawnPenalty, 0, 1);
+  dm.number("mergeSeconds", c.decision.mergeSeconds, 0, 30);
+  dm.number("troubleRatio", c.decision.troubleRatio, 0, 10);
+  dm.number("troubleOffset", c.decision.troubleOffset, -1, 1);
+  dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
+  r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
   r.number("mapSlopeSeconds", c.mapSlopeSeconds, 0.02, 30);
   r.finish();
 }
 
 nlohmann::json toJson(const TrackerConfig& c) {
-  return {{"odtw", {{"backSeconds", c.odtw.backSeconds}, {"aheadSeconds", c.odtw.aheadSeconds}}},
-          {"gateFrames", c.gateFrames},
-          {"tempoWindowSeconds", c.tempoWindowSeconds},
+  return {{"trackers", c.trackers},
+          {"odtw",
+           {{"backSeconds", c.odtw.backSeconds},
+            {"aheadSeconds", c.odtw.aheadSeconds},
+            {"maxRun", c.odtw.maxRun},
+            {"recentSeconds", c.odtw.recentSeconds},
+            {"longSeconds", c.odtw.longSeconds}}},
+          {"detector",
+           {{"templateSeconds", c.detector.templateSeconds},
+            {"threshold", c.detector.threshold},
+            {"minLevelDb", c.detector.minLevelDb}}},
+          {"estimator",
+           {{"windowSeconds", c.estimator.windowSeconds},
+            {"intervalSeconds", c.estimator.intervalSeconds},
+            {"poolFrames", c.estimator.poolFrames},
+            {"candidates", c.estimator.candidates},
+            {"separationSeconds", c.estimator.separationSeconds}}},
+          {"decision",
+           {{"switchMargin", c.decision.switchMargin},
+            {"switchHoldSeconds", c.decision.switchHoldSeconds},
+            {"minAgeSeconds", c.decision.minAgeSeconds},
+            {"spawnCost", c.decision.spawnCost},
+            {"startCost", c.decision.startCost},
+            {"spawnPenalty", c.decision.spawnPenalty},
+            {"mergeSeconds", c.decision.mergeSeconds},
+            {"troubleRatio", c.decision.troubleRatio},
+            {"troubleOffset", c.decision.troubleOffset}}},
+          {"tempo",
+           {{"gain", c.tempo.gain},
+            {"baseWeight", c.tempo.baseWeight},
+            {"tempoWindowSeconds", c.tempo.tempoWindowSeconds},
+            {"jumpSeconds", c.tempo.jumpSeconds},
+            {"jumpHoldSeconds", c.tempo.jumpHoldSeconds},
+            {"minTempo", c.tempo.minTempo},
+            {"maxTempo", c.tempo.maxTempo}}},
           {"lostCost", c.lostCost},
+          {"lostHoldSeconds", c.lostHoldSeconds},
           {"mapSlopeSeconds", c.mapSlopeSeconds}};
 }
 
@@ -46,48 +96,148 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
   if (static_cast<int>(p.rehearsal.cols) != probe.dimensions())
     throw duet::Error(b.file(m.features).string() + ": has " + std::to_string(p.rehearsal.cols) +
                       " dimensions but the manifest's feature config gives " + std::to_string(probe.dimensions()));
-  if (p.rehearsal.rows < 10) throw duet::Error(b.file(m.features).string() + ": rehearsal is too short to track");
+  if (p.rehearsal.rows < 50) throw duet::Error(b.file(m.features).string() + ": rehearsal is too short to track (< 1 s)");
   p.rehearsalToReference = b.rehearsalToReference();
   p.tempo = duet::midi::read(b.file(m.midi)).tempo;
   return p;
 }
 
-Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece)
+namespace {
+std::size_t firstSoundingFrame(const Piece& piece, int bins) {
+  const float silent = 0.99f * std::sqrt(1.0f - static_cast<float>(piece.features.onsetWeight));
+  for (std::size_t j = 0; j < piece.rehearsal.rows; ++j)
+    if (piece.rehearsal.row(j)[bins] < silent) return j;
+  return 0;
+}
+std::size_t frames(double seconds, double hop) { return static_cast<std::size_t>(std::lround(seconds / hop)); }
+}  // namespace
+
+Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* executor)
     : m_cfg(cfg),
       m_piece(piece),
+      m_exec(executor ? executor : &m_sequential),
       m_features(piece.features),
-      m_odtw(cfg.odtw, piece.rehearsal.data.data(), piece.rehearsal.rows,
-             static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()) {
+      m_startFrame(firstSoundingFrame(piece, m_features.bins())),
+      m_detector(cfg.detector, piece.rehearsal.data.data(), piece.rehearsal.rows,
+                 static_cast<int>(piece.rehearsal.cols), m_startFrame, piece.features.hopSeconds()),
+      m_estimator(cfg.estimator, m_features, piece.rehearsal.data.data(), piece.rehearsal.rows,
+                  static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
+      m_model(cfg.tempo, piece.features.hopSeconds()) {
   m_frame.resize(static_cast<std::size_t>(m_features.dimensions()));
-  // The first rehearsal frame whose spectrum part is not pure silence.
-  const int bins = m_features.bins();
-  for (std::size_t j = 0; j < piece.rehearsal.rows; ++j) {
-    if (piece.rehearsal.row(j)[bins] < 0.99f * std::sqrt(1.0f - static_cast<float>(piece.features.onsetWeight))) {
-      m_startFrame = j;
-      break;
-    }
-  }
-  const auto hist = static_cast<std::size_t>(std::ceil(cfg.tempoWindowSeconds / piece.features.hopSeconds())) + 1;
-  m_histT.assign(hist, 0.0);
-  m_histR.assign(hist, 0.0);
+  for (int i = 0; i < cfg.trackers; ++i)
+    m_odtw.push_back(std::make_unique<OnlineDtw>(cfg.odtw, piece.rehearsal.data.data(), piece.rehearsal.rows,
+                                                 static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()));
+  m_startedAt.assign(m_odtw.size(), 0);
+  const double hop = piece.features.hopSeconds();
+  m_holdFrames = frames(cfg.decision.switchHoldSeconds, hop);
+  m_minAgeFrames = frames(cfg.decision.minAgeSeconds, hop);
+  m_lostHoldFrames = frames(cfg.lostHoldSeconds, hop);
+  m_mergeFrames = frames(cfg.decision.mergeSeconds, hop);
+  m_sepFrames = frames(cfg.estimator.separationSeconds * 0.5, hop);
   m_est.refS = piece.rehearsalToReference(0.0);
 }
 
-void Tracker::updateTempo() noexcept {
-  m_histT[m_histHead] = m_est.liveS;
-  m_histR[m_histHead] = m_est.rehearsalS;
-  m_histHead = (m_histHead + 1) % m_histT.size();
-  m_histCount = std::min(m_histCount + 1, m_histT.size());
-  if (m_histCount < 10) return;
-  double st = 0, sr = 0;
-  for (std::size_t i = 0; i < m_histCount; ++i) { st += m_histT[i]; sr += m_histR[i]; }
-  const double mt = st / m_histCount, mr = sr / m_histCount;
-  double stt = 0, str = 0;
-  for (std::size_t i = 0; i < m_histCount; ++i) {
-    stt += (m_histT[i] - mt) * (m_histT[i] - mt);
-    str += (m_histT[i] - mt) * (m_histR[i] - mr);
+double Tracker::onsetStrength() const noexcept {
+  // The onset part's "nothing here" component is sqrt(onsetWeight) when the frame has no onset
+  // and shrinks as onset energy grows.
+  const double w = m_piece.features.onsetWeight;
+  if (w <= 0) return 0.0;
+  const double c = m_frame[static_cast<std::size_t>(2 * m_features.bins() + 1)] / std::sqrt(w);
+  return std::clamp(1.0 - c * c, 0.0, 1.0);
+}
+
+void Tracker::stepTask(void* self, int i) {
+  auto* t = static_cast<Tracker*>(self);
+  auto& o = *t->m_odtw[static_cast<std::size_t>(i)];
+  if (o.started()) o.step(t->m_frame.data());
+}
+
+void Tracker::startTracker(int slot, double frame, double priorCost) noexcept {
+  const auto j = static_cast<std::size_t>(std::clamp(frame, 0.0, double(m_piece.rehearsal.rows - 1)));
+  m_odtw[static_cast<std::size_t>(slot)]->start(m_frame.data(), j, priorCost);
+  m_startedAt[static_cast<std::size_t>(slot)] = m_est.frame;
+}
+
+void Tracker::considerCandidates() noexcept {
+  const double chosenCost = m_chosen >= 0 && m_odtw[static_cast<std::size_t>(m_chosen)]->started()
+                                ? m_odtw[static_cast<std::size_t>(m_chosen)]->recentCost()
+                                : 2.0;
+  for (const auto& c : m_estimator.candidates()) {
+    // Only candidates that could beat the chosen tracker are worth a tracker.
+    if (c.cost > m_cfg.decision.spawnCost || c.cost > chosenCost + m_cfg.decision.switchMargin) continue;
+    bool covered = false;
+    for (const auto& o : m_odtw)
+      if (o->started() && std::abs(double(o->position()) - c.rehearsalFrame) < double(m_sepFrames)) covered = true;
+    if (covered) continue;
+    // A free slot, or the costliest tracker that is neither chosen nor still proving itself.
+    int slot = -1;
+    double worst = -1;
+    for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i) {
+      if (i == m_chosen) continue;
+      const auto& o = *m_odtw[static_cast<std::size_t>(i)];
+      const bool young = o.started() && m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < 2 * m_minAgeFrames;
+      const double cost = !o.started() ? 3.0 : young ? -1.0 : o.recentCost();
+      if (cost > worst) {
+        worst = cost;
+        slot = i;
+      }
+    }
+    if (slot < 0 || worst < 0) continue;
+    startTracker(slot, c.rehearsalFrame, c.cost + m_cfg.decision.spawnPenalty);
   }
-  if (stt > 0) m_rehearsalTempo = std::clamp(str / stt, 0.25, 4.0);
+}
+
+void Tracker::decide() noexcept {
+  // Merge trackers that found the same place: keep the cheaper.
+  for (std::size_t a = 0; a < m_odtw.size(); ++a)
+    for (std::size_t b = a + 1; b < m_odtw.size(); ++b) {
+      auto& A = *m_odtw[a];
+      auto& B = *m_odtw[b];
+      if (!A.started() || !B.started()) continue;
+      if (std::abs(double(A.position()) - double(B.position())) > double(m_mergeFrames)) continue;
+      const std::size_t drop = (int(a) == m_chosen) ? b : (int(b) == m_chosen) ? a : (A.recentCost() <= B.recentCost() ? b : a);
+      m_odtw[drop]->stop();
+    }
+  int best = -1;
+  double bestCost = 2.0;
+  for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i) {
+    const auto& o = *m_odtw[static_cast<std::size_t>(i)];
+    if (!o.started() || m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < m_minAgeFrames) continue;
+    if (o.recentCost() < bestCost) {
+      bestCost = o.recentCost();
+      best = i;
+    }
+  }
+  const bool chosenAlive = m_chosen >= 0 && m_odtw[static_cast<std::size_t>(m_chosen)]->started();
+  if (!chosenAlive) {
+    // Fall back to any running tracker, even a young one.
+    if (best < 0)
+      for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i)
+        if (m_odtw[static_cast<std::size_t>(i)]->started()) best = i;
+    if (best >= 0) {
+      m_chosen = best;
+      m_model.reset(double(m_odtw[static_cast<std::size_t>(best)]->position()), m_model.tempo());
+    }
+    m_challengeFrames = 0;
+    return;
+  }
+  const auto& cur = *m_odtw[static_cast<std::size_t>(m_chosen)];
+  const double current = cur.recentCost();
+  const bool inTrouble = current > m_cfg.decision.troubleRatio * cur.longCost() + m_cfg.decision.troubleOffset;
+  if (inTrouble && best >= 0 && best != m_chosen && bestCost < current - m_cfg.decision.switchMargin) {
+    if (best != m_challenger) {
+      m_challenger = best;
+      m_challengeFrames = 0;
+    }
+    if (++m_challengeFrames >= m_holdFrames) {
+      m_chosen = best;
+      m_challengeFrames = 0;
+      m_model.reset(double(m_odtw[static_cast<std::size_t>(best)]->position()), m_model.tempo());
+    }
+  } else {
+    m_challengeFrames = 0;
+    m_challenger = -1;
+  }
 }
 
 const Estimate& Tracker::process(const float* hop) noexcept {
@@ -95,26 +245,45 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   m_est.levelDb = m_features.process(hop, m_frame.data());
   ++m_est.frame;
   m_est.liveS = m_est.frame * hopS;
-  if (!m_odtw.started()) {
-    m_loudRun = m_est.levelDb >= m_piece.features.silenceDb ? m_loudRun + 1 : 0;
-    if (m_loudRun < m_cfg.gateFrames) return m_est;  // still waiting
-    m_odtw.start(m_frame.data(), m_startFrame);
+  const bool scanDone = m_estimator.process(m_frame.data());
+
+  if (m_est.state == State::kWaiting) {
+    if (m_detector.process(m_frame.data(), m_est.levelDb)) {
+      startTracker(0, double(m_detector.templateEnd()), m_detector.cost());
+      m_chosen = 0;
+      m_model.reset(double(m_detector.templateEnd()), 1.0);
+      m_est.state = State::kTracking;
+    } else if (scanDone && !m_estimator.candidates().empty() &&
+               m_estimator.candidates().front().cost < m_cfg.decision.startCost) {
+      const auto& c = m_estimator.candidates().front();
+      startTracker(0, c.rehearsalFrame, c.cost);
+      m_chosen = 0;
+      m_model.reset(c.rehearsalFrame, c.tempo);
+      m_est.state = State::kTracking;
+    } else {
+      return m_est;
+    }
   } else {
-    m_odtw.step(m_frame.data());
+    m_exec->run(static_cast<int>(m_odtw.size()), &Tracker::stepTask, this);
+    if (scanDone) considerCandidates();
+    decide();
   }
-  m_est.rehearsalS = (m_odtw.position() + 1) * hopS;  // frame j ends at (j + 1) hops
-  m_est.cost = m_odtw.normalizedCost();
-  updateTempo();
+  const auto& chosen = *m_odtw[static_cast<std::size_t>(std::max(0, m_chosen))];
+  m_model.update(double(chosen.position()), onsetStrength());
+  m_est.chosen = m_chosen;
+  m_est.rehearsalS = std::min((m_model.position() + 1) * hopS, m_piece.rehearsal.rows * hopS);
+  m_est.cost = chosen.recentCost();
   const auto& map = m_piece.rehearsalToReference;
   m_est.refS = std::max(0.0, map(m_est.rehearsalS));
   m_est.refBeats = std::max(0.0, m_piece.tempo.secondsToBeats(m_est.refS));
   const double h = m_cfg.mapSlopeSeconds;
   const double r0 = std::max(0.0, m_est.rehearsalS - h);
   const double mapSlope = (map(r0 + 2 * h) - map(r0)) / (2 * h);
-  m_est.tempoRatio = std::clamp(m_rehearsalTempo * mapSlope, 0.0, 16.0);
+  m_est.tempoRatio = std::clamp(m_model.tempo() * mapSlope, 0.0, 16.0);
   m_est.tempoBpm = std::clamp(m_est.tempoRatio * m_piece.tempo.bpmAtSeconds(m_est.refS), 0.0, 2000.0);
+  m_lostFrames = m_est.cost > m_cfg.lostCost ? m_lostFrames + 1 : 0;
+  m_est.state = m_lostFrames > m_lostHoldFrames ? State::kLost : State::kTracking;
   m_est.confidence = std::clamp(1.0 - m_est.cost / m_cfg.lostCost, 0.0, 1.0);
-  m_est.state = m_est.cost > m_cfg.lostCost ? State::kLost : State::kTracking;
   return m_est;
 }
 

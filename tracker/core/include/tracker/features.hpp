@@ -9,6 +9,9 @@
 // (0, ..., 0, 1) and a frame without onsets has a difference part (0, ..., 0, 1), so silence
 // matches silence and sustained sound matches sustained sound at cost 0.
 //
+// Stationary noise (hum, hiss, a fan, a room's floor) is removed per bin before compression by
+// a minimum-statistics floor estimate, so a noisy hall and a clean rehearsal give alike vectors.
+//
 // Example (defaults): 22050 Hz, 2048-sample Hann window (93 ms), 441-sample hop (20 ms):
 // 34 linear bins up to 370 Hz plus 58 semitone bins up to 10.5 kHz = 92 bins; the feature vector
 // has 2 * (92 + 1) = 186 dimensions. Frame t covers the samples ending at t * hop (causal).
@@ -33,6 +36,11 @@ struct FeatureConfig {
   double silenceDb = -55.0;      // frames with RMS below this (dBFS) count as silent
   double spectrumFloor = 0.5;    // the "nothing here" value in the spectrum part
   double onsetFloor = 1.0;       // the "nothing here" value in the onset part
+  // Stationary noise removal (minimum statistics): the noise floor of each bin is the minimum
+  // of its power over the last noiseWindowSeconds (in 0.5 s blocks); noiseSubtract times it is
+  // removed from the power before compression. 0 disables it. A clean recording's floor is ~0.
+  double noiseSubtract = 1.0;
+  double noiseWindowSeconds = 8.0;
 
   double hopSeconds() const { return double(hopSamples) / sampleRate; }
 };
@@ -50,6 +58,8 @@ class FeatureExtractor {
 
   int dimensions() const { return m_dims; }
   int bins() const { return m_bins; }
+  // Centre frequency of a spectrum bin (for chroma folding).
+  double binHz(int bin) const;
   // Consumes exactly hopSamples new samples and writes one feature vector (dimensions() floats).
   // Returns the frame's RMS level in dBFS.
   double process(const float* hop, float* featureOut) noexcept;
@@ -63,10 +73,29 @@ class FeatureExtractor {
   int m_bins = 0, m_dims = 0;
   std::vector<int> m_binOfFft;        // FFT bin -> feature bin (-1: unused)
   std::vector<float> m_window, m_ring, m_frame, m_spec, m_prevSpec;
+  // Minimum statistics: per bin, the minimum of the current block and of the last blocks.
+  std::vector<float> m_blockMin, m_blockMins;  // m_blockMins: blocks x bins
+  int m_blockFrames = 25, m_blocks = 16, m_blockPos = 0, m_blocksFilled = 0, m_blockHead = 0;
   std::size_t m_ringPos = 0;
   float* m_fftIn = nullptr;
   fftwf_complex* m_fftOut = nullptr;
   fftwf_plan m_plan = nullptr;
+};
+
+// Low-resolution features for the rough position estimator: the spectrum part and the onset
+// part of a full feature vector each folded to 12 pitch classes, plus the two "nothing here"
+// dimensions, normalised: 26 dimensions. Frames are averaged over `poolFrames` before folding.
+class ChromaProjector {
+ public:
+  ChromaProjector(const FeatureExtractor& fx, int fullDims);
+  static constexpr int kDims = 26;
+  // Folds one full vector into out (kDims floats, not normalised; accumulate then normalise()).
+  void accumulate(const float* full, float* out) const noexcept;
+  static void normalise(float* v) noexcept;
+
+ private:
+  std::vector<int> m_class;  // spectrum bin -> pitch class
+  int m_bins;
 };
 
 // Cost between two feature vectors: 1 - dot, clamped to [0, 1]. Realtime-safe.

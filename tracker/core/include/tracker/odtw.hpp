@@ -6,6 +6,13 @@
 // outside the window are unreachable. Step pattern: symmetric (diagonal 2, horizontal and
 // vertical 1), so D / L (L = accumulated step weight) is the mean local cost along the best path
 // to a cell, comparable across cells of one row. The position is argmin_j D(t, j) / L(t, j).
+// A path may take at most `maxRun` rehearsal steps within one live frame beyond the diagonal,
+// so the position cannot run away faster than (maxRun + 1) times the rehearsal's tempo when the
+// audio says nothing (noise, a held chord).
+//
+// Each tracker also keeps a recent cost: an exponential average (time constant
+// recentSeconds) of the local cost at its position. Unlike D / L, it forgets the past, so
+// trackers started at different times can be compared by the decision maker.
 //
 // Example: hop 20 ms, back 1 s and ahead 5 s: each live frame evaluates 301 cells of 186-dim
 // dot products (~56 k multiply-adds, a few microseconds).
@@ -17,8 +24,11 @@
 namespace tracker {
 
 struct OdtwConfig {
-  double backSeconds = 1.0;   // window behind the current position
-  double aheadSeconds = 5.0;  // window ahead of the current position
+  double backSeconds = 1.0;    // window behind the current position
+  double aheadSeconds = 5.0;   // window ahead of the current position
+  int maxRun = 2;              // extra rehearsal frames per live frame (slope <= maxRun + 1)
+  double recentSeconds = 2.0;  // time constant of the recent cost
+  double longSeconds = 20.0;   // time constant of the long-run cost (the tracker's normal level)
 };
 void readConfig(duet::config::Reader& r, OdtwConfig& c);
 
@@ -29,15 +39,20 @@ class OnlineDtw {
   OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t frames, int dims,
             double hopSeconds);
 
-  // Starts a new alignment at rehearsal frame `j0` with this live frame.
-  void start(const float* live, std::size_t j0) noexcept;
+  // Starts a new alignment at rehearsal frame `j0` with this live frame; `priorCost` seeds the
+  // recent cost (e.g. the estimator's match cost).
+  void start(const float* live, std::size_t j0, double priorCost = 0.5) noexcept;
   // Adds one live frame; returns the new position (rehearsal frame index).
   std::size_t step(const float* live) noexcept;
+  void stop() noexcept { m_started = false; }
 
   bool started() const { return m_started; }
   std::size_t position() const { return m_pos; }
   double normalizedCost() const { return m_bestNorm; }  // mean local cost on the best path
-  std::size_t steps() const { return m_steps; }
+  double recentCost() const { return m_recent; }
+  double longCost() const { return m_long; }
+  double localCost() const { return m_local; }         // cost of this frame at the position
+  std::size_t steps() const { return m_steps; }        // live frames since start
 
  private:
   void computeRow(const float* live, bool first) noexcept;
@@ -46,11 +61,14 @@ class OnlineDtw {
   std::size_t m_n;
   int m_dims;
   std::size_t m_back, m_ahead;
+  double m_recentAlpha, m_longAlpha;
   std::vector<double> m_prevD, m_curD, m_prevL, m_curL;
+  std::vector<int> m_curRun;  // horizontal steps taken in this row to reach the cell
   std::size_t m_prevLo = 0, m_prevHi = 0, m_lo = 0, m_hi = 0;
   std::size_t m_pos = 0;
-  double m_bestNorm = 1.0;
+  double m_bestNorm = 1.0, m_recent = 0.5, m_long = 0.5, m_local = 1.0;
   bool m_started = false;
+  bool m_everStarted = false;
   std::size_t m_steps = 0;
 };
 

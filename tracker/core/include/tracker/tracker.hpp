@@ -1,13 +1,24 @@
 #pragma once
-// The tracking pipeline for one live stream: features -> music gate -> online DTW -> tempo and
-// confidence -> an Estimate per 20 ms frame. Pure: no threads, devices or sockets; the same
-// object runs behind a device callback, a real-time file player and an offline loop, so all
-// three modes produce the same estimates for the same samples (no look-ahead anywhere).
+// The any-time tracker for one live stream (after Arzt & Widmer, "Towards effective 'any-time'
+// music tracking", 2010): features -> music detector -> rough position estimator -> N online-DTW
+// trackers -> decision maker -> tempo model -> an Estimate per 20 ms frame.
 //
-// This is the first real level of Arzt & Widmer's any-time tracker: one ODTW tracker started
-// at the rehearsal's first sounding frame once the live input shows music. Later stages (music
-// detector, rough position estimator, several trackers and a decision maker) slot in here.
+//  - waiting: the music detector compares the input with the rehearsal's opening; silence,
+//    noise or tuning keep the state `waiting`. A confident rough-estimator match elsewhere also
+//    starts tracking (the pianist began somewhere else).
+//  - tracking: N trackers (default 3) follow their own hypotheses; every scan of the rough
+//    estimator proposes candidates, and a candidate far from every running tracker replaces the
+//    worst non-chosen one. The decision maker picks the tracker with the lowest recent cost,
+//    switching only when another is better by a margin for a while (hysteresis). A wrong lock,
+//    a restart or a skip is recovered when a tracker started at the right candidate wins.
+//  - lost: the chosen tracker's recent cost stays above lostCost; the tempo model carries on.
+//
+// Pure: no threads, devices or sockets. The N trackers' steps go through an injected
+// StepExecutor (sequential by default; tracker/io has a thread pool), so the same object runs
+// behind a device callback, a real-time file player and an offline loop with identical results
+// (no look-ahead anywhere).
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -15,16 +26,37 @@
 #include "common/config.hpp"
 #include "common/midi.hpp"
 #include "common/monotone_map.hpp"
+#include "tracker/detector.hpp"
+#include "tracker/estimator.hpp"
 #include "tracker/features.hpp"
 #include "tracker/odtw.hpp"
+#include "tracker/tempo_model.hpp"
 
 namespace tracker {
 
+struct DecisionConfig {
+  double switchMargin = 0.03;       // another tracker must be this much cheaper ...
+  double switchHoldSeconds = 0.5;   // ... for this long before the decision switches
+  double minAgeSeconds = 1.5;       // a new tracker runs this long before it can be chosen
+  double spawnCost = 0.45;          // candidates costlier than this start no tracker
+  double startCost = 0.25;          // while waiting, a candidate this good starts tracking
+  double spawnPenalty = 0.05;       // a new tracker's recent cost starts at candidate + this
+  double mergeSeconds = 0.5;        // two trackers this close: the costlier one stops
+  // The chosen tracker is only replaced while it does worse than its own normal level:
+  // recent cost > troubleRatio * long-run cost + troubleOffset.
+  double troubleRatio = 1.25;
+  double troubleOffset = 0.02;
+};
+
 struct TrackerConfig {
+  int trackers = 3;
   OdtwConfig odtw;
-  int gateFrames = 3;               // consecutive non-silent frames that start tracking
-  double tempoWindowSeconds = 3.0;  // live time used for the tempo regression
-  double lostCost = 0.55;           // mean path cost above which the state is "lost"
+  DetectorConfig detector;
+  EstimatorConfig estimator;
+  DecisionConfig decision;
+  TempoModelConfig tempo;
+  double lostCost = 0.55;           // recent cost above which the state is "lost"
+  double lostHoldSeconds = 1.0;
   double mapSlopeSeconds = 1.0;     // half-span used to read the rehearsal->reference slope
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
@@ -44,8 +76,9 @@ struct Estimate {
   double tempoBpm = 0;
   State state = State::kWaiting;
   double confidence = 0;
-  double cost = 1;        // mean local cost on the best path
+  double cost = 1;        // the chosen tracker's recent cost
   double levelDb = -120;
+  int chosen = -1;        // index of the chosen tracker
 };
 
 // The piece as the tracker sees it: rehearsal features, the rehearsal->reference map and the
@@ -58,29 +91,53 @@ struct Piece {
   static Piece load(const duet::bundle::Bundle& b);  // throws on mismatch
 };
 
+// Runs n independent tasks; returns when all are done. run() must be realtime-safe in the
+// implementation used behind a device.
+class StepExecutor {
+ public:
+  virtual ~StepExecutor() = default;
+  virtual void run(int n, void (*task)(void* ctx, int i), void* ctx) noexcept = 0;
+};
+class SequentialExecutor final : public StepExecutor {
+ public:
+  void run(int n, void (*task)(void*, int), void* ctx) noexcept override {
+    for (int i = 0; i < n; ++i) task(ctx, i);
+  }
+};
+
 class Tracker {
  public:
-  Tracker(const TrackerConfig& cfg, const Piece& piece);  // piece must outlive the tracker
+  Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* executor = nullptr);
   int hopSamples() const { return m_piece.features.hopSamples; }
   int sampleRate() const { return m_piece.features.sampleRate; }
   // Consumes hopSamples() samples at sampleRate(). Realtime-safe.
   const Estimate& process(const float* hop) noexcept;
   const Estimate& last() const { return m_est; }
+  int trackerCount() const { return static_cast<int>(m_odtw.size()); }
+  const OnlineDtw& odtw(int i) const { return *m_odtw[static_cast<std::size_t>(i)]; }
 
  private:
-  void updateTempo() noexcept;
+  static void stepTask(void* self, int i);
+  void startTracker(int slot, double frame, double priorCost) noexcept;
+  void considerCandidates() noexcept;
+  void decide() noexcept;
+  double onsetStrength() const noexcept;
   TrackerConfig m_cfg;
   const Piece& m_piece;
+  SequentialExecutor m_sequential;
+  StepExecutor* m_exec;
   FeatureExtractor m_features;
-  OnlineDtw m_odtw;
   std::vector<float> m_frame;
   std::size_t m_startFrame = 0;  // first sounding rehearsal frame
-  int m_loudRun = 0;
+  MusicDetector m_detector;
+  RoughEstimator m_estimator;
+  std::vector<std::unique_ptr<OnlineDtw>> m_odtw;
+  std::vector<std::uint64_t> m_startedAt;  // live frame a tracker started
+  TempoModel m_model;
+  int m_chosen = -1, m_challenger = -1;
+  std::size_t m_challengeFrames = 0, m_lostFrames = 0;
+  std::size_t m_holdFrames, m_minAgeFrames, m_lostHoldFrames, m_mergeFrames, m_sepFrames;
   Estimate m_est;
-  // Ring of (live, rehearsal) for the tempo regression.
-  std::vector<double> m_histT, m_histR;
-  std::size_t m_histHead = 0, m_histCount = 0;
-  double m_rehearsalTempo = 1.0;  // d rehearsal / d live
 };
 
 }  // namespace tracker

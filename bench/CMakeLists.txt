@@ -1,0 +1,4 @@
+# Benchmarks print figures; they are run by hand (scripts/bench-tracking), never as timed tests.
+add_executable(duet-bench-tracking tracking_bench.cpp)
+target_link_libraries(duet-bench-tracking PRIVATE duet_tools)
+target_compile_definitions(duet-bench-tracking PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,570 @@
+// Tracking benchmark: renders its own cases (tempo regimes, soundfont mismatch, room, noise,
+// lead-in, restart, skip) from the repository's demo piece and from generated pieces, and, when
+// ../shared/data exists, from other Beethoven sonata excerpts and real pianists' performance
+// pairs (ASAP). Runs the same Tracker core as duet-tracker, offline, and prints per case:
+// mean / median / p95 absolute error in ms of live time, % of frames within 50 and 100 ms,
+// bars to lock on, the real-time factor and per-frame compute p50 / p99.
+//
+// Error: how far the reported rehearsal position is from the truth, converted to live time by
+// the local slope of the truth (d rehearsal / d live), sampled causally (every frame's report).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "animator/synth/synth.hpp"
+#include "common/audio_file.hpp"
+#include "common/cli.hpp"
+#include "common/error.hpp"
+#include "duet/prepare.hpp"
+#include "duet/render.hpp"
+#include "duet/room.hpp"
+#include "plot/plot.hpp"
+#include "tracker/tracker.hpp"
+
+namespace fs = std::filesystem;
+using namespace duet;
+
+namespace {
+
+constexpr int kRate = 22050;
+
+// Truth as segments: in [liveStart, liveEnd) the rehearsal position is map(live).
+struct Segment {
+  double liveStart, liveEnd;
+  MonotoneMap map;  // live -> rehearsal seconds
+};
+struct Truth {
+  std::vector<Segment> segments;
+  std::function<double(double)> barAt;  // live -> bar number (fractional), for lock-on in bars
+  const Segment* at(double t) const {
+    for (const auto& s : segments)
+      if (t >= s.liveStart && t < s.liveEnd) return &s;
+    return nullptr;
+  }
+};
+
+struct Case {
+  std::string name;
+  std::string piece;
+  std::vector<float> live;  // mono at kRate
+  Truth truth;
+};
+
+struct Result {
+  std::string name;
+  double mean = 0, median = 0, p95 = 0, w50 = 0, w100 = 0, lockBars = -1, rtf = 0, p50us = 0, p99us = 0;
+  std::size_t scored = 0;
+};
+
+double pct(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+std::vector<float> toMono(const audio::Buffer& b) { return audio::resample(audio::mixToMono(b), b.sampleRate, kRate); }
+
+// ---- pieces ---------------------------------------------------------------------------------
+
+struct Piece {
+  std::string name;
+  midi::File score;
+  std::vector<int> pianoTracks;
+  fs::path bundle;
+  MonotoneMap rehearsalToRef;  // rehearsal seconds -> reference seconds (exact, from its render)
+};
+
+tracker::FeatureConfig g_features;
+
+Piece preparePiece(const std::string& name, const midi::File& score, const fs::path& work, const std::string& rehearsalCurve) {
+  Piece p;
+  p.name = name;
+  p.score = score;
+  std::vector<std::string> warnings;
+  p.pianoTracks = [&] {
+    for (std::size_t i = 0; i < score.tracks.size(); ++i)
+      if (score.tracks[i].program == 40) {
+        std::vector<int> t;
+        for (std::size_t k = 0; k < score.tracks.size(); ++k)
+          if (k != i && !score.tracks[k].notes.empty()) t.push_back(static_cast<int>(k));
+        return t;
+      }
+    std::vector<int> t;
+    for (std::size_t k = 0; k < score.tracks.size(); ++k)
+      if (!score.tracks[k].notes.empty()) t.push_back(static_cast<int>(k));
+    return t;
+  }();
+  const fs::path dir = work / name;
+  fs::create_directories(dir);
+  midi::write(dir / "score.mid", score);
+  tools::RenderOptions ro;
+  ro.tracks = p.pianoTracks;
+  ro.soundfont = animator::synth::resolveSoundfont("fluid");
+  ro.curve = TempoCurve::parse(rehearsalCurve, "rehearsal");
+  const auto reh = tools::renderMidi(score, ro);
+  audio::write(dir / "rehearsal.wav", reh.audio);
+  p.rehearsalToRef = reh.liveToReference;
+  tools::PrepareOptions po;
+  po.midi = dir / "score.mid";
+  po.rehearsal = dir / "rehearsal.wav";
+  po.out = dir / "bundle";
+  po.soundfont = ro.soundfont;
+  po.roles.pianoTracks = p.pianoTracks;
+  po.roles.violinTrack = -1;
+  po.features = g_features;
+  tools::prepare(po, {});
+  p.bundle = po.out;
+  return p;
+}
+
+struct LiveSpec {
+  std::string curve = "beat,ratio\n0,1\n";
+  std::string soundfont = "timgm";
+  double rt60 = 0.6, noiseDb = -60, leadIn = 2.0;
+  bool tuningLeadIn = false;             // noise and an A4 tuning tone during the lead-in
+  std::vector<std::pair<double, double>> barSegments;  // bar ranges played in order; empty: all
+};
+
+Case renderScoreCase(const std::string& name, const Piece& p, const LiveSpec& s) {
+  Case c;
+  c.name = name;
+  c.piece = p.name;
+  tools::RenderOptions ro;
+  ro.tracks = p.pianoTracks;
+  ro.soundfont = animator::synth::resolveSoundfont(s.soundfont);
+  ro.curve = TempoCurve::parse(s.curve, name);
+  ro.tailSeconds = 0.5;
+  std::vector<std::pair<double, double>> segs = s.barSegments;
+  if (segs.empty()) segs.push_back({1.0, p.score.barAtBeats(p.score.tempo.secondsToBeats(p.score.durationSeconds)) + 1});
+  audio::Buffer all{44100, 2, {}};
+  all.samples.assign(static_cast<std::size_t>(s.leadIn * 44100) * 2, 0.0f);
+  std::vector<std::tuple<double, double, MonotoneMap, double>> pieces;  // live0, live1, live->ref, beat0
+  for (const auto& [b0, b1] : segs) {
+    const double beat0 = p.score.beatsAtBar(b0), beat1 = p.score.beatsAtBar(b1);
+    const auto ex = midi::excerpt(p.score, beat0, std::min(beat1, p.score.tempo.secondsToBeats(p.score.durationSeconds) + 1));
+    // The curve is in the full piece's beats: shift it by beat0 via a ratio table of the excerpt.
+    auto r = tools::renderMidi(ex, ro);
+    const double live0 = double(all.frames()) / 44100;
+    const double refOffset = p.score.tempo.beatsToSeconds(beat0);
+    std::vector<std::pair<double, double>> pts;
+    for (std::size_t i = 0; i < r.liveToReference.xs().size(); ++i) {
+      const double refS = p.score.tempo.beatsToSeconds(beat0 + ex.tempo.secondsToBeats(r.liveToReference.ys()[i]));
+      pts.emplace_back(live0 + r.liveToReference.xs()[i], refS);
+    }
+    (void)refOffset;
+    const double musicEnd = r.liveToReference.inverse(ex.tempo.beatsToSeconds(ex.tempo.secondsToBeats(ex.durationSeconds)));
+    pieces.emplace_back(live0, live0 + musicEnd, MonotoneMap(pts), beat0);
+    all.samples.insert(all.samples.end(), r.audio.samples.begin(), r.audio.samples.end());
+  }
+  if (s.tuningLeadIn) {
+    std::mt19937 rng(3);
+    std::normal_distribution<float> g(0, 0.01f);
+    const std::size_t n = static_cast<std::size_t>(s.leadIn * 44100);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double t = double(i) / 44100;
+      const float a4 = (t > 0.3 && t < s.leadIn - 0.4) ? 0.05f * static_cast<float>(std::sin(2 * M_PI * 440 * t)) : 0.f;
+      all.samples[2 * i] += a4 + g(rng);
+      all.samples[2 * i + 1] += a4 + g(rng);
+    }
+  }
+  tools::RoomOptions room;
+  room.rt60Seconds = s.rt60;
+  room.noiseDb = s.noiseDb;
+  tools::applyRoom(all, room);
+  c.live = toMono(all);
+  for (auto& [l0, l1, liveToRef, beat0] : pieces) {
+    std::vector<std::pair<double, double>> pts;
+    for (std::size_t i = 0; i < liveToRef.xs().size(); ++i)
+      pts.emplace_back(liveToRef.xs()[i], p.rehearsalToRef.inverse(liveToRef.ys()[i]));
+    c.truth.segments.push_back({l0, l1, MonotoneMap(pts)});
+  }
+  const auto segsCopy = c.truth.segments;
+  const auto score = p.score;
+  const auto r2ref = p.rehearsalToRef;
+  c.truth.barAt = [segsCopy, score, r2ref](double t) {
+    for (const auto& sg : segsCopy)
+      if (t >= sg.liveStart && t < sg.liveEnd) return score.barAtBeats(score.tempo.secondsToBeats(r2ref(sg.map(t))));
+    return 0.0;
+  };
+  return c;
+}
+
+// ASAP: two pianists' performances of one piece; beats pair one to one.
+std::vector<std::pair<double, std::string>> readAnnotations(const fs::path& p) {
+  std::ifstream in(p);
+  std::vector<std::pair<double, std::string>> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    double t1, t2;
+    std::string label;
+    if (ls >> t1 >> t2 >> label) out.emplace_back(t1, label);
+  }
+  return out;
+}
+
+Case renderAsapCase(const std::string& name, const fs::path& dir, const std::string& rehName, const std::string& liveName,
+                    const fs::path& work, Piece* pieceOut) {
+  const auto rehMidi = midi::read(dir / (rehName + ".mid"));
+  const auto liveMidi = midi::read(dir / (liveName + ".mid"));
+  const auto rehBeats = readAnnotations(dir / (rehName + "_annotations.txt"));
+  const auto liveBeats = readAnnotations(dir / (liveName + "_annotations.txt"));
+  // The rehearsal: performance A rendered; reference: the score MIDI.
+  Piece& p = *pieceOut;
+  p.name = name;
+  p.score = midi::read(dir / "midi_score.mid");
+  const fs::path pdir = work / name;
+  fs::create_directories(pdir);
+  tools::RenderOptions ro;
+  ro.soundfont = animator::synth::resolveSoundfont("fluid");
+  const auto reh = tools::renderMidi(rehMidi, ro);
+  audio::write(pdir / "rehearsal.wav", reh.audio);
+  tools::PrepareOptions po;
+  po.midi = dir / "midi_score.mid";
+  po.rehearsal = pdir / "rehearsal.wav";
+  po.out = pdir / "bundle";
+  po.soundfont = ro.soundfont;
+  po.features = g_features;
+  tools::prepare(po, {});
+  p.bundle = po.out;
+
+  Case c;
+  c.name = name;
+  c.piece = name;
+  tools::RenderOptions lo;
+  lo.soundfont = animator::synth::resolveSoundfont("timgm");
+  lo.leadInSeconds = 2.0;
+  auto live = tools::renderMidi(liveMidi, lo);
+  tools::RoomOptions room;
+  room.rt60Seconds = 0.7;
+  room.noiseDb = -55;
+  tools::applyRoom(live.audio, room);
+  c.live = toMono(live.audio);
+  std::vector<std::pair<double, double>> pts;
+  const std::size_t n = std::min(rehBeats.size(), liveBeats.size());
+  std::vector<double> downbeats;
+  for (std::size_t i = 0; i < n; ++i) {
+    pts.emplace_back(liveBeats[i].first + 2.0, rehBeats[i].first);
+    if (liveBeats[i].second.rfind("db", 0) == 0) downbeats.push_back(liveBeats[i].first + 2.0);
+  }
+  c.truth.segments.push_back({pts.front().first, pts.back().first, MonotoneMap(pts)});
+  c.truth.barAt = [downbeats](double t) {
+    auto it = std::upper_bound(downbeats.begin(), downbeats.end(), t);
+    const std::size_t k = static_cast<std::size_t>(it - downbeats.begin());
+    if (k == 0) return 0.0;
+    if (k >= downbeats.size()) return double(k);
+    return double(k) + (t - downbeats[k - 1]) / (downbeats[k] - downbeats[k - 1]);
+  };
+  return c;
+}
+
+// A generated piece: a violin line over piano chords with rests, held chords and repeats, so the
+// benchmark does not only measure the demo piece.
+midi::File generatedPiece(unsigned seed, int bars, double bpm) {
+  std::mt19937 rng(seed);
+  midi::File f;
+  f.ticksPerQuarter = 480;
+  auto ev = [](std::uint32_t tick, midi::EventKind k, int ch, int a, int b) {
+    midi::Event e;
+    e.tick = tick;
+    e.kind = k;
+    e.channel = static_cast<std::uint8_t>(ch);
+    e.a = static_cast<std::uint8_t>(a);
+    e.b = static_cast<std::uint8_t>(b);
+    return e;
+  };
+  midi::Track conductor, violin, piano;
+  midi::Event tempo;
+  tempo.kind = midi::EventKind::kTempo;
+  tempo.value = static_cast<std::int32_t>(60e6 / bpm);
+  conductor.events.push_back(tempo);
+  violin.name = "Violin";
+  piano.name = "Piano";
+  violin.events.push_back(ev(0, midi::EventKind::kProgramChange, 0, 40, 0));
+  piano.events.push_back(ev(0, midi::EventKind::kProgramChange, 1, 0, 0));
+  const int scale[] = {0, 2, 4, 5, 7, 9, 11};
+  const int key = 55 + static_cast<int>(rng() % 7);
+  std::uniform_int_distribution<int> degree(0, 6), pattern(0, 5);
+  for (int bar = 0; bar < bars; ++bar) {
+    const std::uint32_t t0 = static_cast<std::uint32_t>(bar * 4 * 480);
+    const int root = key - 12 + scale[degree(rng)];
+    const int kind = pattern(rng);
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> hits;  // (onset, length) in ticks
+    if (kind == 0) hits = {{0, 1900}};                           // a held chord
+    else if (kind == 1) hits = {{0, 400}, {960, 400}};           // rests between
+    else if (kind == 2) for (int k = 0; k < 8; ++k) hits.push_back({std::uint32_t(k * 240), 220});
+    else for (int k = 0; k < 4; ++k) hits.push_back({std::uint32_t(k * 480), 440});
+    for (const auto& [on, len] : hits) {
+      for (int iv : {0, 4, 7, 12}) {
+        const int pitch = root + iv + (kind == 2 && iv == 12 ? 12 * (on / 240 % 2) : 0);
+        piano.events.push_back(ev(t0 + on, midi::EventKind::kNoteOn, 1, pitch, 70 + static_cast<int>(rng() % 30)));
+        piano.events.push_back(ev(t0 + on + len, midi::EventKind::kNoteOff, 1, pitch, 0));
+      }
+    }
+    for (int k = 0; k < 4; ++k) {
+      const int pitch = key + 12 + scale[degree(rng)];
+      violin.events.push_back(ev(t0 + k * 480, midi::EventKind::kNoteOn, 0, pitch, 80));
+      violin.events.push_back(ev(t0 + k * 480 + 460, midi::EventKind::kNoteOff, 0, pitch, 0));
+    }
+  }
+  for (auto* t : {&violin, &piano})
+    std::stable_sort(t->events.begin(), t->events.end(), [](auto& a, auto& b) { return a.tick < b.tick; });
+  f.tracks = {conductor, violin, piano};
+  midi::finalize(f);
+  f = midi::parse(midi::serialize(f));  // through the file format, as a user's file would be
+  return f;
+}
+
+// ---- running and scoring --------------------------------------------------------------------
+
+Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerConfig& cfg, const fs::path& plotDir) {
+  const auto b = bundle::Bundle::open(bundleDir);
+  const auto piece = tracker::Piece::load(b);
+  tracker::Tracker trk(cfg, piece);
+  const auto hop = static_cast<std::size_t>(trk.hopSamples());
+  std::vector<double> us, errs, et, ev;
+  const double musicStart = c.truth.segments.front().liveStart;
+  double lastBad = musicStart;
+  const auto wall0 = std::chrono::steady_clock::now();
+  std::vector<double> tt, est, tru;
+  for (std::size_t pos = 0; pos + hop <= c.live.size(); pos += hop) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto& e = trk.process(&c.live[pos]);
+    us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    const Segment* s = c.truth.at(e.liveS);
+    if (std::getenv("DUET_BENCH_DEBUG") && e.frame % 25 == 0 && s) {
+      std::fprintf(stderr, "t=%.2f truth=%.2f out=%.2f chosen=%d cost=%.3f |", e.liveS, s->map(e.liveS), e.rehearsalS, e.chosen, e.cost);
+      for (int i = 0; i < trk.trackerCount(); ++i)
+        if (trk.odtw(i).started()) std::fprintf(stderr, " [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
+      std::fprintf(stderr, "\n");
+    }
+    if (!s) continue;
+    if (e.liveS > s->liveEnd - 0.5) continue;
+    const double r = s->map(e.liveS);
+    const double lo = std::max(s->liveStart, e.liveS - 0.5), hi = std::min(s->liveEnd, e.liveS + 0.5);
+    const double slope = std::max(0.2, (s->map(hi) - s->map(lo)) / std::max(1e-3, hi - lo));
+    const double err = e.state == tracker::State::kWaiting ? 1e9 : std::abs(e.rehearsalS - r) / slope * 1000.0;
+    tt.push_back(e.liveS);
+    est.push_back(e.rehearsalS);
+    tru.push_back(r);
+    if (err > 100) lastBad = e.liveS;
+    if (e.state == tracker::State::kWaiting) continue;
+    errs.push_back(err);
+    et.push_back(e.liveS);
+    ev.push_back(std::min(err, 1000.0) * (e.rehearsalS < r ? 1 : -1));
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  Result res;
+  res.name = c.name;
+  res.scored = errs.size();
+  if (!errs.empty()) {
+    for (double e : errs) res.mean += e;
+    res.mean /= errs.size();
+    res.median = pct(errs, 0.5);
+    res.p95 = pct(errs, 0.95);
+    res.w50 = 100.0 * std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 50; }) / errs.size();
+    res.w100 = 100.0 * std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 100; }) / errs.size();
+  }
+  // Lock-on: bars from the first note to the moment after which the error stays below 100 ms
+  // (for restarts and skips, within the first segment).
+  const auto& first = c.truth.segments.front();
+  if (lastBad < first.liveEnd - 1.0) res.lockBars = c.truth.barAt(std::max(lastBad, musicStart)) - c.truth.barAt(musicStart);
+  else {
+    // Lost somewhere in the first segment: lock-on is the last recovery before its end.
+    res.lockBars = -1;
+  }
+  res.rtf = (double(c.live.size()) / kRate) / wall;
+  res.p50us = pct(us, 0.5);
+  res.p99us = pct(us, 0.99);
+  if (!plotDir.empty()) {
+    plot::Figure fig(1200, 800, c.name);
+    fig.panel("live time (s)", "rehearsal (s)").line(tt, tru, plot::kGray, "truth").points(tt, est, plot::kBlue, "tracker");
+    fig.panel("live time (s)", "lag (ms)").hline(100).hline(-100).hline(0, plot::kGray).yRange(-1000, 1000).points(et, ev, plot::kOrange, "lag");
+    fig.save(plotDir / (c.name + ".png"));
+  }
+  return res;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const std::vector<cli::Option> opts = {
+        {"--shared", "DIR", "shared data folder (default ../shared/data if it exists)"},
+        {"--work", "DIR", "scratch folder (default build/bench-tracking)"},
+        {"--filter", "TEXT", "only cases whose name contains TEXT"},
+        {"--plots", "DIR", "write one PNG per case"},
+        {"--json", "FILE", "write the results as JSON"},
+        {"--config", "FILE", "tracker config JSON (as duet-tracker --config)"},
+        {"--help", "", "show this help"}};
+    cli::Args a(argc, argv, opts);
+    if (a.has("--help")) {
+      std::cout << cli::usage("Usage: duet-bench-tracking [options]", opts);
+      return 0;
+    }
+    const fs::path work = a.value("--work", "build/bench-tracking");
+    fs::create_directories(work);
+    fs::path shared = a.value("--shared", "");
+    if (shared.empty())
+      for (const char* c : {"../shared/data", "../../shared/data"})
+        if (fs::exists(c)) { shared = c; break; }
+    const std::string filter = a.value("--filter", "");
+    const fs::path plots = a.value("--plots", "");
+    if (!plots.empty()) fs::create_directories(plots);
+    tracker::TrackerConfig cfg;
+    if (auto p = a.get("--config")) {
+      const auto j = config::loadJsonFile(*p);
+      config::Errors errors;
+      config::Reader root(&j, "", errors.sink());
+      auto t = root.child("tracker");
+      tracker::readConfig(t, cfg);
+      auto f = root.child("features");
+      tracker::readConfig(f, g_features);
+      root.finish();
+      errors.throwIfErrors(*p);
+    }
+    auto want = [&](const std::string& n) { return filter.empty() || n.find(filter) != std::string::npos; };
+
+    std::vector<Result> results;
+    auto report = [&](const Result& r) {
+      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %7.0f %7.1f %7.1f\n", r.name.c_str(), r.mean, r.median, r.p95,
+                  r.w50, r.w100, r.lockBars, r.rtf, r.p50us, r.p99us);
+      std::fflush(stdout);
+      results.push_back(r);
+    };
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %7s %7s %7s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
+                "lock", "rtf", "p50us", "p99us");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %7s %7s %7s\n", "", "ms", "ms", "ms", "%", "%", "bars", "x", "", "");
+
+    // Score-based pieces: the demo excerpt, generated pieces, and (shared) other sonata excerpts.
+    std::vector<Piece> pieces;
+    const auto demo = midi::read(DUET_SOURCE_DIR "/pieces/kreutzer-presto/score.mid");
+    std::vector<std::pair<std::string, midi::File>> scores = {{"demo", demo},
+                                                              {"gen1", generatedPiece(1, 40, 100)},
+                                                              {"gen2", generatedPiece(2, 32, 72)}};
+    if (!shared.empty()) {
+      const fs::path k = shared / "duet-scores/mutopia/generated-midi/BeethovenLv_O47_Violinsonata_No9_1.mid";
+      if (fs::exists(k)) {
+        const auto full = midi::read(k);
+        scores.push_back({"kreutzer-b200", midi::excerpt(full, full.beatsAtBar(200), full.beatsAtBar(260))});
+        scores.push_back({"kreutzer-adagio", midi::excerpt(full, full.beatsAtBar(5), full.beatsAtBar(19))});
+      }
+    }
+    const std::string rehearsalCurve = "beat,ratio\n0,0.95\n32,1.0\n64,0.92\n96,1.0\n";
+    for (const auto& [name, score] : scores) {
+      bool any = false;
+      for (const char* c : {"self", "normal", "slow", "fast", "accel", "sf-musescore", "sf-timgm", "room-noise", "leadin-tuning", "restart", "skip"})
+        any |= want(name + "/" + c);
+      if (!any) continue;
+      std::cerr << "bench: preparing " << name << "\n";
+      const Piece p = preparePiece(name, score, work, rehearsalCurve);
+      const double bars = score.barAtBeats(score.tempo.secondsToBeats(score.durationSeconds));
+      const double bpm0 = score.tempo.bpmAtSeconds(0);
+      const double endBeat = score.tempo.secondsToBeats(score.durationSeconds);
+      std::vector<std::pair<std::string, LiveSpec>> specs;
+      LiveSpec s;
+      if (std::getenv("DUET_BENCH_SELF")) {  // sanity: the rehearsal itself as the live input
+        LiveSpec self;
+        self.curve = rehearsalCurve;
+        self.soundfont = "fluid";
+        self.rt60 = 0;
+        self.noiseDb = -200;
+        self.leadIn = 0;
+        specs.push_back({"self", self});
+      }
+      s.curve = "beat,ratio\n0,1.0\n16,1.04\n32,0.97\n48,1.02\n";
+      specs.push_back({"normal", s});
+      s.curve = "beat,ratio\n0,0.72\n32,0.78\n64,0.7\n";
+      specs.push_back({"slow", s});
+      s.curve = "beat,ratio\n0,1.3\n32,1.35\n64,1.25\n";
+      specs.push_back({"fast", s});
+      {
+        // The paper's accelerando: 80 to 160 bpm over the excerpt, scaled to the piece's tempo.
+        std::ostringstream os;
+        os << "beat,bpm\n0," << bpm0 * 0.6 << "\n" << endBeat << "," << bpm0 * 1.2 << "\n";
+        s.curve = os.str();
+        specs.push_back({"accel", s});
+      }
+      s = LiveSpec{};
+      s.soundfont = fs::exists("/usr/share/sounds/sf3/MuseScore_General.sf3") ? "musescore" : "timgm";
+      specs.push_back({"sf-" + s.soundfont, s});
+      s = LiveSpec{};
+      s.rt60 = 1.6;
+      s.noiseDb = -38;
+      specs.push_back({"room-noise", s});
+      s = LiveSpec{};
+      s.leadIn = 4.0;
+      s.tuningLeadIn = true;
+      specs.push_back({"leadin-tuning", s});
+      s = LiveSpec{};
+      const double third = std::floor(bars / 3);
+      s.barSegments = {{1, 1 + 2 * third}, {1 + third, bars + 1}};
+      specs.push_back({"restart", s});
+      s.barSegments = {{1, 1 + third}, {1 + 2 * third - 4, bars + 1}};
+      specs.push_back({"skip", s});
+      for (const auto& [cname, spec] : specs) {
+        const std::string full = name + "/" + cname;
+        if (!want(full)) continue;
+        auto c = renderScoreCase(full, p, spec);
+        std::replace(c.name.begin(), c.name.end(), '/', '_');
+        report(runCase(c, p.bundle, cfg, plots));
+        results.back().name = full;
+      }
+    }
+    // Real pianists: ASAP performance pairs (rehearsal = one pianist, live = another).
+    if (!shared.empty()) {
+      const fs::path asap = shared / "piano-performances/asap-dataset";
+      const std::vector<std::tuple<std::string, std::string, std::string, std::string>> pairs = {
+          {"asap-bach-848", "Bach/Prelude/bwv_848", "Denisova06M", "LeeSH01M"},
+          {"asap-bach-848b", "Bach/Prelude/bwv_848", "SunY01M", "MiyashitaM01M"},
+          {"asap-schubert-d899-3", "Schubert/Impromptu_op.90_D.899/3", "Hou06M", "Ko08M"},
+          {"asap-chopin-berceuse", "Chopin/Berceuse_op_57", "LeungM07M", "Tario07M"},
+          {"asap-beethoven-8-1", "Beethoven/Piano_Sonatas/8-1", "ChenS01", "Na06M"},
+          {"asap-rachmaninoff-23-4", "Rachmaninoff/Preludes_op_23/4", "ChenGuang12M", "WuuE07M"},
+          {"asap-debussy-reflets", "Debussy/Images_Book_1/1_Reflets_dans_lEau", "Kleisen11M", "ParkJH13M"},
+          {"asap-mozart-12-1", "Mozart/Piano_Sonatas/12-1", "ADIG01", "MunA03M"},
+          {"asap-beethoven-5-1", "Beethoven/Piano_Sonatas/5-1", "Colafelice02M", "SunD02M"},
+      };
+      for (const auto& [name, dir, reh, live] : pairs) {
+        if (!want(name) || !fs::exists(asap / dir / (live + ".mid"))) continue;
+        std::cerr << "bench: preparing " << name << "\n";
+        Piece p;
+        auto c = renderAsapCase(name, asap / dir, reh, live, work, &p);
+        report(runCase(c, p.bundle, cfg, plots));
+      }
+    }
+    // Summary: medians over cases, and the cases that miss the targets.
+    std::vector<double> means, medians, w100s;
+    int misses = 0;
+    for (const auto& r : results) {
+      means.push_back(r.mean);
+      medians.push_back(r.median);
+      w100s.push_back(r.w100);
+      misses += r.mean > 100 || r.median > 40 || r.w100 < 85 || r.lockBars < 0 || r.lockBars > 2;
+    }
+    std::printf("\n%zu cases: median of means %.0f ms, median of medians %.0f ms, median within-100 %.1f%%; "
+                "%d miss a target (mean<=100, median<=40, >=85%% within 100 ms, lock<=2 bars)\n",
+                results.size(), pct(means, 0.5), pct(medians, 0.5), pct(w100s, 0.5), misses);
+    if (auto j = a.get("--json")) {
+      nlohmann::json out = nlohmann::json::array();
+      for (const auto& r : results)
+        out.push_back({{"case", r.name}, {"mean_ms", r.mean}, {"median_ms", r.median}, {"p95_ms", r.p95},
+                       {"within_50_pct", r.w50}, {"within_100_pct", r.w100}, {"lock_bars", r.lockBars},
+                       {"rtf", r.rtf}, {"compute_us_p50", r.p50us}, {"compute_us_p99", r.p99us}});
+      std::ofstream(*j) << out.dump(2) << "\n";
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "duet-bench-tracking: " << e.what() << "\n";
+    return 1;
+  }
+}

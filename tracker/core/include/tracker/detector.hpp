@@ -1,0 +1,50 @@
+#pragma once
+// Music detector (Arzt & Widmer's "any-time" tracker, first stage): is the live input the
+// beginning of the piece? The first `templateSeconds` of sounding rehearsal are the template;
+// each live frame extends a subsequence DTW of the template against the live stream (the
+// template may begin at any live frame). When the mean path cost of a complete match falls
+// below `threshold`, music is detected and the template's end is the position. Silence, noise
+// and a tuning A do not match a piano's opening and keep the tracker waiting.
+//
+// Example: template 0.5 s = 25 frames; a live take of the opening matches with cost ~0.1-0.3,
+// a tuning tone or hall noise stays above 0.5.
+#include <cstddef>
+#include <vector>
+
+#include "common/config.hpp"
+
+namespace tracker {
+
+struct DetectorConfig {
+  double templateSeconds = 0.5;
+  double threshold = 0.42;  // mean local cost (1 - cosine) of the match
+  double minLevelDb = -70;  // frames quieter than this never count as music
+};
+void readConfig(duet::config::Reader& r, DetectorConfig& c);
+
+// Not thread-safe; process() is realtime-safe.
+class MusicDetector {
+ public:
+  // `rehearsal` rows from `startFrame` on are the template (must outlive the detector).
+  MusicDetector(const DetectorConfig& cfg, const float* rehearsal, std::size_t frames, int dims,
+                std::size_t startFrame, double hopSeconds);
+  // One live frame. Returns true when the opening is recognised (from then on it stays true
+  // until reset()).
+  bool process(const float* live, double levelDb) noexcept;
+  void reset() noexcept;
+  bool detected() const { return m_detected; }
+  double cost() const { return m_cost; }            // best complete-match cost of the last frame
+  std::size_t templateEnd() const { return m_end; }  // rehearsal frame at the template's end
+
+ private:
+  DetectorConfig m_cfg;
+  const float* m_tpl;
+  std::size_t m_len;
+  int m_dims;
+  std::size_t m_end;
+  std::vector<double> m_D, m_L, m_prevD, m_prevL;
+  bool m_detected = false, m_first = true;
+  double m_cost = 1.0;
+};
+
+}  // namespace tracker

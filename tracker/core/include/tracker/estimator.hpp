@@ -1,0 +1,74 @@
+#pragma once
+// Rough position estimator (the any-time tracker's second stage): where in the whole rehearsal
+// could the last `windowSeconds` of live audio be? Low-resolution chroma features (100 ms) of
+// the live window are matched against every rehearsal position by subsequence DTW; the best
+// local minima of the end cost are the candidates, each with a cost and the tempo of its match.
+//
+// The scan is any-time: a new one starts every `intervalSeconds` with a snapshot of the live
+// window, and each live frame advances it by a slice of rehearsal columns, so per-frame compute
+// stays bounded and the result is the same whatever the machine's speed (deterministic).
+// Candidates are extrapolated to the live frame at which the scan finished.
+//
+// Example: a 10-minute rehearsal is 6000 low-resolution frames; a 6 s window is 60 rows; a scan
+// over 50 frames evaluates 6000 * 60 / 50 = 7200 cells of 26 dimensions per 20 ms frame.
+#include <array>
+#include <cstddef>
+#include <vector>
+
+#include "common/config.hpp"
+#include "tracker/features.hpp"
+
+namespace tracker {
+
+struct EstimatorConfig {
+  double windowSeconds = 6.0;    // live audio matched against the rehearsal
+  double intervalSeconds = 1.0;  // a new scan this often (and each scan takes this long)
+  int poolFrames = 5;            // full frames per low-resolution frame (100 ms)
+  int candidates = 3;            // best local minima reported
+  double separationSeconds = 3.0;  // minimum distance between candidates
+};
+void readConfig(duet::config::Reader& r, EstimatorConfig& c);
+
+struct Candidate {
+  double rehearsalFrame = 0;  // full-resolution frame, extrapolated to the current live frame
+  double cost = 1;            // mean local cost of the match
+  double tempo = 1;           // rehearsal frames per live frame over the match
+};
+
+// Not thread-safe; process() is realtime-safe.
+class RoughEstimator {
+ public:
+  RoughEstimator(const EstimatorConfig& cfg, const FeatureExtractor& fx, const float* rehearsal,
+                 std::size_t frames, int dims, double hopSeconds);
+  // One live frame (full features). Returns true when a scan has just finished: candidates()
+  // then holds its result.
+  bool process(const float* live) noexcept;
+  const std::vector<Candidate>& candidates() const { return m_result; }
+  std::size_t lowFrames() const { return m_refLow.size() / ChromaProjector::kDims; }
+  void reset() noexcept;
+
+ private:
+  void finishScan() noexcept;
+  EstimatorConfig m_cfg;
+  ChromaProjector m_proj;
+  int m_fullDims;
+  double m_lowSeconds = 0.1;
+  std::size_t m_poolCount = 0;
+  std::array<float, ChromaProjector::kDims> m_acc{};
+  std::vector<float> m_refLow;            // rehearsal, low resolution
+  std::vector<float> m_liveRing;          // last Q low frames (ring)
+  std::size_t m_liveHead = 0, m_liveCount = 0, m_q;
+  // Scan state
+  bool m_scanning = false;
+  std::vector<float> m_query;             // Q x kDims snapshot
+  std::size_t m_col = 0, m_colsPerFrame = 1;
+  std::vector<double> m_D, m_L, m_prevD, m_prevL;
+  std::vector<int> m_S, m_prevS;          // start column of the path
+  std::vector<double> m_endCost;          // per column: normalised end cost
+  std::vector<int> m_endStart;
+  std::size_t m_framesSinceScan = 0, m_scanStartFrame = 0, m_frame = 0;
+  std::size_t m_intervalFrames;
+  std::vector<Candidate> m_result;
+};
+
+}  // namespace tracker

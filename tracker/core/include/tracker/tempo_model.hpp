@@ -1,0 +1,52 @@
+#pragma once
+// Position and tempo model on top of the chosen online-DTW tracker (after Arzt & Widmer 2010,
+// "Simple tempo models for real-time music tracking"). The DTW position is exact at onsets and
+// uninformative in between (a held chord or a rest matches many rehearsal frames equally well),
+// so the reported position runs at the estimated tempo and is pulled toward the DTW position in
+// proportion to how much onset energy the live frame carries. The tempo is a weighted regression
+// of DTW positions on live time over `tempoWindowSeconds`, the weights being the same onset
+// strengths. A persistent large disagreement (the tracker jumped: the pianist restarted or
+// skipped) makes the model jump too.
+//
+// Example: tempo 1.0, a held chord for 2 s: the DTW position stays at the chord's onset, the
+// model advances 100 frames; at the next onset the DTW and the model agree again.
+#include <cstddef>
+#include <vector>
+
+#include "common/config.hpp"
+
+namespace tracker {
+
+struct TempoModelConfig {
+  double gain = 0.35;               // share of the disagreement corrected on a frame with a clear onset
+  double baseWeight = 0.03;         // weight of a frame without any onset
+  double tempoWindowSeconds = 4.0;  // live time of the tempo regression
+  double jumpSeconds = 0.8;         // disagreements larger than this (in rehearsal time) ...
+  double jumpHoldSeconds = 0.3;     // ... lasting this long make the model jump
+  double minTempo = 0.3, maxTempo = 3.0;  // rehearsal seconds per live second
+};
+void readConfig(duet::config::Reader& r, TempoModelConfig& c);
+
+// Not thread-safe; update() is realtime-safe. Units: rehearsal frames and live frames.
+class TempoModel {
+ public:
+  TempoModel(const TempoModelConfig& cfg, double hopSeconds);
+  void reset(double position, double tempo) noexcept;
+  // One live frame: the tracker's position and the frame's onset strength in [0, 1].
+  void update(double measured, double onset) noexcept;
+  double position() const { return m_pos; }
+  double tempo() const { return m_tempo; }
+  bool jumped() const { return m_jumped; }  // the last update jumped
+
+ private:
+  void regress() noexcept;
+  TempoModelConfig m_cfg;
+  double m_pos = 0, m_tempo = 1;
+  std::size_t m_jumpFrames, m_holdFrames, m_far = 0;
+  bool m_jumped = false;
+  std::vector<double> m_t, m_m, m_w;  // ring
+  std::size_t m_head = 0, m_count = 0;
+  double m_clock = 0;
+};
+
+}  // namespace tracker

@@ -1,0 +1,155 @@
+#include "tracker/estimator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace tracker {
+
+void readConfig(duet::config::Reader& r, EstimatorConfig& c) {
+  r.number("windowSeconds", c.windowSeconds, 1, 60);
+  r.number("intervalSeconds", c.intervalSeconds, 0.1, 60);
+  r.integer("poolFrames", c.poolFrames, 1, 50);
+  r.integer("candidates", c.candidates, 1, 16);
+  r.number("separationSeconds", c.separationSeconds, 0.1, 600);
+  r.finish();
+}
+
+namespace {
+inline float dot26(const float* a, const float* b) noexcept {
+  float s = 0;
+  for (int i = 0; i < ChromaProjector::kDims; ++i) s += a[i] * b[i];
+  return s;
+}
+}  // namespace
+
+RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtractor& fx, const float* rehearsal,
+                               std::size_t frames, int dims, double hopSeconds)
+    : m_cfg(cfg), m_proj(fx, dims), m_fullDims(dims) {
+  constexpr int K = ChromaProjector::kDims;
+  const std::size_t pool = static_cast<std::size_t>(cfg.poolFrames);
+  const std::size_t n = std::max<std::size_t>(1, frames / pool);
+  m_refLow.assign(n * K, 0.f);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t k = 0; k < pool && i * pool + k < frames; ++k)
+      m_proj.accumulate(rehearsal + (i * pool + k) * dims, &m_refLow[i * K]);
+    ChromaProjector::normalise(&m_refLow[i * K]);
+  }
+  m_lowSeconds = hopSeconds * double(pool);
+  m_q = std::max<std::size_t>(4, static_cast<std::size_t>(std::lround(cfg.windowSeconds / m_lowSeconds)));
+  m_liveRing.assign(m_q * K, 0.f);
+  m_query.assign(m_q * K, 0.f);
+  m_D.assign(m_q, 0);
+  m_L.assign(m_q, 1);
+  m_S.assign(m_q, 0);
+  m_prevD = m_D;
+  m_prevL = m_L;
+  m_prevS = m_S;
+  m_endCost.assign(n, 1.0);
+  m_endStart.assign(n, 0);
+  m_intervalFrames = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(cfg.intervalSeconds / hopSeconds)));
+  m_colsPerFrame = std::max<std::size_t>(1, (n + m_intervalFrames - 1) / m_intervalFrames);
+  m_result.reserve(static_cast<std::size_t>(cfg.candidates));
+}
+
+void RoughEstimator::reset() noexcept {
+  m_poolCount = 0;
+  m_acc.fill(0.f);
+  m_liveHead = m_liveCount = 0;
+  m_scanning = false;
+  m_framesSinceScan = 0;
+  m_result.clear();
+}
+
+bool RoughEstimator::process(const float* live) noexcept {
+  constexpr int K = ChromaProjector::kDims;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  ++m_frame;
+  m_proj.accumulate(live, m_acc.data());
+  if (++m_poolCount == static_cast<std::size_t>(m_cfg.poolFrames)) {
+    ChromaProjector::normalise(m_acc.data());
+    std::copy(m_acc.begin(), m_acc.end(), &m_liveRing[m_liveHead * K]);
+    m_liveHead = (m_liveHead + 1) % m_q;
+    m_liveCount = std::min(m_liveCount + 1, m_q);
+    m_acc.fill(0.f);
+    m_poolCount = 0;
+  }
+  ++m_framesSinceScan;
+  if (!m_scanning && m_liveCount == m_q && m_framesSinceScan >= m_intervalFrames) {
+    // Snapshot the live window, oldest first, and start a scan.
+    for (std::size_t i = 0; i < m_q; ++i)
+      std::copy(&m_liveRing[((m_liveHead + i) % m_q) * K], &m_liveRing[((m_liveHead + i) % m_q) * K] + K, &m_query[i * K]);
+    m_scanning = true;
+    m_col = 0;
+    m_framesSinceScan = 0;
+    m_scanStartFrame = m_frame;
+  }
+  if (!m_scanning) return false;
+  const std::size_t n = m_endCost.size();
+  const std::size_t end = std::min(n, m_col + m_colsPerFrame);
+  for (; m_col < end; ++m_col) {
+    const float* r = &m_refLow[m_col * K];
+    // Column j = m_col of a subsequence DTW, query (live) on the vertical axis, free start in
+    // rehearsal: D(0, j) = d; D(i, j) = min(D(i-1, j-1) + 2d, D(i-1, j) + d, D(i, j-1) + d).
+    for (std::size_t i = 0; i < m_q; ++i) {
+      const double d = std::clamp(1.0 - dot26(&m_query[i * K], r), 0.0, 1.0);
+      double D = kInf, L = 1;
+      int S = static_cast<int>(m_col);
+      if (i == 0) {
+        D = d;
+      } else {
+        if (m_col > 0 && m_prevD[i - 1] + 2 * d < D) { D = m_prevD[i - 1] + 2 * d; L = m_prevL[i - 1] + 2; S = m_prevS[i - 1]; }
+        if (m_D[i - 1] + d < D) { D = m_D[i - 1] + d; L = m_L[i - 1] + 1; S = m_S[i - 1]; }
+        if (m_col > 0 && m_prevD[i] + d < D) { D = m_prevD[i] + d; L = m_prevL[i] + 1; S = m_prevS[i]; }
+      }
+      m_D[i] = D;
+      m_L[i] = L;
+      m_S[i] = S;
+    }
+    m_endCost[m_col] = m_D[m_q - 1] / m_L[m_q - 1];
+    m_endStart[m_col] = m_S[m_q - 1];
+    std::swap(m_D, m_prevD);
+    std::swap(m_L, m_prevL);
+    std::swap(m_S, m_prevS);
+  }
+  if (m_col < n) return false;
+  finishScan();
+  m_scanning = false;
+  return true;
+}
+
+void RoughEstimator::finishScan() noexcept {
+  m_result.clear();
+  const std::size_t n = m_endCost.size();
+  const double pool = m_cfg.poolFrames;
+  const auto sep = static_cast<std::size_t>(std::lround(m_cfg.separationSeconds / m_lowSeconds));
+  // Greedy: take the lowest end cost, exclude its neighbourhood, repeat.
+  for (int c = 0; c < m_cfg.candidates; ++c) {
+    double best = 2.0;
+    std::size_t at = n;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (m_endCost[j] >= best) continue;
+      bool near = false;
+      for (const auto& r : m_result)
+        if (std::abs(double(j) - r.rehearsalFrame / pool) < double(sep) && r.cost < 2) near = true;
+      if (!near) {
+        best = m_endCost[j];
+        at = j;
+      }
+    }
+    if (at == n) break;
+    // Slope of the match: rehearsal span over live span (both in low frames), clamped.
+    const double span = double(at) - m_endStart[at] + 1;
+    const double tempo = std::clamp(span / double(m_q), 0.33, 3.0);
+    Candidate cand;
+    cand.cost = best;
+    cand.tempo = tempo;
+    cand.rehearsalFrame = (double(at) + 1) * pool;  // end of the low frame, full-resolution frames
+    m_result.push_back(cand);
+  }
+  // Extrapolate: the match ended at the scan's start; the scan took (m_frame - start) frames.
+  const double elapsed = double(m_frame - m_scanStartFrame);
+  for (auto& c : m_result) c.rehearsalFrame += elapsed * c.tempo;
+}
+
+}  // namespace tracker

@@ -1,0 +1,81 @@
+#include "tracker/tempo_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tracker {
+
+void readConfig(duet::config::Reader& r, TempoModelConfig& c) {
+  r.number("gain", c.gain, 0, 1);
+  r.number("baseWeight", c.baseWeight, 0, 1);
+  r.number("tempoWindowSeconds", c.tempoWindowSeconds, 0.5, 30);
+  r.number("jumpSeconds", c.jumpSeconds, 0.05, 60);
+  r.number("jumpHoldSeconds", c.jumpHoldSeconds, 0, 10);
+  r.number("minTempo", c.minTempo, 0.05, 1);
+  r.number("maxTempo", c.maxTempo, 1, 10);
+  r.finish();
+}
+
+TempoModel::TempoModel(const TempoModelConfig& cfg, double hopSeconds) : m_cfg(cfg) {
+  m_jumpFrames = static_cast<std::size_t>(std::lround(cfg.jumpSeconds / hopSeconds));
+  m_holdFrames = static_cast<std::size_t>(std::lround(cfg.jumpHoldSeconds / hopSeconds));
+  const auto n = std::max<std::size_t>(4, static_cast<std::size_t>(std::lround(cfg.tempoWindowSeconds / hopSeconds)));
+  m_t.assign(n, 0);
+  m_m.assign(n, 0);
+  m_w.assign(n, 0);
+}
+
+void TempoModel::reset(double position, double tempo) noexcept {
+  m_pos = position;
+  m_tempo = std::clamp(tempo, m_cfg.minTempo, m_cfg.maxTempo);
+  m_count = m_head = 0;
+  m_far = 0;
+  m_jumped = false;
+}
+
+void TempoModel::regress() noexcept {
+  double sw = 0, st = 0, sm = 0;
+  for (std::size_t i = 0; i < m_count; ++i) {
+    sw += m_w[i];
+    st += m_w[i] * m_t[i];
+    sm += m_w[i] * m_m[i];
+  }
+  if (sw < 3.0) return;  // too little evidence: keep the tempo
+  const double mt = st / sw, mm = sm / sw;
+  double stt = 0, stm = 0;
+  for (std::size_t i = 0; i < m_count; ++i) {
+    stt += m_w[i] * (m_t[i] - mt) * (m_t[i] - mt);
+    stm += m_w[i] * (m_t[i] - mt) * (m_m[i] - mm);
+  }
+  // Need at least ~1 s of spread in the weighted points.
+  if (stt / sw < 25.0 * 25.0 / 12.0) return;
+  m_tempo = std::clamp(stm / stt, m_cfg.minTempo, m_cfg.maxTempo);
+}
+
+void TempoModel::update(double measured, double onset) noexcept {
+  m_clock += 1.0;
+  m_jumped = false;
+  const double w = std::clamp(onset, 0.0, 1.0);
+  m_pos += m_tempo;
+  const double err = measured - m_pos;
+  if (std::abs(err) > double(m_jumpFrames)) {
+    if (++m_far > m_holdFrames) {
+      m_pos = measured;
+      m_far = 0;
+      m_count = m_head = 0;  // the old regression points belong to another place
+      m_jumped = true;
+    }
+  } else {
+    m_far = 0;
+    m_pos += m_cfg.gain * std::max(w, m_cfg.baseWeight) * err;
+  }
+  m_t[m_head] = m_clock;
+  m_m[m_head] = measured;
+  m_w[m_head] = w * w;
+  m_head = (m_head + 1) % m_t.size();
+  m_count = std::min(m_count + 1, m_t.size());
+  regress();
+  if (m_pos < 0) m_pos = 0;
+}
+
+}  // namespace tracker
