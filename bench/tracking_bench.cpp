@@ -333,7 +333,7 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
   const auto hop = static_cast<std::size_t>(trk.hopSamples());
   std::vector<double> us, errs, et, ev;
   const double musicStart = c.truth.segments.front().liveStart;
-  double lastBad = musicStart;
+  std::vector<double> lagAt;
   const auto wall0 = std::chrono::steady_clock::now();
   std::vector<double> tt, est, tru;
   for (std::size_t pos = 0; pos + hop <= c.live.size(); pos += hop) {
@@ -341,7 +341,7 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     const auto& e = trk.process(&c.live[pos]);
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
     const Segment* s = c.truth.at(e.liveS);
-    if (std::getenv("DUET_BENCH_DEBUG") && e.frame % 25 == 0 && s) {
+    if (std::getenv("DUET_BENCH_DEBUG") && e.frame % std::atoi(std::getenv("DUET_BENCH_DEBUG")) == 0 && s) {
       std::fprintf(stderr, "t=%.2f truth=%.2f out=%.2f chosen=%d cost=%.3f |", e.liveS, s->map(e.liveS), e.rehearsalS, e.chosen, e.cost);
       for (int i = 0; i < trk.trackerCount(); ++i)
         if (trk.odtw(i).started()) std::fprintf(stderr, " [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
@@ -356,7 +356,7 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     tt.push_back(e.liveS);
     est.push_back(e.rehearsalS);
     tru.push_back(r);
-    if (err > 100) lastBad = e.liveS;
+    lagAt.push_back(err);
     if (e.state == tracker::State::kWaiting) continue;
     errs.push_back(err);
     et.push_back(e.liveS);
@@ -374,13 +374,25 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     res.w50 = 100.0 * std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 50; }) / errs.size();
     res.w100 = 100.0 * std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 100; }) / errs.size();
   }
-  // Lock-on: bars from the first note to the moment after which the error stays below 100 ms
-  // (for restarts and skips, within the first segment).
-  const auto& first = c.truth.segments.front();
-  if (lastBad < first.liveEnd - 1.0) res.lockBars = c.truth.barAt(std::max(lastBad, musicStart)) - c.truth.barAt(musicStart);
-  else {
-    // Lost somewhere in the first segment: lock-on is the last recovery before its end.
+  // Lock-on: bars from the first note to the first moment after which the error stays within
+  // 100 ms for 3 s (in the first segment; -1: never).
+  {
+    double runStart = -1;
     res.lockBars = -1;
+    const auto& first = c.truth.segments.front();
+    for (std::size_t i = 0; i < tt.size(); ++i) {
+      if (tt[i] >= first.liveEnd - 0.5) break;
+      const double err = std::abs(lagAt[i]);
+      if (err > 100) {
+        runStart = -1;
+        continue;
+      }
+      if (runStart < 0) runStart = tt[i];
+      if (tt[i] - runStart >= 3.0) {
+        res.lockBars = std::max(0.0, c.truth.barAt(runStart) - c.truth.barAt(musicStart));
+        break;
+      }
+    }
   }
   res.rtf = (double(c.live.size()) / kRate) / wall;
   res.p50us = pct(us, 0.5);

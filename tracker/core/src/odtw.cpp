@@ -14,12 +14,13 @@ void readConfig(duet::config::Reader& r, OdtwConfig& c) {
   r.integer("maxRun", c.maxRun, 0, 100);
   r.number("recentSeconds", c.recentSeconds, 0.1, 60);
   r.number("longSeconds", c.longSeconds, 0.1, 600);
+  r.number("tempoPull", c.tempoPull, 0, 10);
   r.finish();
 }
 
 OnlineDtw::OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t frames, int dims,
                      double hopSeconds)
-    : m_cfg(cfg), m_ref(rehearsal), m_n(frames), m_dims(dims) {
+    : m_cfg(cfg), m_ref(rehearsal), m_n(frames), m_dims(dims), m_hop(hopSeconds) {
   m_back = static_cast<std::size_t>(std::lround(cfg.backSeconds / hopSeconds));
   m_ahead = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(cfg.aheadSeconds / hopSeconds)));
   m_recentAlpha = 1.0 - std::exp(-hopSeconds / cfg.recentSeconds);
@@ -32,7 +33,8 @@ OnlineDtw::OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t 
   m_curRun.assign(m_n, 0);
 }
 
-void OnlineDtw::computeRow(const float* live, bool first) noexcept {
+void OnlineDtw::computeRow(const float* live, bool first, double predicted) noexcept {
+  const double pull = m_cfg.tempoPull * m_hop;  // per frame of distance
   constexpr double kInf = std::numeric_limits<double>::infinity();
   double bestNorm = kInf, bestLocal = 1.0;
   std::size_t best = m_pos;
@@ -64,7 +66,7 @@ void OnlineDtw::computeRow(const float* live, bool first) noexcept {
     m_curL[j] = L;
     m_curRun[j] = run;
     if (D < kInf) {
-      const double norm = D / L;
+      const double norm = D / L + pull * std::abs(double(j) - predicted);
       if (norm < bestNorm) {
         bestNorm = norm;
         best = j;
@@ -74,6 +76,7 @@ void OnlineDtw::computeRow(const float* live, bool first) noexcept {
   }
   m_pos = best;
   m_bestNorm = std::isfinite(bestNorm) ? bestNorm : 1.0;
+  m_expected = double(best);
   m_local = bestLocal;
 }
 
@@ -86,7 +89,7 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
   m_pos = std::min(j0, m_n - 1);
   m_lo = m_pos;
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
-  computeRow(live, true);
+  computeRow(live, true, double(m_pos));
   m_pos = m_lo;  // a single frame says little: stay at the start
   m_recent = m_long = priorCost;
   std::swap(m_prevD, m_curD);
@@ -96,7 +99,7 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
   m_prevHi = m_hi;
 }
 
-std::size_t OnlineDtw::step(const float* live) noexcept {
+std::size_t OnlineDtw::step(const float* live, double advance) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   ++m_steps;
   // The window follows the position but never moves back past the previous window's start
@@ -105,7 +108,11 @@ std::size_t OnlineDtw::step(const float* live) noexcept {
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
   if (m_hi < m_lo) m_hi = m_lo;
   for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] = kInf;
-  computeRow(live, false);
+  // The prediction runs on from the last prediction (not the last argmin), so a tie-broken
+  // position keeps the tempo through a long held chord.
+  const double predicted = m_expected + advance;
+  computeRow(live, false, predicted);
+  m_expected = predicted + 0.5 * (double(m_pos) - predicted);
   m_recent += m_recentAlpha * (m_local - m_recent);
   m_long += m_longAlpha * (m_local - m_long);
   for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;

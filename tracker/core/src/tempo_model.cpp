@@ -13,6 +13,8 @@ void readConfig(duet::config::Reader& r, TempoModelConfig& c) {
   r.number("jumpHoldSeconds", c.jumpHoldSeconds, 0, 10);
   r.number("minTempo", c.minTempo, 0.05, 1);
   r.number("maxTempo", c.maxTempo, 1, 10);
+  r.number("evidenceScale", c.evidenceScale, 0, 1);
+  r.number("evidenceSeconds", c.evidenceSeconds, 0.02, 10);
   r.finish();
 }
 
@@ -23,6 +25,7 @@ TempoModel::TempoModel(const TempoModelConfig& cfg, double hopSeconds) : m_cfg(c
   m_t.assign(n, 0);
   m_m.assign(n, 0);
   m_w.assign(n, 0);
+  m_evidenceAlpha = 1.0 - std::exp(-hopSeconds / cfg.evidenceSeconds);
 }
 
 void TempoModel::reset(double position, double tempo) noexcept {
@@ -31,6 +34,7 @@ void TempoModel::reset(double position, double tempo) noexcept {
   m_count = m_head = 0;
   m_far = 0;
   m_jumped = false;
+  m_trackerCost = m_modelCost = 0;
 }
 
 void TempoModel::regress() noexcept {
@@ -52,14 +56,21 @@ void TempoModel::regress() noexcept {
   m_tempo = std::clamp(stm / stt, m_cfg.minTempo, m_cfg.maxTempo);
 }
 
-void TempoModel::update(double measured, double onset) noexcept {
+void TempoModel::update(double measured, double onset, double trackerCost, double modelCost) noexcept {
   m_clock += 1.0;
   m_jumped = false;
+  m_trackerCost += m_evidenceAlpha * (trackerCost - m_trackerCost);
+  m_modelCost += m_evidenceAlpha * (modelCost - m_modelCost);
+  const double evidence = m_cfg.evidenceScale > 0
+                              ? std::clamp((m_modelCost - m_trackerCost) / m_cfg.evidenceScale, 0.0, 1.0)
+                              : 1.0;
   const double w = std::clamp(onset, 0.0, 1.0);
   m_pos += m_tempo;
   const double err = measured - m_pos;
   if (std::abs(err) > double(m_jumpFrames)) {
-    if (++m_far > m_holdFrames) {
+    // Far apart: jump only if the audio agrees with the tracker better than with the model.
+    if (evidence < 0.5) m_far = 0;
+    else if (++m_far > m_holdFrames) {
       m_pos = measured;
       m_far = 0;
       m_count = m_head = 0;  // the old regression points belong to another place
@@ -67,7 +78,7 @@ void TempoModel::update(double measured, double onset) noexcept {
     }
   } else {
     m_far = 0;
-    m_pos += m_cfg.gain * std::max(w, m_cfg.baseWeight) * err;
+    m_pos += m_cfg.gain * std::max(w * evidence, m_cfg.baseWeight) * err;
   }
   m_t[m_head] = m_clock;
   m_m[m_head] = measured;

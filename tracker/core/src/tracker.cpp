@@ -27,6 +27,10 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("mergeSeconds", c.decision.mergeSeconds, 0, 30);
   dm.number("troubleRatio", c.decision.troubleRatio, 0, 10);
   dm.number("troubleOffset", c.decision.troubleOffset, -1, 1);
+  dm.number("referenceSeconds", c.decision.referenceSeconds, 1, 600);
+  dm.number("jumpSeconds", c.decision.jumpSeconds, 0, 600);
+  dm.number("jumpMargin", c.decision.jumpMargin, 0, 1);
+  dm.number("jumpHoldSeconds", c.decision.jumpHoldSeconds, 0, 30);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
@@ -41,7 +45,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"aheadSeconds", c.odtw.aheadSeconds},
             {"maxRun", c.odtw.maxRun},
             {"recentSeconds", c.odtw.recentSeconds},
-            {"longSeconds", c.odtw.longSeconds}}},
+            {"longSeconds", c.odtw.longSeconds},
+            {"tempoPull", c.odtw.tempoPull}}},
           {"detector",
            {{"templateSeconds", c.detector.templateSeconds},
             {"threshold", c.detector.threshold},
@@ -61,7 +66,11 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"spawnPenalty", c.decision.spawnPenalty},
             {"mergeSeconds", c.decision.mergeSeconds},
             {"troubleRatio", c.decision.troubleRatio},
-            {"troubleOffset", c.decision.troubleOffset}}},
+            {"troubleOffset", c.decision.troubleOffset},
+            {"referenceSeconds", c.decision.referenceSeconds},
+            {"jumpSeconds", c.decision.jumpSeconds},
+            {"jumpMargin", c.decision.jumpMargin},
+            {"jumpHoldSeconds", c.decision.jumpHoldSeconds}}},
           {"tempo",
            {{"gain", c.tempo.gain},
             {"baseWeight", c.tempo.baseWeight},
@@ -69,7 +78,9 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"jumpSeconds", c.tempo.jumpSeconds},
             {"jumpHoldSeconds", c.tempo.jumpHoldSeconds},
             {"minTempo", c.tempo.minTempo},
-            {"maxTempo", c.tempo.maxTempo}}},
+            {"maxTempo", c.tempo.maxTempo},
+            {"evidenceScale", c.tempo.evidenceScale},
+            {"evidenceSeconds", c.tempo.evidenceSeconds}}},
           {"lostCost", c.lostCost},
           {"lostHoldSeconds", c.lostHoldSeconds},
           {"mapSlopeSeconds", c.mapSlopeSeconds}};
@@ -130,11 +141,14 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   m_startedAt.assign(m_odtw.size(), 0);
   const double hop = piece.features.hopSeconds();
   m_holdFrames = frames(cfg.decision.switchHoldSeconds, hop);
+  m_jumpHoldFrames = frames(cfg.decision.jumpHoldSeconds, hop);
+  m_jumpFrames = frames(cfg.decision.jumpSeconds, hop);
   m_minAgeFrames = frames(cfg.decision.minAgeSeconds, hop);
   m_lostHoldFrames = frames(cfg.lostHoldSeconds, hop);
   m_mergeFrames = frames(cfg.decision.mergeSeconds, hop);
   m_sepFrames = frames(cfg.estimator.separationSeconds * 0.5, hop);
   m_est.refS = piece.rehearsalToReference(0.0);
+  m_referenceAlpha = 1.0 - std::exp(-hop / cfg.decision.referenceSeconds);
 }
 
 double Tracker::onsetStrength() const noexcept {
@@ -149,7 +163,7 @@ double Tracker::onsetStrength() const noexcept {
 void Tracker::stepTask(void* self, int i) {
   auto* t = static_cast<Tracker*>(self);
   auto& o = *t->m_odtw[static_cast<std::size_t>(i)];
-  if (o.started()) o.step(t->m_frame.data());
+  if (o.started()) o.step(t->m_frame.data(), t->m_model.tempo());
 }
 
 void Tracker::startTracker(int slot, double frame, double priorCost) noexcept {
@@ -223,13 +237,19 @@ void Tracker::decide() noexcept {
   }
   const auto& cur = *m_odtw[static_cast<std::size_t>(m_chosen)];
   const double current = cur.recentCost();
-  const bool inTrouble = current > m_cfg.decision.troubleRatio * cur.longCost() + m_cfg.decision.troubleOffset;
-  if (inTrouble && best >= 0 && best != m_chosen && bestCost < current - m_cfg.decision.switchMargin) {
+  if (m_reference < 0) m_reference = current;
+  const bool inTrouble = current > m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset;
+  if (!inTrouble) m_reference += m_referenceAlpha * (cur.localCost() - m_reference);
+  const bool far = best >= 0 && std::abs(double(m_odtw[static_cast<std::size_t>(best)]->position()) -
+                                          double(cur.position())) > double(m_jumpFrames);
+  const double margin = far ? m_cfg.decision.jumpMargin : m_cfg.decision.switchMargin;
+  const std::size_t hold = far ? m_jumpHoldFrames : m_holdFrames;
+  if (inTrouble && best >= 0 && best != m_chosen && bestCost < current - margin) {
     if (best != m_challenger) {
       m_challenger = best;
       m_challengeFrames = 0;
     }
-    if (++m_challengeFrames >= m_holdFrames) {
+    if (++m_challengeFrames >= hold) {
       m_chosen = best;
       m_challengeFrames = 0;
       m_model.reset(double(m_odtw[static_cast<std::size_t>(best)]->position()), m_model.tempo());
@@ -269,7 +289,11 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     decide();
   }
   const auto& chosen = *m_odtw[static_cast<std::size_t>(std::max(0, m_chosen))];
-  m_model.update(double(chosen.position()), onsetStrength());
+  const auto rows = m_piece.rehearsal.rows;
+  const auto predicted = static_cast<std::size_t>(std::clamp(std::lround(m_model.predicted()), 0L, long(rows) - 1));
+  const int dims = static_cast<int>(m_piece.rehearsal.cols);
+  const double modelCost = frameCost(m_frame.data(), m_piece.rehearsal.row(predicted), dims);
+  m_model.update(double(chosen.position()), onsetStrength(), chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   m_est.rehearsalS = std::min((m_model.position() + 1) * hopS, m_piece.rehearsal.rows * hopS);
   m_est.cost = chosen.recentCost();

@@ -29,6 +29,10 @@ struct OdtwConfig {
   int maxRun = 2;              // extra rehearsal frames per live frame (slope <= maxRun + 1)
   double recentSeconds = 2.0;  // time constant of the recent cost
   double longSeconds = 20.0;   // time constant of the long-run cost (the tracker's normal level)
+  // Ties are broken toward the tempo's prediction: a cell's score is D / L plus
+  // tempoPull * |j - predicted| in seconds. Where the audio is ambiguous (a held chord, a rest)
+  // the position then moves at the tempo instead of drifting.
+  double tempoPull = 0.01;
 };
 void readConfig(duet::config::Reader& r, OdtwConfig& c);
 
@@ -42,8 +46,9 @@ class OnlineDtw {
   // Starts a new alignment at rehearsal frame `j0` with this live frame; `priorCost` seeds the
   // recent cost (e.g. the estimator's match cost).
   void start(const float* live, std::size_t j0, double priorCost = 0.5) noexcept;
-  // Adds one live frame; returns the new position (rehearsal frame index).
-  std::size_t step(const float* live) noexcept;
+  // Adds one live frame; returns the new position (rehearsal frame index). `advance` is the
+  // expected move in rehearsal frames since the last frame (the tempo).
+  std::size_t step(const float* live, double advance = 1.0) noexcept;
   void stop() noexcept { m_started = false; }
 
   bool started() const { return m_started; }
@@ -55,7 +60,9 @@ class OnlineDtw {
   std::size_t steps() const { return m_steps; }        // live frames since start
 
  private:
-  void computeRow(const float* live, bool first) noexcept;
+  void computeRow(const float* live, bool first, double predicted) noexcept;
+  double m_hop;
+  double m_expected = 0;  // predicted position, fractional
   OdtwConfig m_cfg;
   const float* m_ref;
   std::size_t m_n;

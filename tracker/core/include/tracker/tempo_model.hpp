@@ -24,6 +24,11 @@ struct TempoModelConfig {
   double jumpSeconds = 0.8;         // disagreements larger than this (in rehearsal time) ...
   double jumpHoldSeconds = 0.3;     // ... lasting this long make the model jump
   double minTempo = 0.3, maxTempo = 3.0;  // rehearsal seconds per live second
+  // The pull toward the tracker is also scaled by evidence: how much worse the audio matches at
+  // the model's own position than at the tracker's (recent local costs, evidenceSeconds
+  // average); a disagreement of evidenceScale or more pulls fully, none does not pull at all.
+  double evidenceScale = 0.05;
+  double evidenceSeconds = 0.5;
 };
 void readConfig(duet::config::Reader& r, TempoModelConfig& c);
 
@@ -32,8 +37,11 @@ class TempoModel {
  public:
   TempoModel(const TempoModelConfig& cfg, double hopSeconds);
   void reset(double position, double tempo) noexcept;
-  // One live frame: the tracker's position and the frame's onset strength in [0, 1].
-  void update(double measured, double onset) noexcept;
+  // One live frame: the tracker's position, the frame's onset strength in [0, 1], and the
+  // local costs of this frame at the tracker's position and at the model's predicted position.
+  void update(double measured, double onset, double trackerCost, double modelCost) noexcept;
+  // Where the model expects the next frame (for reading modelCost before update()).
+  double predicted() const { return m_pos + m_tempo; }
   double position() const { return m_pos; }
   double tempo() const { return m_tempo; }
   bool jumped() const { return m_jumped; }  // the last update jumped
@@ -47,6 +55,7 @@ class TempoModel {
   std::vector<double> m_t, m_m, m_w;  // ring
   std::size_t m_head = 0, m_count = 0;
   double m_clock = 0;
+  double m_evidenceAlpha = 0.04, m_trackerCost = 0, m_modelCost = 0;
 };
 
 }  // namespace tracker

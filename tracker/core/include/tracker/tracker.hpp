@@ -42,10 +42,17 @@ struct DecisionConfig {
   double startCost = 0.25;          // while waiting, a candidate this good starts tracking
   double spawnPenalty = 0.05;       // a new tracker's recent cost starts at candidate + this
   double mergeSeconds = 0.5;        // two trackers this close: the costlier one stops
-  // The chosen tracker is only replaced while it does worse than its own normal level:
-  // recent cost > troubleRatio * long-run cost + troubleOffset.
+  // The chosen tracker is only replaced while it does worse than the normal level of this
+  // performance: recent cost > troubleRatio * reference + troubleOffset, where the reference is
+  // a slow average (referenceSeconds) of the chosen tracker's cost while it was not in trouble.
   double troubleRatio = 1.25;
   double troubleOffset = 0.02;
+  double referenceSeconds = 30.0;
+  // A switch to a tracker more than jumpSeconds away (the pianist restarted or skipped, or a
+  // repeated passage looks alike) needs stronger evidence: jumpMargin for jumpHoldSeconds.
+  double jumpSeconds = 3.0;
+  double jumpMargin = 0.08;
+  double jumpHoldSeconds = 1.5;
 };
 
 struct TrackerConfig {
@@ -135,8 +142,9 @@ class Tracker {
   std::vector<std::uint64_t> m_startedAt;  // live frame a tracker started
   TempoModel m_model;
   int m_chosen = -1, m_challenger = -1;
+  double m_reference = -1, m_referenceAlpha = 0;
   std::size_t m_challengeFrames = 0, m_lostFrames = 0;
-  std::size_t m_holdFrames, m_minAgeFrames, m_lostHoldFrames, m_mergeFrames, m_sepFrames;
+  std::size_t m_holdFrames, m_jumpHoldFrames, m_jumpFrames, m_minAgeFrames, m_lostHoldFrames, m_mergeFrames, m_sepFrames;
   Estimate m_est;
 };
 
