@@ -32,7 +32,7 @@ struct OdtwConfig {
   // Ties are broken toward the tempo's prediction: a cell's score is D / L plus
   // tempoPull * |j - predicted| in seconds. Where the audio is ambiguous (a held chord, a rest)
   // the position then moves at the tempo instead of drifting.
-  double tempoPull = 0.01;
+  double tempoPull = 0.0;
 };
 void readConfig(duet::config::Reader& r, OdtwConfig& c);
 
