@@ -4,3 +4,8 @@ add_library(common STATIC
 target_include_directories(common PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(common PUBLIC nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE PkgConfig::SNDFILE PkgConfig::SAMPLERATE)
+
+# PortAudio devices: a separate library, so cores never link PortAudio.
+add_library(audio_device STATIC device/src/device.cpp)
+target_include_directories(audio_device PUBLIC device/include)
+target_link_libraries(audio_device PUBLIC common PRIVATE PkgConfig::PORTAUDIO PkgConfig::SAMPLERATE)

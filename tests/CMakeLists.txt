@@ -13,7 +13,7 @@ target_compile_definitions(duet_unit_tests PRIVATE
 gtest_discover_tests(duet_unit_tests DISCOVERY_TIMEOUT 60)
 
 # Process-level tests: the real binaries, as a user runs them.
-foreach(t cli_errors loopback)
+foreach(t cli_errors loopback device)
   add_test(NAME integration.${t}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${t}.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(integration.${t} PROPERTIES TIMEOUT 300)

@@ -6,7 +6,7 @@ target_link_libraries(tracker_core PUBLIC common PkgConfig::FFTW)
 
 add_library(tracker_io STATIC io/src/runner.cpp)
 target_include_directories(tracker_io PUBLIC io/include)
-target_link_libraries(tracker_io PUBLIC tracker_core protocol_udp)
+target_link_libraries(tracker_io PUBLIC tracker_core protocol_udp audio_device)
 
 add_executable(duet-tracker app/main.cpp)
 target_link_libraries(duet-tracker PRIVATE tracker_io)

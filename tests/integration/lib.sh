@@ -5,7 +5,9 @@ SRC=$2
 WORK=$(mktemp -d /tmp/duet-it.XXXXXX)
 PIDS=()
 cleanup() {
-  for p in "${PIDS[@]:-}"; do [ -n "$p" ] && kill "$p" 2>/dev/null || true; done
+  # Newest first: clients before the servers they use.
+  for ((i=${#PIDS[@]}-1; i>=0; i--)); do kill "${PIDS[$i]}" 2>/dev/null || true; done
+  sleep 0.2
   rm -rf "$WORK"
 }
 trap cleanup EXIT

@@ -1,5 +1,7 @@
 // duet: the offline tool. Subcommands: render, prepare, mix, excerpt, inspect.
+#include <chrono>
 #include <cmath>
+#include <thread>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -7,6 +9,7 @@
 #include "common/audio_file.hpp"
 #include "common/cli.hpp"
 #include "common/config.hpp"
+#include "common/device/device.hpp"
 #include "common/error.hpp"
 #include "common/log.hpp"
 #include "common/version.hpp"
@@ -29,7 +32,8 @@ const char* kTopUsage =
     "  mix       mix audio files into one stereo WAV (sample 0 of each at time 0)\n"
     "  excerpt   cut a self-contained excerpt [start, end) in bars out of a MIDI file\n"
     "  inspect   list a MIDI file's tracks, programs, notes and the roles prepare would give\n"
-    "  eval      eval trace: tracking error of a trace against a render's known truth\n\n"
+    "  eval      eval trace: tracking error of a trace against a render's known truth\n"
+    "  play      play an audio file to an output device (the speakers, or a JACK port)\n\n"
     "Options: --help, --version\n";
 
 void progressLine(const std::string& what, double frac) {
@@ -279,6 +283,42 @@ int cmdEval(int argc, char** argv) {
   return 0;
 }
 
+int cmdPlay(int argc, char** argv) {
+  const std::vector<Option> opts = {{"--input", "FILE", "audio file to play (required)"},
+                                    {"--device", "NAME", "output device: 'default' (default) or part of its name"},
+                                    {"--client", "NAME", "JACK client name (default duet-play)"},
+                                    {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet play --input live.wav [--device NAME]", opts);
+    return 0;
+  }
+  auto b = duet::audio::read(a.require("--input"));
+  duet::device::PortAudioSession pa(a.value("--client", "duet-play"));
+  const std::string dev = a.value("--device", "default");
+  // Play at the device's own rate (a JACK server runs at one rate for every client).
+  const int idx = pa.find(dev, false);
+  for (const auto& d : pa.devices())
+    if (d.index == idx && static_cast<int>(d.defaultRate) != b.sampleRate) {
+      const int rate = static_cast<int>(d.defaultRate);
+      duet::audio::Buffer r{rate, b.channels, {}};
+      for (int c = 0; c < b.channels; ++c) {
+        std::vector<float> ch(b.frames());
+        for (std::size_t i = 0; i < ch.size(); ++i) ch[i] = b.samples[i * b.channels + c];
+        const auto rc = duet::audio::resample(ch, b.sampleRate, rate);
+        if (r.samples.empty()) r.samples.assign(rc.size() * b.channels, 0.0f);
+        for (std::size_t i = 0; i < rc.size() && i * b.channels + c < r.samples.size(); ++i) r.samples[i * b.channels + c] = rc[i];
+      }
+      b = std::move(r);
+    }
+  duet::device::FilePlayer player(pa, dev, b.samples, b.channels, b.sampleRate);
+  std::cerr << "play: " << a.require("--input") << " (" << b.seconds() << " s) to '" << player.deviceName() << "'\n";
+  player.start();
+  while (!player.finished()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  return 0;
+}
+
 int run(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::cout << kTopUsage;
@@ -296,6 +336,7 @@ int run(int argc, char** argv) {
   if (cmd == "excerpt") return cmdExcerpt(argc, argv);
   if (cmd == "inspect") return cmdInspect(argc, argv);
   if (cmd == "eval") return cmdEval(argc, argv);
+  if (cmd == "play") return cmdPlay(argc, argv);
   throw duet::UsageError("unknown command '" + cmd + "' (see duet --help)");
 }
 }  // namespace

@@ -22,6 +22,9 @@ void onSignal(int) { g_stop = true; }
 const std::vector<duet::cli::Option> kOptions = {
     {"--bundle", "DIR", "piece bundle made by 'duet prepare' (required)"},
     {"--input", "FILE", "live audio file (WAV/FLAC/OGG), played as if live"},
+    {"--device", "NAME", "live audio from a PortAudio input device: 'default' or part of its name"},
+    {"--list-devices", "", "list the audio devices PortAudio sees and exit"},
+    {"--duration", "SECONDS", "with --device: stop after this much audio (default: until SIGINT)"},
     {"--offline", "", "process the input as fast as the CPU allows"},
     {"--realtime", "", "process the input at the live pace (default with --input)"},
     {"--lead-in", "SECONDS", "silence before the input starts (default 0)"},
@@ -46,8 +49,8 @@ int run(int argc, char** argv) {
     std::cout << duet::cli::usage(
         "duet-tracker: follows a live pianist against a rehearsed recording and sends a duet/1\n"
         "position packet every 20 ms over UDP.\n\n"
-        "Usage: duet-tracker --bundle DIR --input FILE [--offline|--realtime] [--trace FILE]\n"
-        "                    [--send HOST:PORT]... [--config FILE]",
+        "Usage: duet-tracker --bundle DIR (--input FILE [--offline|--realtime] | --device NAME)\n"
+        "                    [--trace FILE] [--send HOST:PORT]... [--config FILE]",
         kOptions);
     return 0;
   }
@@ -73,9 +76,19 @@ int run(int argc, char** argv) {
     std::cout << nlohmann::json{{"tracker", tracker::toJson(cfg)}}.dump(2) << "\n";
     return 0;
   }
+  if (args.has("--list-devices")) {
+    duet::device::PortAudioSession pa("duet-tracker");
+    for (const auto& d : pa.devices())
+      std::cout << d.index << ": " << d.name << " (" << d.hostApi << ", " << d.inputs << " in, " << d.outputs
+                << " out, " << d.defaultRate << " Hz)\n";
+    return 0;
+  }
   if (args.has("--offline") && args.has("--realtime"))
     throw duet::UsageError("--offline and --realtime exclude each other");
-  const std::string input = args.require("--input");
+  if (args.has("--device") && args.has("--input")) throw duet::UsageError("--device and --input exclude each other");
+  if (!args.has("--device") && !args.has("--input")) throw duet::UsageError("missing required option '--input' or '--device' (see --help)");
+  const double duration = args.number("--duration", 0.0);
+  if (duration < 0) throw duet::UsageError("--duration must be >= 0");
   const double leadIn = args.number("--lead-in", 0.0);
   if (leadIn < 0 || leadIn > 600) throw duet::UsageError("--lead-in must be in [0, 600] seconds");
 
@@ -95,20 +108,29 @@ int run(int argc, char** argv) {
   std::unique_ptr<tracker::io::TraceWriter> trace;
   if (auto t = args.get("--trace")) trace = std::make_unique<tracker::io::TraceWriter>(*t);
 
-  auto samples = duet::audio::readMono(input, piece.features.sampleRate);
-  samples.insert(samples.begin(), static_cast<std::size_t>(leadIn * piece.features.sampleRate), 0.0f);
-  if (samples.size() < static_cast<std::size_t>(piece.features.hopSamples))
-    throw duet::Error(input + ": audio is shorter than one frame");
-
   tracker::Tracker trk(cfg, piece);
   tracker::io::Runner runner(trk, trace.get(), sender.get());
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
-  const bool offline = args.has("--offline");
-  duet::log::info(std::string(offline ? "offline" : "real-time") + " tracking of " + input + " (" +
-                  std::to_string(samples.size() / piece.features.sampleRate) + " s) against " +
-                  bundle.dir().string());
-  const auto stats = offline ? runner.runOffline(samples, g_stop) : runner.runRealtime(samples, g_stop);
+  tracker::io::RunStats stats;
+  if (auto dev = args.get("--device")) {
+    duet::device::PortAudioSession pa("duet-tracker");
+    duet::device::DeviceInput input(pa, *dev, piece.features.sampleRate);
+    duet::log::info("live tracking from '" + input.deviceName() + "' (" + std::to_string(int(input.deviceRate())) +
+                    " Hz) against " + bundle.dir().string());
+    stats = runner.runDevice(input, g_stop, duration);
+  } else {
+    const std::string input = args.require("--input");
+    auto samples = duet::audio::readMono(input, piece.features.sampleRate);
+    samples.insert(samples.begin(), static_cast<std::size_t>(leadIn * piece.features.sampleRate), 0.0f);
+    if (samples.size() < static_cast<std::size_t>(piece.features.hopSamples))
+      throw duet::Error(input + ": audio is shorter than one frame");
+    const bool offline = args.has("--offline");
+    duet::log::info(std::string(offline ? "offline" : "real-time") + " tracking of " + input + " (" +
+                    std::to_string(samples.size() / piece.features.sampleRate) + " s) against " +
+                    bundle.dir().string());
+    stats = offline ? runner.runOffline(samples, g_stop) : runner.runRealtime(samples, g_stop);
+  }
   const auto& last = trk.last();
   nlohmann::json summary = {
       {"frames", stats.frames},

@@ -110,4 +110,30 @@ RunStats Runner::runRealtime(const std::vector<float>& samples, const std::atomi
   return stats;
 }
 
+RunStats Runner::runDevice(duet::device::DeviceInput& device, const std::atomic<bool>& stop, double maxSeconds) {
+  RunStats stats;
+  const std::size_t hop = static_cast<std::size_t>(m_tracker.hopSamples());
+  const double rate = m_tracker.sampleRate();
+  const std::size_t maxFrames = maxSeconds > 0 ? static_cast<std::size_t>(maxSeconds * rate / hop) : 0;
+  stats.computeMicros.reserve(maxFrames ? maxFrames : 1 << 20);
+  std::vector<float> buf(hop);
+  std::size_t have = 0;
+  const auto start = Clock::now();
+  device.start();
+  while (!stop && (maxFrames == 0 || stats.frames < maxFrames)) {
+    have += device.read(buf.data() + have, hop - have);
+    if (have == hop) {
+      handleHop(buf.data(), stats);
+      have = 0;
+      continue;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  device.stop();
+  stats.overruns = device.overruns();
+  stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  stats.audioSeconds = double(stats.frames * hop) / rate;
+  return stats;
+}
+
 }  // namespace tracker::io

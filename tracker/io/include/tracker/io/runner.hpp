@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "protocol/udp/udp.hpp"
+#include "common/device/device.hpp"
 #include "tracker/tracker.hpp"
 
 namespace tracker::io {
@@ -50,6 +51,8 @@ class Runner {
   RunStats runOffline(const std::vector<float>& samples, const std::atomic<bool>& stop);
   // Real time: paced by the steady clock; `leadInSeconds` of silence before the file.
   RunStats runRealtime(const std::vector<float>& samples, const std::atomic<bool>& stop);
+  // Live: from a started device until `stop` (or `maxSeconds` of audio, if > 0).
+  RunStats runDevice(duet::device::DeviceInput& device, const std::atomic<bool>& stop, double maxSeconds);
 
  private:
   void handleHop(const float* hop, RunStats& stats);
