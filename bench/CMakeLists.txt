@@ -2,3 +2,7 @@
 add_executable(duet-bench-tracking tracking_bench.cpp)
 target_link_libraries(duet-bench-tracking PRIVATE duet_tools)
 target_compile_definitions(duet-bench-tracking PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(duet-bench-align align_bench.cpp)
+target_link_libraries(duet-bench-align PRIVATE duet_tools)
+target_compile_definitions(duet-bench-align PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
