@@ -4,7 +4,7 @@ add_library(tracker_core STATIC
 target_include_directories(tracker_core PUBLIC core/include)
 target_link_libraries(tracker_core PUBLIC common PkgConfig::FFTW)
 
-add_library(tracker_io STATIC io/src/runner.cpp)
+add_library(tracker_io STATIC io/src/runner.cpp io/src/thread_pool.cpp)
 target_include_directories(tracker_io PUBLIC io/include)
 target_link_libraries(tracker_io PUBLIC tracker_core protocol_udp audio_device)
 

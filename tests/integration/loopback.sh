@@ -7,6 +7,8 @@ make_piece
 # Offline trace: the contract of DESIGN.md.
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/offline.csv" --quiet >/dev/null
 [ -s "$WORK/bundle/alignment.png" ] || fail "prepare drew no alignment.png"
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --threads 1 --trace "$WORK/offline1.csv" --quiet >/dev/null
+cmp -s "$WORK/offline.csv" "$WORK/offline1.csv" || fail "one thread and two threads give different traces"
 head -1 "$WORK/offline.csv" | grep -q '^live_s,rehearsal_s,reference_s,tempo,state' || fail "trace header"
 
 "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port" \

@@ -174,3 +174,16 @@ TEST(OnlineDtw, StepDoesNotAllocate) {
   for (std::size_t t = 1; t < 1500; ++t) odtw.step(&ref[t * dims]);
   EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
 }
+
+#include "tracker/io/thread_pool.hpp"
+
+TEST(ThreadPool, RunsEveryTaskOnceAndWaits) {
+  tracker::io::ThreadPoolExecutor pool(3);
+  std::vector<std::atomic<int>> hits(7);
+  struct Ctx {
+    std::vector<std::atomic<int>>* hits;
+  } ctx{&hits};
+  for (int round = 0; round < 2000; ++round)
+    pool.run(7, [](void* c, int i) { (*static_cast<Ctx*>(c)->hits)[static_cast<std::size_t>(i)]++; }, &ctx);
+  for (auto& h : hits) EXPECT_EQ(h.load(), 2000);
+}

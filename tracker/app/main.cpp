@@ -1,6 +1,7 @@
 // duet-tracker: follows a live piano against a prepared bundle and sends duet/1 position
 // packets every 20 ms. See README.md and configs/README.md.
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <csignal>
@@ -14,6 +15,7 @@
 #include "common/version.hpp"
 #include "protocol/v1/messages.hpp"
 #include "tracker/io/runner.hpp"
+#include "tracker/io/thread_pool.hpp"
 
 namespace {
 std::atomic<bool> g_stop{false};
@@ -30,6 +32,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--lead-in", "SECONDS", "silence before the input starts (default 0)"},
     {"--trace", "FILE", "write one CSV row per frame (live_s,rehearsal_s,reference_s,tempo,state,...)"},
     {"--send", "HOST:PORT", "send packets to this address (repeatable)"},
+    {"--threads", "N", "threads for the online-DTW trackers, the caller included (default 2)"},
     {"--config", "FILE", "tracker config JSON (see configs/tracker.json)"},
     {"--dump-config", "", "print the effective config and exit"},
     {"--quiet", "", "only warnings and errors on stderr"},
@@ -108,7 +111,10 @@ int run(int argc, char** argv) {
   std::unique_ptr<tracker::io::TraceWriter> trace;
   if (auto t = args.get("--trace")) trace = std::make_unique<tracker::io::TraceWriter>(*t);
 
-  tracker::Tracker trk(cfg, piece);
+  const double threads = args.number("--threads", 2);
+  if (threads < 1 || threads > 16 || threads != std::floor(threads)) throw duet::UsageError("--threads must be 1..16");
+  tracker::io::ThreadPoolExecutor pool(static_cast<int>(threads));
+  tracker::Tracker trk(cfg, piece, &pool);
   tracker::io::Runner runner(trk, trace.get(), sender.get());
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
