@@ -342,7 +342,13 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
     const Segment* s = c.truth.at(e.liveS);
     if (std::getenv("DUET_BENCH_DEBUG") && e.frame % std::atoi(std::getenv("DUET_BENCH_DEBUG")) == 0 && s) {
-      std::fprintf(stderr, "t=%.2f truth=%.2f out=%.2f chosen=%d cost=%.3f |", e.liveS, s->map(e.liveS), e.rehearsalS, e.chosen, e.cost);
+      const auto rows = piece.rehearsal.rows;
+      auto costAt = [&](double sec) {
+        const auto j = static_cast<std::size_t>(std::clamp(sec / 0.02 - 1, 0.0, double(rows - 1)));
+        return tracker::frameCost(trk.lastFeatures(), piece.rehearsal.row(j), static_cast<int>(piece.rehearsal.cols));
+      };
+      std::fprintf(stderr, "t=%.2f truth=%.2f out=%.2f chosen=%d cost=%.3f d(truth)=%.3f d(out)=%.3f |", e.liveS,
+                   s->map(e.liveS), e.rehearsalS, e.chosen, e.cost, costAt(s->map(e.liveS)), costAt(e.rehearsalS));
       for (int i = 0; i < trk.trackerCount(); ++i)
         if (trk.odtw(i).started()) std::fprintf(stderr, " [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
       std::fprintf(stderr, "\n");

@@ -51,7 +51,7 @@ TEST(Features, SilenceIsTheSilenceVector) {
 TEST(Features, ToneLandsInItsSemitoneBinAndOnsetsFade) {
   FeatureConfig cfg;
   FeatureExtractor fx(cfg);
-  EXPECT_EQ(fx.dimensions(), 2 * (fx.bins() + 1));
+  EXPECT_EQ(fx.dimensions(), 2 * (fx.bins() + 1) + 13);  // spectrum, onsets, chroma (each + 1)
   const auto x = tone(880.0, 1.0);
   std::vector<float> f(fx.dimensions());
   std::vector<std::vector<float>> frames;
@@ -68,7 +68,7 @@ TEST(Features, ToneLandsInItsSemitoneBinAndOnsetsFade) {
   // The onset part is strong at the start and gone in the steady state.
   auto onsetEnergy = [&](const std::vector<float>& v) {
     double e = 0;
-    for (int b = fx.bins() + 1; b < fx.dimensions() - 1; ++b) e += v[b] * v[b];
+    for (int b = fx.bins() + 1; b < 2 * fx.bins() + 1; ++b) e += v[b] * v[b];
     return e;
   };
   EXPECT_GT(onsetEnergy(frames[1]), 0.2);

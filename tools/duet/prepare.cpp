@@ -24,11 +24,12 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
   fs::create_directories(opt.out);
   if (!fs::is_directory(opt.out)) throw Error(opt.out.string() + ": cannot create the bundle folder");
 
-  say("[2/5] synthesizing the reference piano (tracks " + [&] {
-    std::string s;
-    for (int t : rep.roles.pianoTracks) s += (s.empty() ? "" : ",") + std::to_string(t);
-    return s;
-  }() + ")");
+  std::string trackList;
+  for (int t : rep.roles.pianoTracks) {
+    if (!trackList.empty()) trackList += ',';
+    trackList += std::to_string(t);
+  }
+  say("[2/5] synthesizing the reference piano (tracks " + trackList + ")");
   RenderOptions ro;
   ro.tracks = rep.roles.pianoTracks;
   ro.soundfont = opt.soundfont;

@@ -22,6 +22,7 @@ void readConfig(duet::config::Reader& r, FeatureConfig& c) {
   r.number("maxHz", c.maxHz, 1000, 48000);
   r.number("compression", c.compression, 0, 1e6, true);
   r.number("onsetWeight", c.onsetWeight, 0, 1);
+  r.number("chromaWeight", c.chromaWeight, 0, 1);
   r.number("silenceDb", c.silenceDb, -140, 0);
   r.number("spectrumFloor", c.spectrumFloor, 0, 1e6, true);
   r.number("onsetFloor", c.onsetFloor, 0, 1e6, true);
@@ -30,13 +31,14 @@ void readConfig(duet::config::Reader& r, FeatureConfig& c) {
   r.finish();
   if (c.windowSamples < c.hopSamples) r.error(r.path() + ".windowSamples must be >= hopSamples");
   if (c.maxHz > c.sampleRate / 2.0) r.error(r.path() + ".maxHz must be <= sampleRate / 2");
+  if (c.onsetWeight + c.chromaWeight > 1.0) r.error(r.path() + ".onsetWeight + chromaWeight must be <= 1");
 }
 
 nlohmann::json toJson(const FeatureConfig& c) {
   return {{"sampleRate", c.sampleRate},       {"hopSamples", c.hopSamples},
           {"windowSamples", c.windowSamples}, {"linearBelowHz", c.linearBelowHz},
           {"maxHz", c.maxHz},                 {"compression", c.compression},
-          {"onsetWeight", c.onsetWeight},     {"silenceDb", c.silenceDb},
+          {"onsetWeight", c.onsetWeight}, {"chromaWeight", c.chromaWeight},     {"silenceDb", c.silenceDb},
           {"spectrumFloor", c.spectrumFloor}, {"onsetFloor", c.onsetFloor},
           {"noiseSubtract", c.noiseSubtract}, {"noiseWindowSeconds", c.noiseWindowSeconds}};
 }
@@ -62,7 +64,12 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
     maxBin = std::max(maxBin, b);
   }
   m_bins = maxBin + 1;
-  m_dims = 2 * (m_bins + 1);
+  m_dims = 2 * (m_bins + 1) + (cfg.chromaWeight > 0 ? 13 : 0);
+  m_chromaOf.resize(static_cast<std::size_t>(m_bins));
+  for (int b = 0; b < m_bins; ++b) {
+    const double midi = 69.0 + 12.0 * std::log2(this->binHz(b) / 440.0);
+    m_chromaOf[static_cast<std::size_t>(b)] = ((static_cast<int>(std::lround(midi)) % 12) + 12) % 12;
+  }
   m_window.resize(n);
   for (int i = 0; i < n; ++i) m_window[i] = 0.5f - 0.5f * std::cos(2.0 * M_PI * i / n);
   m_ring.assign(n, 0.f);
@@ -154,7 +161,17 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
   onset[m_bins] = static_cast<float>(m_cfg.onsetFloor);
   ss += m_cfg.spectrumFloor * m_cfg.spectrumFloor;
   os += m_cfg.onsetFloor * m_cfg.onsetFloor;
-  const float ks = static_cast<float>(std::sqrt(1.0 - m_cfg.onsetWeight) / std::sqrt(ss));
+  if (m_cfg.chromaWeight > 0) {
+    float* chroma = out + 2 * (m_bins + 1);
+    std::fill(chroma, chroma + 13, 0.f);
+    for (int b = 0; b < m_bins; ++b) chroma[m_chromaOf[b]] += m_spec[b];
+    chroma[12] = static_cast<float>(m_cfg.spectrumFloor);
+    double cs = 0;
+    for (int k = 0; k < 13; ++k) cs += double(chroma[k]) * chroma[k];
+    const float kc = static_cast<float>(std::sqrt(m_cfg.chromaWeight) / std::sqrt(cs));
+    for (int k = 0; k < 13; ++k) chroma[k] *= kc;
+  }
+  const float ks = static_cast<float>(std::sqrt(1.0 - m_cfg.onsetWeight - m_cfg.chromaWeight) / std::sqrt(ss));
   const float ko = static_cast<float>(std::sqrt(m_cfg.onsetWeight) / std::sqrt(os));
   for (int b = 0; b <= m_bins; ++b) {
     spec[b] *= ks;

@@ -183,14 +183,16 @@ void Tracker::considerCandidates() noexcept {
     for (const auto& o : m_odtw)
       if (o->started() && std::abs(double(o->position()) - c.rehearsalFrame) < double(m_sepFrames)) covered = true;
     if (covered) continue;
-    // A free slot, or the costliest tracker that is neither chosen nor still proving itself.
+    // A free slot, or the costliest tracker that is neither chosen, nor still proving itself,
+    // nor doing better than this candidate is likely to.
     int slot = -1;
     double worst = -1;
+    const double bar = c.cost + m_cfg.decision.spawnPenalty + m_cfg.decision.switchMargin;
     for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i) {
       if (i == m_chosen) continue;
       const auto& o = *m_odtw[static_cast<std::size_t>(i)];
       const bool young = o.started() && m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < 2 * m_minAgeFrames;
-      const double cost = !o.started() ? 3.0 : young ? -1.0 : o.recentCost();
+      const double cost = !o.started() ? 3.0 : (young || o.recentCost() < bar) ? -1.0 : o.recentCost();
       if (cost > worst) {
         worst = cost;
         slot = i;

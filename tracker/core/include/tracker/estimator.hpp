@@ -21,8 +21,8 @@
 namespace tracker {
 
 struct EstimatorConfig {
-  double windowSeconds = 6.0;    // live audio matched against the rehearsal
-  double intervalSeconds = 1.0;  // a new scan this often (and each scan takes this long)
+  double windowSeconds = 4.0;    // live audio matched against the rehearsal
+  double intervalSeconds = 0.5;  // a new scan this often (and each scan takes this long)
   int poolFrames = 5;            // full frames per low-resolution frame (100 ms)
   int candidates = 3;            // best local minima reported
   double separationSeconds = 3.0;  // minimum distance between candidates

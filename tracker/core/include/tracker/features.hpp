@@ -32,7 +32,8 @@ struct FeatureConfig {
   double linearBelowHz = 370.0;
   double maxHz = 10500.0;
   double compression = 1.0;      // s = log(1 + compression * power)
-  double onsetWeight = 0.5;      // share of the onset part in the dot product, 0..1
+  double onsetWeight = 0.35;     // share of the onset part in the dot product, 0..1
+  double chromaWeight = 0.35;    // share of a 12-bin chroma part (timbre- and octave-robust)
   double silenceDb = -55.0;      // frames with RMS below this (dBFS) count as silent
   double spectrumFloor = 0.5;    // the "nothing here" value in the spectrum part
   double onsetFloor = 1.0;       // the "nothing here" value in the onset part
@@ -72,6 +73,7 @@ class FeatureExtractor {
   FeatureConfig m_cfg;
   int m_bins = 0, m_dims = 0;
   std::vector<int> m_binOfFft;        // FFT bin -> feature bin (-1: unused)
+  std::vector<int> m_chromaOf;        // feature bin -> pitch class
   std::vector<float> m_window, m_ring, m_frame, m_spec, m_prevSpec;
   // Minimum statistics: per bin, the minimum of the current block and of the last blocks.
   std::vector<float> m_blockMin, m_blockMins;  // m_blockMins: blocks x bins

@@ -37,7 +37,7 @@ namespace tracker {
 struct DecisionConfig {
   double switchMargin = 0.03;       // another tracker must be this much cheaper ...
   double switchHoldSeconds = 0.5;   // ... for this long before the decision switches
-  double minAgeSeconds = 1.5;       // a new tracker runs this long before it can be chosen
+  double minAgeSeconds = 1.0;       // a new tracker runs this long before it can be chosen
   double spawnCost = 0.45;          // candidates costlier than this start no tracker
   double startCost = 0.25;          // while waiting, a candidate this good starts tracking
   double spawnPenalty = 0.05;       // a new tracker's recent cost starts at candidate + this
@@ -52,7 +52,7 @@ struct DecisionConfig {
   // repeated passage looks alike) needs stronger evidence: jumpMargin for jumpHoldSeconds.
   double jumpSeconds = 3.0;
   double jumpMargin = 0.08;
-  double jumpHoldSeconds = 1.5;
+  double jumpHoldSeconds = 1.0;
 };
 
 struct TrackerConfig {
@@ -122,6 +122,7 @@ class Tracker {
   const Estimate& last() const { return m_est; }
   int trackerCount() const { return static_cast<int>(m_odtw.size()); }
   const OnlineDtw& odtw(int i) const { return *m_odtw[static_cast<std::size_t>(i)]; }
+  const float* lastFeatures() const { return m_frame.data(); }  // the last live frame's vector
 
  private:
   static void stepTask(void* self, int i);
