@@ -13,7 +13,6 @@ void readConfig(duet::config::Reader& r, OdtwConfig& c) {
   r.number("aheadSeconds", c.aheadSeconds, 0, 60, true);
   r.integer("maxRun", c.maxRun, 0, 100);
   r.number("recentSeconds", c.recentSeconds, 0.1, 60);
-  r.number("longSeconds", c.longSeconds, 0.1, 600);
   r.number("tempoPull", c.tempoPull, 0, 10);
   r.finish();
 }
@@ -24,7 +23,6 @@ OnlineDtw::OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t 
   m_back = static_cast<std::size_t>(std::lround(cfg.backSeconds / hopSeconds));
   m_ahead = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(cfg.aheadSeconds / hopSeconds)));
   m_recentAlpha = 1.0 - std::exp(-hopSeconds / cfg.recentSeconds);
-  m_longAlpha = 1.0 - std::exp(-hopSeconds / cfg.longSeconds);
   constexpr double kInf = std::numeric_limits<double>::infinity();
   m_prevD.assign(m_n, kInf);
   m_curD.assign(m_n, kInf);
@@ -91,7 +89,7 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
   computeRow(live, true, double(m_pos));
   m_pos = m_lo;  // a single frame says little: stay at the start
-  m_recent = m_long = priorCost;
+  m_recent = priorCost;
   std::swap(m_prevD, m_curD);
   std::swap(m_prevL, m_curL);
   for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] = kInf;
@@ -114,7 +112,6 @@ std::size_t OnlineDtw::step(const float* live, double advance) noexcept {
   computeRow(live, false, predicted);
   m_expected = predicted + 0.5 * (double(m_pos) - predicted);
   m_recent += m_recentAlpha * (m_local - m_recent);
-  m_long += m_longAlpha * (m_local - m_long);
   for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;
   std::swap(m_prevD, m_curD);
   std::swap(m_prevL, m_curL);

@@ -45,7 +45,6 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"aheadSeconds", c.odtw.aheadSeconds},
             {"maxRun", c.odtw.maxRun},
             {"recentSeconds", c.odtw.recentSeconds},
-            {"longSeconds", c.odtw.longSeconds},
             {"tempoPull", c.odtw.tempoPull}}},
           {"detector",
            {{"templateSeconds", c.detector.templateSeconds},

@@ -28,7 +28,6 @@ struct OdtwConfig {
   double aheadSeconds = 5.0;   // window ahead of the current position
   int maxRun = 2;              // extra rehearsal frames per live frame (slope <= maxRun + 1)
   double recentSeconds = 2.0;  // time constant of the recent cost
-  double longSeconds = 20.0;   // time constant of the long-run cost (the tracker's normal level)
   // Ties are broken toward the tempo's prediction: a cell's score is D / L plus
   // tempoPull * |j - predicted| in seconds. Where the audio is ambiguous (a held chord, a rest)
   // the position then moves at the tempo instead of drifting.
@@ -55,25 +54,24 @@ class OnlineDtw {
   std::size_t position() const { return m_pos; }
   double normalizedCost() const { return m_bestNorm; }  // mean local cost on the best path
   double recentCost() const { return m_recent; }
-  double longCost() const { return m_long; }
   double localCost() const { return m_local; }         // cost of this frame at the position
   std::size_t steps() const { return m_steps; }        // live frames since start
 
  private:
   void computeRow(const float* live, bool first, double predicted) noexcept;
-  double m_hop;
-  double m_expected = 0;  // predicted position, fractional
   OdtwConfig m_cfg;
   const float* m_ref;
   std::size_t m_n;
   int m_dims;
+  double m_hop;
+  double m_expected = 0;  // predicted position, fractional
   std::size_t m_back, m_ahead;
-  double m_recentAlpha, m_longAlpha;
+  double m_recentAlpha;
   std::vector<double> m_prevD, m_curD, m_prevL, m_curL;
   std::vector<int> m_curRun;  // horizontal steps taken in this row to reach the cell
   std::size_t m_prevLo = 0, m_prevHi = 0, m_lo = 0, m_hi = 0;
   std::size_t m_pos = 0;
-  double m_bestNorm = 1.0, m_recent = 0.5, m_long = 0.5, m_local = 1.0;
+  double m_bestNorm = 1.0, m_recent = 0.5, m_local = 1.0;
   bool m_started = false;
   bool m_everStarted = false;
   std::size_t m_steps = 0;
