@@ -30,6 +30,8 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("referenceSeconds", c.decision.referenceSeconds, 1, 600);
   dm.number("jumpSeconds", c.decision.jumpSeconds, 0, 600);
   dm.number("jumpMargin", c.decision.jumpMargin, 0, 1);
+  dm.number("jumpMarginPerSecond", c.decision.jumpMarginPerSecond, 0, 1);
+  dm.number("jumpMarginMax", c.decision.jumpMarginMax, 0, 1);
   dm.number("jumpHoldSeconds", c.decision.jumpHoldSeconds, 0, 30);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
@@ -69,6 +71,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"referenceSeconds", c.decision.referenceSeconds},
             {"jumpSeconds", c.decision.jumpSeconds},
             {"jumpMargin", c.decision.jumpMargin},
+            {"jumpMarginPerSecond", c.decision.jumpMarginPerSecond},
+            {"jumpMarginMax", c.decision.jumpMarginMax},
             {"jumpHoldSeconds", c.decision.jumpHoldSeconds}}},
           {"tempo",
            {{"gain", c.tempo.gain},
@@ -241,9 +245,14 @@ void Tracker::decide() noexcept {
   if (m_reference < 0) m_reference = current;
   const bool inTrouble = current > m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset;
   if (!inTrouble) m_reference += m_referenceAlpha * (cur.localCost() - m_reference);
-  const bool far = best >= 0 && std::abs(double(m_odtw[static_cast<std::size_t>(best)]->position()) -
-                                          double(cur.position())) > double(m_jumpFrames);
-  const double margin = far ? m_cfg.decision.jumpMargin : m_cfg.decision.switchMargin;
+  const double distance = best >= 0 ? std::abs(double(m_odtw[static_cast<std::size_t>(best)]->position()) -
+                                                double(cur.position()))
+                                     : 0.0;
+  const bool far = distance > double(m_jumpFrames);
+  const double jumpMargin = std::min(m_cfg.decision.jumpMarginMax,
+                                     m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond *
+                                                                     distance * m_piece.features.hopSeconds());
+  const double margin = far ? jumpMargin : m_cfg.decision.switchMargin;
   const std::size_t hold = far ? m_jumpHoldFrames : m_holdFrames;
   if (inTrouble && best >= 0 && best != m_chosen && bestCost < current - margin) {
     if (best != m_challenger) {

@@ -24,7 +24,7 @@
 namespace tracker {
 
 struct OdtwConfig {
-  double backSeconds = 1.0;    // window behind the current position
+  double backSeconds = 0.2;    // window behind the current position
   double aheadSeconds = 5.0;   // window ahead of the current position
   int maxRun = 2;              // extra rehearsal frames per live frame (slope <= maxRun + 1)
   double recentSeconds = 2.0;  // time constant of the recent cost

@@ -52,6 +52,8 @@ struct DecisionConfig {
   // repeated passage looks alike) needs stronger evidence: jumpMargin for jumpHoldSeconds.
   double jumpSeconds = 3.0;
   double jumpMargin = 0.08;
+  double jumpMarginPerSecond = 0.002;  // farther jumps are less likely: the margin grows ...
+  double jumpMarginMax = 0.2;          // ... up to this
   double jumpHoldSeconds = 1.0;
 };
 
