@@ -81,9 +81,9 @@ TEST_F(Tracking, FollowsAnAccelerandoWithAnotherPianoInARoom) {
   RecordProperty("mean_ms", std::to_string(s.meanMs));
   std::cout << "accelerando: mean " << s.meanMs << " ms, median " << s.medianMs << " ms, within 100 ms "
             << 100 * s.within100 << "%\n";
-  EXPECT_LT(s.meanMs, 150.0);
-  EXPECT_LT(s.medianMs, 50.0);
-  EXPECT_GT(s.within100, 0.65);  // first level (one ODTW); issue 3 raises the bar
+  EXPECT_LT(s.meanMs, 120.0);
+  EXPECT_LT(s.medianMs, 35.0);
+  EXPECT_GT(s.within100, 0.72);
 }
 
 TEST_F(Tracking, FollowsTheRehearsalItself) {

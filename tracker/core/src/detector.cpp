@@ -23,42 +23,58 @@ MusicDetector::MusicDetector(const DetectorConfig& cfg, const float* rehearsal, 
                                   frames - startFrame);
   m_tpl = rehearsal + startFrame * dims;
   m_end = startFrame + m_len - 1;
-  m_D.assign(m_len, 0);
-  m_L.assign(m_len, 1);
-  m_prevD = m_D;
-  m_prevL = m_L;
+  for (auto* v : {&m_D, &m_L, &m_d, &m_D1, &m_L1, &m_d1, &m_D2, &m_L2}) v->assign(m_len, 0.0);
+  reset();
 }
 
 void MusicDetector::reset() noexcept {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   m_detected = false;
   m_first = true;
   m_cost = 1.0;
+  m_t = 0;
+  std::fill(m_D1.begin(), m_D1.end(), kInf);
+  std::fill(m_D2.begin(), m_D2.end(), kInf);
+  std::fill(m_L1.begin(), m_L1.end(), 1.0);
+  std::fill(m_L2.begin(), m_L2.end(), 1.0);
+  std::fill(m_d1.begin(), m_d1.end(), 1.0);
 }
 
 bool MusicDetector::process(const float* live, double levelDb) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  // Column t of a DTW with the template on the vertical axis (index i) and free start in live
-  // time: D(0, t) = d(0, t); D(i, t) = min(D(i-1, t-1) + 2d, D(i, t-1) + d, D(i-1, t) + d).
   const bool quiet = levelDb < m_cfg.minLevelDb;
+  for (std::size_t i = 0; i < m_len; ++i) m_d[i] = quiet ? 1.0 : frameCost(live, m_tpl + i * m_dims, m_dims);
   for (std::size_t i = 0; i < m_len; ++i) {
-    const double d = quiet ? 1.0 : frameCost(live, m_tpl + i * m_dims, m_dims);
-    double D = kInf, L = 1;
-    if (i == 0) {
-      D = d;  // the template may start here
-    } else {
-      if (!m_first && m_prevD[i - 1] + 2 * d < D) { D = m_prevD[i - 1] + 2 * d; L = m_prevL[i - 1] + 2; }
-      if (m_D[i - 1] + d < D) { D = m_D[i - 1] + d; L = m_L[i - 1] + 1; }
+    const double d = m_d[i];
+    if (i == 0) {  // the template may start at any live frame
+      m_D[0] = d;
+      m_L[0] = 1;
+      continue;
     }
-    if (!m_first && m_prevD[i] + d < D) { D = m_prevD[i] + d; L = m_prevL[i] + 1; }
+    double best = kInf, D = kInf, L = 1;
+    auto consider = [&](double cand, double len) {
+      if (cand < kInf && cand / len < best) {
+        best = cand / len;
+        D = cand;
+        L = len;
+      }
+    };
+    consider(m_D1[i - 1] + d, m_L1[i - 1] + 1);                           // (1, 1)
+    if (i >= 2) consider(m_D1[i - 2] + m_d[i - 1] + d, m_L1[i - 2] + 2);  // template twice as fast
+    consider(m_D2[i - 1] + m_d1[i] + d, m_L2[i - 1] + 2);                 // template half as fast
     m_D[i] = D;
     m_L[i] = L;
   }
-  // A complete match must have taken at least half the template's length in live time.
-  m_cost = m_L[m_len - 1] >= double(m_len) ? m_D[m_len - 1] / m_L[m_len - 1] : 1.0;
+  m_cost = m_D[m_len - 1] < kInf ? m_D[m_len - 1] / m_L[m_len - 1] : 1.0;
   if (!quiet && m_cost < m_cfg.threshold) m_detected = true;
-  std::swap(m_D, m_prevD);
-  std::swap(m_L, m_prevL);
+  // Shift the columns: t-1 -> t-2, t -> t-1.
+  std::swap(m_D2, m_D1);
+  std::swap(m_L2, m_L1);
+  std::swap(m_D1, m_D);
+  std::swap(m_L1, m_L);
+  std::swap(m_d1, m_d);
   m_first = false;
+  ++m_t;
   return m_detected;
 }
 

@@ -78,7 +78,7 @@ void TempoModel::update(double measured, double onset, double trackerCost, doubl
     }
   } else {
     m_far = 0;
-    m_pos += m_cfg.gain * std::max(w * evidence, m_cfg.baseWeight) * err;
+    m_pos += m_cfg.gain * std::max(w, m_cfg.baseWeight) * evidence * err;
   }
   m_t[m_head] = m_clock;
   m_m[m_head] = measured;

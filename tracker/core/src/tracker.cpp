@@ -118,7 +118,8 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
 
 namespace {
 std::size_t firstSoundingFrame(const Piece& piece, int bins) {
-  const float silent = 0.99f * std::sqrt(1.0f - static_cast<float>(piece.features.onsetWeight));
+  const float silent =
+      0.99f * std::sqrt(1.0f - static_cast<float>(piece.features.onsetWeight + piece.features.chromaWeight));
   for (std::size_t j = 0; j < piece.rehearsal.rows; ++j)
     if (piece.rehearsal.row(j)[bins] < silent) return j;
   return 0;

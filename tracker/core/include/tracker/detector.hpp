@@ -6,9 +6,14 @@
 // below `threshold`, music is detected and the template's end is the position. Silence, noise
 // and a tuning A do not match a piano's opening and keep the tracker waiting.
 //
+// Step pattern (1,1), (1,2), (2,1): the live input may play the opening at 0.5x to 2x the
+// rehearsal's tempo, and no path can squeeze the template into a moment or stretch it forever.
+// Costs are compared per path cell (mean local cost).
+//
 // Example: template 0.5 s = 25 frames; a live take of the opening matches with cost ~0.1-0.3,
 // a tuning tone or hall noise stays above 0.5.
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "common/config.hpp"
@@ -17,7 +22,7 @@ namespace tracker {
 
 struct DetectorConfig {
   double templateSeconds = 0.5;
-  double threshold = 0.42;  // mean local cost (1 - cosine) of the match
+  double threshold = 0.3;   // mean local cost (1 - cosine) of the match
   double minLevelDb = -70;  // frames quieter than this never count as music
 };
 void readConfig(duet::config::Reader& r, DetectorConfig& c);
@@ -42,7 +47,9 @@ class MusicDetector {
   std::size_t m_len;
   int m_dims;
   std::size_t m_end;
-  std::vector<double> m_D, m_L, m_prevD, m_prevL;
+  // Columns t, t-1, t-2 of the match: cumulative cost, cells on the path, local cost.
+  std::vector<double> m_D, m_L, m_d, m_D1, m_L1, m_d1, m_D2, m_L2;
+  std::int64_t m_t = 0;
   bool m_detected = false, m_first = true;
   double m_cost = 1.0;
 };

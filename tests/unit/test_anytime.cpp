@@ -1,0 +1,121 @@
+// The any-time tracker's parts, each on synthetic features (no audio, no threads).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "alloc_counter.hpp"
+#include "tracker/detector.hpp"
+#include "tracker/estimator.hpp"
+#include "tracker/tempo_model.hpp"
+
+using namespace tracker;
+
+namespace {
+// Real feature vectors of a random "piece": a sequence of tones, so chroma folding has content.
+struct Synthetic {
+  FeatureConfig cfg;
+  FeatureExtractor fx{cfg};
+  std::vector<float> feats;
+  std::size_t frames = 0;
+  explicit Synthetic(unsigned seed, double seconds) {
+    std::mt19937 rng(seed);
+    std::vector<float> x(static_cast<std::size_t>(seconds * cfg.sampleRate));
+    double f = 220;
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (i % (cfg.sampleRate / 4) == 0) f = 110.0 * std::pow(2.0, (rng() % 36) / 12.0);  // a note every 250 ms
+      const double env = std::exp(-double(i % (cfg.sampleRate / 4)) / cfg.sampleRate * 6);
+      x[i] = static_cast<float>(0.3 * env * (std::sin(2 * M_PI * f * i / cfg.sampleRate) +
+                                             0.5 * std::sin(4 * M_PI * f * i / cfg.sampleRate)));
+    }
+    feats = fx.computeAll(x, &frames);
+  }
+  const float* row(std::size_t i) const { return &feats[i * fx.dimensions()]; }
+};
+
+}  // namespace
+
+TEST(MusicDetector, IgnoresSilenceNoiseAndTuningButFindsTheOpening) {
+  Synthetic piece(1, 20.0);
+  const int dims = piece.fx.dimensions();
+  MusicDetector det(DetectorConfig{}, piece.feats.data(), piece.frames, dims, 0, 0.02);
+  // Silence, then hall noise, then a tuning A: 2 s each, through a fresh extractor.
+  FeatureExtractor fx(piece.cfg);
+  std::mt19937 rng(5);
+  std::normal_distribution<float> g(0, 0.02f);
+  std::vector<float> hop(441), f(static_cast<std::size_t>(dims));
+  double worst = 1.0;
+  for (int k = 0; k < 300; ++k) {
+    for (int i = 0; i < 441; ++i) {
+      const double t = (k * 441 + i) / 22050.0;
+      hop[i] = k < 100 ? 0.f : k < 200 ? g(rng) : static_cast<float>(0.2 * std::sin(2 * M_PI * 440 * t));
+    }
+    const double db = fx.process(hop.data(), f.data());
+    EXPECT_FALSE(det.process(f.data(), db)) << "frame " << k << " cost " << det.cost();
+    worst = std::min(worst, det.cost());
+  }
+  std::cout << "detector: best cost on silence, noise and tuning " << worst << "\n";
+  bool found = false;
+  std::size_t at = 0;
+  for (std::size_t i = 0; i < 60 && !found; ++i) {
+    found = det.process(piece.row(i), -20);
+    at = i;
+  }
+  std::cout << "detector: cost on the opening " << det.cost() << "\n";
+  EXPECT_TRUE(found);
+  EXPECT_GE(double(at), 0.5 * double(det.templateEnd()));  // not before half the template was heard
+  EXPECT_LE(double(at), double(det.templateEnd()) + 5.0);
+}
+
+TEST(RoughEstimator, FindsWhereAPassageFromTheMiddleIs) {
+  Synthetic piece(3, 120.0);
+  EstimatorConfig cfg;
+  RoughEstimator est(cfg, piece.fx, piece.feats.data(), piece.frames, piece.fx.dimensions(), 0.02);
+  // Live: the piece from 60 s on, played at the rehearsal's tempo.
+  const std::size_t start = 3000;
+  bool done = false;
+  std::size_t t = 0;
+  for (; t < 1000 && !done; ++t) done = est.process(piece.row(start + t));
+  ASSERT_TRUE(done);
+  ASSERT_FALSE(est.candidates().empty());
+  const auto& best = est.candidates().front();
+  EXPECT_NEAR(best.rehearsalFrame, double(start + t), 15.0);  // within 0.3 s
+  EXPECT_NEAR(best.tempo, 1.0, 0.25);
+  // Per-frame work is bounded and allocation-free after warm-up.
+  const auto before = duet::test::allocationsOnThisThread();
+  for (std::size_t k = 0; k < 200; ++k) est.process(piece.row(start + t + k));
+  EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}
+
+TEST(TempoModel, KeepsTheTempoThroughAHeldChord) {
+  TempoModel m(TempoModelConfig{}, 0.02);
+  m.reset(0, 1.0);
+  // 4 s of clear onsets at tempo 0.8 (rehearsal frames per live frame).
+  double truth = 0;
+  for (int i = 0; i < 200; ++i) {
+    truth += 0.8;
+    m.update(truth, 1.0, 0.1, 0.1);
+  }
+  EXPECT_NEAR(m.tempo(), 0.8, 0.03);
+  // A 2 s held chord: the tracker's position sticks, no onsets, and the audio matches the stuck
+  // place no better than the model's own: the model goes on at the tempo.
+  const double stuck = truth;
+  for (int i = 0; i < 100; ++i) {
+    truth += 0.8;
+    m.update(stuck, 0.0, 0.2, 0.2);
+  }
+  EXPECT_NEAR(m.position(), truth, 8.0);
+}
+
+TEST(TempoModel, JumpsWhenTheEvidenceBacksALargeDisagreement) {
+  TempoModel m(TempoModelConfig{}, 0.02);
+  m.reset(1000, 1.0);
+  // The tracker now says 500 (a restart) and the audio agrees with it far better.
+  for (int i = 0; i < 30; ++i) m.update(500 + i, 1.0, 0.1, 0.6);
+  EXPECT_NEAR(m.position(), 529, 3.0);
+  // Without evidence (the audio fits the model as well), the same disagreement does not jump.
+  TempoModel n(TempoModelConfig{}, 0.02);
+  n.reset(1000, 1.0);
+  for (int i = 0; i < 30; ++i) n.update(500 + i, 1.0, 0.3, 0.3);
+  EXPECT_GT(n.position(), 1000);
+}
