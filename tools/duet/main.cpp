@@ -278,7 +278,7 @@ int cmdEval(int argc, char** argv) {
   const auto frames = duet::tools::readTrace(a.require("--trace"));
   const auto truth = duet::tools::readTruth(a.require("--truth"));
   const auto score = duet::tools::scoreTracking(frames, truth);
-  if (auto p = a.get("--plot")) duet::tools::plotTracking(frames, truth, *p, "Tracking: " + a.require("--trace"));
+  if (auto p = a.get("--plot")) duet::tools::plotTracking(frames, truth, *p, "Tracking: " + std::filesystem::path(a.require("--trace")).filename().string());
   std::cout << score.toJson().dump() << std::endl;
   return 0;
 }
