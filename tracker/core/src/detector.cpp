@@ -30,7 +30,6 @@ MusicDetector::MusicDetector(const DetectorConfig& cfg, const float* rehearsal, 
 void MusicDetector::reset() noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   m_detected = false;
-  m_first = true;
   m_cost = 1.0;
   m_t = 0;
   std::fill(m_D1.begin(), m_D1.end(), kInf);
@@ -73,7 +72,6 @@ bool MusicDetector::process(const float* live, double levelDb) noexcept {
   std::swap(m_D1, m_D);
   std::swap(m_L1, m_L);
   std::swap(m_d1, m_d);
-  m_first = false;
   ++m_t;
   return m_detected;
 }

@@ -25,7 +25,7 @@ inline float dot26(const float* a, const float* b) noexcept {
 
 RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtractor& fx, const float* rehearsal,
                                std::size_t frames, int dims, double hopSeconds)
-    : m_cfg(cfg), m_proj(fx, dims), m_fullDims(dims) {
+    : m_cfg(cfg), m_proj(fx) {
   constexpr int K = ChromaProjector::kDims;
   const std::size_t pool = static_cast<std::size_t>(cfg.poolFrames);
   const std::size_t n = std::max<std::size_t>(1, frames / pool);

@@ -188,8 +188,7 @@ double FeatureExtractor::binHz(int bin) const {
   return std::max(m_cfg.linearBelowHz, binHz) * std::pow(2.0, (bin - linearBins) / 12.0);
 }
 
-ChromaProjector::ChromaProjector(const FeatureExtractor& fx, int fullDims) : m_bins(fx.bins()) {
-  (void)fullDims;
+ChromaProjector::ChromaProjector(const FeatureExtractor& fx) : m_bins(fx.bins()) {
   m_class.resize(static_cast<std::size_t>(m_bins));
   for (int b = 0; b < m_bins; ++b) {
     const double midi = 69.0 + 12.0 * std::log2(fx.binHz(b) / 440.0);

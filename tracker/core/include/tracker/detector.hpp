@@ -50,7 +50,7 @@ class MusicDetector {
   // Columns t, t-1, t-2 of the match: cumulative cost, cells on the path, local cost.
   std::vector<double> m_D, m_L, m_d, m_D1, m_L1, m_d1, m_D2, m_L2;
   std::int64_t m_t = 0;
-  bool m_detected = false, m_first = true;
+  bool m_detected = false;
   double m_cost = 1.0;
 };
 

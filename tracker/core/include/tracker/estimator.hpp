@@ -51,7 +51,6 @@ class RoughEstimator {
   void finishScan() noexcept;
   EstimatorConfig m_cfg;
   ChromaProjector m_proj;
-  int m_fullDims;
   double m_lowSeconds = 0.1;
   std::size_t m_poolCount = 0;
   std::array<float, ChromaProjector::kDims> m_acc{};

@@ -89,7 +89,7 @@ class FeatureExtractor {
 // dimensions, normalised: 26 dimensions. Frames are averaged over `poolFrames` before folding.
 class ChromaProjector {
  public:
-  ChromaProjector(const FeatureExtractor& fx, int fullDims);
+  explicit ChromaProjector(const FeatureExtractor& fx);
   static constexpr int kDims = 26;
   // Folds one full vector into out (kDims floats, not normalised; accumulate then normalise()).
   void accumulate(const float* full, float* out) const noexcept;
