@@ -167,9 +167,9 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
     for (int b = 0; b < m_bins; ++b) chroma[m_chromaOf[b]] += m_spec[b];
     chroma[12] = static_cast<float>(m_cfg.spectrumFloor);
     double cs = 0;
-    for (int k = 0; k < 13; ++k) cs += double(chroma[k]) * chroma[k];
+    for (int c = 0; c < 13; ++c) cs += double(chroma[c]) * chroma[c];
     const float kc = static_cast<float>(std::sqrt(m_cfg.chromaWeight) / std::sqrt(cs));
-    for (int k = 0; k < 13; ++k) chroma[k] *= kc;
+    for (int c = 0; c < 13; ++c) chroma[c] *= kc;
   }
   const float ks = static_cast<float>(std::sqrt(1.0 - m_cfg.onsetWeight - m_cfg.chromaWeight) / std::sqrt(ss));
   const float ko = static_cast<float>(std::sqrt(m_cfg.onsetWeight) / std::sqrt(os));
