@@ -27,7 +27,7 @@ class TrackBuilder {
   TrackBuilder& name(const std::string& s) {
     delta(0);
     raw({0xFF, 0x03, int(s.size())});
-    bytes.insert(bytes.end(), s.begin(), s.end());
+    for (char c : s) bytes.push_back(static_cast<std::uint8_t>(c));
     return *this;
   }
   TrackBuilder& timeSig(std::uint32_t dt, int num, int denPow) {
