@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "alloc_counter.hpp"
@@ -127,4 +129,48 @@ TEST(TrackingScore, MeasuresErrorInLiveTime) {
   const auto b = tools::scoreTracking(late, truth);
   EXPECT_NEAR(b.medianMs, 50.0, 0.5);
   EXPECT_NEAR(b.within100, 1.0, 1e-9);
+}
+
+TEST_F(Tracking, RecoversWhenThePianistRestartsAPhrase) {
+  // Bars 1-16, then back to bar 5 and on to the end (bar 24): a restart of 11 bars.
+  tools::RenderOptions lo;
+  lo.tracks = {2, 3};
+  lo.soundfont = animator::synth::resolveSoundfont("timgm");
+  lo.curve = TempoCurve::parse("beat,ratio\n0,0.9\n", "live");
+  lo.tailSeconds = 0.0;
+  const auto first = midi::excerpt(score, 0, score.beatsAtBar(17));
+  const auto second = midi::excerpt(score, score.beatsAtBar(5), score.beatsAtBar(25));
+  auto a = tools::renderMidi(first, lo);
+  lo.leadInSeconds = 0.0;
+  auto b = tools::renderMidi(second, lo);
+  const double restartAt = a.audio.seconds();
+  a.audio.samples.insert(a.audio.samples.end(), b.audio.samples.begin(), b.audio.samples.end());
+  const auto live = audio::resample(audio::mixToMono(a.audio), a.audio.sampleRate, 22050);
+  const auto bundle = bundle::Bundle::open(dir / "bundle");
+  const auto piece = tracker::Piece::load(bundle);
+  tracker::Tracker trk(tracker::TrackerConfig{}, piece);
+  const double beat5 = score.tempo.beatsToSeconds(score.beatsAtBar(5));
+  double recoveredAt = -1, goodSince = -1;
+  for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
+    const auto& e = trk.process(&live[pos]);
+    if (e.liveS < restartAt + 0.2 || e.liveS > live.size() / 22050.0 - 1.0) continue;
+    // Truth after the restart: reference = beat 5's time + the excerpt's own reference time.
+    const double trueRef = beat5 + b.liveToReference(e.liveS - restartAt);
+    const double errRef = std::abs(e.refS - trueRef);  // seconds of reference time (tempo 0.9)
+    if (std::getenv("DUET_TEST_DEBUG") && e.frame % 25 == 0) {
+      std::printf("t=%.1f true=%.2f est=%.2f chosen=%d cost=%.3f |", e.liveS - restartAt, trueRef, e.refS, e.chosen, e.cost);
+      for (int i = 0; i < trk.trackerCount(); ++i)
+        if (trk.odtw(i).started()) std::printf(" [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
+      std::printf("\n");
+    }
+    if (errRef > 0.1) {
+      goodSince = -1;
+      continue;
+    }
+    if (goodSince < 0) goodSince = e.liveS;
+    if (recoveredAt < 0 && e.liveS - goodSince >= 2.0) recoveredAt = goodSince - restartAt;
+  }
+  std::cout << "restart: locked again " << recoveredAt << " s after the restart\n";
+  EXPECT_GE(recoveredAt, 0.0);  // it does come back ...
+  EXPECT_LT(recoveredAt, 6.0);  // ... within a few seconds
 }

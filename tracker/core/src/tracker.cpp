@@ -196,7 +196,9 @@ void Tracker::considerCandidates() noexcept {
       if (i == m_chosen) continue;
       const auto& o = *m_odtw[static_cast<std::size_t>(i)];
       const bool young = o.started() && m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < 2 * m_minAgeFrames;
-      const double cost = !o.started() ? 3.0 : (young || o.recentCost() < bar) ? -1.0 : o.recentCost();
+      // A tracker doing better than the chosen one is the likely next choice: keep it.
+      const bool promising = o.recentCost() < chosenCost;
+      const double cost = !o.started() ? 3.0 : (young || promising || o.recentCost() < bar) ? -1.0 : o.recentCost();
       if (cost > worst) {
         worst = cost;
         slot = i;
@@ -218,14 +220,24 @@ void Tracker::decide() noexcept {
       const std::size_t drop = (int(a) == m_chosen) ? b : (int(b) == m_chosen) ? a : (A.recentCost() <= B.recentCost() ? b : a);
       m_odtw[drop]->stop();
     }
+  // Candidates for the decision: trackers old enough; a tracker half that age competes only if
+  // it is clearly better (twice the margin it would need), so a restart is followed sooner.
+  const double chosenNow = m_chosen >= 0 && m_odtw[static_cast<std::size_t>(m_chosen)]->started()
+                               ? m_odtw[static_cast<std::size_t>(m_chosen)]->recentCost()
+                               : 2.0;
   int best = -1;
   double bestCost = 2.0;
+  bool bestYoung = false;
   for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i) {
     const auto& o = *m_odtw[static_cast<std::size_t>(i)];
-    if (!o.started() || m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < m_minAgeFrames) continue;
+    if (!o.started()) continue;
+    const std::size_t age = m_est.frame - m_startedAt[static_cast<std::size_t>(i)];
+    const bool young = age < m_minAgeFrames;
+    if (young && (age < m_minAgeFrames / 2 || o.recentCost() > chosenNow - 2 * m_cfg.decision.jumpMargin)) continue;
     if (o.recentCost() < bestCost) {
       bestCost = o.recentCost();
       best = i;
+      bestYoung = young;
     }
   }
   const bool chosenAlive = m_chosen >= 0 && m_odtw[static_cast<std::size_t>(m_chosen)]->started();
@@ -254,7 +266,9 @@ void Tracker::decide() noexcept {
                                      m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond *
                                                                      distance * m_piece.features.hopSeconds());
   const double margin = far ? jumpMargin : m_cfg.decision.switchMargin;
-  const std::size_t hold = far ? m_jumpHoldFrames : m_holdFrames;
+  const bool strong = best >= 0 && bestCost < current - 2 * margin;
+  std::size_t hold = far ? m_jumpHoldFrames : m_holdFrames;
+  if (strong || bestYoung) hold /= 2;
   if (inTrouble && best >= 0 && best != m_chosen && bestCost < current - margin) {
     if (best != m_challenger) {
       m_challenger = best;
