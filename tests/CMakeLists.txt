@@ -1,4 +1,3 @@
-find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_library(test_support STATIC support/midi_builder.cpp support/alloc_counter.cpp)
