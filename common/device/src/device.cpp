@@ -60,6 +60,25 @@ int PortAudioSession::find(const std::string& name, bool input) const {
 }
 
 namespace {
+// Opens a float32 stream on one side of a device at its default rate, up to 2 channels.
+PaStream* openStream(int dev, bool input, double rate, int* channels, std::string* name, PaStreamCallback* cb,
+                     void* user) {
+  const PaDeviceInfo* info = Pa_GetDeviceInfo(dev);
+  *name = info->name;
+  *channels = std::clamp(input ? info->maxInputChannels : info->maxOutputChannels, 1, 2);
+  PaStreamParameters p{};
+  p.device = dev;
+  p.channelCount = *channels;
+  p.sampleFormat = paFloat32;
+  p.suggestedLatency = input ? info->defaultLowInputLatency : info->defaultLowOutputLatency;
+  PaStream* s = nullptr;
+  const PaError err = Pa_OpenStream(&s, input ? &p : nullptr, input ? nullptr : &p, rate, 256, paNoFlag, cb, user);
+  if (err != paNoError)
+    throw duet::Error(std::string("cannot open audio ") + (input ? "input '" : "output '") + *name + "' at " +
+                      std::to_string(static_cast<int>(rate)) + " Hz: " + Pa_GetErrorText(err));
+  return s;
+}
+
 int inputCallback(const void* in, void*, unsigned long frames, const PaStreamCallbackTimeInfo*,
                   PaStreamCallbackFlags, void* user) {
   if (in) static_cast<DeviceInput*>(user)->capture(static_cast<const float*>(in), frames);
@@ -70,20 +89,8 @@ int inputCallback(const void* in, void*, unsigned long frames, const PaStreamCal
 DeviceInput::DeviceInput(const PortAudioSession& pa, const std::string& name, int analysisRate)
     : m_analysisRate(analysisRate), m_ring(1 << 18) {
   const int dev = pa.find(name, true);
-  const PaDeviceInfo* info = Pa_GetDeviceInfo(dev);
-  m_name = info->name;
-  m_channels = std::clamp(info->maxInputChannels, 1, 2);
-  m_rate = info->defaultSampleRate;
-  PaStreamParameters p{};
-  p.device = dev;
-  p.channelCount = m_channels;
-  p.sampleFormat = paFloat32;
-  p.suggestedLatency = info->defaultLowInputLatency;
-  PaStream* s = nullptr;
-  const PaError err = Pa_OpenStream(&s, &p, nullptr, m_rate, 256, paNoFlag, inputCallback, this);
-  if (err != paNoError)
-    throw duet::Error("cannot open audio input '" + m_name + "': " + Pa_GetErrorText(err));
-  m_stream = s;
+  m_rate = Pa_GetDeviceInfo(dev)->defaultSampleRate;
+  m_stream = openStream(dev, true, m_rate, &m_channels, &m_name, inputCallback, this);
   int e = 0;
   m_src = src_new(SRC_SINC_MEDIUM_QUALITY, 1, &e);
   if (!m_src) throw duet::Error(std::string("libsamplerate: ") + src_strerror(e));
@@ -161,19 +168,7 @@ int outputCallback(const void*, void* out, unsigned long frames, const PaStreamC
 FilePlayer::FilePlayer(const PortAudioSession& pa, const std::string& name, std::vector<float> interleaved,
                        int channels, double rate)
     : m_data(std::move(interleaved)), m_channels(channels), m_rate(rate) {
-  const int dev = pa.find(name, false);
-  const PaDeviceInfo* info = Pa_GetDeviceInfo(dev);
-  m_name = info->name;
-  m_outChannels = std::clamp(info->maxOutputChannels, 1, 2);
-  PaStreamParameters p{};
-  p.device = dev;
-  p.channelCount = m_outChannels;
-  p.sampleFormat = paFloat32;
-  p.suggestedLatency = info->defaultLowOutputLatency;
-  PaStream* s = nullptr;
-  const PaError err = Pa_OpenStream(&s, nullptr, &p, rate, 256, paNoFlag, outputCallback, this);
-  if (err != paNoError) throw duet::Error("cannot open audio output '" + m_name + "' at " + std::to_string(int(rate)) + " Hz: " + Pa_GetErrorText(err));
-  m_stream = s;
+  m_stream = openStream(pa.find(name, false), false, rate, &m_outChannels, &m_name, outputCallback, this);
 }
 
 FilePlayer::~FilePlayer() {

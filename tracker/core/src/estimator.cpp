@@ -52,15 +52,6 @@ RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtracto
   m_result.reserve(static_cast<std::size_t>(cfg.candidates));
 }
 
-void RoughEstimator::reset() noexcept {
-  m_poolCount = 0;
-  m_acc.fill(0.f);
-  m_liveHead = m_liveCount = 0;
-  m_scanning = false;
-  m_framesSinceScan = 0;
-  m_result.clear();
-}
-
 bool RoughEstimator::process(const float* live) noexcept {
   constexpr int K = ChromaProjector::kDims;
   constexpr double kInf = std::numeric_limits<double>::infinity();

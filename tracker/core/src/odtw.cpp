@@ -73,7 +73,6 @@ void OnlineDtw::computeRow(const float* live, bool first, double predicted) noex
     }
   }
   m_pos = best;
-  m_bestNorm = std::isfinite(bestNorm) ? bestNorm : 1.0;
   m_expected = double(best);
   m_local = bestLocal;
 }
@@ -83,7 +82,6 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
   if (m_everStarted)  // invalidate what a previous run left
     for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;
   m_started = m_everStarted = true;
-  m_steps = 1;
   m_pos = std::min(j0, m_n - 1);
   m_lo = m_pos;
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
@@ -99,7 +97,6 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
 
 std::size_t OnlineDtw::step(const float* live, double advance) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  ++m_steps;
   // The window follows the position but never moves back past the previous window's start
   // (paths cannot go backwards).
   m_lo = std::max(m_prevLo, m_pos > m_back ? m_pos - m_back : 0);

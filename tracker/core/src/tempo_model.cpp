@@ -33,7 +33,6 @@ void TempoModel::reset(double position, double tempo) noexcept {
   m_tempo = std::clamp(tempo, m_cfg.minTempo, m_cfg.maxTempo);
   m_count = m_head = 0;
   m_far = 0;
-  m_jumped = false;
   m_trackerCost = m_modelCost = 0;
 }
 
@@ -58,7 +57,6 @@ void TempoModel::regress() noexcept {
 
 void TempoModel::update(double measured, double onset, double trackerCost, double modelCost) noexcept {
   m_clock += 1.0;
-  m_jumped = false;
   m_trackerCost += m_evidenceAlpha * (trackerCost - m_trackerCost);
   m_modelCost += m_evidenceAlpha * (modelCost - m_modelCost);
   const double evidence = m_cfg.evidenceScale > 0
@@ -74,7 +72,6 @@ void TempoModel::update(double measured, double onset, double trackerCost, doubl
       m_pos = measured;
       m_far = 0;
       m_count = m_head = 0;  // the old regression points belong to another place
-      m_jumped = true;
     }
   } else {
     m_far = 0;

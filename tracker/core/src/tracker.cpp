@@ -164,6 +164,12 @@ double Tracker::onsetStrength() const noexcept {
   return std::clamp(1.0 - c * c, 0.0, 1.0);
 }
 
+double Tracker::chosenCost() const noexcept {
+  return m_chosen >= 0 && m_odtw[static_cast<std::size_t>(m_chosen)]->started()
+             ? m_odtw[static_cast<std::size_t>(m_chosen)]->recentCost()
+             : 2.0;
+}
+
 void Tracker::stepTask(void* self, int i) {
   auto* t = static_cast<Tracker*>(self);
   auto& o = *t->m_odtw[static_cast<std::size_t>(i)];
@@ -177,12 +183,10 @@ void Tracker::startTracker(int slot, double frame, double priorCost) noexcept {
 }
 
 void Tracker::considerCandidates() noexcept {
-  const double chosenCost = m_chosen >= 0 && m_odtw[static_cast<std::size_t>(m_chosen)]->started()
-                                ? m_odtw[static_cast<std::size_t>(m_chosen)]->recentCost()
-                                : 2.0;
+  const double chosen = chosenCost();
   for (const auto& c : m_estimator.candidates()) {
     // Only candidates that could beat the chosen tracker are worth a tracker.
-    if (c.cost > m_cfg.decision.spawnCost || c.cost > chosenCost + m_cfg.decision.switchMargin) continue;
+    if (c.cost > m_cfg.decision.spawnCost || c.cost > chosen + m_cfg.decision.switchMargin) continue;
     bool covered = false;
     for (const auto& o : m_odtw)
       if (o->started() && std::abs(double(o->position()) - c.rehearsalFrame) < double(m_sepFrames)) covered = true;
@@ -197,7 +201,7 @@ void Tracker::considerCandidates() noexcept {
       const auto& o = *m_odtw[static_cast<std::size_t>(i)];
       const bool young = o.started() && m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < 2 * m_minAgeFrames;
       // A tracker doing better than the chosen one is the likely next choice: keep it.
-      const bool promising = o.recentCost() < chosenCost;
+      const bool promising = o.recentCost() < chosen;
       const double cost = !o.started() ? 3.0 : (young || promising || o.recentCost() < bar) ? -1.0 : o.recentCost();
       if (cost > worst) {
         worst = cost;
@@ -222,9 +226,7 @@ void Tracker::decide() noexcept {
     }
   // Candidates for the decision: trackers old enough; a tracker half that age competes only if
   // it is clearly better (twice the margin it would need), so a restart is followed sooner.
-  const double chosenNow = m_chosen >= 0 && m_odtw[static_cast<std::size_t>(m_chosen)]->started()
-                               ? m_odtw[static_cast<std::size_t>(m_chosen)]->recentCost()
-                               : 2.0;
+  const double chosenNow = chosenCost();
   int best = -1;
   double bestCost = 2.0;
   bool bestYoung = false;

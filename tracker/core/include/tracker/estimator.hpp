@@ -44,8 +44,6 @@ class RoughEstimator {
   // then holds its result.
   bool process(const float* live) noexcept;
   const std::vector<Candidate>& candidates() const { return m_result; }
-  std::size_t lowFrames() const { return m_refLow.size() / ChromaProjector::kDims; }
-  void reset() noexcept;
 
  private:
   void finishScan() noexcept;

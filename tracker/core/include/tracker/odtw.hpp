@@ -52,10 +52,8 @@ class OnlineDtw {
 
   bool started() const { return m_started; }
   std::size_t position() const { return m_pos; }
-  double normalizedCost() const { return m_bestNorm; }  // mean local cost on the best path
   double recentCost() const { return m_recent; }
   double localCost() const { return m_local; }         // cost of this frame at the position
-  std::size_t steps() const { return m_steps; }        // live frames since start
 
  private:
   void computeRow(const float* live, bool first, double predicted) noexcept;
@@ -71,10 +69,9 @@ class OnlineDtw {
   std::vector<int> m_curRun;  // horizontal steps taken in this row to reach the cell
   std::size_t m_prevLo = 0, m_prevHi = 0, m_lo = 0, m_hi = 0;
   std::size_t m_pos = 0;
-  double m_bestNorm = 1.0, m_recent = 0.5, m_local = 1.0;
+  double m_recent = 0.5, m_local = 1.0;
   bool m_started = false;
   bool m_everStarted = false;
-  std::size_t m_steps = 0;
 };
 
 }  // namespace tracker

@@ -44,14 +44,12 @@ class TempoModel {
   double predicted() const { return m_pos + m_tempo; }
   double position() const { return m_pos; }
   double tempo() const { return m_tempo; }
-  bool jumped() const { return m_jumped; }  // the last update jumped
 
  private:
   void regress() noexcept;
   TempoModelConfig m_cfg;
   double m_pos = 0, m_tempo = 1;
   std::size_t m_jumpFrames, m_holdFrames, m_far = 0;
-  bool m_jumped = false;
   std::vector<double> m_t, m_m, m_w;  // ring
   std::size_t m_head = 0, m_count = 0;
   double m_clock = 0;

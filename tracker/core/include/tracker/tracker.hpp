@@ -133,6 +133,7 @@ class Tracker {
   void considerCandidates() noexcept;
   void decide() noexcept;
   double onsetStrength() const noexcept;
+  double chosenCost() const noexcept;  // the chosen tracker's recent cost, 2 if none runs
   TrackerConfig m_cfg;
   const Piece& m_piece;
   SequentialExecutor m_sequential;
