@@ -28,6 +28,7 @@
 #include "duet/render.hpp"
 #include "duet/room.hpp"
 #include "plot/plot.hpp"
+#include "tracker/dtw.hpp"
 #include "tracker/tracker.hpp"
 
 namespace fs = std::filesystem;
@@ -212,6 +213,74 @@ std::vector<std::pair<double, std::string>> readAnnotations(const fs::path& p) {
   return out;
 }
 
+// Note-level truth for a performance pair. Beat annotations alone are linear between beats
+// (0.5-1 s apart), and rubato inside a beat puts them tens of ms off; the notes themselves are
+// exact. Each performance's notes are placed on the beat grid by its own annotations; notes of
+// one pitch less than `tol` beats apart pair up in order; the pairs, grouped into chords (live
+// onsets within 40 ms: the medians) and made strictly increasing in both times (longest
+// increasing run), are the truth points. Returns (live, rehearsal) seconds, live without lead-in.
+std::vector<std::pair<double, double>> noteTruth(const midi::File& reh, const std::vector<double>& rehBeats,
+                                                 const midi::File& live, const std::vector<double>& liveBeats,
+                                                 double tol = 0.3) {
+  const std::size_t n = std::min(rehBeats.size(), liveBeats.size());
+  if (n < 2) return {};
+  auto beatMap = [n](const std::vector<double>& b) {
+    std::vector<std::pair<double, double>> pts;
+    for (std::size_t i = 0; i < n; ++i) pts.emplace_back(b[i], double(i));
+    return MonotoneMap(pts);
+  };
+  const auto rm = beatMap(rehBeats), lm = beatMap(liveBeats);
+  struct N { double beat, t; };
+  auto byPitch = [](const midi::File& f, const MonotoneMap& m, double t0, double t1) {
+    std::map<int, std::vector<N>> out;
+    for (const auto& tr : f.tracks)
+      for (const auto& x : tr.notes)
+        if (x.onSeconds >= t0 && x.onSeconds <= t1) out[x.pitch].push_back({m(x.onSeconds), x.onSeconds});
+    for (auto& [p, v] : out) std::sort(v.begin(), v.end(), [](const N& a, const N& b) { return a.beat < b.beat; });
+    return out;
+  };
+  const auto R = byPitch(reh, rm, rehBeats.front(), rehBeats[n - 1]);
+  const auto L = byPitch(live, lm, liveBeats.front(), liveBeats[n - 1]);
+  std::vector<std::pair<double, double>> pairs;
+  for (const auto& [pitch, lv] : L) {
+    auto it = R.find(pitch);
+    if (it == R.end()) continue;
+    const auto& rv = it->second;
+    std::size_t i = 0, k = 0;
+    while (i < lv.size() && k < rv.size()) {
+      const double d = lv[i].beat - rv[k].beat;
+      if (std::abs(d) < tol) pairs.emplace_back(lv[i++].t, rv[k++].t);
+      else if (d < 0) ++i;
+      else ++k;
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<std::pair<double, double>> groups;
+  for (std::size_t a = 0; a < pairs.size();) {
+    std::size_t b = a;
+    while (b < pairs.size() && pairs[b].first - pairs[a].first < 0.04) ++b;
+    std::vector<double> lt, rt;
+    for (std::size_t k = a; k < b; ++k) { lt.push_back(pairs[k].first); rt.push_back(pairs[k].second); }
+    std::sort(lt.begin(), lt.end());
+    std::sort(rt.begin(), rt.end());
+    groups.emplace_back(lt[lt.size() / 2], rt[rt.size() / 2]);
+    a = b;
+  }
+  // Longest strictly increasing subsequence in the rehearsal time (patience sorting).
+  std::vector<std::size_t> tails, prev(groups.size(), SIZE_MAX);
+  for (std::size_t i = 0; i < groups.size(); ++i) {
+    auto it = std::lower_bound(tails.begin(), tails.end(), groups[i].second,
+                               [&](std::size_t t, double v) { return groups[t].second < v; });
+    if (it != tails.begin()) prev[i] = *(it - 1);
+    if (it == tails.end()) tails.push_back(i);
+    else *it = i;
+  }
+  std::vector<std::pair<double, double>> out;
+  for (std::size_t i = tails.empty() ? SIZE_MAX : tails.back(); i != SIZE_MAX; i = prev[i]) out.push_back(groups[i]);
+  std::reverse(out.begin(), out.end());
+  return out;
+}
+
 Case renderAsapCase(const std::string& name, const fs::path& dir, const std::string& rehName, const std::string& liveName,
                     const fs::path& work, Piece* pieceOut) {
   const auto rehMidi = midi::read(dir / (rehName + ".mid"));
@@ -241,21 +310,25 @@ Case renderAsapCase(const std::string& name, const fs::path& dir, const std::str
   c.name = name;
   c.piece = name;
   tools::RenderOptions lo;
-  lo.soundfont = animator::synth::resolveSoundfont("timgm");
+  lo.soundfont = animator::synth::resolveSoundfont(std::getenv("XSF") ? std::getenv("XSF") : "timgm");
   lo.leadInSeconds = 2.0;
   auto live = tools::renderMidi(liveMidi, lo);
   tools::RoomOptions room;
   room.rt60Seconds = 0.7;
   room.noiseDb = -55;
-  tools::applyRoom(live.audio, room);
+  if (!std::getenv("XNOROOM")) tools::applyRoom(live.audio, room);
   c.live = toMono(live.audio);
-  std::vector<std::pair<double, double>> pts;
   const std::size_t n = std::min(rehBeats.size(), liveBeats.size());
-  std::vector<double> downbeats;
+  std::vector<double> downbeats, rb, lb;
   for (std::size_t i = 0; i < n; ++i) {
-    pts.emplace_back(liveBeats[i].first + 2.0, rehBeats[i].first);
+    rb.push_back(rehBeats[i].first);
+    lb.push_back(liveBeats[i].first);
     if (liveBeats[i].second.rfind("db", 0) == 0) downbeats.push_back(liveBeats[i].first + 2.0);
   }
+  std::vector<std::pair<double, double>> pts;
+  for (const auto& [l, r] : noteTruth(rehMidi, rb, liveMidi, lb)) pts.emplace_back(l + 2.0, r);
+  if (pts.size() < n)  // too few paired notes: fall back to the beats
+    for (std::size_t i = 0; i < n; ++i) pts.emplace_back(lb[i] + 2.0, rb[i]);
   c.truth.segments.push_back({pts.front().first, pts.back().first, MonotoneMap(pts)});
   c.truth.barAt = [downbeats](double t) {
     auto it = std::upper_bound(downbeats.begin(), downbeats.end(), t);
@@ -370,6 +443,26 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     ev.push_back(std::min(err, 1000.0) * (e.rehearsalS < r ? 1 : -1));
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (std::getenv("DUET_BENCH_OFFLINE")) {  // diagnostic: the features' offline ceiling (full DTW)
+    tracker::FeatureExtractor fx(piece.features);
+    std::size_t n = 0;
+    const auto lf = fx.computeAll(c.live, &n);
+    const auto path = tracker::multiscaleDtw(lf.data(), n, piece.rehearsal.data.data(), piece.rehearsal.rows,
+                                             static_cast<int>(piece.rehearsal.cols));
+    std::vector<double> sum(n, 0), cnt(n, 0), oe;
+    for (auto [i, j] : path.points) { sum[std::size_t(i)] += j; cnt[std::size_t(i)] += 1; }
+    const double hs = piece.features.hopSeconds();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double t = (i + 1) * hs;
+      const Segment* s = c.truth.at(t);
+      if (!s || cnt[i] == 0 || t > s->liveEnd - 0.5) continue;
+      const double lo = std::max(s->liveStart, t - 0.5), hi = std::min(s->liveEnd, t + 0.5);
+      const double slope = std::max(0.2, (s->map(hi) - s->map(lo)) / std::max(1e-3, hi - lo));
+      oe.push_back(std::abs((sum[i] / cnt[i] + 1) * hs - s->map(t)) / slope * 1000.0);
+    }
+    std::fprintf(stderr, "offline DTW ceiling %s: median %.0f ms, within 100 ms %.1f%%\n", c.name.c_str(), pct(oe, 0.5),
+                 100.0 * std::count_if(oe.begin(), oe.end(), [](double e) { return e <= 100; }) / std::max<std::size_t>(1, oe.size()));
+  }
   Result res;
   res.name = c.name;
   res.scored = errs.size();

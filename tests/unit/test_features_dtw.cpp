@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "alloc_counter.hpp"
@@ -163,6 +164,44 @@ TEST(OnlineDtw, FollowsATempoChangeCausally) {
     within += std::abs(double(odtw.position()) - truth[t]) <= 2.0;
   }
   EXPECT_GT(double(within) / truth.size(), 0.95);
+}
+
+// A fast take of another instrument: every local cost is high (noise on every frame), lowest at
+// the truth. The symmetric pattern's D / L weights a vertical step half as much as a diagonal
+// one, so while local costs exceed the path's mean a stalled path looks cheaper; the live
+// pattern compares whole per-live-frame sums and keeps up.
+TEST(OnlineDtw, LiveStepsKeepUpWhereTheSymmetricPatternStalls) {
+  const int dims = 12;
+  const std::size_t n = 3000;
+  const auto ref = randomWalk(n, dims, 6);
+  std::mt19937 rng(7);
+  std::normal_distribution<float> g(0, 1);
+  std::vector<double> truth;
+  std::vector<float> live;
+  for (double pos = 0; pos < n - 2; pos += 1.3) {
+    truth.push_back(pos);
+    const float* r = &ref[static_cast<std::size_t>(std::lround(pos)) * dims];
+    std::vector<float> v(dims);
+    double norm = 0;
+    for (int d = 0; d < dims; ++d) norm += (v[d] = r[d] + 0.45f * g(rng)) * v[d];
+    for (int d = 0; d < dims; ++d) live.push_back(static_cast<float>(v[d] / std::sqrt(norm)));
+  }
+  auto follow = [&](bool liveSteps) {
+    OdtwConfig cfg;
+    cfg.liveSteps = liveSteps;
+    OnlineDtw odtw(cfg, ref.data(), n, dims, 0.02);
+    std::size_t within = 0;
+    for (std::size_t t = 0; t < truth.size(); ++t) {
+      if (t == 0) odtw.start(&live[0], 0);
+      else odtw.step(&live[t * dims]);
+      within += std::abs(double(odtw.position()) - truth[t]) <= 3.0;
+    }
+    return double(within) / truth.size();
+  };
+  const double withLive = follow(true), withSymmetric = follow(false);
+  EXPECT_GT(withLive, 0.9);
+  std::printf("within 3 frames: live steps %.3f, symmetric %.3f\n", withLive, withSymmetric);
+  EXPECT_GT(withLive, withSymmetric + 0.05) << "live " << withLive << ", symmetric " << withSymmetric;
 }
 
 TEST(OnlineDtw, StepDoesNotAllocate) {

@@ -28,6 +28,7 @@ void readConfig(duet::config::Reader& r, FeatureConfig& c) {
   r.number("onsetFloor", c.onsetFloor, 0, 1e6, true);
   r.number("noiseSubtract", c.noiseSubtract, 0, 100);
   r.number("noiseWindowSeconds", c.noiseWindowSeconds, 0.5, 120);
+  r.number("onsetDecaySeconds", c.onsetDecaySeconds, 0, 5);
   r.finish();
   if (c.windowSamples < c.hopSamples) r.error(r.path() + ".windowSamples must be >= hopSamples");
   if (c.maxHz > c.sampleRate / 2.0) r.error(r.path() + ".maxHz must be <= sampleRate / 2");
@@ -40,7 +41,8 @@ nlohmann::json toJson(const FeatureConfig& c) {
           {"maxHz", c.maxHz},                 {"compression", c.compression},
           {"onsetWeight", c.onsetWeight}, {"chromaWeight", c.chromaWeight},     {"silenceDb", c.silenceDb},
           {"spectrumFloor", c.spectrumFloor}, {"onsetFloor", c.onsetFloor},
-          {"noiseSubtract", c.noiseSubtract}, {"noiseWindowSeconds", c.noiseWindowSeconds}};
+          {"noiseSubtract", c.noiseSubtract}, {"noiseWindowSeconds", c.noiseWindowSeconds},
+          {"onsetDecaySeconds", c.onsetDecaySeconds}};
 }
 
 FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
@@ -76,6 +78,8 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
   m_frame.resize(n);
   m_spec.assign(m_bins, 0.f);
   m_prevSpec.assign(m_bins, 0.f);
+  m_onsetMem.assign(m_bins, 0.f);
+  m_onsetKeep = cfg.onsetDecaySeconds > 0 ? static_cast<float>(std::exp(-cfg.hopSeconds() / cfg.onsetDecaySeconds)) : 0.f;
   m_blockFrames = std::max(1, static_cast<int>(std::lround(0.5 / cfg.hopSeconds())));
   m_blocks = std::max(1, static_cast<int>(std::lround(cfg.noiseWindowSeconds / 0.5)));
   m_blockMin.assign(m_bins, 1e30f);
@@ -97,6 +101,7 @@ FeatureExtractor::~FeatureExtractor() {
 void FeatureExtractor::reset() noexcept {
   std::fill(m_ring.begin(), m_ring.end(), 0.f);
   std::fill(m_prevSpec.begin(), m_prevSpec.end(), 0.f);
+  std::fill(m_onsetMem.begin(), m_onsetMem.end(), 0.f);
   std::fill(m_blockMin.begin(), m_blockMin.end(), 1e30f);
   std::fill(m_blockMins.begin(), m_blockMins.end(), 1e30f);
   m_blockPos = m_blocksFilled = m_blockHead = 0;
@@ -154,7 +159,8 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
     spec[b] = m_spec[b];
     ss += double(m_spec[b]) * m_spec[b];
     const float d = m_spec[b] - m_prevSpec[b];
-    onset[b] = d > 0.f ? d : 0.f;
+    m_onsetMem[b] = std::max(d > 0.f ? d : 0.f, m_onsetMem[b] * m_onsetKeep);
+    onset[b] = m_onsetMem[b];
     os += double(onset[b]) * onset[b];
   }
   spec[m_bins] = static_cast<float>(m_cfg.spectrumFloor);

@@ -14,6 +14,9 @@ void readConfig(duet::config::Reader& r, OdtwConfig& c) {
   r.integer("maxRun", c.maxRun, 0, 100);
   r.number("recentSeconds", c.recentSeconds, 0.1, 60);
   r.number("tempoPull", c.tempoPull, 0, 10);
+  r.boolean("liveSteps", c.liveSteps);
+  r.number("stallPenalty", c.stallPenalty, 0, 10);
+  r.number("skipPenalty", c.skipPenalty, 0, 10);
   r.finish();
 }
 
@@ -77,6 +80,48 @@ void OnlineDtw::computeRow(const float* live, bool first, double predicted) noex
   m_local = bestLocal;
 }
 
+void OnlineDtw::computeLiveRow(const float* live, bool first, double predicted) noexcept {
+  const double pull = m_cfg.tempoPull * m_hop;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const int maxStep = m_cfg.maxRun + 1;
+  double bestScore = kInf, bestD = kInf, bestLocal = 1.0;
+  std::size_t best = m_pos;
+  for (std::size_t j = m_lo; j <= m_hi; ++j) {
+    double from = kInf;
+    if (first) {
+      from = j == m_lo ? 0.0 : kInf;
+    } else {
+      for (int k = 0; k <= maxStep; ++k) {
+        if (j < m_prevLo + static_cast<std::size_t>(k)) break;
+        const std::size_t i = j - static_cast<std::size_t>(k);
+        if (i > m_prevHi) continue;
+        const double pen = k == 0 ? m_cfg.stallPenalty : m_cfg.skipPenalty * (k - 1);
+        from = std::min(from, m_prevD[i] + pen);
+      }
+    }
+    if (from == kInf) {
+      m_curD[j] = kInf;
+      continue;
+    }
+    const double d = frameCost(live, m_ref + j * m_dims, m_dims);
+    const double D = from + d;
+    m_curD[j] = D;
+    const double score = D + pull * std::abs(double(j) - predicted);
+    if (score < bestScore) {
+      bestScore = score;
+      bestD = D;
+      best = j;
+      bestLocal = d;
+    }
+  }
+  // Keep the numbers small: only differences within a row matter.
+  if (bestD < kInf)
+    for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] -= bestD;
+  m_pos = best;
+  m_expected = double(best);
+  m_local = bestLocal;
+}
+
 void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   if (m_everStarted)  // invalidate what a previous run left
@@ -85,7 +130,8 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
   m_pos = std::min(j0, m_n - 1);
   m_lo = m_pos;
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
-  computeRow(live, true, double(m_pos));
+  if (m_cfg.liveSteps) computeLiveRow(live, true, double(m_pos));
+  else computeRow(live, true, double(m_pos));
   m_pos = m_lo;  // a single frame says little: stay at the start
   m_recent = priorCost;
   std::swap(m_prevD, m_curD);
@@ -106,7 +152,8 @@ std::size_t OnlineDtw::step(const float* live, double advance) noexcept {
   // The prediction runs on from the last prediction (not the last argmin), so a tie-broken
   // position keeps the tempo through a long held chord.
   const double predicted = m_expected + advance;
-  computeRow(live, false, predicted);
+  if (m_cfg.liveSteps) computeLiveRow(live, false, predicted);
+  else computeRow(live, false, predicted);
   m_expected = predicted + 0.5 * (double(m_pos) - predicted);
   m_recent += m_recentAlpha * (m_local - m_recent);
   for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;

@@ -32,8 +32,8 @@ struct FeatureConfig {
   double linearBelowHz = 370.0;
   double maxHz = 10500.0;
   double compression = 1.0;      // s = log(1 + compression * power)
-  double onsetWeight = 0.35;     // share of the onset part in the dot product, 0..1
-  double chromaWeight = 0.35;    // share of a 12-bin chroma part (timbre- and octave-robust)
+  double onsetWeight = 0.6;      // share of the onset part in the dot product, 0..1
+  double chromaWeight = 0.3;     // share of a 12-bin chroma part (timbre- and octave-robust)
   double silenceDb = -55.0;      // frames with RMS below this (dBFS) count as silent
   double spectrumFloor = 0.5;    // the "nothing here" value in the spectrum part
   double onsetFloor = 1.0;       // the "nothing here" value in the onset part
@@ -42,6 +42,10 @@ struct FeatureConfig {
   // removed from the power before compression. 0 disables it. A clean recording's floor is ~0.
   double noiseSubtract = 1.0;
   double noiseWindowSeconds = 8.0;
+  // Onset memory: each bin's onset value decays with this time constant instead of vanishing
+  // the next frame (after DLNCO features), so the frames after an onset still say which notes
+  // began and how long ago; 0 disables it.
+  double onsetDecaySeconds = 0.1;
 
   double hopSeconds() const { return double(hopSamples) / sampleRate; }
 };
@@ -74,11 +78,12 @@ class FeatureExtractor {
   int m_bins = 0, m_dims = 0;
   std::vector<int> m_binOfFft;        // FFT bin -> feature bin (-1: unused)
   std::vector<int> m_chromaOf;        // feature bin -> pitch class
-  std::vector<float> m_window, m_ring, m_frame, m_spec, m_prevSpec;
+  std::vector<float> m_window, m_ring, m_frame, m_spec, m_prevSpec, m_onsetMem;
   // Minimum statistics: per bin, the minimum of the current block and of the last blocks.
   std::vector<float> m_blockMin, m_blockMins;  // m_blockMins: blocks x bins
   int m_blockFrames = 25, m_blocks = 16, m_blockPos = 0, m_blocksFilled = 0, m_blockHead = 0;
   std::size_t m_ringPos = 0;
+  float m_onsetKeep = 0.f;
   float* m_fftIn = nullptr;
   fftwf_complex* m_fftOut = nullptr;
   fftwf_plan m_plan = nullptr;

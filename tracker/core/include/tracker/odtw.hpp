@@ -32,6 +32,15 @@ struct OdtwConfig {
   // tempoPull * |j - predicted| in seconds. Where the audio is ambiguous (a held chord, a rest)
   // the position then moves at the tempo instead of drifting.
   double tempoPull = 0.0;
+  // Step pattern. "symmetric": the classic one above. "live": one cell per live frame; the path
+  // moves 0 .. maxRun + 1 rehearsal frames per live frame and every cell of a row has summed
+  // exactly one local cost per live frame, so cells compare by D alone. The symmetric pattern's
+  // D / L gives a vertical step (the rehearsal standing still) half the weight of a diagonal,
+  // which favours a stalled path whenever local costs run above the path's mean (a fast take,
+  // another piano); the live pattern has no such bias.
+  bool liveSteps = true;
+  double stallPenalty = 0.05;  // added for a step of 0 rehearsal frames ("live" only)
+  double skipPenalty = 0.05;   // added per extra rehearsal frame beyond 1 ("live" only)
 };
 void readConfig(duet::config::Reader& r, OdtwConfig& c);
 
@@ -57,6 +66,7 @@ class OnlineDtw {
 
  private:
   void computeRow(const float* live, bool first, double predicted) noexcept;
+  void computeLiveRow(const float* live, bool first, double predicted) noexcept;
   OdtwConfig m_cfg;
   const float* m_ref;
   std::size_t m_n;
