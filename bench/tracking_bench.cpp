@@ -310,13 +310,13 @@ Case renderAsapCase(const std::string& name, const fs::path& dir, const std::str
   c.name = name;
   c.piece = name;
   tools::RenderOptions lo;
-  lo.soundfont = animator::synth::resolveSoundfont(std::getenv("XSF") ? std::getenv("XSF") : "timgm");
+  lo.soundfont = animator::synth::resolveSoundfont("timgm");
   lo.leadInSeconds = 2.0;
   auto live = tools::renderMidi(liveMidi, lo);
   tools::RoomOptions room;
   room.rt60Seconds = 0.7;
   room.noiseDb = -55;
-  if (!std::getenv("XNOROOM")) tools::applyRoom(live.audio, room);
+  tools::applyRoom(live.audio, room);
   c.live = toMono(live.audio);
   const std::size_t n = std::min(rehBeats.size(), liveBeats.size());
   std::vector<double> downbeats, rb, lb;
@@ -490,6 +490,7 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       if (runStart < 0) runStart = tt[i];
       if (tt[i] - runStart >= 3.0) {
         res.lockBars = std::max(0.0, c.truth.barAt(runStart) - c.truth.barAt(musicStart));
+        if (std::getenv("DUET_BENCH_DEBUG")) std::fprintf(stderr, "lock: run from %.2f s, music from %.2f s\n", runStart, musicStart);
         break;
       }
     }

@@ -204,6 +204,40 @@ TEST(OnlineDtw, LiveStepsKeepUpWhereTheSymmetricPatternStalls) {
   EXPECT_GT(withLive, withSymmetric + 0.05) << "live " << withLive << ", symmetric " << withSymmetric;
 }
 
+// A slow take (0.7x) with noisy frames: given the tempo, steps of 0 and 1 are free and the path
+// keeps the take's slope; told 1x, the step penalties pull it ahead.
+TEST(OnlineDtw, StepPenaltiesFollowTheTempo) {
+  const int dims = 12;
+  const std::size_t n = 3000;
+  const auto ref = randomWalk(n, dims, 8);
+  std::mt19937 rng(9);
+  std::normal_distribution<float> g(0, 1);
+  std::vector<double> truth;
+  std::vector<float> live;
+  for (double pos = 0; pos < 2000; pos += 0.7) {
+    truth.push_back(pos);
+    const float* r = &ref[static_cast<std::size_t>(std::lround(pos)) * dims];
+    std::vector<float> v(dims);
+    double norm = 0;
+    for (int d = 0; d < dims; ++d) norm += (v[d] = r[d] + 0.4f * g(rng)) * v[d];
+    for (int d = 0; d < dims; ++d) live.push_back(static_cast<float>(v[d] / std::sqrt(norm)));
+  }
+  auto follow = [&](double advance) {
+    OnlineDtw odtw(OdtwConfig{}, ref.data(), n, dims, 0.02);
+    double err = 0;
+    for (std::size_t t = 0; t < truth.size(); ++t) {
+      if (t == 0) odtw.start(&live[0], 0);
+      else odtw.step(&live[t * dims], advance);
+      err += std::abs(double(odtw.position()) - truth[t]);
+    }
+    return err / truth.size();
+  };
+  const double told = follow(0.7), untold = follow(1.0);
+  std::printf("mean error in frames: tempo given %.2f, 1x assumed %.2f\n", told, untold);
+  EXPECT_LT(told, 2.0);
+  EXPECT_GT(untold, 10 * told);
+}
+
 TEST(OnlineDtw, StepDoesNotAllocate) {
   const int dims = 12;
   const auto ref = randomWalk(2000, dims, 5);

@@ -17,6 +17,7 @@ void readConfig(duet::config::Reader& r, OdtwConfig& c) {
   r.boolean("liveSteps", c.liveSteps);
   r.number("stallPenalty", c.stallPenalty, 0, 10);
   r.number("skipPenalty", c.skipPenalty, 0, 10);
+  r.number("tempoBand", c.tempoBand, 0, 10);
   r.finish();
 }
 
@@ -95,7 +96,8 @@ void OnlineDtw::computeLiveRow(const float* live, bool first, double predicted) 
         if (j < m_prevLo + static_cast<std::size_t>(k)) break;
         const std::size_t i = j - static_cast<std::size_t>(k);
         if (i > m_prevHi) continue;
-        const double pen = k == 0 ? m_cfg.stallPenalty : m_cfg.skipPenalty * (k - 1);
+        const double pen = k < m_freeLo ? m_cfg.stallPenalty * (m_freeLo - k)
+                           : k > m_freeHi ? m_cfg.skipPenalty * (k - m_freeHi) : 0.0;
         from = std::min(from, m_prevD[i] + pen);
       }
     }
@@ -152,6 +154,14 @@ std::size_t OnlineDtw::step(const float* live, double advance) noexcept {
   // The prediction runs on from the last prediction (not the last argmin), so a tie-broken
   // position keeps the tempo through a long held chord.
   const double predicted = m_expected + advance;
+  // Steps free of penalty: those around the tempo (0 and 1 at 0.7x, 1 and 2 at 1.3x, only 1
+  // near 1x), so the path's slope is not pulled toward 1 when the take is slower or faster.
+  if (std::abs(advance - 1.0) <= m_cfg.tempoBand) {
+    m_freeLo = m_freeHi = 1;
+  } else {
+    m_freeLo = static_cast<int>(std::floor(advance));
+    m_freeHi = static_cast<int>(std::ceil(advance));
+  }
   if (m_cfg.liveSteps) computeLiveRow(live, false, predicted);
   else computeRow(live, false, predicted);
   m_expected = predicted + 0.5 * (double(m_pos) - predicted);

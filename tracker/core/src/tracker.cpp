@@ -33,6 +33,8 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("jumpMarginPerSecond", c.decision.jumpMarginPerSecond, 0, 1);
   dm.number("jumpMarginMax", c.decision.jumpMarginMax, 0, 1);
   dm.number("jumpHoldSeconds", c.decision.jumpHoldSeconds, 0, 30);
+  dm.number("jumpHoldPerSecond", c.decision.jumpHoldPerSecond, 0, 1);
+  dm.number("jumpHoldMax", c.decision.jumpHoldMax, 0, 60);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
@@ -50,7 +52,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"tempoPull", c.odtw.tempoPull},
             {"liveSteps", c.odtw.liveSteps},
             {"stallPenalty", c.odtw.stallPenalty},
-            {"skipPenalty", c.odtw.skipPenalty}}},
+            {"skipPenalty", c.odtw.skipPenalty},
+            {"tempoBand", c.odtw.tempoBand}}},
           {"detector",
            {{"templateSeconds", c.detector.templateSeconds},
             {"threshold", c.detector.threshold},
@@ -76,7 +79,9 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"jumpMargin", c.decision.jumpMargin},
             {"jumpMarginPerSecond", c.decision.jumpMarginPerSecond},
             {"jumpMarginMax", c.decision.jumpMarginMax},
-            {"jumpHoldSeconds", c.decision.jumpHoldSeconds}}},
+            {"jumpHoldSeconds", c.decision.jumpHoldSeconds},
+            {"jumpHoldPerSecond", c.decision.jumpHoldPerSecond},
+            {"jumpHoldMax", c.decision.jumpHoldMax}}},
           {"tempo",
            {{"gain", c.tempo.gain},
             {"baseWeight", c.tempo.baseWeight},
@@ -203,9 +208,9 @@ void Tracker::considerCandidates() noexcept {
       if (i == m_chosen) continue;
       const auto& o = *m_odtw[static_cast<std::size_t>(i)];
       const bool young = o.started() && m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < 2 * m_minAgeFrames;
-      // A tracker doing better than the chosen one is the likely next choice: keep it.
-      const bool promising = o.recentCost() < chosen;
-      const double cost = !o.started() ? 3.0 : (young || promising || o.recentCost() < bar) ? -1.0 : o.recentCost();
+      // (Keeping every tracker cheaper than a chosen one in trouble was tried: after a skip both
+      // stale trackers qualify and the right candidate waits for a slot for seconds.)
+      const double cost = !o.started() ? 3.0 : (young || o.recentCost() < bar) ? -1.0 : o.recentCost();
       if (cost > worst) {
         worst = cost;
         slot = i;
@@ -272,7 +277,10 @@ void Tracker::decide() noexcept {
                                                                      distance * m_piece.features.hopSeconds());
   const double margin = far ? jumpMargin : m_cfg.decision.switchMargin;
   const bool strong = best >= 0 && bestCost < current - 2 * margin;
-  std::size_t hold = far ? m_jumpHoldFrames : m_holdFrames;
+  const double hop = m_piece.features.hopSeconds();
+  const double jumpHold = std::min(m_cfg.decision.jumpHoldMax, m_cfg.decision.jumpHoldSeconds +
+                                                                   m_cfg.decision.jumpHoldPerSecond * distance * hop);
+  std::size_t hold = far ? std::max(m_jumpHoldFrames, frames(jumpHold, hop)) : m_holdFrames;
   if (strong || bestYoung) hold /= 2;
   if (inTrouble && best >= 0 && best != m_chosen && bestCost < current - margin) {
     if (best != m_challenger) {

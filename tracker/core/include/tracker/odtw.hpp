@@ -41,6 +41,11 @@ struct OdtwConfig {
   bool liveSteps = true;
   double stallPenalty = 0.05;  // added for a step of 0 rehearsal frames ("live" only)
   double skipPenalty = 0.05;   // added per extra rehearsal frame beyond 1 ("live" only)
+  // Steps free of penalty follow the tempo (`advance` in step()): only 1 within tempoBand of
+  // 1x; 0 and 1 below (a slow take), 1 and 2 above (a fast one). Per-step penalties alone
+  // cannot favour a fractional slope (a mix of steps costs their average), so without this
+  // the path is pulled toward slope 1 and a 0.7x take runs ahead.
+  double tempoBand = 0.1;
 };
 void readConfig(duet::config::Reader& r, OdtwConfig& c);
 
@@ -79,6 +84,7 @@ class OnlineDtw {
   std::vector<int> m_curRun;  // horizontal steps taken in this row to reach the cell
   std::size_t m_prevLo = 0, m_prevHi = 0, m_lo = 0, m_hi = 0;
   std::size_t m_pos = 0;
+  int m_freeLo = 1, m_freeHi = 1;  // step sizes without penalty
   double m_recent = 0.5, m_local = 1.0;
   bool m_started = false;
   bool m_everStarted = false;

@@ -55,6 +55,8 @@ struct DecisionConfig {
   double jumpMarginPerSecond = 0.002;  // farther jumps are less likely: the margin grows ...
   double jumpMarginMax = 0.2;          // ... up to this
   double jumpHoldSeconds = 1.0;
+  double jumpHoldPerSecond = 0.02;  // ... plus this per second of distance (a look-alike passage
+  double jumpHoldMax = 3.0;         // far away must win for longer), up to this in all
 };
 
 struct TrackerConfig {
