@@ -37,7 +37,7 @@ namespace tracker {
 struct DecisionConfig {
   double switchMargin = 0.03;       // another tracker must be this much cheaper ...
   double switchHoldSeconds = 0.5;   // ... for this long before the decision switches
-  double minAgeSeconds = 1.0;       // a new tracker runs this long before it can be chosen
+  double minAgeSeconds = 0.5;       // a new tracker runs this long before it can be chosen
   double spawnCost = 0.45;          // candidates costlier than this start no tracker
   double startCost = 0.25;          // while waiting, a candidate this good starts tracking
   double spawnPenalty = 0.05;       // a new tracker's recent cost starts at candidate + this
