@@ -2,8 +2,10 @@
 // Frame features for tracking and alignment, after Dixon's MATCH and Arzt & Widmer:
 // a semitone log-frequency spectrum (linear bins below `linearBelowHz`, where FFT resolution is
 // coarser than a semitone, one bin per semitone above), its half-wave rectified difference from
-// the previous frame (onsets), each normalised to unit length, combined with weights into one
-// unit vector so that the local cost between two frames is 1 - dot(a, b) in [0, 1].
+// the previous frame (onsets; each bin's onset decays over onsetDecaySeconds, so the frames just
+// after an onset still carry it) and a 12-bin chroma, each normalised to unit length, combined
+// with weights into one unit vector so that the local cost between two frames is 1 - dot(a, b)
+// in [0, 1].
 //
 // Each part gets one extra "nothing here" dimension: a silent frame's spectrum part is exactly
 // (0, ..., 0, 1) and a frame without onsets has a difference part (0, ..., 0, 1), so silence
@@ -14,7 +16,7 @@
 //
 // Example (defaults): 22050 Hz, 2048-sample Hann window (93 ms), 441-sample hop (20 ms):
 // 34 linear bins up to 370 Hz plus 58 semitone bins up to 10.5 kHz = 92 bins; the feature vector
-// has 2 * (92 + 1) = 186 dimensions. Frame t covers the samples ending at t * hop (causal).
+// has 2 * (92 + 1) + 13 = 199 dimensions. Frame t covers the samples ending at t * hop (causal).
 #include <fftw3.h>
 
 #include <nlohmann/json.hpp>

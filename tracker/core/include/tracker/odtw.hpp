@@ -3,19 +3,24 @@
 // (after Dixon 2005, "Live tracking of musical performances using on-line time warping", and
 // Arzt & Widmer 2010). Each live frame adds one row of the cost matrix, computed only over a
 // window of rehearsal frames around the current position [pos - back, pos + ahead]; cells
-// outside the window are unreachable. Step pattern: symmetric (diagonal 2, horizontal and
-// vertical 1), so D / L (L = accumulated step weight) is the mean local cost along the best path
-// to a cell, comparable across cells of one row. The position is argmin_j D(t, j) / L(t, j).
-// A path may take at most `maxRun` rehearsal steps within one live frame beyond the diagonal,
-// so the position cannot run away faster than (maxRun + 1) times the rehearsal's tempo when the
-// audio says nothing (noise, a held chord).
+// outside the window are unreachable. Two step patterns:
+//  - live steps (default): one cell per live frame; from (t-1, j-k) to (t, j) for k = 0 ..
+//    maxRun + 1, each adding the local cost d(t, j) and a penalty for k outside the steps that
+//    match the tempo. Every cell of a row has summed exactly t local costs, so the position is
+//    argmin_j D(t, j), with no length normalisation and no bias toward any step.
+//  - symmetric (Dixon's): diagonal weight 2, horizontal and vertical 1; the position is
+//    argmin_j D / L (L = accumulated step weight). A path may take at most `maxRun` horizontal
+//    steps within one live frame. Its normalisation favours vertical steps (stalls) whenever
+//    local costs run above the path's mean; kept for comparison (`liveSteps` false).
+// Either way the position cannot run away faster than (maxRun + 1) times the rehearsal's tempo
+// when the audio says nothing (noise, a held chord).
 //
 // Each tracker also keeps a recent cost: an exponential average (time constant
 // recentSeconds) of the local cost at its position. Unlike D / L, it forgets the past, so
 // trackers started at different times can be compared by the decision maker.
 //
-// Example: hop 20 ms, back 1 s and ahead 5 s: each live frame evaluates 301 cells of 186-dim
-// dot products (~56 k multiply-adds, a few microseconds).
+// Example: hop 20 ms, back 0.2 s and ahead 5 s: each live frame evaluates 261 cells of 199-dim
+// dot products (~52 k multiply-adds, a few microseconds).
 #include <cstddef>
 #include <vector>
 
