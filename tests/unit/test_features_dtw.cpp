@@ -82,6 +82,30 @@ TEST(Features, ToneLandsInItsSemitoneBinAndOnsetsFade) {
   EXPECT_GT(frameCost(steady.data(), g.data(), fx.dimensions()), 0.3);
 }
 
+// The onset memory decays in rehearsal time: told the take runs at half the rehearsal's tempo,
+// the live side keeps an onset twice as long (in live frames) as at the rehearsal's own tempo.
+TEST(Features, OnsetMemoryDecaysInRehearsalTime) {
+  FeatureConfig cfg;
+  const auto x = tone(880.0, 0.6);
+  auto onsetAfter = [&](double ratio, int frame) {
+    FeatureExtractor fx(cfg);
+    fx.setTempo(ratio);
+    std::vector<float> f(fx.dimensions());
+    int k = 0;
+    for (std::size_t pos = 0; pos + cfg.hopSamples <= x.size() && k <= frame; pos += cfg.hopSamples, ++k)
+      fx.process(&x[pos], f.data());
+    double e = 0;
+    for (int b = fx.bins() + 1; b < 2 * fx.bins() + 1; ++b) e += f[b] * f[b];
+    return e;
+  };
+  // 0.3 s after the onset: at the rehearsal's tempo the memory has mostly faded, at half tempo
+  // it is where the rehearsal's own is after 0.15 s.
+  const double slow = onsetAfter(0.5, 16), same = onsetAfter(1.0, 16), early = onsetAfter(1.0, 8);
+  std::printf("onset energy at 0.3 s: tempo 0.5 %.3f, tempo 1 %.3f (at 0.15 s: %.3f)\n", slow, same, early);
+  EXPECT_GT(slow, 1.5 * same);
+  EXPECT_NEAR(slow, early, 0.05);
+}
+
 TEST(Features, ProcessDoesNotAllocate) {
   FeatureConfig cfg;
   FeatureExtractor fx(cfg);

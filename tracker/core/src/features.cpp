@@ -187,6 +187,12 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
   return db;
 }
 
+void FeatureExtractor::setTempo(double ratio) noexcept {
+  if (m_cfg.onsetDecaySeconds <= 0) return;
+  const double r = std::clamp(ratio, 0.5, 2.0);
+  m_onsetKeep = static_cast<float>(std::exp(-m_cfg.hopSeconds() * r / m_cfg.onsetDecaySeconds));
+}
+
 double FeatureExtractor::binHz(int bin) const {
   const double binHz = double(m_cfg.sampleRate) / m_cfg.windowSamples;
   const int linearBins = static_cast<int>(std::floor(m_cfg.linearBelowHz / binHz));

@@ -34,6 +34,7 @@ void TempoModel::reset(double position, double tempo) noexcept {
   m_count = m_head = 0;
   m_far = 0;
   m_trackerCost = m_modelCost = 0;
+  m_resetClock = m_clock;
 }
 
 void TempoModel::regress() noexcept {
@@ -72,6 +73,7 @@ void TempoModel::update(double measured, double onset, double trackerCost, doubl
       m_pos = measured;
       m_far = 0;
       m_count = m_head = 0;  // the old regression points belong to another place
+      m_resetClock = m_clock;
     }
   } else {
     m_far = 0;

@@ -39,6 +39,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
   r.number("mapSlopeSeconds", c.mapSlopeSeconds, 0.02, 30);
+  r.number("tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter, 0, 600);
   r.finish();
 }
 
@@ -94,7 +95,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"evidenceSeconds", c.tempo.evidenceSeconds}}},
           {"lostCost", c.lostCost},
           {"lostHoldSeconds", c.lostHoldSeconds},
-          {"mapSlopeSeconds", c.mapSlopeSeconds}};
+          {"mapSlopeSeconds", c.mapSlopeSeconds},
+          {"tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter}};
 }
 
 const char* toString(State s) {
@@ -300,6 +302,12 @@ void Tracker::decide() noexcept {
 
 const Estimate& Tracker::process(const float* hop) noexcept {
   const double hopS = m_piece.features.hopSeconds();
+  if (m_cfg.tempoScaledOnsetsAfter > 0) {
+    const bool settled = m_est.state == State::kTracking &&
+                         m_model.framesSinceReset() * hopS >= m_cfg.tempoScaledOnsetsAfter &&
+                         chosenCost() <= m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset;
+    m_features.setTempo(settled ? m_model.tempo() : 1.0);
+  }
   m_est.levelDb = m_features.process(hop, m_frame.data());
   ++m_est.frame;
   m_est.liveS = m_est.frame * hopS;

@@ -71,6 +71,11 @@ class FeatureExtractor {
   // Returns the frame's RMS level in dBFS.
   double process(const float* hop, float* featureOut) noexcept;
   void reset() noexcept;
+  // The live side's onset memory decays in the rehearsal's time: at a tempo ratio r (rehearsal
+  // seconds per live second) its time constant is onsetDecaySeconds / r, so a slow take's tails
+  // cover the same music as the rehearsal's and do not pull the alignment toward 1:1 after each
+  // onset. Realtime-safe; 1 = the rehearsal's own tempo.
+  void setTempo(double ratio) noexcept;
 
   // Whole-signal convenience (offline): frames = floor(len / hop).
   std::vector<float> computeAll(const std::vector<float>& signal, std::size_t* frames);

@@ -44,6 +44,8 @@ class TempoModel {
   double predicted() const { return m_pos + m_tempo; }
   double position() const { return m_pos; }
   double tempo() const { return m_tempo; }
+  // Live frames since the last reset or jump (how much evidence the tempo rests on).
+  double framesSinceReset() const { return m_clock - m_resetClock; }
 
  private:
   void regress() noexcept;
@@ -52,7 +54,7 @@ class TempoModel {
   std::size_t m_jumpFrames, m_holdFrames, m_far = 0;
   std::vector<double> m_t, m_m, m_w;  // ring
   std::size_t m_head = 0, m_count = 0;
-  double m_clock = 0;
+  double m_clock = 0, m_resetClock = 0;
   double m_evidenceAlpha = 0.04, m_trackerCost = 0, m_modelCost = 0;
 };
 

@@ -69,6 +69,10 @@ struct TrackerConfig {
   double lostCost = 0.55;           // recent cost above which the state is "lost"
   double lostHoldSeconds = 1.0;
   double mapSlopeSeconds = 1.0;     // half-span used to read the rehearsal->reference slope
+  // The live onset memory decays in rehearsal time (FeatureExtractor::setTempo) once the tempo
+  // model has run this long since its last reset or jump and the chosen tracker is not in
+  // trouble; 0: never.
+  double tempoScaledOnsetsAfter = 5.0;
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
 void readConfig(duet::config::Reader& r, TrackerConfig& c);
