@@ -7,10 +7,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include "alloc_counter.hpp"
 #include "animator/synth/synth.hpp"
 #include "common/audio_file.hpp"
+#include "common/config.hpp"
 #include "duet/eval.hpp"
 #include "duet/prepare.hpp"
 #include "duet/render.hpp"
@@ -113,6 +115,20 @@ TEST_F(Tracking, ProcessDoesNotAllocateAndOfflineEqualsItself) {
     ASSERT_EQ(ea.refS, ec.refS);  // deterministic
   }
   EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}
+
+// A bundle prepared before the onset memory existed has no onsetDecaySeconds in its manifest:
+// its rehearsal features were made without it, so the live side must not use it either.
+TEST_F(Tracking, OlderBundleKeepsTheFeaturesItWasMadeWith) {
+  const fs::path old = dir / "bundle-old";
+  fs::remove_all(old);
+  fs::copy(dir / "bundle", old, fs::copy_options::recursive);
+  auto j = config::loadJsonFile(old / "manifest.json");
+  ASSERT_TRUE(j.at("features").at("config").contains("onsetDecaySeconds"));
+  j["features"]["config"].erase("onsetDecaySeconds");
+  std::ofstream(old / "manifest.json") << j.dump(2);
+  EXPECT_EQ(tracker::Piece::load(bundle::Bundle::open(old)).features.onsetDecaySeconds, 0.0);
+  EXPECT_GT(tracker::Piece::load(bundle::Bundle::open(dir / "bundle")).features.onsetDecaySeconds, 0.0);
 }
 
 TEST(TrackingScore, MeasuresErrorInLiveTime) {

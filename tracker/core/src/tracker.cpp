@@ -112,6 +112,9 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
   Piece p;
   const auto& m = b.manifest();
   duet::config::Errors errors;
+  // A manifest holds the complete feature config of its time; a key it lacks is newer than the
+  // bundle, so it takes the value that reproduces how the bundle's features were made.
+  if (m.featureConfig.is_object() && !m.featureConfig.contains("onsetDecaySeconds")) p.features.onsetDecaySeconds = 0.0;
   duet::config::Reader r(&m.featureConfig, "features", errors.sink());
   readConfig(r, p.features);
   errors.throwIfErrors(b.file("manifest.json").string());
