@@ -42,6 +42,13 @@ constexpr int kRate = 22050;
 struct Segment {
   double liveStart, liveEnd;
   MonotoneMap map;  // live -> rehearsal seconds
+  // |reported - true rehearsal position| at live time t, in ms of live time (the truth's local
+  // slope over +-0.5 s converts rehearsal seconds to live seconds).
+  double errorMs(double t, double rehearsalS) const {
+    const double lo = std::max(liveStart, t - 0.5), hi = std::min(liveEnd, t + 0.5);
+    const double slope = std::max(0.2, (map(hi) - map(lo)) / std::max(1e-3, hi - lo));
+    return std::abs(rehearsalS - map(t)) / slope * 1000.0;
+  }
 };
 struct Truth {
   std::vector<Segment> segments;
@@ -430,9 +437,7 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     if (!s) continue;
     if (e.liveS > s->liveEnd - 0.5) continue;
     const double r = s->map(e.liveS);
-    const double lo = std::max(s->liveStart, e.liveS - 0.5), hi = std::min(s->liveEnd, e.liveS + 0.5);
-    const double slope = std::max(0.2, (s->map(hi) - s->map(lo)) / std::max(1e-3, hi - lo));
-    const double err = e.state == tracker::State::kWaiting ? 1e9 : std::abs(e.rehearsalS - r) / slope * 1000.0;
+    const double err = e.state == tracker::State::kWaiting ? 1e9 : s->errorMs(e.liveS, e.rehearsalS);
     tt.push_back(e.liveS);
     est.push_back(e.rehearsalS);
     tru.push_back(r);
@@ -456,9 +461,7 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       const double t = (i + 1) * hs;
       const Segment* s = c.truth.at(t);
       if (!s || cnt[i] == 0 || t > s->liveEnd - 0.5) continue;
-      const double lo = std::max(s->liveStart, t - 0.5), hi = std::min(s->liveEnd, t + 0.5);
-      const double slope = std::max(0.2, (s->map(hi) - s->map(lo)) / std::max(1e-3, hi - lo));
-      oe.push_back(std::abs((sum[i] / cnt[i] + 1) * hs - s->map(t)) / slope * 1000.0);
+      oe.push_back(s->errorMs(t, (sum[i] / cnt[i] + 1) * hs));
     }
     std::fprintf(stderr, "offline DTW ceiling %s: median %.0f ms, within 100 ms %.1f%%\n", c.name.c_str(), pct(oe, 0.5),
                  100.0 * std::count_if(oe.begin(), oe.end(), [](double e) { return e <= 100; }) / std::max<std::size_t>(1, oe.size()));

@@ -33,6 +33,22 @@ std::vector<float> randomWalk(std::size_t n, int dims, unsigned seed) {
   }
   return out;
 }
+// A take of `ref` at `slope` rehearsal frames per live frame up to rehearsal frame `end`, each
+// frame the nearest reference frame plus gaussian noise (renormalised); truth gets the positions.
+std::vector<float> noisyTake(const std::vector<float>& ref, int dims, double slope, double end, float noise,
+                             unsigned seed, std::vector<double>* truth) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0, 1);
+  std::vector<float> live, v(dims);
+  for (double pos = 0; pos < end; pos += slope) {
+    truth->push_back(pos);
+    const float* r = &ref[static_cast<std::size_t>(std::lround(pos)) * dims];
+    double norm = 0;
+    for (int d = 0; d < dims; ++d) norm += (v[d] = r[d] + noise * g(rng)) * v[d];
+    for (int d = 0; d < dims; ++d) live.push_back(static_cast<float>(v[d] / std::sqrt(norm)));
+  }
+  return live;
+}
 }  // namespace
 
 TEST(Features, SilenceIsTheSilenceVector) {
@@ -198,18 +214,8 @@ TEST(OnlineDtw, LiveStepsKeepUpWhereTheSymmetricPatternStalls) {
   const int dims = 12;
   const std::size_t n = 3000;
   const auto ref = randomWalk(n, dims, 6);
-  std::mt19937 rng(7);
-  std::normal_distribution<float> g(0, 1);
   std::vector<double> truth;
-  std::vector<float> live;
-  for (double pos = 0; pos < n - 2; pos += 1.3) {
-    truth.push_back(pos);
-    const float* r = &ref[static_cast<std::size_t>(std::lround(pos)) * dims];
-    std::vector<float> v(dims);
-    double norm = 0;
-    for (int d = 0; d < dims; ++d) norm += (v[d] = r[d] + 0.45f * g(rng)) * v[d];
-    for (int d = 0; d < dims; ++d) live.push_back(static_cast<float>(v[d] / std::sqrt(norm)));
-  }
+  const auto live = noisyTake(ref, dims, 1.3, double(n - 2), 0.45f, 7, &truth);
   auto follow = [&](bool liveSteps) {
     OdtwConfig cfg;
     cfg.liveSteps = liveSteps;
@@ -234,18 +240,8 @@ TEST(OnlineDtw, StepPenaltiesFollowTheTempo) {
   const int dims = 12;
   const std::size_t n = 3000;
   const auto ref = randomWalk(n, dims, 8);
-  std::mt19937 rng(9);
-  std::normal_distribution<float> g(0, 1);
   std::vector<double> truth;
-  std::vector<float> live;
-  for (double pos = 0; pos < 2000; pos += 0.7) {
-    truth.push_back(pos);
-    const float* r = &ref[static_cast<std::size_t>(std::lround(pos)) * dims];
-    std::vector<float> v(dims);
-    double norm = 0;
-    for (int d = 0; d < dims; ++d) norm += (v[d] = r[d] + 0.4f * g(rng)) * v[d];
-    for (int d = 0; d < dims; ++d) live.push_back(static_cast<float>(v[d] / std::sqrt(norm)));
-  }
+  const auto live = noisyTake(ref, dims, 0.7, 2000.0, 0.4f, 9, &truth);
   auto follow = [&](double advance) {
     OnlineDtw odtw(OdtwConfig{}, ref.data(), n, dims, 0.02);
     double err = 0;
