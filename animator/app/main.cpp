@@ -1,38 +1,51 @@
 // duet-animator: receives duet/1 position packets and plays the violin part with FluidSynth at
-// the pianist's place. See README.md and configs/README.md.
+// the pianist's place, to an audio device and/or files. See README.md and configs/README.md.
+//
+// Threads: the network thread decodes packets and keeps the live clock (LiveClock), publishing
+// the newest packet through a triple buffer; the audio thread (a PortAudio callback, or a paced
+// thread standing in for one when there is no device) runs the AudioEngine; a writer thread
+// drains the engine's lock-free rings into the WAV files and the note log.
 #include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "animator/synth/performer.hpp"
+#include "animator/synth/engine.hpp"
 #include "common/audio_file.hpp"
 #include "common/bundle.hpp"
 #include "common/cli.hpp"
+#include "common/device/device.hpp"
 #include "common/error.hpp"
 #include "common/log.hpp"
-#include "common/triple_buffer.hpp"
 #include "common/version.hpp"
 #include "protocol/udp/udp.hpp"
 
 namespace {
-using Clock = std::chrono::steady_clock;
+using animator::synth::Arrival;
+using animator::synth::OutputChunk;
+using animator::synth::SoundedNote;
 std::atomic<bool> g_stop{false};
 void onSignal(int) { g_stop = true; }
 
 const std::vector<duet::cli::Option> kOptions = {
     {"--bundle", "DIR", "piece bundle made by 'duet prepare' (required)"},
     {"--listen", "HOST:PORT", "address to receive packets on (default 127.0.0.1:9870)"},
-    {"--audio-out", "FILE", "write the violin as produced, on the live timeline (WAV)"},
+    {"--device", "NAME|default", "play the violin on this PortAudio output device"},
+    {"--audio-out", "FILE", "write the violin as heard, on the live timeline (WAV)"},
+    {"--record", "FILE", "write the duet as heard: live piano left, violin right (WAV)"},
+    {"--record-piano", "FILE", "the live piano for --record: the file the tracker plays"},
+    {"--notes", "FILE", "log every violin note as it sounds (CSV: live_s,ref_s,channel,key,velocity)"},
     {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore"},
     {"--port-file", "FILE", "write the bound UDP port here once listening (for --listen ...:0)"},
     {"--idle-exit", "SECONDS", "stop when no packet came for this long after the first one"},
     {"--config", "FILE", "animator config JSON (see configs/animator.json)"},
     {"--dump-config", "", "print the effective config and exit"},
+    {"--list-devices", "", "print the audio devices PortAudio sees and exit"},
     {"--quiet", "", "only warnings and errors on stderr"},
     {"--version", "", "print the version and the protocol version"},
     {"--help", "", "show this help"},
@@ -42,9 +55,10 @@ struct Config {
   animator::FollowerConfig follower;
   animator::ScorePlayerConfig player;
   animator::synth::SynthConfig synth;
+  animator::synth::EngineConfig engine;
   std::string soundfont;
-  double blockSeconds = 0.0015;  // ~64 samples at 44.1 kHz: event timing resolution
-  double tailSeconds = 1.5;      // release tail written after the last note
+  double tailSeconds = 1.5;          // release tail rendered after the last note
+  double pacedPeriodSeconds = 0.005;  // without a device: the buffer a paced thread renders
 };
 
 void readConfig(duet::config::Reader& r, Config& c) {
@@ -58,9 +72,15 @@ void readConfig(duet::config::Reader& r, Config& c) {
   s.number("gain", c.synth.gain, 0, 10);
   s.boolean("reverb", c.synth.reverb);
   s.string("soundfont", c.soundfont);
-  s.number("blockSeconds", c.blockSeconds, 0.0005, 0.05);
   s.number("tailSeconds", c.tailSeconds, 0, 30);
   s.finish();
+  auto e = r.child("output");
+  e.number("subBlockSeconds", c.engine.subBlockSeconds, 0.0005, 0.005);
+  e.number("extraLeadSeconds", c.engine.extraLeadSeconds, -1, 1);
+  e.number("clockGain", c.engine.clockGain, 0, 1);
+  e.number("clockResyncSeconds", c.engine.clockResyncSeconds, 0.001, 1);
+  e.number("pacedPeriodSeconds", c.pacedPeriodSeconds, 0.001, 0.1);
+  e.finish();
   r.finish();
 }
 
@@ -77,24 +97,97 @@ nlohmann::json toJson(const Config& c) {
               {"gain", c.synth.gain},
               {"reverb", c.synth.reverb},
               {"soundfont", c.soundfont},
-              {"blockSeconds", c.blockSeconds},
-              {"tailSeconds", c.tailSeconds}}}}}};
+              {"tailSeconds", c.tailSeconds}}},
+            {"output",
+             {{"subBlockSeconds", c.engine.subBlockSeconds},
+              {"extraLeadSeconds", c.engine.extraLeadSeconds},
+              {"clockGain", c.engine.clockGain},
+              {"clockResyncSeconds", c.engine.clockResyncSeconds},
+              {"pacedPeriodSeconds", c.pacedPeriodSeconds}}}}}};
 }
 
-struct Arrival {
-  protocol::v1::Position packet;
-  double localS;
+// Drains the engine's rings into files, off the audio thread. Chunks are placed at their live
+// time: silence fills a gap before one; a chunk that starts early (the clock re-based) is
+// appended, and counted.
+class Writer {
+ public:
+  Writer(int rate, double toleranceS, duet::SpscRing<OutputChunk>& chunks, duet::SpscRing<SoundedNote>& notes)
+      : m_rate(rate), m_tolerance(std::llround(toleranceS * rate)), m_chunks(chunks), m_notes(notes) {}
+  std::unique_ptr<duet::audio::StreamWriter> violin, duet;
+  std::vector<float> piano;  // mono, at the output rate, live time 0 = sample 0
+  std::FILE* noteLog = nullptr;
+
+  void drain() {
+    OutputChunk c;
+    while (m_chunks.pop(&c, 1) == 1) place(c);
+    SoundedNote n;
+    while (m_notes.pop(&n, 1) == 1) {
+      ++m_notesLogged;
+      if (noteLog)
+        std::fprintf(noteLog, "%.6f,%.6f,%d,%d,%d\n", n.liveS, n.refS, n.channel, n.key, n.velocity);
+    }
+  }
+  std::uint64_t slips() const { return m_slips; }
+  double shiftS() const { return double(m_shift) / m_rate; }
+  std::uint64_t written() const { return m_written; }
+
+ private:
+  void place(const OutputChunk& c) {
+    // The stream is contiguous: a chunk's live time only re-places it when it is off by more
+    // than the engine's clock re-sync (a device that stalled, a new tracker session). Late:
+    // silence fills the gap, as the device played it. Early (the clock moved back): what was
+    // heard stays contiguous, and the file's timeline is shifted by that much from then on.
+    const auto at = static_cast<std::int64_t>(std::llround(c.liveS * m_rate)) - m_shift;
+    const auto written = static_cast<std::int64_t>(m_written);
+    if (m_written == 0 || at - written > m_tolerance) {
+      if (m_written > 0) ++m_slips;  // a gap inside the stream (the first one is the lead-in)
+      const auto gap = static_cast<std::size_t>(std::max<std::int64_t>(0, at - written));
+      std::vector<float> zeros(2 * std::min<std::size_t>(gap, 4096), 0.0f);
+      for (std::size_t done = 0; done < gap;) {
+        const std::size_t k = std::min<std::size_t>(gap - done, 4096);
+        write(zeros.data(), k);
+        done += k;
+      }
+    } else if (written - at > m_tolerance) {
+      ++m_slips;
+      m_shift += at - written;
+    }
+    write(c.stereo, static_cast<std::size_t>(c.frames));
+  }
+  void write(const float* stereo, std::size_t frames) {
+    if (violin) violin->writeFrames(stereo, frames);
+    if (duet) {
+      m_pair.resize(2 * frames);
+      for (std::size_t i = 0; i < frames; ++i) {
+        const std::size_t t = m_written + i;
+        m_pair[2 * i] = t < piano.size() ? piano[t] : 0.0f;
+        m_pair[2 * i + 1] = 0.5f * (stereo[2 * i] + stereo[2 * i + 1]);
+      }
+      duet->writeFrames(m_pair.data(), frames);
+    }
+    m_written += frames;
+  }
+  int m_rate;
+  std::int64_t m_tolerance, m_shift = 0;
+  duet::SpscRing<OutputChunk>& m_chunks;
+  duet::SpscRing<SoundedNote>& m_notes;
+  std::vector<float> m_pair;
+  std::uint64_t m_written = 0, m_slips = 0, m_notesLogged = 0;
 };
 
-double seconds(Clock::time_point t) { return std::chrono::duration<double>(t.time_since_epoch()).count(); }
+double seconds(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(t.time_since_epoch()).count();
+}
 
 int run(int argc, char** argv) {
   duet::cli::Args args(argc, argv, kOptions);
   if (args.has("--help")) {
     std::cout << duet::cli::usage(
         "duet-animator: receives duet/1 position packets and plays the violin part with\n"
-        "FluidSynth at the pianist's position and tempo.\n\n"
-        "Usage: duet-animator --bundle DIR [--listen HOST:PORT] [--audio-out violin.wav]",
+        "FluidSynth at the pianist's position and tempo, ahead by the output latency so that\n"
+        "notes sound on time.\n\n"
+        "Usage: duet-animator --bundle DIR [--listen HOST:PORT] [--device NAME|default]\n"
+        "                     [--audio-out violin.wav] [--record duet.wav --record-piano live.wav]",
         kOptions);
     return 0;
   }
@@ -104,6 +197,13 @@ int run(int argc, char** argv) {
   }
   if (args.has("--quiet")) duet::log::setLevel(duet::log::Level::kWarn);
   if (!args.positional().empty()) throw duet::UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (args.has("--list-devices")) {
+    duet::device::PortAudioSession pa("duet-animator");
+    for (const auto& d : pa.devices())
+      std::cout << d.index << ": " << d.name << " (" << d.hostApi << ", " << d.inputs << " in, " << d.outputs
+                << " out, " << d.defaultRate << " Hz)\n";
+    return 0;
+  }
 
   Config cfg;
   duet::config::Errors errors;
@@ -123,6 +223,9 @@ int run(int argc, char** argv) {
   }
   const double idleExit = args.number("--idle-exit", 0.0);
   if (idleExit < 0) throw duet::UsageError("--idle-exit must be >= 0");
+  if (args.has("--record") != args.has("--record-piano"))
+    throw duet::UsageError(args.has("--record") ? "--record needs --record-piano FILE (the live piano)"
+                                                : "--record-piano is only used with --record FILE");
 
   const auto bundle = duet::bundle::Bundle::open(args.require("--bundle"));
   const auto midi = duet::midi::read(bundle.file(bundle.manifest().midi));
@@ -131,75 +234,121 @@ int run(int argc, char** argv) {
   else duet::log::warn("the bundle has no violin part: the animator will stay silent");
   const auto soundfont = animator::synth::resolveSoundfont(cfg.soundfont);
 
-  animator::synth::Synth synth(cfg.synth, soundfont);
-  animator::synth::Performer performer(cfg.follower, cfg.player,
-                                       animator::ScorePlayer::eventsOf(midi, parts), synth);
+  // The device decides the sample rate (a JACK server runs at one rate); open it first.
+  std::unique_ptr<duet::device::PortAudioSession> pa;
+  if (args.has("--device")) pa = std::make_unique<duet::device::PortAudioSession>("duet-animator");
+  struct Deferred : duet::device::AudioRenderer {  // lets the device open before the engine exists
+    duet::device::AudioRenderer* target = nullptr;
+    void renderAudio(float* out, unsigned long frames, int channels, double delay) noexcept override {
+      if (target) target->renderAudio(out, frames, channels, delay);
+      else std::fill(out, out + frames * static_cast<unsigned long>(channels), 0.0f);
+    }
+  } deferred;
+  std::unique_ptr<duet::device::DeviceOutput> device;
+  if (pa) {
+    device = std::make_unique<duet::device::DeviceOutput>(*pa, *args.get("--device"), deferred);
+    cfg.synth.sampleRate = static_cast<int>(device->rate());
+  }
+  const int sr = cfg.synth.sampleRate;
 
-  // Network: the receiver thread decodes into a triple buffer; this thread renders.
+  animator::synth::Synth synth(cfg.synth, soundfont);
+  animator::synth::Performer performer(cfg.follower, cfg.player, animator::ScorePlayer::eventsOf(midi, parts), synth);
+  duet::SpscRing<OutputChunk> chunks(static_cast<std::size_t>(4.0 * sr / 64));  // >= 4 s of audio
+  duet::SpscRing<SoundedNote> notes(1 << 14);
+  performer.setNoteLog(&notes);
+  duet::TripleBuffer<Arrival> latest;
+  const bool toFiles = args.has("--audio-out") || args.has("--record");
+  animator::synth::AudioEngine engine(cfg.engine, performer, synth, sr, latest, toFiles ? &chunks : nullptr);
+
+  Writer writer(sr, cfg.engine.clockResyncSeconds, chunks, notes);
+  if (auto a = args.get("--audio-out")) writer.violin = std::make_unique<duet::audio::StreamWriter>(*a, sr, 2);
+  if (auto r = args.get("--record")) {
+    writer.piano = duet::audio::readMono(*args.get("--record-piano"), sr);
+    writer.duet = std::make_unique<duet::audio::StreamWriter>(*r, sr, 2);
+  }
+  if (auto n = args.get("--notes")) {
+    writer.noteLog = std::fopen(n->c_str(), "w");
+    if (!writer.noteLog) throw duet::Error(*n + ": cannot write the note log");
+    std::fprintf(writer.noteLog, "live_s,ref_s,channel,key,velocity\n");
+  }
+
+  // Network: decode, keep the live clock, publish the newest packet.
   boost::asio::io_context io;
   auto [host, port] = duet::cli::parseEndpoint(args.value("--listen", "127.0.0.1:9870"), "--listen");
-  duet::TripleBuffer<Arrival> latest;
+  animator::LiveClock clock;
+  std::uint32_t epoch = 0;
   std::atomic<double> lastArrivalS{0.0};
+  std::atomic<bool> anyPacket{false};
   protocol::udp::Receiver receiver(io, protocol::udp::resolve(io, host, port), [&](const protocol::v1::Position& p) {
-    const auto now = Clock::now();
-    latest.write(Arrival{p, seconds(now)});
-    lastArrivalS = seconds(now);
+    const double now = animator::synth::steadySeconds();
+    if (clock.observe(p, now) && anyPacket) {
+      ++epoch;
+      duet::log::info("tracker session changed: following the new session");
+    }
+    latest.write(Arrival{p, clock.offset(), epoch});
+    lastArrivalS = now;
+    anyPacket = true;
   });
   const auto bound = receiver.localEndpoint();
-  if (auto pf = args.get("--port-file")) {
-    std::ofstream(*pf) << bound.port() << "\n";
-  }
-  std::unique_ptr<duet::audio::StreamWriter> out;
-  if (auto a = args.get("--audio-out")) out = std::make_unique<duet::audio::StreamWriter>(*a, cfg.synth.sampleRate, 2);
+  if (auto pf = args.get("--port-file")) std::ofstream(*pf) << bound.port() << "\n";
   receiver.start();
   std::thread net([&] { io.run(); });
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
+
+  // Audio: the device's callback, or a paced thread with the same engine.
+  std::atomic<bool> audioStop{false};
+  std::thread paced;
+  if (device) {
+    deferred.target = &engine;
+    device->start();
+    duet::log::info("playing on '" + device->deviceName() + "' at " + std::to_string(sr) + " Hz, output latency " +
+                    std::to_string(std::lround(device->outputLatency() * 1000)) + " ms");
+  } else {
+    paced = std::thread([&] {
+      const int period = std::max(16, static_cast<int>(cfg.pacedPeriodSeconds * sr));
+      const double periodS = double(period) / sr;
+      std::vector<float> buf(static_cast<std::size_t>(period) * 2);
+      const auto step = std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(periodS));
+      auto next = std::chrono::steady_clock::now();
+      while (!audioStop) {
+        // As a device with two buffers: the one rendered now is heard when the current one
+        // ends, on a steady sample clock. A late wake-up is an underflow, heard late.
+        // Woken more than a period late: the device would have played silence meanwhile, so
+        // the next buffer is heard a period from now (no catching up in a burst).
+        const auto now = std::chrono::steady_clock::now();
+        if (now > next + step) next = now;
+        const double heardIn = seconds(next) + periodS - seconds(now);
+        engine.renderAudio(buf.data(), static_cast<unsigned long>(period), 2, std::max(0.0, heardIn));
+        next += step;
+        std::this_thread::sleep_until(next);
+      }
+    });
+  }
   duet::log::info("listening on " + bound.address().to_string() + ":" + std::to_string(bound.port()) +
                   ", soundfont " + soundfont.string());
+  std::thread drain([&] {
+    while (!audioStop) {
+      writer.drain();
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    writer.drain();
+  });
 
-  const int sr = cfg.synth.sampleRate;
-  const int block = std::max(16, static_cast<int>(cfg.blockSeconds * sr));
-  std::vector<float> buf(static_cast<std::size_t>(block) * 2);
-  animator::LiveClock clock;
-  std::uint64_t cursor = 0;  // next output sample on the live timeline
-  bool started = false;
-  Arrival a{};
   while (!g_stop) {
-    if (latest.read(a)) {
-      if (clock.observe(a.packet, a.localS) && started)
-        duet::log::info("tracker session changed: following the new session");
-      performer.onPacket(a.packet);
-      if (!started) {
-        started = true;
-        // Nothing sounded before the first packet: silence up to its live time.
-        cursor = static_cast<std::uint64_t>(a.packet.liveS * sr);
-        if (out) out->writeSilence(cursor);
-      }
-    }
-    if (started) {
-      const double nowLive = clock.liveAt(seconds(Clock::now()));
-      while ((cursor + block) <= nowLive * sr) {
-        performer.renderBlock(double(cursor) / sr, buf.data(), block);
-        if (out) out->writeFrames(buf.data(), static_cast<std::size_t>(block));
-        cursor += static_cast<std::uint64_t>(block);
-      }
-      if (idleExit > 0) {
-        if (seconds(Clock::now()) - lastArrivalS.load() > idleExit) break;
-      }
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (idleExit > 0 && anyPacket && seconds(std::chrono::steady_clock::now()) - lastArrivalS.load() > idleExit) break;
   }
-  // Release everything and let the tails ring out, on the same timeline.
-  performer.stop();
-  if (out) {
-    const int tail = static_cast<int>(cfg.tailSeconds * sr);
-    for (int done = 0; done < tail; done += block) {
-      synth.render(buf.data(), block);
-      out->writeFrames(buf.data(), static_cast<std::size_t>(block));
-    }
-    out->close();
-  }
+  // Release every note, let the tails ring out on the same timeline, then stop.
+  engine.requestStop();
+  std::this_thread::sleep_for(std::chrono::duration<double>(engine.started() ? cfg.tailSeconds : 0.0));
+  audioStop = true;
+  if (paced.joinable()) paced.join();
+  if (device) device->stop();
+  drain.join();
+  if (writer.violin) writer.violin->close();
+  if (writer.duet) writer.duet->close();
+  if (writer.noteLog) std::fclose(writer.noteLog);
   receiver.stop();
   io.stop();
   net.join();
@@ -207,7 +356,19 @@ int run(int argc, char** argv) {
   counters["notes_started"] = performer.player().notesStarted();
   counters["seeks"] = performer.player().seeks();
   counters["resyncs"] = performer.follower().resyncs();
-  counters["audio_out_s"] = out ? double(out->framesWritten()) / sr : 0.0;
+  counters["clock_resyncs"] = engine.clockResyncs();
+  counters["lead_ms"] = engine.lastLeadS() * 1000;
+  counters["chunks_dropped"] = engine.chunksDropped();
+  counters["notes_dropped"] = performer.notesDropped();
+  counters["timeline_slips"] = writer.slips();
+  counters["timeline_shift_ms"] = writer.shiftS() * 1000;
+  counters["sounding_at_end"] = performer.player().sounding();
+  counters["audio_out_s"] = double(writer.written()) / sr;
+  if (device) {
+    counters["device"] = device->deviceName();
+    counters["device_underflows"] = device->underflows();
+    counters["device_callbacks"] = device->callbacks();
+  }
   std::cout << counters.dump() << std::endl;
   return 0;
 }

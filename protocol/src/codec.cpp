@@ -36,6 +36,7 @@ std::string validate(const Position& p) {
   if (!finite(p.tempoRatio) || p.tempoRatio < 0 || p.tempoRatio > 16) return "tempo_ratio must be in [0, 16]";
   if (!finite(p.tempoBpm) || p.tempoBpm < 0 || p.tempoBpm > 2000) return "tempo_bpm must be in [0, 2000]";
   if (!finite(p.confidence) || p.confidence < 0 || p.confidence > 1) return "confidence must be in [0, 1]";
+  if (!finite(p.latencyS) || p.latencyS < 0 || p.latencyS > 10) return "latency_s must be in [0, 10]";
   for (std::size_t i = 0; i < kSessionIdLength; ++i) {
     const char c = p.session[i];
     if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return "session must be 16 lowercase hex characters";
@@ -52,12 +53,17 @@ std::string encode(const Position& p) {
       buf, sizeof buf,
       "{\"v\":\"duet/1\",\"type\":\"position\",\"seq\":%llu,\"session\":\"%s\",\"sent_ns\":%lld,"
       "\"live_s\":%.6f,\"rehearsal_s\":%.6f,\"ref_s\":%.6f,\"ref_beats\":%.6f,"
-      "\"tempo_ratio\":%.6f,\"tempo_bpm\":%.4f,\"state\":\"%s\",\"confidence\":%.4f}",
+      "\"tempo_ratio\":%.6f,\"tempo_bpm\":%.4f,\"state\":\"%s\",\"confidence\":%.4f",
       static_cast<unsigned long long>(p.seq), p.session.data(), static_cast<long long>(p.sentNs),
       p.liveS, p.rehearsalS, p.refS, p.refBeats, p.tempoRatio, p.tempoBpm,
       std::string(toString(p.state)).c_str(), p.confidence);
   if (n < 0 || static_cast<std::size_t>(n) >= sizeof buf) throw std::length_error("encode: packet too large");
-  return std::string(buf, static_cast<std::size_t>(n));
+  int m = n;
+  // Optional fields are written only when set, so packets without them stay byte-identical.
+  if (p.latencyS > 0) m += std::snprintf(buf + m, sizeof buf - static_cast<std::size_t>(m), ",\"latency_s\":%.6f", p.latencyS);
+  if (m < 0 || static_cast<std::size_t>(m) + 1 >= sizeof buf) throw std::length_error("encode: packet too large");
+  buf[m++] = '}';
+  return std::string(buf, static_cast<std::size_t>(m));
 }
 
 namespace {
@@ -149,6 +155,10 @@ DecodeResult decode(std::string_view datagram) {
     else if (s == "tracking") p.state = TrackerState::kTracking;
     else if (s == "lost") p.state = TrackerState::kLost;
     else return fail(Reject::kOutOfRange, "state \"" + s + "\" is not waiting, tracking or lost");
+  }
+  if (auto it = j.find("latency_s"); it != j.end()) {  // optional
+    if (!it->is_number()) return fail(Reject::kBadType, "field \"latency_s\" must be a number");
+    p.latencyS = it->get<double>();
   }
   if (auto err = validate(p); !err.empty()) return fail(Reject::kOutOfRange, err);
   return d;

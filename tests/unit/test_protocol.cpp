@@ -146,6 +146,12 @@ TEST(Protocol, GoldenPackets) {
   EXPECT_GE(count, 10);
   // The canonical packet's bytes never change.
   EXPECT_EQ(encode(sample()), readFile(dir / "accept_canonical.json"));
+  // The optional latency_s is written after the required fields, only when set, and read back.
+  Position withLatency = sample();
+  withLatency.latencyS = 0.0125;
+  EXPECT_EQ(encode(withLatency), readFile(dir / "accept_latency.json"));
+  EXPECT_DOUBLE_EQ(decode(readFile(dir / "accept_latency.json")).position.latencyS, 0.0125);
+  EXPECT_DOUBLE_EQ(decode(readFile(dir / "accept_canonical.json")).position.latencyS, 0.0);
 }
 
 TEST(Protocol, SequenceTrackerCountsLossStaleDuplicatesAndRestarts) {

@@ -119,4 +119,90 @@ void plotTracking(const std::vector<TrackedFrame>& frames, const MonotoneMap& tr
   fig.save(png);
 }
 
+nlohmann::json OnsetScore::toJson() const {
+  return {{"notes", notes},
+          {"scored", scored},
+          {"missing", missing},
+          {"median_abs_ms", medianAbsMs},
+          {"mean_abs_ms", meanAbsMs},
+          {"signed_median_ms", signedMedianMs},
+          {"p95_abs_ms", p95AbsMs},
+          {"within_30ms_pct", 100 * within30},
+          {"within_50ms_pct", 100 * within50}};
+}
+
+std::vector<SoundedNoteRow> readNotes(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open the note log");
+  std::string line;
+  std::getline(in, line);
+  const auto header = splitCsv(line);
+  const int cl = column(header, "live_s", path), cr = column(header, "ref_s", path), ck = column(header, "key", path);
+  std::vector<SoundedNoteRow> out;
+  std::size_t row = 1;
+  while (std::getline(in, line)) {
+    ++row;
+    const auto f = splitCsv(line);
+    if (f.size() < header.size()) throw Error(path.string() + ":" + std::to_string(row) + ": too few columns");
+    try {
+      out.push_back({std::stod(f[cl]), std::stod(f[cr]), std::stoi(f[ck])});
+    } catch (const std::exception&) {
+      throw Error(path.string() + ":" + std::to_string(row) + ": not a number");
+    }
+  }
+  return out;
+}
+
+namespace {
+double lagMs(const SoundedNoteRow& n, const MonotoneMap& truth) { return (n.liveS - truth.inverse(n.refS)) * 1000.0; }
+bool scoredRef(double ref, const MonotoneMap& truth) { return ref > 1e-3 && ref < truth.ys().back() - 1e-3; }
+}  // namespace
+
+OnsetScore scoreOnsets(const std::vector<SoundedNoteRow>& notes, const MonotoneMap& truth,
+                       const std::vector<double>& expectedRefs) {
+  OnsetScore s;
+  s.notes = notes.size();
+  std::vector<double> lags;
+  for (const auto& n : notes)
+    if (scoredRef(n.refS, truth)) lags.push_back(lagMs(n, truth));
+  s.scored = lags.size();
+  std::vector<double> sounded;
+  for (const auto& n : notes) sounded.push_back(n.refS);
+  std::sort(sounded.begin(), sounded.end());
+  for (double r : expectedRefs) {
+    if (!scoredRef(r, truth)) continue;
+    const auto it = std::lower_bound(sounded.begin(), sounded.end(), r - 1e-4);
+    if (it == sounded.end() || *it > r + 1e-4) ++s.missing;
+  }
+  if (lags.empty()) return s;
+  std::vector<double> abs;
+  for (double l : lags) abs.push_back(std::abs(l));
+  std::sort(abs.begin(), abs.end());
+  std::vector<double> sorted = lags;
+  std::sort(sorted.begin(), sorted.end());
+  for (double a : abs) s.meanAbsMs += a;
+  s.meanAbsMs /= abs.size();
+  s.medianAbsMs = abs[abs.size() / 2];
+  s.signedMedianMs = sorted[sorted.size() / 2];
+  s.p95AbsMs = abs[std::min(abs.size() - 1, static_cast<std::size_t>(0.95 * abs.size()))];
+  s.within30 = double(std::count_if(abs.begin(), abs.end(), [](double a) { return a <= 30; })) / abs.size();
+  s.within50 = double(std::count_if(abs.begin(), abs.end(), [](double a) { return a <= 50; })) / abs.size();
+  return s;
+}
+
+void plotOnsets(const std::vector<SoundedNoteRow>& notes, const MonotoneMap& truth, const std::filesystem::path& png,
+                const std::string& title) {
+  std::vector<double> t, lag;
+  for (const auto& n : notes)
+    if (scoredRef(n.refS, truth)) {
+      t.push_back(n.liveS);
+      lag.push_back(std::clamp(lagMs(n, truth), -200.0, 200.0));
+    }
+  plot::Figure fig(1200, 500, title);
+  auto& p = fig.panel("live time (s)", "violin onset lag (ms)");
+  p.hline(50, plot::kLightGray).hline(-50, plot::kLightGray).hline(0, plot::kGray);
+  p.yRange(-200, 200).points(t, lag, plot::kBlue, "onset lag, ms (> 0 late; clipped at 200)");
+  fig.save(png);
+}
+
 }  // namespace duet::tools

@@ -30,4 +30,26 @@ MonotoneMap readTruth(const std::filesystem::path& path);
 void plotTracking(const std::vector<TrackedFrame>& frames, const MonotoneMap& truth,
                   const std::filesystem::path& png, const std::string& title);
 
+// When the violin's notes sounded against when the pianist's timing puts them: a note logged by
+// the animator at live time t for reference time tau should have sounded at truth^-1(tau).
+// Lag = t - truth^-1(tau) (> 0: late). Notes before the music or after the truth ends are not
+// scored.
+struct SoundedNoteRow {
+  double liveS, refS;
+  int key;
+};
+struct OnsetScore {
+  std::size_t notes = 0, scored = 0;
+  double medianAbsMs = 0, meanAbsMs = 0, signedMedianMs = 0, p95AbsMs = 0, within30 = 0, within50 = 0;
+  std::size_t missing = 0;  // violin notes of the scored span that never sounded
+  nlohmann::json toJson() const;
+};
+std::vector<SoundedNoteRow> readNotes(const std::filesystem::path& path);
+// expectedRefs: the reference onset times of the part (to count notes that never sounded); may
+// be empty.
+OnsetScore scoreOnsets(const std::vector<SoundedNoteRow>& notes, const MonotoneMap& truth,
+                       const std::vector<double>& expectedRefs);
+void plotOnsets(const std::vector<SoundedNoteRow>& notes, const MonotoneMap& truth,
+                const std::filesystem::path& png, const std::string& title);
+
 }  // namespace duet::tools

@@ -1,12 +1,16 @@
-// duet: the offline tool. Subcommands: render, prepare, mix, excerpt, inspect.
+// duet: the offline tool. Subcommands: render, prepare, mix, excerpt, inspect, eval, play, relay.
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <thread>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "animator/synth/synth.hpp"
 #include "common/audio_file.hpp"
+#include "common/bundle.hpp"
 #include "common/cli.hpp"
 #include "common/config.hpp"
 #include "common/device/device.hpp"
@@ -14,13 +18,17 @@
 #include "common/log.hpp"
 #include "common/version.hpp"
 #include "duet/eval.hpp"
+#include "duet/eval_tracking.hpp"
 #include "duet/prepare.hpp"
+#include "duet/relay.hpp"
 #include "duet/render.hpp"
 #include "duet/room.hpp"
 #include "protocol/v1/messages.hpp"
 
 namespace {
 using duet::cli::Option;
+std::atomic<bool> g_stop{false};
+void onSignal(int) { g_stop = true; }
 
 const char* kTopUsage =
     "duet: offline tool of the Duet system.\n\n"
@@ -33,7 +41,10 @@ const char* kTopUsage =
     "  excerpt   cut a self-contained excerpt [start, end) in bars out of a MIDI file\n"
     "  inspect   list a MIDI file's tracks, programs, notes and the roles prepare would give\n"
     "  eval      eval trace: tracking error of a trace against a render's known truth\n"
-    "  play      play an audio file to an output device (the speakers, or a JACK port)\n\n"
+    "            eval onsets: when the violin's notes sounded against the pianist's timing\n"
+    "            eval tracking: the paper's latency assessment of a duet recording\n"
+    "  play      play an audio file to an output device (the speakers, or a JACK port)\n"
+    "  relay     a fault-injecting UDP relay (loss, bursts, gaps, delay, jitter, duplicates)\n\n"
     "Options: --help, --version\n";
 
 void progressLine(const std::string& what, double frac) {
@@ -263,13 +274,11 @@ int cmdInspect(int argc, char** argv) {
   return 0;
 }
 
-int cmdEval(int argc, char** argv) {
+int cmdEvalTrace(int argc, char** argv) {
   const std::vector<Option> opts = {{"--trace", "FILE", "tracker trace CSV (required)"},
                                     {"--truth", "FILE", "truth CSV from 'duet render --truth' (required)"},
                                     {"--plot", "PNG", "draw position and lag over time"},
                                     {"--help", "", "show this help"}};
-  if (argc < 3 || std::string(argv[2]) != "trace")
-    throw duet::UsageError("usage: duet eval trace --trace FILE --truth FILE");
   duet::cli::Args a(argc, argv, opts, 3);
   if (a.has("--help")) {
     std::cout << duet::cli::usage("Usage: duet eval trace --trace trace.csv --truth truth.csv", opts);
@@ -280,6 +289,162 @@ int cmdEval(int argc, char** argv) {
   const auto score = duet::tools::scoreTracking(frames, truth);
   if (auto p = a.get("--plot")) duet::tools::plotTracking(frames, truth, *p, "Tracking: " + std::filesystem::path(a.require("--trace")).filename().string());
   std::cout << score.toJson().dump() << std::endl;
+  return 0;
+}
+
+int cmdEvalOnsets(int argc, char** argv) {
+  const std::vector<Option> opts = {{"--notes", "FILE", "note log of 'duet-animator --notes' (required)"},
+                                    {"--truth", "FILE", "truth CSV of the live take, from 'duet render --truth' (required)"},
+                                    {"--midi", "FILE", "the score, to count violin notes that never sounded"},
+                                    {"--plot", "PNG", "draw the onset lag over time"},
+                                    {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 3);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet eval onsets --notes notes.csv --truth truth.csv [--midi score.mid]", opts);
+    return 0;
+  }
+  const auto notes = duet::tools::readNotes(a.require("--notes"));
+  const auto truth = duet::tools::readTruth(a.require("--truth"));
+  std::vector<double> expected;
+  if (auto m = a.get("--midi")) {
+    const auto f = duet::midi::read(*m);
+    const auto roles = duet::tools::detectRoles(f, {}, nullptr);
+    if (roles.violinTrack >= 0)
+      for (const auto& e : f.tracks[static_cast<std::size_t>(roles.violinTrack)].events)
+        if (e.kind == duet::midi::EventKind::kNoteOn && e.b > 0) expected.push_back(e.seconds);
+  }
+  const auto score = duet::tools::scoreOnsets(notes, truth, expected);
+  if (auto p = a.get("--plot")) duet::tools::plotOnsets(notes, truth, *p, "Violin onsets: " + std::filesystem::path(a.require("--notes")).filename().string());
+  std::cout << score.toJson().dump() << std::endl;
+  return 0;
+}
+
+int cmdEvalTracking(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--record", "FILE", "duet recording: live piano left, violin right ('duet-animator --record') (required)"},
+      {"--bundle", "DIR", "the piece's bundle: score, roles, reference piano, feature config (required)"},
+      {"--soundfont", "FILE|NAME", "soundfont to render the reference violin with (use the animator's)"},
+      {"--plot", "PNG", "draw latency (16ths) and tempo (bpm) over time, bar lines marked"},
+      {"--csv", "FILE", "write live_s,ref_s,latency_ms,latency_16ths,bpm per violin onset"},
+      {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 3);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage(
+        "Usage: duet eval tracking --record duet.wav --bundle DIR [--plot latency.png]\n"
+        "The paper's assessment: latency of the virtual violin against the live piano's timing.",
+        opts);
+    return 0;
+  }
+  const auto bundle = duet::bundle::Bundle::open(a.require("--bundle"));
+  const auto& m = bundle.manifest();
+  const auto score = duet::midi::read(bundle.file(m.midi));
+  if (m.roles.violinTrack < 0) throw duet::Error(a.require("--bundle") + ": the piece has no violin part");
+  tracker::FeatureConfig fc;
+  {
+    duet::config::Errors errors;
+    duet::config::Reader r(&m.featureConfig, "features", errors.sink());
+    tracker::readConfig(r, fc);
+    errors.throwIfErrors(bundle.file("manifest.json").string());
+  }
+  const int rate = fc.sampleRate;
+  const auto rec = duet::audio::read(a.require("--record"));
+  if (rec.channels != 2)
+    throw duet::Error(a.require("--record") + ": a duet recording has 2 channels (piano, violin), this has " +
+                      std::to_string(rec.channels));
+  auto channel = [&](int c) {
+    std::vector<float> x(rec.frames());
+    for (std::size_t i = 0; i < x.size(); ++i) x[i] = rec.samples[2 * i + static_cast<std::size_t>(c)];
+    return duet::audio::resample(x, rec.sampleRate, rate);
+  };
+  duet::tools::DuetRecording d;
+  d.livePiano = channel(0);
+  d.liveViolin = channel(1);
+  d.refPiano = duet::audio::readMono(bundle.file("reference-piano.wav"), rate);
+  std::cerr << "eval tracking: rendering the reference violin\n";
+  duet::tools::RenderOptions ro;
+  ro.tracks = {m.roles.violinTrack};
+  ro.soundfont = animator::synth::resolveSoundfont(a.value("--soundfont", ""));
+  ro.tailSeconds = 1.0;
+  const auto violin = duet::tools::renderMidi(score, ro);
+  d.refViolin = duet::audio::resample(duet::audio::mixToMono(violin.audio), violin.audio.sampleRate, rate);
+  const auto result = duet::tools::assessDuet(d, score, m.roles.violinTrack, fc, {},
+                                              [](const std::string& s) { std::cerr << "eval tracking: " << s << "\n"; });
+  if (auto p = a.get("--plot"))
+    duet::tools::plotDuet(result, *p, "Violin latency and tempo: " + std::filesystem::path(a.require("--record")).filename().string());
+  if (auto c = a.get("--csv")) {
+    std::ofstream out(*c);
+    if (!out) throw duet::Error(*c + ": cannot write");
+    out << "live_s,ref_s,latency_ms,latency_16ths,bpm\n";
+    for (const auto& p : result.onsets)
+      out << p.liveS << "," << p.refS << "," << p.latencyS * 1000 << "," << p.sixteenths << "," << p.bpm << "\n";
+  }
+  std::cout << result.toJson().dump() << std::endl;
+  return 0;
+}
+
+int cmdEval(int argc, char** argv) {
+  const std::string what = argc >= 3 ? argv[2] : "";
+  if (what == "trace") return cmdEvalTrace(argc, argv);
+  if (what == "onsets") return cmdEvalOnsets(argc, argv);
+  if (what == "tracking") return cmdEvalTracking(argc, argv);
+  throw duet::UsageError("usage: duet eval trace|onsets|tracking ... (duet eval WHAT --help)");
+}
+
+int cmdRelay(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--listen", "HOST:PORT", "where to receive (default 127.0.0.1:0)"},
+      {"--forward", "HOST:PORT", "where to send (required)"},
+      {"--loss", "P", "drop each datagram with probability P (0..1)"},
+      {"--burst", "P:LEN", "enter a burst of losses with probability P per datagram, LEN datagrams long on average"},
+      {"--gap", "START:SECONDS", "drop everything for SECONDS from START s after the first datagram"},
+      {"--delay", "SECONDS", "hold every datagram this long"},
+      {"--jitter", "SECONDS", "plus a uniform random 0..SECONDS (reorders when > the packet interval)"},
+      {"--duplicate", "P", "send a datagram twice with probability P"},
+      {"--seed", "N", "random seed (default 1)"},
+      {"--port-file", "FILE", "write the bound port here"},
+      {"--idle-exit", "SECONDS", "stop when nothing came for this long after the first datagram"},
+      {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet relay --forward HOST:PORT [--listen HOST:PORT] [--loss 0.2] [--gap 20:1] ...\n"
+                                  "A fault-injecting UDP relay, for tests and benchmarks.", opts);
+    return 0;
+  }
+  duet::tools::FaultConfig f;
+  auto prob = [&](const char* name, double& out) {
+    out = a.number(name, out);
+    if (!(out >= 0 && out <= 1)) throw duet::UsageError(std::string(name) + " must be in [0, 1]");
+  };
+  auto pair = [&](const char* name, double& x, double& y) {
+    const auto v = a.get(name);
+    if (!v) return;
+    const auto colon = v->find(':');
+    try {
+      if (colon == std::string::npos) throw std::invalid_argument(*v);
+      x = std::stod(v->substr(0, colon));
+      y = std::stod(v->substr(colon + 1));
+    } catch (const std::exception&) {
+      throw duet::UsageError(std::string(name) + " expects A:B, got '" + *v + "'");
+    }
+    if (!(x >= 0 && y >= 0)) throw duet::UsageError(std::string(name) + " values must be >= 0");
+  };
+  prob("--loss", f.loss);
+  prob("--duplicate", f.duplicate);
+  pair("--burst", f.burstStart, f.burstLength);
+  if (f.burstStart > 1) throw duet::UsageError("--burst probability must be in [0, 1]");
+  pair("--gap", f.gapStart, f.gapSeconds);
+  f.delaySeconds = a.number("--delay", 0.0);
+  f.jitterSeconds = a.number("--jitter", 0.0);
+  if (!(f.delaySeconds >= 0 && f.delaySeconds <= 10 && f.jitterSeconds >= 0 && f.jitterSeconds <= 10))
+    throw duet::UsageError("--delay and --jitter must be in [0, 10] seconds");
+  f.seed = static_cast<std::uint64_t>(a.number("--seed", 1.0));
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  const auto st = duet::tools::runRelay(a.value("--listen", "127.0.0.1:0"), a.require("--forward"), f,
+                                        a.value("--port-file", ""), g_stop, a.number("--idle-exit", 0.0));
+  std::cout << nlohmann::json{{"received", st.received}, {"forwarded", st.forwarded}, {"dropped", st.dropped},
+                              {"duplicated", st.duplicated}}.dump()
+            << std::endl;
   return 0;
 }
 
@@ -337,6 +502,7 @@ int run(int argc, char** argv) {
   if (cmd == "inspect") return cmdInspect(argc, argv);
   if (cmd == "eval") return cmdEval(argc, argv);
   if (cmd == "play") return cmdPlay(argc, argv);
+  if (cmd == "relay") return cmdRelay(argc, argv);
   throw duet::UsageError("unknown command '" + cmd + "' (see duet --help)");
 }
 }  // namespace

@@ -75,19 +75,7 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
     rep.dtwCells = path.cellsVisited;
     rep.meanCost = path.meanCost;
     // One point per rehearsal frame: the mean reference frame the path pairs it with.
-    std::size_t k = 0;
-    while (k < path.points.size()) {
-      const int i = path.points[k].first;
-      double sum = 0;
-      std::size_t count = 0;
-      while (k < path.points.size() && path.points[k].first == i) {
-        sum += path.points[k].second;
-        ++count;
-        ++k;
-      }
-      points.emplace_back((i + 1) * hop, (sum / count + 1) * hop);
-    }
-    points.insert(points.begin(), {0.0, 0.0});
+    points = tracker::pathToPoints(path, hop);
   } else {
     say("[5/5] identity alignment (the rehearsal is the reference)");
     points = {{0.0, 0.0}, {rep.rehearsalSeconds, rep.rehearsalSeconds}};

@@ -8,7 +8,9 @@ namespace animator {
 using protocol::v1::TrackerState;
 
 bool LiveClock::observe(const protocol::v1::Position& p, double arrival) noexcept {
-  const double offset = arrival - p.liveS;
+  // The live instant liveS happened latencyS before the packet was sent (the sender's own
+  // input latency and processing), and at least the network's fastest transit before arrival.
+  const double offset = arrival - (p.liveS + p.latencyS);
   const bool newSession = std::memcmp(p.session.data(), m_session.data(), m_session.size()) != 0;
   if (!m_valid || newSession) {
     m_session = p.session;

@@ -104,6 +104,11 @@ DeviceInput::~DeviceInput() {
   if (m_src) src_delete(static_cast<SRC_STATE*>(m_src));
 }
 
+double DeviceInput::inputLatency() const {
+  const PaStreamInfo* info = m_stream ? Pa_GetStreamInfo(static_cast<PaStream*>(m_stream)) : nullptr;
+  return info ? info->inputLatency : 0.0;
+}
+
 void DeviceInput::start() {
   const PaError err = Pa_StartStream(static_cast<PaStream*>(m_stream));
   if (err != paNoError) throw duet::Error("cannot start audio input '" + m_name + "': " + Pa_GetErrorText(err));
@@ -164,6 +169,49 @@ int outputCallback(const void*, void* out, unsigned long frames, const PaStreamC
   return p->finished() ? paComplete : paContinue;
 }
 }  // namespace
+
+namespace {
+int rendererCallback(const void*, void* out, unsigned long frames, const PaStreamCallbackTimeInfo* time,
+                     PaStreamCallbackFlags flags, void* user) {
+  auto* d = static_cast<DeviceOutput*>(user);
+  double delay = -1;
+  if (time && time->outputBufferDacTime > 0 && time->currentTime > 0)
+    delay = time->outputBufferDacTime - time->currentTime;
+  d->callback(static_cast<float*>(out), frames, delay, (flags & paOutputUnderflow) != 0);
+  return paContinue;
+}
+}  // namespace
+
+DeviceOutput::DeviceOutput(const PortAudioSession& pa, const std::string& name, AudioRenderer& renderer, double rate)
+    : m_renderer(renderer) {
+  const int dev = pa.find(name, false);
+  m_rate = rate > 0 ? rate : Pa_GetDeviceInfo(dev)->defaultSampleRate;
+  m_stream = openStream(dev, false, m_rate, &m_channels, &m_name, rendererCallback, this);
+  const PaStreamInfo* info = Pa_GetStreamInfo(static_cast<PaStream*>(m_stream));
+  m_latency = info ? info->outputLatency : 0.0;
+}
+
+DeviceOutput::~DeviceOutput() {
+  stop();
+  if (m_stream) Pa_CloseStream(static_cast<PaStream*>(m_stream));
+}
+
+void DeviceOutput::start() {
+  const PaError err = Pa_StartStream(static_cast<PaStream*>(m_stream));
+  if (err != paNoError) throw duet::Error("cannot start audio output '" + m_name + "': " + Pa_GetErrorText(err));
+}
+
+void DeviceOutput::stop() {
+  if (m_stream && Pa_IsStreamActive(static_cast<PaStream*>(m_stream)) == 1) Pa_StopStream(static_cast<PaStream*>(m_stream));
+}
+
+void DeviceOutput::callback(float* out, unsigned long frames, double dacDelayS, bool underflow) noexcept {
+  m_callbacks.fetch_add(1, std::memory_order_relaxed);
+  if (underflow) m_underflows.fetch_add(1, std::memory_order_relaxed);
+  // A delay PortAudio cannot tell (or reports as nonsense) falls back to the stream's latency.
+  if (!(dacDelayS >= 0 && dacDelayS < 2)) dacDelayS = m_latency;
+  m_renderer.renderAudio(out, frames, m_channels, dacDelayS);
+}
 
 FilePlayer::FilePlayer(const PortAudioSession& pa, const std::string& name, std::vector<float> interleaved,
                        int channels, double rate)

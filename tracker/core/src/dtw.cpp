@@ -127,4 +127,21 @@ DtwPath multiscaleDtw(const float* a, std::size_t n, const float* b, std::size_t
   return solve(a, n, b, m, dims, cfg, 0, progress);
 }
 
+std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double hop) {
+  std::vector<std::pair<double, double>> points{{0.0, 0.0}};
+  std::size_t k = 0;
+  while (k < path.points.size()) {
+    const int i = path.points[k].first;
+    double sum = 0;
+    std::size_t count = 0;
+    while (k < path.points.size() && path.points[k].first == i) {
+      sum += path.points[k].second;
+      ++count;
+      ++k;
+    }
+    points.emplace_back((i + 1) * hop, (sum / double(count) + 1) * hop);
+  }
+  return points;
+}
+
 }  // namespace tracker

@@ -1,4 +1,5 @@
 #include "tracker/io/runner.hpp"
+#include <algorithm>
 
 #include <chrono>
 #include <thread>
@@ -45,14 +46,18 @@ protocol::v1::Position toPacket(const Estimate& e, const std::array<char, 17>& s
 Runner::Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender)
     : m_tracker(tracker), m_trace(trace), m_sender(sender), m_session(protocol::v1::makeSessionId()) {}
 
-void Runner::handleHop(const float* hop, RunStats& stats) {
+void Runner::handleHop(const float* hop, RunStats& stats, double ageS) {
   const auto t0 = Clock::now();
   const Estimate& e = m_tracker.process(hop);
-  stats.computeMicros.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+  const double computeS = std::chrono::duration<double>(Clock::now() - t0).count();
+  stats.computeMicros.push_back(computeS * 1e6);
   ++stats.frames;
   if (m_trace) m_trace->write(e);
   if (m_sender) {
-    if (m_sender->send(toPacket(e, m_session, m_seq++))) ++stats.packetsSent;
+    auto packet = toPacket(e, m_session, m_seq++);
+    // How long ago the live instant happened: the hop's age when it was taken, plus the work.
+    if (ageS >= 0) packet.latencyS = std::clamp(ageS + computeS, 0.0, 10.0);
+    if (m_sender->send(packet)) ++stats.packetsSent;
     else ++stats.sendFailures;
   }
 }
@@ -62,7 +67,7 @@ RunStats Runner::runOffline(const std::vector<float>& samples, const std::atomic
   const std::size_t hop = static_cast<std::size_t>(m_tracker.hopSamples());
   stats.computeMicros.reserve(samples.size() / hop + 1);
   const auto start = Clock::now();
-  for (std::size_t pos = 0; pos + hop <= samples.size() && !stop; pos += hop) handleHop(&samples[pos], stats);
+  for (std::size_t pos = 0; pos + hop <= samples.size() && !stop; pos += hop) handleHop(&samples[pos], stats, -1);
   stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
   stats.audioSeconds = double(stats.frames * hop) / m_tracker.sampleRate();
   return stats;
@@ -96,7 +101,9 @@ RunStats Runner::runRealtime(const std::vector<float>& samples, const std::atomi
   while (!stop) {
     have += ring.pop(buf.data() + have, hop - have);
     if (have == hop) {
-      handleHop(buf.data(), stats);
+      // The player released this hop's last sample at start + its live time.
+      const double liveEnd = double((stats.frames + 1) * hop) / rate;
+      handleHop(buf.data(), stats, std::chrono::duration<double>(Clock::now() - start).count() - liveEnd);
       have = 0;
       continue;
     }
@@ -120,10 +127,12 @@ RunStats Runner::runDevice(duet::device::DeviceInput& device, const std::atomic<
   std::size_t have = 0;
   const auto start = Clock::now();
   device.start();
+  const double inputLatency = device.inputLatency();
   while (!stop && (maxFrames == 0 || stats.frames < maxFrames)) {
     have += device.read(buf.data() + have, hop - have);
     if (have == hop) {
-      handleHop(buf.data(), stats);
+      // The device delivered this hop's last sample its input latency after it sounded.
+      handleHop(buf.data(), stats, inputLatency);
       have = 0;
       continue;
     }

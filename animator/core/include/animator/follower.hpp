@@ -3,7 +3,8 @@
 // timeline, evaluated at any instant (dead reckoning between packets).
 //
 // LiveClock maps the animator's own clock to the tracker's live time: offset = the smallest
-// (arrival - live_s) seen in the current session, i.e. the packet that travelled fastest.
+// (arrival - live_s - latency_s) seen in the current session, i.e. the packet that travelled
+// fastest, less the latency its sender reported (input device, processing).
 //
 // PositionFollower: the target at live time t from the latest packet p is
 // p.ref_s + p.tempo_ratio * (t - p.live_s). The output never steps backwards for small errors:
@@ -27,6 +28,7 @@ class LiveClock {
   bool valid() const { return m_valid; }
   double liveAt(double localS) const { return localS - m_offset; }
   double localAt(double liveS) const { return liveS + m_offset; }
+  double offset() const { return m_offset; }
 
  private:
   bool m_valid = false;

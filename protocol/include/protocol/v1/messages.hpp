@@ -28,6 +28,9 @@ struct Position {
   double tempoBpm = 0;                         // quarter-note bpm the pianist is playing at
   TrackerState state = TrackerState::kWaiting;
   double confidence = 0;                       // 0..1
+  // Optional (duet/1.1): seconds from the live instant live_s to sending this packet, as far as
+  // the sender knows (its input device's latency + processing). 0 = unknown or none; not written.
+  double latencyS = 0;
 };
 
 }  // namespace protocol::v1

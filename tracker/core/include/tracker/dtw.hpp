@@ -32,6 +32,10 @@ DtwPath multiscaleDtw(const float* a, std::size_t n, const float* b, std::size_t
                       const DtwConfig& cfg = {},
                       const std::function<void(double)>& progress = {});
 
+// The path as a map of times: one point per row of `a`, at the mean column it is paired with,
+// both in seconds of frame ends ((index + 1) * hop), starting at (0, 0).
+std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double hopSeconds);
+
 // Banded DTW over per-row column ranges [lo[i], hi[i]] (inclusive, non-decreasing, lo[0] = 0,
 // hi[n-1] = m-1). Exposed for tests.
 DtwPath bandedDtw(const float* a, std::size_t n, const float* b, std::size_t m, int dims,

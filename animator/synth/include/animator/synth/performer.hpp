@@ -1,15 +1,24 @@
 #pragma once
 // The violinist's sound for one output stream: follower -> score player -> FluidSynth, rendered
 // block by block on the live timeline. Pure of threads and devices: the caller passes the live
-// time of each block (a paced thread for files, a device callback for PortAudio).
-// renderBlock() is realtime-safe.
+// time at which each block will be heard (AudioEngine derives it from a device callback or a
+// paced thread). renderBlock() is realtime-safe.
+#include <cstdint>
 #include <memory>
 
 #include "animator/follower.hpp"
 #include "animator/score_player.hpp"
 #include "animator/synth/synth.hpp"
+#include "common/spsc_ring.hpp"
 
 namespace animator::synth {
+
+// A note as it sounded: when (live time, as heard), where in the score, which key.
+struct SoundedNote {
+  double liveS = 0;
+  double refS = 0;
+  std::uint8_t channel = 0, key = 0, velocity = 0;
+};
 
 class Performer : public EventSink {
  public:
@@ -18,13 +27,17 @@ class Performer : public EventSink {
   void onPacket(const protocol::v1::Position& p) noexcept { m_follower.onPacket(p); }
   // Advances the score to where the follower puts live time `liveS`, then renders `frames`.
   void renderBlock(double liveS, float* interleavedStereo, int frames) noexcept;
-  // Releases every note (end of the run).
+  // Releases every note (end of the run, or a stop request).
   void stop() noexcept { m_player.stop(*this); }
+  // Every note-on is also pushed here (if set) with the live time of its block; a full ring
+  // drops the entry and counts it.
+  void setNoteLog(duet::SpscRing<SoundedNote>* ring) { m_notes = ring; }
+  std::uint64_t notesDropped() const { return m_notesDropped; }
 
   const ScorePlayer& player() const { return m_player; }
   const PositionFollower& follower() const { return m_follower; }
 
-  void send(const duet::midi::Event& e) noexcept override { m_synth.send(e); }
+  void send(const duet::midi::Event& e) noexcept override;
   void allNotesOff() noexcept override { m_synth.allNotesOff(); }
 
  private:
@@ -32,6 +45,9 @@ class Performer : public EventSink {
   ScorePlayer m_player;
   Synth& m_synth;
   bool m_wasPlaying = false;
+  double m_blockLive = 0;
+  duet::SpscRing<SoundedNote>* m_notes = nullptr;
+  std::uint64_t m_notesDropped = 0;
 };
 
 }  // namespace animator::synth

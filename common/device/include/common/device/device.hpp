@@ -37,6 +37,8 @@ class DeviceInput {
   // Opens the device at its default rate with up to 2 input channels. Throws duet::Error.
   DeviceInput(const PortAudioSession& pa, const std::string& name, int analysisRate);
   ~DeviceInput();
+  // Seconds from sound at the device to the callback that delivers it, as PortAudio reports it.
+  double inputLatency() const;
   void start();
   void stop();
   // Reads up to n analysis-rate samples (non-blocking). Not realtime-safe (resampling).
@@ -59,6 +61,45 @@ class DeviceInput {
   void* m_src = nullptr;  // SRC_STATE
   std::vector<float> m_in, m_out;
   std::size_t m_outPos = 0, m_outLen = 0;
+};
+
+// Something that fills an output device's buffers from its callback. renderAudio() runs on the
+// audio thread: it must not allocate, lock, log or wait.
+class AudioRenderer {
+ public:
+  virtual ~AudioRenderer() = default;
+  // `out` holds frames x channels interleaved floats; `dacDelayS` is how long from now until its
+  // first frame is heard (PortAudio's timing when it knows, else the stream's output latency).
+  virtual void renderAudio(float* out, unsigned long frames, int channels, double dacDelayS) noexcept = 0;
+};
+
+// An output stream on a PortAudio device, driven by an AudioRenderer. Opened at `rate`, or at
+// the device's own rate when rate <= 0 (a JACK server has one fixed rate). Throws duet::Error.
+class DeviceOutput {
+ public:
+  DeviceOutput(const PortAudioSession& pa, const std::string& name, AudioRenderer& renderer, double rate = 0);
+  ~DeviceOutput();
+  DeviceOutput(const DeviceOutput&) = delete;
+  DeviceOutput& operator=(const DeviceOutput&) = delete;
+  void start();
+  void stop();
+  double rate() const { return m_rate; }
+  int channels() const { return m_channels; }
+  double outputLatency() const { return m_latency; }  // seconds, as PortAudio reports it
+  const std::string& deviceName() const { return m_name; }
+  std::uint64_t underflows() const { return m_underflows.load(); }  // buffers the device found late
+  std::uint64_t callbacks() const { return m_callbacks.load(); }
+
+  // The PortAudio callback's body (public for the C trampoline).
+  void callback(float* out, unsigned long frames, double dacDelayS, bool underflow) noexcept;
+
+ private:
+  void* m_stream = nullptr;
+  AudioRenderer& m_renderer;
+  int m_channels = 2;
+  double m_rate = 48000, m_latency = 0;
+  std::string m_name;
+  std::atomic<std::uint64_t> m_underflows{0}, m_callbacks{0};
 };
 
 // Plays a buffer to a PortAudio output device (for `duet play`: a live take into JACK or the

@@ -55,7 +55,9 @@ class Runner {
   RunStats runDevice(duet::device::DeviceInput& device, const std::atomic<bool>& stop, double maxSeconds);
 
  private:
-  void handleHop(const float* hop, RunStats& stats);
+  // ageS: how long ago (wall clock) the hop's last sample sounded when it was taken; < 0: not a
+  // live run (no latency_s in the packets).
+  void handleHop(const float* hop, RunStats& stats, double ageS);
   Tracker& m_tracker;
   TraceWriter* m_trace;
   protocol::udp::Sender* m_sender;

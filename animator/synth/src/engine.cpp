@@ -1,0 +1,92 @@
+#include "animator/synth/engine.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace animator::synth {
+
+double steadySeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double BlockClock::next(double measured, double bufferS) noexcept {
+  if (!m_valid || std::abs(measured - m_pred) > m_resync) {
+    if (m_valid) ++m_resyncs;
+    m_pred = measured;
+    m_valid = true;
+  } else {
+    m_pred += m_gain * (measured - m_pred);
+  }
+  const double t = m_pred;
+  m_pred += bufferS;
+  return t;
+}
+
+AudioEngine::AudioEngine(const EngineConfig& cfg, Performer& performer, Synth& synth, double sampleRate,
+                         duet::TripleBuffer<Arrival>& latest, duet::SpscRing<OutputChunk>* chunks)
+    : m_cfg(cfg),
+      m_performer(performer),
+      m_synth(synth),
+      m_rate(sampleRate),
+      m_subBlock(std::clamp(static_cast<int>(std::lround(cfg.subBlockSeconds * sampleRate)), 16,
+                            OutputChunk::kMaxFrames)),
+      m_latest(latest),
+      m_chunks(chunks),
+      m_now(&steadySeconds),
+      m_clock(cfg.clockGain, cfg.clockResyncSeconds) {}
+
+void AudioEngine::renderAudio(float* out, unsigned long frames, int channels, double dacDelayS) noexcept {
+  const double now = m_now();
+  Arrival a;
+  if (m_latest.read(a)) {
+    m_arrival = a;
+    m_have = true;
+    m_performer.onPacket(a.packet);
+    if (a.epoch != m_epoch) {  // a new tracker session: its live time starts anew
+      m_epoch = a.epoch;
+      m_clock.reset();
+    }
+  }
+  if (!m_have) {  // nothing to follow yet: silence, and no clock
+    std::fill(out, out + frames * static_cast<unsigned long>(channels), 0.0f);
+    return;
+  }
+  if (m_stopRequested.load(std::memory_order_relaxed) && !m_stopped) {
+    m_performer.stop();
+    m_stopped = true;
+  }
+  const double liveNow = now - m_arrival.offsetS;
+  const double measured = liveNow + dacDelayS + m_cfg.extraLeadSeconds;
+  double live = m_clock.next(measured, double(frames) / m_rate);
+  m_resyncs.store(m_clock.resyncs(), std::memory_order_relaxed);
+  m_lastLead.store(live - liveNow, std::memory_order_relaxed);
+  m_startedFlag.store(true, std::memory_order_release);
+  unsigned long done = 0;
+  while (done < frames) {
+    const int n = static_cast<int>(std::min<unsigned long>(static_cast<unsigned long>(m_subBlock), frames - done));
+    if (m_stopped) m_synth.render(m_scratch, n);  // tails only: nothing new starts
+    else m_performer.renderBlock(live, m_scratch, n);
+    for (int i = 0; i < n; ++i) {
+      float* o = out + (done + static_cast<unsigned long>(i)) * static_cast<unsigned long>(channels);
+      if (channels == 1) {
+        o[0] = 0.5f * (m_scratch[2 * i] + m_scratch[2 * i + 1]);
+      } else {
+        o[0] = m_scratch[2 * i];
+        o[1] = m_scratch[2 * i + 1];
+        for (int c = 2; c < channels; ++c) o[c] = 0.0f;
+      }
+    }
+    if (m_chunks) {
+      OutputChunk c;
+      c.liveS = live;
+      c.frames = n;
+      std::copy(m_scratch, m_scratch + 2 * n, c.stereo);
+      if (!m_chunks->push(c)) m_chunksDropped.fetch_add(1, std::memory_order_relaxed);
+    }
+    live += double(n) / m_rate;
+    done += static_cast<unsigned long>(n);
+  }
+}
+
+}  // namespace animator::synth
