@@ -11,6 +11,12 @@ target_compile_definitions(duet_unit_tests PRIVATE
   DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(duet_unit_tests DISCOVERY_TIMEOUT 60)
 
+# Realtime safety: the audio callbacks' bodies under a process-wide allocator and mutex
+# interposer (its own executable, so nothing else runs under it).
+add_executable(duet_rt_tests rt/test_rt.cpp rt/interpose.cpp)
+target_link_libraries(duet_rt_tests PRIVATE animator_synth audio_device GTest::gtest_main ${CMAKE_DL_LIBS})
+gtest_discover_tests(duet_rt_tests DISCOVERY_TIMEOUT 60)
+
 # Process-level tests: the real binaries, as a user runs them.
 foreach(t cli_errors loopback device)
   add_test(NAME integration.${t}

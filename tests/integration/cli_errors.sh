@@ -35,6 +35,14 @@ expect_exit 1 "animator.synth.gain: expected a number, got string" -- "$BIN/duet
 echo '{"animator": ' > "$WORK/bad3.json"
 expect_exit 1 "not valid JSON" -- "$BIN/duet-animator" --config "$WORK/bad3.json" --dump-config
 expect_exit 1 "soundfont not found" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --soundfont /nope.sf2
+expect_exit 2 "--record needs --record-piano FILE" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --record "$WORK/d.wav"
+expect_exit 1 "/nope.wav" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --record "$WORK/d.wav" --record-piano /nope.wav
+echo '{"animator": {"output": {"subBlockSecs": 0.001}}}' > "$WORK/bad4.json"
+expect_exit 1 "animator.output.subBlockSecs" -- "$BIN/duet-animator" --config "$WORK/bad4.json" --dump-config
+expect_exit 2 "--loss must be in [0, 1]" -- "$BIN/duet" relay --forward 127.0.0.1:9 --loss 2
+expect_exit 2 "--gap expects A:B" -- "$BIN/duet" relay --forward 127.0.0.1:9 --gap 5
+expect_exit 1 "no column 'live_s'" -- "$BIN/duet" eval onsets --notes "$WORK/bad2.json" --truth "$WORK/bad2.json"
+expect_exit 2 "usage: duet eval trace|onsets|tracking" -- "$BIN/duet" eval nothing
 
 # A bundle whose manifest is from the future, or damaged.
 cp -r "$WORK/bundle" "$WORK/future"

@@ -60,4 +60,32 @@ back = sum(1 for a, b in zip(refs, refs[1:]) if b < a - 0.5)
 assert back <= 2, f"{back} large backward jumps"
 print(f"ok: tracked {len(tracking)} frames from the JACK device, final position {final:.1f} of {end_ref:.1f} s")
 PY
+
+# The violin out through JACK: the animator's PortAudio callback runs the audio engine.
+expect_exit 1 "no output audio device 'nonexistent-card'" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --device nonexistent-card
+"$BIN/duet-animator" --bundle "$WORK/bundle" --device system --listen 127.0.0.1:0 --port-file "$WORK/aport" \
+  --notes "$WORK/dnotes.csv" --audio-out "$WORK/dviolin.wav" --idle-exit 1.0 --quiet > "$WORK/danim.json" &
+APID=$!
+PIDS+=($APID)
+for _ in $(seq 50); do [ -s "$WORK/aport" ] && break; sleep 0.1; done
+[ -s "$WORK/aport" ] || fail "the animator did not start on the JACK device"
+jack_lsp | grep -q "duet-animator:out_0" || fail "the animator has no JACK output port"
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --send "127.0.0.1:$(cat "$WORK/aport")" --quiet > /dev/null
+wait $APID || fail "duet-animator --device failed"
+"$BIN/duet" eval onsets --notes "$WORK/dnotes.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" > "$WORK/donsets.json"
+python3 - "$WORK" <<'PY'
+import json, sys
+w = sys.argv[1]
+a = json.load(open(f"{w}/danim.json")); o = json.load(open(f"{w}/donsets.json"))
+print("animator:", a); print("onsets:", o)
+assert a["device_callbacks"] > 100, a
+assert a["notes_started"] > 10 and a["sounding_at_end"] == 0, a
+assert a["lead_ms"] > 1, a  # it plays ahead by the device's output latency
+assert o["missing"] <= 2 and o["median_abs_ms"] < 60, o
+print("ok: the violin played through JACK, ahead by", round(a["lead_ms"], 1), "ms, median onset lag", round(o["median_abs_ms"]), "ms")
+PY
+# The input callback's body under the allocator and lock interposer, with a real device there.
+"$BIN/duet_rt_tests" --gtest_filter='*Capture*' > "$WORK/rt.txt" 2>&1 || { cat "$WORK/rt.txt"; fail "duet_rt_tests"; }
+grep -q "\[       OK \] Realtime.TheCaptureCallbackNeverAllocatesFreesOrLocks" "$WORK/rt.txt" || { cat "$WORK/rt.txt"; fail "the capture test did not run"; }
+pass "the capture callback allocates, frees and locks nothing"
 echo "device test passed"

@@ -12,7 +12,8 @@ cmp -s "$WORK/offline.csv" "$WORK/offline1.csv" || fail "one thread and two thre
 head -1 "$WORK/offline.csv" | grep -q '^live_s,rehearsal_s,reference_s,tempo,state' || fail "trace header"
 
 "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port" \
-  --audio-out "$WORK/violin.wav" --idle-exit 1.0 --quiet > "$WORK/animator.json" &
+  --audio-out "$WORK/violin.wav" --record "$WORK/duet.wav" --record-piano "$WORK/live.wav" --notes "$WORK/notes.csv" \
+  --soundfont fluid --idle-exit 1.0 --quiet > "$WORK/animator.json" &
 APID=$!
 PIDS+=($APID)
 for _ in $(seq 50); do [ -s "$WORK/port" ] && break; sleep 0.1; done
@@ -69,6 +70,65 @@ def rms(a, b):
 check(ch == 2 and n / rate > tl[-1] * 0.9, f"violin.wav covers the performance ({n/rate:.1f} s)")
 check(rms(0, 0.9) < 1e-4, "silence during the lead-in")
 check(rms(2, tl[-1] - 1) > 1e-3, "the violin sounds during the piece")
+check(anim["sounding_at_end"] == 0, "no note hangs at the end")
+# The duet recording: the live piano on the left, sample-aligned with the file the tracker
+# played; the violin on the right, the same as violin.wav.
+with wave.open(f"{w}/duet.wav") as f:
+    dn, dch = f.getnframes(), f.getnchannels()
+    duet = struct.unpack(f"<{dn*dch}h", f.readframes(dn))
+with wave.open(f"{w}/live.wav") as f:
+    ln, lch, lrate = f.getnframes(), f.getnchannels(), f.getframerate()
+    live = struct.unpack(f"<{ln*lch}h", f.readframes(ln))
+check(dch == 2 and abs(dn - n) <= 1, "duet.wav: two channels, as long as violin.wav")
+if lrate == rate:
+    seg = range(int(2.0 * rate), int(2.0 * rate) + 4000)
+    diff = max(abs(duet[2*i] - sum(live[i*lch:(i+1)*lch]) / lch) for i in seg)
+    check(diff < 600, f"the piano channel is the live file, sample for sample (max diff {diff:.0f})")
+check(all(duet[2*i+1] == (data[2*i] + data[2*i+1]) // 2 or abs(duet[2*i+1] - (data[2*i] + data[2*i+1]) / 2) <= 1
+          for i in range(int(2.5*rate), int(2.5*rate) + 2000)), "the violin channel is the violin")
+PY
+# When the violin's notes sounded, against the live take's known timing (loose bounds: this is
+# a correctness check on a shared machine; the figures are in scripts/bench loopback).
+"$BIN/duet" eval onsets --notes "$WORK/notes.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" \
+  --plot "$WORK/onsets.png" > "$WORK/onsets.json"
+"$BIN/duet" eval tracking --record "$WORK/duet.wav" --bundle "$WORK/bundle" --soundfont fluid \
+  --plot "$WORK/latency.png" --csv "$WORK/latency.csv" > "$WORK/paper.json" 2>/dev/null
+[ -s "$WORK/onsets.png" ] && [ -s "$WORK/latency.png" ] || fail "eval drew no PNG"
+python3 - "$WORK" <<'PY'
+import json, sys
+w = sys.argv[1]
+o = json.load(open(f"{w}/onsets.json")); p = json.load(open(f"{w}/paper.json"))
+print("onsets:", o); print("paper:", p)
+assert o["scored"] >= 20 and o["missing"] <= 2, o
+assert o["median_abs_ms"] < 60 and o["within_50ms_pct"] > 50, o
+assert p["violin_onsets"] >= 20 and p["median_abs_latency_ms"] < 80, p
+print("ok: violin onsets on time (note log and the paper's assessment of the recording)")
+PY
+# 20% packet loss through the relay: the violin still plays every note, on time.
+"$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port3" \
+  --notes "$WORK/notes3.csv" --idle-exit 1.5 --quiet > "$WORK/animator3.json" &
+APID=$!
+PIDS+=($APID)
+for _ in $(seq 50); do [ -s "$WORK/port3" ] && break; sleep 0.1; done
+"$BIN/duet" relay --forward "127.0.0.1:$(cat "$WORK/port3")" --port-file "$WORK/relay.port" --loss 0.2 --seed 9 \
+  --idle-exit 1.0 > "$WORK/relay.json" &
+RPID=$!
+PIDS+=($RPID)
+for _ in $(seq 50); do [ -s "$WORK/relay.port" ] && break; sleep 0.1; done
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime \
+  --send 127.0.0.1:$(cat "$WORK/relay.port") --quiet > /dev/null
+wait $RPID || fail "relay failed"
+wait $APID || fail "animator behind the relay failed"
+"$BIN/duet" eval onsets --notes "$WORK/notes3.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" > "$WORK/onsets3.json"
+python3 - "$WORK" <<'PY'
+import json, sys
+w = sys.argv[1]
+r = json.load(open(f"{w}/relay.json")); o = json.load(open(f"{w}/onsets3.json")); a = json.load(open(f"{w}/animator3.json"))
+print("relay:", r, "onsets:", o)
+assert 0.1 < r["dropped"] / r["received"] < 0.3, r
+assert a["lost_by_seq_gap"] > 0.1 * r["received"], a
+assert o["missing"] <= 2 and o["median_abs_ms"] < 60, o
+print("ok: 20% loss: every note plays, on time")
 PY
 # SIGTERM stops the animator cleanly: exit 0, the file closed, one JSON line of counters.
 "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port2" \

@@ -48,6 +48,7 @@ class Panel {
 class Figure {
  public:
   Figure(int width, int height, std::string title);
+  // The reference stays valid until the next panel() call.
   Panel& panel(std::string xLabel, std::string yLabel);
   // Throws std::runtime_error if the file cannot be written.
   void save(const std::filesystem::path& path);

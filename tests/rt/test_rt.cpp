@@ -1,0 +1,151 @@
+// The audio callbacks' bodies, run for many buffers with everything that happens on stage
+// (packets, a seek, a wait, a lost tracker, a stop), must not allocate, free or lock: shown
+// with the process-wide interposer in interpose.cpp.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+#include <vector>
+
+#include "animator/synth/engine.hpp"
+#include "common/device/device.hpp"
+#include "interpose.hpp"
+
+using namespace animator;
+using namespace animator::synth;
+
+namespace {
+double g_now = 0;
+double fakeNow() { return g_now; }
+
+protocol::v1::Position packet(std::uint64_t seq, double live, double ref, protocol::v1::TrackerState s) {
+  protocol::v1::Position p;
+  p.seq = seq;
+  std::memcpy(p.session.data(), "0123456789abcdef", 16);
+  p.liveS = live;
+  p.refS = ref;
+  p.tempoRatio = 1.0;
+  p.state = s;
+  p.confidence = 0.8;
+  return p;
+}
+}  // namespace
+
+TEST(Realtime, TheInterposerSeesAllocationsAndLocksInEveryLibrary) {
+  ASSERT_TRUE(duet::rt::interposed());
+  duet::rt::beginAudioSection();
+  void* volatile p = std::malloc(100);
+  std::free(p);
+  int* volatile q = new int[10];
+  q[0] = 1;
+  delete[] q;
+  std::mutex m;
+  m.lock();
+  m.unlock();
+  const auto c = duet::rt::endAudioSection();
+  EXPECT_GE(c.allocations, 2u);
+  EXPECT_GE(c.frees, 2u);
+  EXPECT_GE(c.locks, 1u);
+  // Inside a shared library too: creating a FluidSynth synthesizer allocates in libfluidsynth.
+  duet::rt::beginAudioSection();
+  {
+    SynthConfig sc;
+    Synth s(sc, defaultSoundfont());
+  }
+  EXPECT_GT(duet::rt::endAudioSection().allocations, 10u);
+}
+
+TEST(Realtime, TheAudioEngineNeverAllocatesFreesOrLocks) {
+  const auto sf = defaultSoundfont();
+  ASSERT_FALSE(sf.empty()) << "install fluid-soundfont-gm";
+  SynthConfig sc;
+  sc.sampleRate = 48000;
+  Synth synth(sc, sf);
+  // A dense part: a note every 100 ms with controllers and bends, so voices start and end.
+  std::vector<ScoreEvent> ev;
+  for (int i = 0; i < 400; ++i) {
+    const double t = 0.1 * i;
+    duet::midi::Event on;
+    on.kind = duet::midi::EventKind::kNoteOn;
+    on.a = 60 + i % 24;
+    on.b = 90;
+    on.seconds = t;
+    ev.push_back({t, on});
+    duet::midi::Event cc = on;
+    cc.kind = duet::midi::EventKind::kControlChange;
+    cc.a = 11;
+    cc.b = i % 128;
+    ev.push_back({t, cc});
+    duet::midi::Event bend = on;
+    bend.kind = duet::midi::EventKind::kPitchBend;
+    bend.value = (i % 5 - 2) * 500;
+    ev.push_back({t + 0.02, bend});
+    duet::midi::Event off = on;
+    off.kind = duet::midi::EventKind::kNoteOff;
+    off.b = 0;
+    ev.push_back({t + 0.15, off});
+  }
+  Performer perf(FollowerConfig{}, ScorePlayerConfig{}, std::move(ev), synth);
+  duet::SpscRing<SoundedNote> notes(1 << 12);
+  perf.setNoteLog(&notes);
+  duet::SpscRing<OutputChunk> chunks(1 << 12);
+  duet::TripleBuffer<Arrival> latest;
+  AudioEngine engine(EngineConfig{}, perf, synth, 48000, latest, &chunks);
+  engine.setClock(&fakeNow);
+  std::vector<float> buf(256 * 2);
+  OutputChunk drained;
+  SoundedNote n;
+  std::uint64_t seq = 0;
+  auto runFor = [&](double from, double to, double refOffset, protocol::v1::TrackerState st, bool sendPackets) {
+    double nextPacket = from;
+    for (double t = from; t < to; t += 256.0 / 48000) {
+      g_now = t;
+      if (sendPackets && t >= nextPacket) {
+        latest.write(Arrival{packet(seq++, t, t + refOffset, st), 0.0, 0});
+        nextPacket += 0.02;
+      }
+      engine.renderAudio(buf.data(), 256, 2, 0.01);
+      while (chunks.pop(&drained, 1) == 1) {
+      }
+      while (notes.pop(&n, 1) == 1) {
+      }
+    }
+  };
+  using S = protocol::v1::TrackerState;
+  runFor(0, 1.0, 0, S::kTracking, true);  // warm-up: FluidSynth's voices, the first seek
+  const auto startedBefore = perf.player().notesStarted();
+  duet::rt::beginAudioSection();
+  runFor(1.0, 8.0, 0, S::kTracking, true);       // playing along
+  runFor(8.0, 9.0, 10.0, S::kTracking, true);    // the pianist skipped ahead: a seek
+  runFor(9.0, 10.0, 10.0, S::kWaiting, true);    // the tracker waits: everything released
+  runFor(10.0, 14.0, 10.0, S::kTracking, true);  // and resumes
+  runFor(14.0, 19.0, 10.0, S::kTracking, false); // packets stop: dead reckoning, then hold
+  runFor(19.0, 22.0, 0.0, S::kLost, true);       // lost, and a jump back
+  engine.requestStop();
+  runFor(22.0, 23.0, 0.0, S::kTracking, true);   // tails after the stop
+  const auto c = duet::rt::endAudioSection();
+  EXPECT_GT(perf.player().notesStarted(), startedBefore + 100);
+  EXPECT_GE(perf.player().seeks(), 2u);
+  EXPECT_EQ(perf.player().sounding(), 0);
+  EXPECT_EQ(c.allocations, 0u);
+  EXPECT_EQ(c.frees, 0u);
+  EXPECT_EQ(c.locks, 0u);
+}
+
+TEST(Realtime, TheCaptureCallbackNeverAllocatesFreesOrLocks) {
+  // DeviceInput::capture is the input callback's whole body; it needs an open stream to exist,
+  // so this runs when a device is there (the integration test starts JACK) and is skipped
+  // otherwise.
+  try {
+    duet::device::PortAudioSession pa("duet-rt-test");
+    duet::device::DeviceInput in(pa, "default", 22050);
+    std::vector<float> block(2 * 256, 0.25f);
+    duet::rt::beginAudioSection();
+    for (int i = 0; i < 1000; ++i) in.capture(block.data(), 256);
+    const auto c = duet::rt::endAudioSection();
+    EXPECT_EQ(c.allocations + c.frees + c.locks, 0u);
+  } catch (const std::exception& e) {
+    GTEST_SKIP() << "no input device here: " << e.what();
+  }
+}
