@@ -28,6 +28,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("troubleRatio", c.decision.troubleRatio, 0, 10);
   dm.number("troubleOffset", c.decision.troubleOffset, -1, 1);
   dm.number("referenceSeconds", c.decision.referenceSeconds, 1, 600);
+  dm.number("clearMargin", c.decision.clearMargin, 0, 2);
   dm.number("jumpSeconds", c.decision.jumpSeconds, 0, 600);
   dm.number("jumpMargin", c.decision.jumpMargin, 0, 1);
   dm.number("jumpMarginPerSecond", c.decision.jumpMarginPerSecond, 0, 1);
@@ -76,6 +77,7 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"troubleRatio", c.decision.troubleRatio},
             {"troubleOffset", c.decision.troubleOffset},
             {"referenceSeconds", c.decision.referenceSeconds},
+            {"clearMargin", c.decision.clearMargin},
             {"jumpSeconds", c.decision.jumpSeconds},
             {"jumpMargin", c.decision.jumpMargin},
             {"jumpMarginPerSecond", c.decision.jumpMarginPerSecond},
@@ -200,9 +202,16 @@ void Tracker::considerCandidates() noexcept {
   for (const auto& c : m_estimator.candidates()) {
     // Only candidates that could beat the chosen tracker are worth a tracker.
     if (c.cost > m_cfg.decision.spawnCost || c.cost > chosen + m_cfg.decision.switchMargin) continue;
+    // A tracker covers candidates it can still reach: ahead of it (up to half the candidates'
+    // separation), or just behind (within the merge distance). One further behind it can only
+    // reach by stalling that long, so a wrong lock a second ahead of the music would hide the
+    // right place for as long as it lasts.
     bool covered = false;
-    for (const auto& o : m_odtw)
-      if (o->started() && std::abs(double(o->position()) - c.rehearsalFrame) < double(m_sepFrames)) covered = true;
+    for (const auto& o : m_odtw) {
+      if (!o->started()) continue;
+      const double ahead = c.rehearsalFrame - double(o->position());
+      if (ahead < double(m_sepFrames) && ahead > -double(m_mergeFrames)) covered = true;
+    }
     if (covered) continue;
     // A free slot, or the costliest tracker that is neither chosen, nor still proving itself,
     // nor doing better than this candidate is likely to.
@@ -287,7 +296,9 @@ void Tracker::decide() noexcept {
                                                                    m_cfg.decision.jumpHoldPerSecond * distance * hop);
   std::size_t hold = far ? std::max(m_jumpHoldFrames, frames(jumpHold, hop)) : m_holdFrames;
   if (strong || bestYoung) hold /= 2;
-  if (inTrouble && best >= 0 && best != m_chosen && bestCost < current - margin) {
+  const bool clearlyBetter = best >= 0 && best != m_chosen && m_cfg.decision.clearMargin > 0 &&
+                             bestCost < current - std::max(margin, m_cfg.decision.clearMargin);
+  if ((inTrouble || clearlyBetter) && best >= 0 && best != m_chosen && bestCost < current - margin) {
     if (best != m_challenger) {
       m_challenger = best;
       m_challengeFrames = 0;

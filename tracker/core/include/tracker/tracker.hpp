@@ -48,6 +48,10 @@ struct DecisionConfig {
   double troubleRatio = 1.25;
   double troubleOffset = 0.02;
   double referenceSeconds = 30.0;
+  // ... or when another tracker is cheaper by clearMargin for the hold: the reference is learnt
+  // from the chosen tracker itself, so a wrong lock from the start is its own "normal" and is
+  // never in trouble.
+  double clearMargin = 0.08;
   // A switch to a tracker more than jumpSeconds away (the pianist restarted or skipped, or a
   // repeated passage looks alike) needs stronger evidence: jumpMargin for jumpHoldSeconds.
   double jumpSeconds = 3.0;
