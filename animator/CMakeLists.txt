@@ -8,3 +8,9 @@ target_link_libraries(animator_synth PUBLIC animator_core audio_device PRIVATE P
 
 add_executable(duet-animator app/main.cpp)
 target_link_libraries(duet-animator PRIVATE animator_synth protocol_udp audio_device)
+
+# Motion: pose sequences and the IK binding onto an avatar's skeleton (Eigen, pure).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+add_library(animator_motion STATIC motion/src/pose.cpp motion/src/ik.cpp)
+target_include_directories(animator_motion PUBLIC motion/include)
+target_link_libraries(animator_motion PUBLIC common Eigen3::Eigen)

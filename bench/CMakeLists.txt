@@ -6,3 +6,6 @@ target_compile_definitions(duet-bench-tracking PRIVATE DUET_SOURCE_DIR="${PROJEC
 add_executable(duet-bench-align align_bench.cpp)
 target_link_libraries(duet-bench-align PRIVATE duet_tools)
 target_compile_definitions(duet-bench-align PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(duet-bench-motion motion_bench.cpp)
+target_link_libraries(duet-bench-motion PRIVATE animator_motion)
