@@ -1,6 +1,6 @@
 add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp)
 target_include_directories(duet_tools PUBLIC .)
-target_link_libraries(duet_tools PUBLIC tracker_core animator_synth protocol_udp PkgConfig::FFTW)
+target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion protocol_udp PkgConfig::FFTW)
 
 add_executable(duet duet/main.cpp)
 target_link_libraries(duet PRIVATE duet_tools audio_device)

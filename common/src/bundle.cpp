@@ -47,7 +47,7 @@ FeatureMatrix readFeatures(const std::filesystem::path& path) {
 }
 
 nlohmann::json toJson(const Manifest& m) {
-  return {
+  nlohmann::json j = {
       {"format", "duet-bundle"},
       {"version", m.version},
       {"title", m.title},
@@ -60,6 +60,8 @@ nlohmann::json toJson(const Manifest& m) {
       {"roles", {{"piano_tracks", m.roles.pianoTracks}, {"violin_track", m.roles.violinTrack}}},
       {"duration_s", {{"reference", m.referenceSeconds}, {"rehearsal", m.rehearsalSeconds}}},
   };
+  if (!m.motion.empty()) j["motion"] = {{"file", m.motion}, {"source", m.motionSource}};
+  return j;
 }
 
 Manifest manifestFromJson(const nlohmann::json& j, const std::string& source) {
@@ -87,11 +89,16 @@ Manifest manifestFromJson(const nlohmann::json& j, const std::string& source) {
     m.roles.violinTrack = j.at("roles").at("violin_track").get<int>();
     m.referenceSeconds = j.at("duration_s").at("reference").get<double>();
     m.rehearsalSeconds = j.at("duration_s").at("rehearsal").get<double>();
+    if (j.contains("motion")) {  // optional
+      m.motion = j.at("motion").at("file").get<std::string>();
+      m.motionSource = j.at("motion").value("source", "");
+    }
   } catch (const nlohmann::json::exception& e) {
     throw Error(source + ": manifest is missing a field or has a wrong type: " + e.what());
   }
-  for (const auto* name : {&m.midi, &m.referencePiano, &m.rehearsal, &m.features, &m.alignment})
-    if (name->empty() || name->find("..") != std::string::npos || (*name)[0] == '/')
+  for (const auto* name : {&m.midi, &m.referencePiano, &m.rehearsal, &m.features, &m.alignment, &m.motion})
+    if (name == &m.motion && name->empty()) continue;
+    else if (name->empty() || name->find("..") != std::string::npos || (*name)[0] == '/')
       throw Error(source + ": manifest file name '" + *name + "' must be a plain name inside the bundle");
   return m;
 }

@@ -43,6 +43,9 @@ expect_exit 2 "--loss must be in [0, 1]" -- "$BIN/duet" relay --forward 127.0.0.
 expect_exit 2 "--gap expects A:B" -- "$BIN/duet" relay --forward 127.0.0.1:9 --gap 5
 expect_exit 1 "no column 'live_s'" -- "$BIN/duet" eval onsets --notes "$WORK/bad2.json" --truth "$WORK/bad2.json"
 expect_exit 2 "usage: duet eval trace|onsets|tracking" -- "$BIN/duet" eval nothing
+expect_exit 2 "--motion-audio needs --motion" -- "$BIN/duet" prepare --midi "$WORK/score.mid" --out "$WORK/b2" --motion-audio "$WORK/live.wav"
+printf 'time_s,hips_x\n0,1\n' > "$WORK/poses.csv"
+expect_exit 1 "poses.csv:1: the header must be" -- "$BIN/duet" prepare --midi "$WORK/score.mid" --out "$WORK/b3" --motion "$WORK/poses.csv"
 
 # A bundle whose manifest is from the future, or damaged.
 cp -r "$WORK/bundle" "$WORK/future"

@@ -228,3 +228,61 @@ TEST(IkSolver, DegenerateFramesStayFiniteAndSolvingDoesNotAllocate) {
   }
   EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
 }
+
+#include "animator/synth/synth.hpp"
+#include "common/bundle.hpp"
+#include "common/tempo_curve.hpp"
+#include "duet/prepare.hpp"
+#include "duet/render.hpp"
+#include "midi_builder.hpp"
+
+TEST(PrepareMotion, PosesFromAVideoAreAlignedToTheReferenceThroughItsSoundtrack) {
+  namespace tools = duet::tools;
+  const fs::path dir = fs::temp_directory_path() / ("duet-prepmotion-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const auto bytes = duet::test::smallDuet(8, 100);
+  std::ofstream(dir / "score.mid", std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  const auto score = duet::midi::read(dir / "score.mid");
+  // The video's soundtrack: both parts at 0.8x after 1.5 s; its exact timing is known.
+  tools::RenderOptions ro;
+  ro.soundfont = animator::synth::resolveSoundfont("timgm");
+  ro.leadInSeconds = 1.5;
+  ro.curve = duet::TempoCurve::parse("beat,ratio\n0,0.8\n", "video");
+  const auto take = tools::renderMidi(score, ro);
+  duet::audio::write(dir / "video.wav", take.audio);
+  // Poses on the video's timeline: the bow hand rises and falls once per score bar (2.4 s of
+  // reference time), so where it peaks says which timeline the poses are on.
+  PoseSequence seq;
+  for (double t = 0; t < take.audio.seconds(); t += 1.0 / 30) {
+    PoseFrame f = violinistPose();
+    const double tau = take.liveToReference(t);
+    f[kRWrist].y() += 0.1 * std::sin(2 * 3.14159265358979 * tau / 2.4);
+    seq.times.push_back(t);
+    seq.frames.push_back(f);
+  }
+  writePoseCsv(dir / "video-poses.csv", seq);
+  tools::PrepareOptions po;
+  po.midi = dir / "score.mid";
+  po.out = dir / "bundle";
+  po.soundfont = animator::synth::resolveSoundfont("fluid");
+  po.motion = dir / "video-poses.csv";
+  po.motionAudio = dir / "video.wav";
+  const auto rep = tools::prepare(po, {});
+  const auto b = duet::bundle::Bundle::open(dir / "bundle");
+  ASSERT_EQ(b.manifest().motion, "motion.csv");
+  EXPECT_NE(b.manifest().motionSource.find("aligned to the reference through video.wav"), std::string::npos);
+  const auto onRef = readPoseCsv(b.file(b.manifest().motion));
+  EXPECT_GT(rep.motionFrames, 500u);  // ~19 s of reference at 30 fps
+  // The peaks of the bow hand now fall at reference times 0.6 + 2.4 k.
+  int checked = 0;
+  for (std::size_t i = 1; i + 1 < onRef.size(); ++i) {
+    const double y0 = onRef.frames[i - 1][kRWrist].y(), y1 = onRef.frames[i][kRWrist].y(), y2 = onRef.frames[i + 1][kRWrist].y();
+    if (y1 > y0 && y1 >= y2 && onRef.times[i] > 1.0 && onRef.times[i] < 18.0) {
+      const double k = std::round((onRef.times[i] - 0.6) / 2.4);
+      EXPECT_NEAR(onRef.times[i], 0.6 + 2.4 * k, 0.1) << "peak " << i;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 5);
+  fs::remove_all(dir);
+}

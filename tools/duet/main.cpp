@@ -125,6 +125,8 @@ int cmdPrepare(int argc, char** argv) {
       {"--violin-track", "N", "violin track, or -1 for none (default: from GM program / name)"},
       {"--soundfont", "FILE|NAME", "soundfont for the reference piano (default: fluid)"},
       {"--title", "TEXT", "piece title for the manifest"},
+      {"--motion", "POSES.csv", "the performer's body motion (pose CSV, see animator/README.md)"},
+      {"--motion-audio", "FILE", "the soundtrack of the video the poses came from: aligns them to the reference"},
       {"--config", "FILE", "JSON with a \"features\" and/or \"dtw\" section"},
       {"--help", "", "show this help"},
   };
@@ -139,6 +141,11 @@ int cmdPrepare(int argc, char** argv) {
   if (auto r = a.get("--rehearsal")) po.rehearsal = *r;
   po.soundfont = animator::synth::resolveSoundfont(a.value("--soundfont", ""));
   po.title = a.value("--title", "");
+  if (auto mo = a.get("--motion")) po.motion = *mo;
+  if (auto ma = a.get("--motion-audio")) {
+    if (!po.motion) throw duet::UsageError("--motion-audio needs --motion POSES.csv");
+    po.motionAudio = *ma;
+  }
   if (auto p = a.get("--piano-tracks")) po.roles.pianoTracks = duet::tools::parseTrackList(*p, "--piano-tracks");
   if (a.has("--violin-track")) {
     const double v = a.number("--violin-track", -1);
@@ -170,6 +177,10 @@ int cmdPrepare(int argc, char** argv) {
                             {"dtw_s", rep.alignSeconds},
                             {"dtw_cells", rep.dtwCells},
                             {"dtw_mean_cost", rep.meanCost}};
+  if (po.motion) {
+    summary["motion_frames"] = rep.motionFrames;
+    if (rep.motionAlignCost >= 0) summary["motion_dtw_mean_cost"] = rep.motionAlignCost;
+  }
   std::cout << summary.dump() << std::endl;
   return 0;
 }

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "animator/motion/pose.hpp"
 #include "common/audio_file.hpp"
 #include "common/error.hpp"
 #include "common/version.hpp"
@@ -109,6 +110,48 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
   m.referenceSeconds = rep.referenceSeconds;
   m.rehearsalSeconds = rep.rehearsalSeconds;
   m.alignmentCost = rep.meanCost;
+  if (opt.motion) {
+    namespace mo = animator::motion;
+    say("[motion] reading " + opt.motion->string() + ": normalise, 5-frame median");
+    auto seq = mo::readPoseCsv(*opt.motion);
+    mo::normalise(seq);
+    mo::medianFilter(seq, 5);
+    std::string source = opt.motion->filename().string();
+    if (opt.motionAudio) {
+      say("[motion] aligning " + opt.motionAudio->string() + " to the reference (all parts) by multiscale DTW");
+      RenderOptions all;
+      all.soundfont = opt.soundfont;
+      all.sampleRate = 44100;
+      all.tailSeconds = 1.0;
+      const auto full = renderMidi(midiFile, all);
+      const auto refAll = audio::resample(audio::mixToMono(full.audio), full.audio.sampleRate, rate);
+      const auto take = audio::readMono(*opt.motionAudio, rate);
+      tracker::FeatureExtractor fa(opt.features), fb(opt.features);
+      std::size_t na = 0, nb = 0;
+      const auto fTake = fa.computeAll(take, &na);
+      const auto fRef = fb.computeAll(refAll, &nb);
+      if (na < 50) throw Error(opt.motionAudio->string() + ": the motion's audio is shorter than 1 s");
+      const auto path = tracker::multiscaleDtw(fTake.data(), na, fRef.data(), nb, fa.dimensions(), opt.dtw);
+      rep.motionAlignCost = path.meanCost;
+      const MonotoneMap takeToRef(tracker::pathToPoints(path, hop));
+      // Resample onto the reference timeline: the pose at reference time tau is the take's pose
+      // at the moment the take played tau.
+      mo::PoseSequence onRef;
+      const double end = std::min(rep.referenceSeconds, takeToRef(seq.times.back()));
+      for (double tau = 0; tau <= end; tau += 1.0 / opt.motionFps) {
+        onRef.times.push_back(tau);
+        onRef.frames.push_back(seq.at(takeToRef.inverse(tau)));
+      }
+      seq = std::move(onRef);
+      source += ", aligned to the reference through " + opt.motionAudio->filename().string() + " (DTW)";
+    } else {
+      source += " (on the reference timeline)";
+    }
+    mo::writePoseCsv(opt.out / "motion.csv", seq);
+    rep.motionFrames = seq.size();
+    m.motion = "motion.csv";
+    m.motionSource = source;
+  }
   bundle::Bundle::writeManifest(opt.out, m);
   return rep;
 }

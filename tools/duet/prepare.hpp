@@ -22,6 +22,11 @@ struct PrepareOptions {
   tracker::FeatureConfig features;
   tracker::DtwConfig dtw;
   std::string title;
+  // Optional body motion: a pose CSV (normalised and median-filtered here). With motionAudio
+  // (the soundtrack of the video the poses came from) its times are on that recording's
+  // timeline and are put onto the reference's by DTW against the rendered reference (all parts).
+  std::optional<std::filesystem::path> motion, motionAudio;
+  double motionFps = 30;
 };
 
 struct PrepareReport {
@@ -31,6 +36,8 @@ struct PrepareReport {
   double alignSeconds = 0;   // wall time of the DTW
   std::size_t dtwCells = 0;
   double meanCost = 0;
+  std::size_t motionFrames = 0;
+  double motionAlignCost = -1;  // mean DTW cost of the motion's audio against the reference
 };
 
 PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const std::string&)>& progress);

@@ -52,6 +52,10 @@ struct Manifest {
   nlohmann::json featureConfig;  // the tracker's feature config used to compute `features`
   double referenceSeconds = 0, rehearsalSeconds = 0;
   double alignmentCost = 0;  // mean local cost along the DTW path
+  // Optional: the performer's body motion, a pose CSV on the reference timeline (see
+  // animator/motion/pose.hpp); "" = none (the motion is then generated from the score).
+  std::string motion;
+  std::string motionSource;  // the given file, and how it was put on the reference timeline
 };
 
 nlohmann::json toJson(const Manifest& m);
