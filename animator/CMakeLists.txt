@@ -14,3 +14,9 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 add_library(animator_motion STATIC motion/src/pose.cpp motion/src/ik.cpp)
 target_include_directories(animator_motion PUBLIC motion/include)
 target_link_libraries(animator_motion PUBLIC common Eigen3::Eigen)
+
+# The avatar: the project's own generated humanoid, glTF 2.0 / VRM reading and writing.
+find_package(TinyGLTF REQUIRED)
+add_library(animator_avatar STATIC avatar/src/generate.cpp avatar/src/gltf.cpp)
+target_include_directories(animator_avatar PUBLIC avatar/include)
+target_link_libraries(animator_avatar PUBLIC animator_motion PRIVATE TinyGLTF::TinyGLTF)
