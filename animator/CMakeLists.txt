@@ -20,3 +20,10 @@ find_package(TinyGLTF REQUIRED)
 add_library(animator_avatar STATIC avatar/src/generate.cpp avatar/src/gltf.cpp)
 target_include_directories(animator_avatar PUBLIC avatar/include)
 target_link_libraries(animator_avatar PUBLIC animator_motion PRIVATE TinyGLTF::TinyGLTF)
+
+# The renderer: OpenGL 3.3 core through GLFW (Mesa's libGL exports the core entry points).
+find_package(OpenGL REQUIRED)
+pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
+add_library(animator_render STATIC render/src/binding.cpp render/src/renderer.cpp)
+target_include_directories(animator_render PUBLIC render/include)
+target_link_libraries(animator_render PUBLIC animator_avatar PRIVATE PkgConfig::GLFW OpenGL::GL)

@@ -3,7 +3,7 @@ target_include_directories(duet_tools PUBLIC .)
 target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion protocol_udp PkgConfig::FFTW)
 
 add_executable(duet duet/main.cpp)
-target_link_libraries(duet PRIVATE duet_tools audio_device)
+target_link_libraries(duet PRIVATE duet_tools audio_device animator_render)
 
 pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
 add_library(plot STATIC plot/plot.cpp)

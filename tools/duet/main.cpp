@@ -17,11 +17,14 @@
 #include "common/error.hpp"
 #include "common/log.hpp"
 #include "common/version.hpp"
+#include "animator/motion/ik.hpp"
+#include "animator/render/renderer.hpp"
 #include "duet/eval.hpp"
 #include "duet/eval_tracking.hpp"
 #include "duet/prepare.hpp"
 #include "duet/relay.hpp"
 #include "duet/render.hpp"
+#include "plot/plot.hpp"
 #include "duet/room.hpp"
 #include "protocol/v1/messages.hpp"
 
@@ -44,7 +47,8 @@ const char* kTopUsage =
     "            eval onsets: when the violin's notes sounded against the pianist's timing\n"
     "            eval tracking: the paper's latency assessment of a duet recording\n"
     "  play      play an audio file to an output device (the speakers, or a JACK port)\n"
-    "  relay     a fault-injecting UDP relay (loss, bursts, gaps, delay, jitter, duplicates)\n\n"
+    "  relay     a fault-injecting UDP relay (loss, bursts, gaps, delay, jitter, duplicates)\n"
+    "  avatar    write the project's own avatar as glTF, or render one frame of an avatar playing\n\n"
     "Options: --help, --version\n";
 
 void progressLine(const std::string& what, double frac) {
@@ -401,6 +405,52 @@ int cmdEval(int argc, char** argv) {
   throw duet::UsageError("usage: duet eval trace|onsets|tracking ... (duet eval WHAT --help)");
 }
 
+int cmdAvatar(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--out", "FILE", "write the project's own avatar as glTF 2.0 (.gltf or .glb)"},
+      {"--avatar", "FILE", "a glTF/VRM avatar to render instead of the project's own"},
+      {"--png", "FILE", "render one frame of the avatar playing (needs a display: xvfb-run -a)"},
+      {"--poses", "CSV", "the pose for --png: a pose file, at --time"},
+      {"--time", "SECONDS", "reference time in --poses (default 0)"},
+      {"--bow", "X", "without --poses: the bow arm from -1 (frog) to 1 (tip) (default 0)"},
+      {"--string", "N", "the string bowed: 0 G, 1 D, 2 A, 3 E (default 2)"},
+      {"--size", "WxH", "image size for --png (default 640x360)"},
+      {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help") || (!a.has("--out") && !a.has("--png"))) {
+    std::cout << duet::cli::usage("Usage: duet avatar --out avatar.glb | --png frame.png [--avatar FILE] [--poses poses.csv --time T]", opts);
+    return a.has("--help") ? 0 : 2;
+  }
+  const auto av = a.has("--avatar") ? animator::avatar::loadGltf(a.require("--avatar")) : animator::avatar::makeDefaultAvatar();
+  if (auto o = a.get("--out")) {
+    animator::avatar::writeGltf(av, *o);
+    std::cerr << "avatar: wrote " << *o << "\n";
+  }
+  if (auto png = a.get("--png")) {
+    int w = 640, h = 360;
+    const std::string size = a.value("--size", "640x360");
+    if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 8192 || h > 8192)
+      throw duet::UsageError("--size must be WxH, e.g. 640x360");
+    animator::motion::PoseFrame src = animator::motion::playingPose(a.number("--bow", 0.0));
+    if (auto p = a.get("--poses")) {
+      auto seq = animator::motion::readPoseCsv(*p);
+      src = seq.at(a.number("--time", 0.0));
+    }
+    animator::motion::IkSolver ik(av.rig);
+    const auto& pose = ik.solve(src);
+    animator::render::RendererConfig rc;
+    rc.width = w;
+    rc.height = h;
+    animator::render::Renderer r(rc, av);
+    r.draw(pose, animator::render::bindInstruments(pose, av, static_cast<int>(a.number("--string", 2))));
+    std::vector<std::uint8_t> rgb;
+    r.readPixels(rgb);
+    plot::writeRgbPng(*png, w, h, rgb.data());
+    std::cerr << "avatar: rendered " << *png << " (" << r.glRenderer() << ")\n";
+  }
+  return 0;
+}
+
 int cmdRelay(int argc, char** argv) {
   const std::vector<Option> opts = {
       {"--listen", "HOST:PORT", "where to receive (default 127.0.0.1:0)"},
@@ -514,6 +564,7 @@ int run(int argc, char** argv) {
   if (cmd == "eval") return cmdEval(argc, argv);
   if (cmd == "play") return cmdPlay(argc, argv);
   if (cmd == "relay") return cmdRelay(argc, argv);
+  if (cmd == "avatar") return cmdAvatar(argc, argv);
   throw duet::UsageError("unknown command '" + cmd + "' (see duet --help)");
 }
 }  // namespace

@@ -63,26 +63,7 @@ class Canvas {
     return pos;
   }
   static int textWidth(const std::string& s, int scale = 2) { return static_cast<int>(s.size()) * 6 * scale; }
-  void save(const std::filesystem::path& path) const {
-    std::FILE* f = std::fopen(path.c_str(), "wb");
-    if (!f) throw std::runtime_error(path.string() + ": cannot write PNG");
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-    png_infop info = png_create_info_struct(png);
-    if (setjmp(png_jmpbuf(png))) {
-      png_destroy_write_struct(&png, &info);
-      std::fclose(f);
-      throw std::runtime_error(path.string() + ": PNG encoding failed");
-    }
-    png_init_io(png, f);
-    png_set_IHDR(png, info, m_w, m_h, 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-                 PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
-    for (int y = 0; y < m_h; ++y)
-      png_write_row(png, const_cast<png_bytep>(&m_px[static_cast<std::size_t>(y) * m_w * 3]));
-    png_write_end(png, nullptr);
-    png_destroy_write_struct(&png, &info);
-    std::fclose(f);
-  }
+  void save(const std::filesystem::path& path) const { writeRgbPng(path, m_w, m_h, m_px.data()); }
 
  private:
   int m_w, m_h;
@@ -121,6 +102,58 @@ Figure::Figure(int width, int height, std::string title) : m_w(width), m_h(heigh
 Panel& Figure::panel(std::string xLabel, std::string yLabel) {
   m_panels.emplace_back(std::move(xLabel), std::move(yLabel));
   return m_panels.back();
+}
+
+void writeRgbPng(const std::filesystem::path& path, int w, int h, const std::uint8_t* rgb) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw std::runtime_error(path.string() + ": cannot write PNG");
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(png);
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    std::fclose(f);
+    throw std::runtime_error(path.string() + ": PNG encoding failed");
+  }
+  png_init_io(png, f);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(w), static_cast<png_uint_32>(h), 8, PNG_COLOR_TYPE_RGB,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_write_info(png, info);
+  for (int y = 0; y < h; ++y) png_write_row(png, const_cast<png_bytep>(rgb + static_cast<std::size_t>(y) * w * 3));
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  std::fclose(f);
+}
+
+std::vector<std::uint8_t> readRgbPng(const std::filesystem::path& path, int* w, int* h) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw std::runtime_error(path.string() + ": cannot open PNG");
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(png);
+  std::vector<std::uint8_t> px;
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    std::fclose(f);
+    throw std::runtime_error(path.string() + ": not a readable PNG");
+  }
+  png_init_io(png, f);
+  png_read_info(png, info);
+  png_set_strip_16(png);
+  png_set_strip_alpha(png);
+  png_set_palette_to_rgb(png);
+  png_set_gray_to_rgb(png);
+  png_read_update_info(png, info);
+  *w = static_cast<int>(png_get_image_width(png, info));
+  *h = static_cast<int>(png_get_image_height(png, info));
+  if (png_get_rowbytes(png, info) != static_cast<std::size_t>(*w) * 3) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    std::fclose(f);
+    throw std::runtime_error(path.string() + ": unexpected PNG layout");
+  }
+  px.resize(static_cast<std::size_t>(*w) * *h * 3);
+  for (int y = 0; y < *h; ++y) png_read_row(png, &px[static_cast<std::size_t>(y) * *w * 3], nullptr);
+  png_destroy_read_struct(&png, &info, nullptr);
+  std::fclose(f);
+  return px;
 }
 
 void Figure::save(const std::filesystem::path& path) {

@@ -59,4 +59,8 @@ class Figure {
   std::vector<Panel> m_panels;
 };
 
+// RGB8 images as PNG (rows top to bottom). Throw std::runtime_error naming the file.
+void writeRgbPng(const std::filesystem::path& path, int w, int h, const std::uint8_t* rgb);
+std::vector<std::uint8_t> readRgbPng(const std::filesystem::path& path, int* w, int* h);
+
 }  // namespace plot

@@ -85,6 +85,30 @@ void writePoseCsv(const std::filesystem::path& path, const PoseSequence& seq) {
   if (!out) throw duet::Error(path.string() + ": write failed");
 }
 
+PoseFrame playingPose(double bow) {
+  PoseFrame f;
+  f[kHips] = {0, 0.95, 0};
+  f[kRHip] = {-0.09, 0.92, 0};
+  f[kLHip] = {0.09, 0.92, 0};
+  f[kRKnee] = {-0.10, 0.50, 0.02};
+  f[kLKnee] = {0.10, 0.50, 0.02};
+  f[kSpine] = {0, 1.06, 0};
+  f[kThorax] = {0, 1.22, 0};
+  f[kNeck] = {0, 1.44, 0};
+  f[kHead] = {0.02, 1.54, 0.02};
+  f[kLShoulder] = {0.18, 1.40, 0};
+  f[kRShoulder] = {-0.18, 1.40, 0};
+  // The violin points forward-left from the chin; the left hand holds its neck near the scroll.
+  f[kLElbow] = {0.26, 1.14, 0.22};
+  f[kLWrist] = {0.38, 1.40, 0.38};
+  // The bow arm: at the frog the hand is near the strings, at the tip out to the right.
+  const double t = 0.5 * (std::clamp(bow, -1.0, 1.0) + 1.0);
+  auto lerp = [t](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return Eigen::Vector3d(a + t * (b - a)); };
+  f[kRElbow] = lerp({-0.16, 1.16, 0.20}, {-0.40, 1.12, 0.10});
+  f[kRWrist] = lerp({0.06, 1.33, 0.30}, {-0.52, 1.20, 0.22});
+  return f;
+}
+
 namespace {
 double median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());

@@ -47,6 +47,10 @@ struct NormaliseConfig {
 // line to +x (so the performer faces +z), and scales the median hips->head distance to
 // cfg.height. A sequence with no usable frames is returned unchanged.
 void normalise(PoseSequence& seq, const NormaliseConfig& cfg = {});
+// A standing violinist's playing posture (normalised): the violin up on the left shoulder, the
+// left hand at the scroll, the bow arm at `bow` (-1 = at the frog, +1 = at the tip).
+PoseFrame playingPose(double bow = 0);
+
 // Per joint and coordinate, the median of a window of `width` frames (odd; edges use what is
 // there).
 void medianFilter(PoseSequence& seq, int width = 5);

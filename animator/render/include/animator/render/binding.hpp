@@ -1,0 +1,35 @@
+#pragma once
+// Instrument binding (the paper's Figure 5), re-solved after every skeleton update:
+//  - the violin's origin (the bottom of the chinrest) sits between the left shoulder and the
+//    neck, its y axis toward the left hand, its top plate turned up and tilted toward the bow;
+//  - the bow's origin (the frog) is in the right hand, its stick (y) aimed at the contact point
+//    between bridge and fingerboard on the string being played (G, D, A, E: the bow plane tilts
+//    per string).
+// Pure (Eigen).
+#include <Eigen/Geometry>
+
+#include "animator/avatar/avatar.hpp"
+
+namespace animator::render {
+
+struct InstrumentPose {
+  Eigen::Affine3d violin = Eigen::Affine3d::Identity();  // violin frame -> world
+  Eigen::Affine3d bow = Eigen::Affine3d::Identity();     // bow frame -> world
+  Eigen::Vector3d contact = Eigen::Vector3d::Zero();     // where the bow meets the string
+};
+
+// The string a violin pitch is played on: 0 = G (below D4), 1 = D, 2 = A, 3 = E (from E5).
+int stringForPitch(int midiKey);
+
+struct BindingConfig {
+  double chinOffset = 0.04;    // the chinrest sits this far below the shoulder-neck midpoint
+  double tiltDegrees = 30;     // the top plate's tilt toward the bow arm about the violin's y
+  double contactAlong = 0.20;  // contact point: this far from the origin along the violin's y
+  double stringHeight = 0.06;  // ... and this far above the body
+  double stringSpread = 0.012; // G .. E lie across x within +- this
+};
+
+InstrumentPose bindInstruments(const motion::RigPose& pose, const avatar::Avatar& avatar, int string,
+                               const BindingConfig& cfg = {});
+
+}  // namespace animator::render
