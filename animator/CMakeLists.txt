@@ -6,8 +6,13 @@ add_library(animator_synth STATIC synth/src/synth.cpp synth/src/performer.cpp sy
 target_include_directories(animator_synth PUBLIC synth/include)
 target_link_libraries(animator_synth PUBLIC animator_core audio_device PRIVATE PkgConfig::FLUIDSYNTH)
 
-add_executable(duet-animator app/main.cpp)
-target_link_libraries(duet-animator PRIVATE animator_synth protocol_udp audio_device)
+# OpenCV's video I/O, from Debian's component packages (they ship no CMake config or .pc file).
+find_path(OPENCV_INCLUDE_DIR opencv2/videoio.hpp PATH_SUFFIXES opencv4 REQUIRED)
+find_library(OPENCV_CORE_LIB opencv_core REQUIRED)
+find_library(OPENCV_VIDEOIO_LIB opencv_videoio REQUIRED)
+add_library(opencv_video INTERFACE)
+target_include_directories(opencv_video SYSTEM INTERFACE ${OPENCV_INCLUDE_DIR})
+target_link_libraries(opencv_video INTERFACE ${OPENCV_VIDEOIO_LIB} ${OPENCV_CORE_LIB})
 
 # Motion: pose sequences and the IK binding onto an avatar's skeleton (Eigen, pure).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -24,6 +29,9 @@ target_link_libraries(animator_avatar PUBLIC animator_motion PRIVATE TinyGLTF::T
 # The renderer: OpenGL 3.3 core through GLFW (Mesa's libGL exports the core entry points).
 find_package(OpenGL REQUIRED)
 pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
-add_library(animator_render STATIC render/src/binding.cpp render/src/renderer.cpp)
+add_library(animator_render STATIC render/src/binding.cpp render/src/renderer.cpp render/src/motion_source.cpp)
 target_include_directories(animator_render PUBLIC render/include)
 target_link_libraries(animator_render PUBLIC animator_avatar PRIVATE PkgConfig::GLFW OpenGL::GL)
+
+add_executable(duet-animator app/main.cpp app/concert.cpp)
+target_link_libraries(duet-animator PRIVATE animator_synth animator_render protocol_udp audio_device opencv_video)

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "animator/synth/engine.hpp"
+#include "concert.hpp"
 #include "common/audio_file.hpp"
 #include "common/bundle.hpp"
 #include "common/cli.hpp"
@@ -38,8 +39,13 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--device", "NAME|default", "play the violin on this PortAudio output device"},
     {"--audio-out", "FILE", "write the violin as heard, on the live timeline (WAV)"},
     {"--record", "FILE", "write the duet as heard: live piano left, violin right (WAV)"},
-    {"--record-piano", "FILE", "the live piano for --record: the file the tracker plays"},
+    {"--record-piano", "FILE", "the live piano for --record or --from-trace: the file the tracker plays"},
     {"--notes", "FILE", "log every violin note as it sounds (CSV: live_s,ref_s,channel,key,velocity)"},
+    {"--from-trace", "CSV", "offline: render the concert from a tracker trace (no network), needs --video-out"},
+    {"--video-out", "FILE", "with --from-trace: the concert as an MP4 (H.264, audio muxed with ffmpeg)"},
+    {"--video-size", "WxH", "video size (default 1280x720)"},
+    {"--fps", "N", "video frames per second (default 30)"},
+    {"--avatar", "FILE", "a glTF/VRM avatar instead of the project's own"},
     {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore"},
     {"--port-file", "FILE", "write the bound UDP port here once listening (for --listen ...:0)"},
     {"--idle-exit", "SECONDS", "stop when no packet came for this long after the first one"},
@@ -223,6 +229,34 @@ int run(int argc, char** argv) {
   }
   const double idleExit = args.number("--idle-exit", 0.0);
   if (idleExit < 0) throw duet::UsageError("--idle-exit must be >= 0");
+  if (args.has("--video-out") && !args.has("--from-trace"))
+    throw duet::UsageError("--video-out renders from a trace: add --from-trace trace.csv (live video: not yet)");
+  if (args.has("--from-trace")) {
+    const auto bundle = duet::bundle::Bundle::open(args.require("--bundle"));
+    animator::app::ConcertOptions co;
+    co.trace = args.require("--from-trace");
+    co.videoOut = args.require("--video-out");
+    const std::string size = args.value("--video-size", "1280x720");
+    if (std::sscanf(size.c_str(), "%dx%d", &co.width, &co.height) != 2 || co.width < 16 || co.height < 16 ||
+        co.width > 7680 || co.height > 4320 || co.width % 2 || co.height % 2)
+      throw duet::UsageError("--video-size must be WxH with even sides, e.g. 1280x720");
+    co.fps = args.number("--fps", 30.0);
+    if (!(co.fps >= 1 && co.fps <= 240)) throw duet::UsageError("--fps must be in [1, 240]");
+    if (auto p = args.get("--record-piano")) co.piano = *p;
+    if (auto a = args.get("--avatar")) co.avatar = *a;
+    co.follower = cfg.follower;
+    co.player = cfg.player;
+    co.synth = cfg.synth;
+    co.tailSeconds = cfg.tailSeconds;
+    co.soundfont = animator::synth::resolveSoundfont(cfg.soundfont);
+    const auto rep = animator::app::renderConcert(co, bundle);
+    std::cout << nlohmann::json{{"video", co.videoOut.string()}, {"frames", rep.frames}, {"seconds", rep.seconds},
+                                {"violin_notes", rep.notes}, {"muxed", rep.muxed},
+                                {"realtime_factor", rep.wallSeconds > 0 ? rep.seconds / rep.wallSeconds : 0.0},
+                                {"renderer", rep.renderer}}.dump()
+              << std::endl;
+    return 0;
+  }
   if (args.has("--record") != args.has("--record-piano"))
     throw duet::UsageError(args.has("--record") ? "--record needs --record-piano FILE (the live piano)"
                                                 : "--record-piano is only used with --record FILE");

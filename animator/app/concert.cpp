@@ -1,0 +1,168 @@
+#include "concert.hpp"
+
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "animator/motion/ik.hpp"
+#include "animator/render/motion_source.hpp"
+#include "animator/render/renderer.hpp"
+#include "animator/synth/performer.hpp"
+#include "common/audio_file.hpp"
+#include "common/error.hpp"
+#include "common/log.hpp"
+
+namespace animator::app {
+namespace fs = std::filesystem;
+using protocol::v1::Position;
+using protocol::v1::TrackerState;
+
+namespace {
+std::vector<Position> readTrace(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw duet::Error(path.string() + ": cannot open the trace");
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  {
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) header.push_back(c);
+  }
+  auto col = [&](const char* name) {
+    for (std::size_t i = 0; i < header.size(); ++i)
+      if (header[i] == name) return static_cast<int>(i);
+    throw duet::Error(path.string() + ": the trace has no column '" + name + "' (make it with duet-tracker --trace)");
+  };
+  const int cl = col("live_s"), cr = col("reference_s"), ct = col("tempo"), cs = col("state");
+  std::vector<Position> out;
+  std::size_t row = 1;
+  while (std::getline(in, line)) {
+    ++row;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) f.push_back(c);
+    if (f.size() < header.size()) throw duet::Error(path.string() + ":" + std::to_string(row) + ": too few columns");
+    Position p;
+    p.seq = out.size();
+    std::copy_n("7472616365000000", 16, p.session.begin());  // "trace" in hex: one session
+    try {
+      p.liveS = std::stod(f[static_cast<std::size_t>(cl)]);
+      p.refS = std::stod(f[static_cast<std::size_t>(cr)]);
+      p.tempoRatio = std::stod(f[static_cast<std::size_t>(ct)]);
+    } catch (const std::exception&) {
+      throw duet::Error(path.string() + ":" + std::to_string(row) + ": not a number");
+    }
+    const std::string& s = f[static_cast<std::size_t>(cs)];
+    p.state = s == "tracking" ? TrackerState::kTracking : s == "lost" ? TrackerState::kLost : TrackerState::kWaiting;
+    out.push_back(p);
+  }
+  if (out.empty()) throw duet::Error(path.string() + ": the trace has no rows");
+  return out;
+}
+}  // namespace
+
+ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundle& bundle) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ConcertReport rep;
+  const auto packets = readTrace(opt.trace);
+  const auto& m = bundle.manifest();
+  const auto midi = duet::midi::read(bundle.file(m.midi));
+  std::optional<motion::PoseSequence> poses;
+  if (!m.motion.empty()) poses = motion::readPoseCsv(bundle.file(m.motion));
+  const render::MotionSource source(render::violinNotes(midi, m.roles.violinTrack), poses);
+  const auto avatar = opt.avatar ? avatar::loadGltf(*opt.avatar) : avatar::makeDefaultAvatar();
+  const double end = packets.back().liveS + opt.tailSeconds;
+  rep.seconds = end;
+
+  // Audio: the violin as the live animator would have played it, on the live timeline.
+  const fs::path wav = fs::path(opt.videoOut).replace_extension(".audio.wav");
+  {
+    synth::Synth synth(opt.synth, opt.soundfont);
+    std::vector<int> parts;
+    if (m.roles.violinTrack >= 0) parts.push_back(m.roles.violinTrack);
+    synth::Performer perf(opt.follower, opt.player, ScorePlayer::eventsOf(midi, parts), synth);
+    const int sr = opt.synth.sampleRate, block = 64;
+    std::vector<float> piano;
+    if (opt.piano) piano = duet::audio::readMono(*opt.piano, sr);
+    duet::audio::StreamWriter out(wav, sr, 2);
+    std::vector<float> buf(2 * block), pair(2 * block);
+    std::size_t next = 0;
+    const auto total = static_cast<std::size_t>(end * sr);
+    for (std::size_t pos = 0; pos < total; pos += block) {
+      const double t = double(pos) / sr;
+      while (next < packets.size() && packets[next].liveS <= t) perf.onPacket(packets[next++]);
+      if (next == packets.size() && t > packets.back().liveS + 0.05 && perf.player().sounding() > 0) perf.stop();
+      perf.renderBlock(t, buf.data(), block);
+      for (int i = 0; i < block; ++i) {
+        const float v = 0.5f * (buf[2 * i] + buf[2 * i + 1]);
+        const std::size_t k = pos + static_cast<std::size_t>(i);
+        pair[2 * i] = opt.piano ? (k < piano.size() ? piano[k] : 0.0f) : buf[2 * i];
+        pair[2 * i + 1] = opt.piano ? v : buf[2 * i + 1];
+      }
+      out.writeFrames(pair.data(), block);
+    }
+    rep.notes = perf.player().notesStarted();
+  }
+
+  // Video: the follower again (the same packets, so the same places), the pose there, IK, the
+  // instruments, a frame.
+  render::RendererConfig rc;
+  rc.width = opt.width;
+  rc.height = opt.height;
+  render::Renderer renderer(rc, avatar);
+  rep.renderer = renderer.glRenderer();
+  const fs::path silent = fs::path(opt.videoOut).replace_extension(".video.mp4");
+  cv::VideoWriter video(silent.string(), cv::VideoWriter::fourcc('a', 'v', 'c', '1'), opt.fps, cv::Size(opt.width, opt.height));
+  if (!video.isOpened()) throw duet::Error(silent.string() + ": OpenCV cannot write H.264 video here");
+  PositionFollower follower(opt.follower);
+  motion::IkSolver ik(avatar.rig);
+  std::vector<std::uint8_t> rgb;
+  cv::Mat frame(opt.height, opt.width, CV_8UC3);
+  std::size_t next = 0;
+  const auto frames = static_cast<std::size_t>(std::ceil(end * opt.fps));
+  double refS = 0;
+  for (std::size_t k = 0; k < frames; ++k) {
+    const double t = double(k) / opt.fps;
+    while (next < packets.size() && packets[next].liveS <= t) follower.onPacket(packets[next++]);
+    const auto o = follower.at(t);
+    if (o.playing || o.jumped) refS = o.refS;
+    const auto mf = source.at(refS);
+    const auto& pose = ik.solve(mf.pose);
+    renderer.draw(pose, render::bindInstruments(pose, avatar, mf.string));
+    renderer.readPixels(rgb);
+    for (int y = 0; y < opt.height; ++y)
+      for (int x = 0; x < opt.width; ++x) {
+        const std::uint8_t* s = &rgb[(static_cast<std::size_t>(y) * opt.width + x) * 3];
+        frame.at<cv::Vec3b>(y, x) = cv::Vec3b(s[2], s[1], s[0]);
+      }
+    video.write(frame);
+    ++rep.frames;
+    if (k % 30 == 0 || k + 1 == frames)
+      std::cerr << "\rconcert video: " << k + 1 << "/" << frames << " frames" << std::flush;
+  }
+  std::cerr << "\n";
+  video.release();
+  // Mux: the video stream as is, the audio as AAC.
+  const std::string cmd = "ffmpeg -y -loglevel error -i '" + silent.string() + "' -i '" + wav.string() +
+                          "' -c:v copy -c:a aac -b:a 192k -shortest '" + opt.videoOut.string() + "'";
+  if (std::system("command -v ffmpeg >/dev/null 2>&1") == 0 && std::system(cmd.c_str()) == 0) {
+    rep.muxed = true;
+    fs::remove(silent);
+    fs::remove(wav);
+  } else {
+    duet::log::warn("ffmpeg is not available or failed: the video is " + silent.string() + ", its audio " +
+                    wav.string() + " (apt-get install ffmpeg to mux them)");
+  }
+  rep.wallSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+}  // namespace animator::app

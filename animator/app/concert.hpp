@@ -1,0 +1,40 @@
+#pragma once
+// duet-animator --from-trace trace.csv --video-out concert.mp4: the concert rendered offline and
+// deterministically from a tracker trace, faster than real time. The trace's rows become the
+// packets the live animator would have received (at their live times); the same follower and
+// score player play the violin (FluidSynth, offline) and place the avatar; every video frame is
+// rendered off screen, written with OpenCV (H.264, avc1), and the audio (violin, or live piano
+// left + violin right with --record-piano) is muxed in with ffmpeg.
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "animator/follower.hpp"
+#include "animator/score_player.hpp"
+#include "animator/synth/synth.hpp"
+#include "common/bundle.hpp"
+
+namespace animator::app {
+
+struct ConcertOptions {
+  std::filesystem::path trace, videoOut;
+  std::optional<std::filesystem::path> piano, avatar;
+  int width = 1280, height = 720;
+  double fps = 30;
+  double tailSeconds = 1.5;
+  FollowerConfig follower;
+  ScorePlayerConfig player;
+  synth::SynthConfig synth;
+  std::filesystem::path soundfont;
+};
+
+struct ConcertReport {
+  std::size_t frames = 0, notes = 0;
+  double seconds = 0, wallSeconds = 0;
+  bool muxed = false;
+  std::string renderer;
+};
+
+ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundle& bundle);
+
+}  // namespace animator::app

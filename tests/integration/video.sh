@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The concert as a video, offline from a trace, under Xvfb with Mesa's software OpenGL: the MP4
+# has the trace's duration, H.264 video and AAC audio, the figure moves, and bad input is named.
+source "$(dirname "$0")/lib.sh" "$@"
+command -v xvfb-run >/dev/null || fail "xvfb-run is not installed (scripts/deps test installs xvfb)"
+make_piece
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/trace.csv" --quiet >/dev/null
+xvfb-run -a "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --record-piano "$WORK/live.wav" \
+  --video-out "$WORK/concert.mp4" --video-size 320x180 --soundfont fluid 2>/dev/null > "$WORK/video.json" \
+  || fail "duet-animator --from-trace failed"
+python3 - "$WORK" <<'PY'
+import json, subprocess, sys, csv
+w = sys.argv[1]
+r = json.load(open(f"{w}/video.json"))
+print("video:", r)
+assert r["muxed"] and r["frames"] > 100 and r["violin_notes"] > 10, r
+probe = subprocess.run(["ffprobe", "-v", "error", "-show_entries", "stream=codec_name,width,height:format=duration",
+                        "-of", "json", f"{w}/concert.mp4"], capture_output=True, text=True, check=True)
+info = json.loads(probe.stdout)
+codecs = sorted(s["codec_name"] for s in info["streams"])
+assert codecs == ["aac", "h264"], codecs
+video = [s for s in info["streams"] if s["codec_name"] == "h264"][0]
+assert (video["width"], video["height"]) == (320, 180), video
+trace_end = float(list(csv.DictReader(open(f"{w}/trace.csv")))[-1]["live_s"])
+duration = float(info["format"]["duration"])
+assert abs(duration - (trace_end + 1.5)) < 0.3, (duration, trace_end)
+# The figure moves: frames a second apart differ (raw RGB through ffmpeg).
+def frame(t):
+    out = subprocess.run(["ffmpeg", "-v", "error", "-ss", str(t), "-i", f"{w}/concert.mp4", "-frames:v", "1",
+                          "-f", "rawvideo", "-pix_fmt", "rgb24", "-"], capture_output=True, check=True).stdout
+    assert len(out) == 320 * 180 * 3, len(out)
+    return out
+a, b = frame(4.0), frame(5.0)
+changed = sum(1 for i in range(0, len(a), 3) if abs(a[i] - b[i]) + abs(a[i+1] - b[i+1]) + abs(a[i+2] - b[i+2]) > 30)
+assert changed > 100, changed
+print(f"ok: {duration:.1f} s of H.264 + AAC at 320x180, {changed} pixels move between 4 s and 5 s")
+PY
+expect_exit 2 "--video-out renders from a trace" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --video-out "$WORK/x.mp4"
+expect_exit 2 "--video-size must be WxH" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --video-out "$WORK/x.mp4" --video-size 321x180
+expect_exit 1 "the trace has no column 'tempo'" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/live.truth.csv" --video-out "$WORK/x.mp4"
+env -u DISPLAY "$BIN/duet" avatar --png "$WORK/x.png" > /dev/null 2> "$WORK/nodisplay.err" && fail "rendering without a display succeeded"
+grep -q "no display for OpenGL" "$WORK/nodisplay.err" || fail "no clear message without a display: $(cat "$WORK/nodisplay.err")"
+pass "without a display: a clear message"
+echo "video test passed"
