@@ -9,3 +9,6 @@ target_compile_definitions(duet-bench-align PRIVATE DUET_SOURCE_DIR="${PROJECT_S
 
 add_executable(duet-bench-motion motion_bench.cpp)
 target_link_libraries(duet-bench-motion PRIVATE animator_motion)
+
+add_executable(duet-bench-render render_bench.cpp)
+target_link_libraries(duet-bench-render PRIVATE animator_render)

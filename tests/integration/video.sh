@@ -5,7 +5,7 @@ source "$(dirname "$0")/lib.sh" "$@"
 command -v xvfb-run >/dev/null || fail "xvfb-run is not installed (scripts/deps test installs xvfb)"
 make_piece
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/trace.csv" --quiet >/dev/null
-xvfb-run -a "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --record-piano "$WORK/live.wav" \
+xvfb-run -a -s "-screen 0 640x480x24 -noreset" "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --record-piano "$WORK/live.wav" \
   --video-out "$WORK/concert.mp4" --video-size 320x180 --soundfont fluid 2>/dev/null > "$WORK/video.json" \
   || fail "duet-animator --from-trace failed"
 python3 - "$WORK" <<'PY'

@@ -117,3 +117,28 @@ TEST(Renderer, TheBowArmMovesTheImageAndTheFigureIsInFrame) {
   }
   EXPECT_GT(figure, 60u);
 }
+
+#include "animator/render/motion_source.hpp"
+
+TEST(MotionSource, TheBowChangesDirectionAtEveryNoteAndCrossesStringsWithThePitch) {
+  std::vector<render::ViolinNote> notes = {{0.0, 0.5, 67}, {0.5, 1.0, 74}, {1.0, 2.5, 81}, {3.0, 3.4, 60}};
+  const render::MotionSource src(notes, std::nullopt);
+  auto dir = [&](double t) { return src.at(t + 0.01).bow - src.at(t).bow; };
+  EXPECT_GT(dir(0.1), 0);  // down-bow first
+  EXPECT_LT(dir(0.6), 0);  // up
+  EXPECT_GT(dir(1.5), 0);  // down again
+  EXPECT_EQ(src.at(2.8).bow, src.at(2.9).bow);  // held in the rest
+  EXPECT_LT(dir(3.1), 0);
+  EXPECT_EQ(src.at(0.2).string, 1);  // G4 67 is on the D string
+  EXPECT_EQ(src.at(0.7).string, 2);
+  EXPECT_EQ(src.at(1.2).string, 3);
+  EXPECT_EQ(src.at(3.2).string, 0);
+  for (double t = 0; t < 4; t += 0.05) {
+    EXPECT_GE(src.at(t).bow, -1.0);  // the bow never runs out
+    EXPECT_LE(src.at(t).bow, 1.0);
+  }
+  EXPECT_TRUE(src.at(1.2).sounding);
+  EXPECT_FALSE(src.at(2.8).sounding);
+  // The right wrist follows the bow.
+  EXPECT_LT(src.at(0.45).pose[motion::kRWrist].x(), src.at(0.05).pose[motion::kRWrist].x());
+}

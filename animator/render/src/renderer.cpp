@@ -156,8 +156,12 @@ struct Renderer::Gl {
 
 Renderer::Renderer(const RendererConfig& cfg, const avatar::Avatar& avatar)
     : m_cfg(cfg), m_avatar(avatar), m_gl(std::make_unique<Gl>()) {
-  if (!glfwInit())
-    throw duet::Error("renderer: no display for OpenGL (set DISPLAY, or run under xvfb-run -a)");
+  if (!glfwInit()) {
+    const char* why = nullptr;
+    glfwGetError(&why);
+    throw duet::Error(std::string("renderer: no display for OpenGL (set DISPLAY, or run under xvfb-run -a)") +
+                      (why ? std::string(": ") + why : std::string()));
+  }
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
