@@ -15,6 +15,7 @@ gtest_discover_tests(duet_unit_tests DISCOVERY_TIMEOUT 60)
 # interposer (its own executable, so nothing else runs under it).
 add_executable(duet_rt_tests rt/test_rt.cpp rt/interpose.cpp)
 target_link_libraries(duet_rt_tests PRIVATE animator_synth audio_device GTest::gtest_main ${CMAKE_DL_LIBS})
+target_include_directories(duet_rt_tests PRIVATE support)
 gtest_discover_tests(duet_rt_tests DISCOVERY_TIMEOUT 60)
 
 # The renderer needs an X display: run under Xvfb with Mesa's software OpenGL.

@@ -13,9 +13,13 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "animator/synth/engine.hpp"
+#include "animator/motion/ik.hpp"
+#include "animator/render/motion_source.hpp"
+#include "animator/render/renderer.hpp"
 #include "concert.hpp"
 #include "common/audio_file.hpp"
 #include "common/bundle.hpp"
@@ -46,6 +50,8 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--video-size", "WxH", "video size (default 1280x720)"},
     {"--fps", "N", "video frames per second (default 30)"},
     {"--avatar", "FILE", "a glTF/VRM avatar instead of the project's own"},
+    {"--window", "", "show the violinist in a window (the stage), following the sound"},
+    {"--window-size", "WxH", "window size (default 1280x720)"},
     {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore"},
     {"--port-file", "FILE", "write the bound UDP port here once listening (for --listen ...:0)"},
     {"--idle-exit", "SECONDS", "stop when no packet came for this long after the first one"},
@@ -369,8 +375,50 @@ int run(int argc, char** argv) {
     writer.drain();
   });
 
+  // The stage window (on this, the main thread, as GLFW wants): each frame shows the avatar where
+  // the violin sounds now, extrapolated from the audio engine's last buffer.
+  std::unique_ptr<animator::render::Renderer> stage;
+  std::unique_ptr<animator::avatar::Avatar> avatar;
+  std::unique_ptr<animator::render::MotionSource> motionSource;
+  std::unique_ptr<animator::motion::IkSolver> ik;
+  if (args.has("--window")) {
+    animator::render::RendererConfig rc;
+    const std::string size = args.value("--window-size", "1280x720");
+    if (std::sscanf(size.c_str(), "%dx%d", &rc.width, &rc.height) != 2 || rc.width < 16 || rc.height < 16)
+      throw duet::UsageError("--window-size must be WxH, e.g. 1280x720");
+    rc.window = true;
+    rc.vsync = true;
+    rc.title = "Duet: " + bundle.manifest().title;
+    avatar = std::make_unique<animator::avatar::Avatar>(args.has("--avatar") ? animator::avatar::loadGltf(*args.get("--avatar"))
+                                                                             : animator::avatar::makeDefaultAvatar());
+    std::optional<animator::motion::PoseSequence> poses;
+    if (!bundle.manifest().motion.empty()) poses = animator::motion::readPoseCsv(bundle.file(bundle.manifest().motion));
+    motionSource = std::make_unique<animator::render::MotionSource>(
+        animator::render::violinNotes(midi, bundle.manifest().roles.violinTrack), poses);
+    ik = std::make_unique<animator::motion::IkSolver>(avatar->rig);
+    stage = std::make_unique<animator::render::Renderer>(rc, *avatar);
+    duet::log::info("stage window open (" + stage->glRenderer() + ")");
+  }
+  animator::synth::Heard heard;
+  std::uint64_t stageFrames = 0;
+  auto nextFrame = std::chrono::steady_clock::now();
   while (!g_stop) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (stage) {
+      engine.heard(heard);
+      const double now = engine.liveNow();
+      const double ref = heard.playing ? heard.refS + heard.tempo * std::max(0.0, now - heard.liveS) : heard.refS;
+      const auto f = motionSource->at(ref);
+      const auto& pose = ik->solve(f.pose);
+      stage->draw(pose, animator::render::bindInstruments(pose, *avatar, f.string));
+      stage->pollEvents();
+      ++stageFrames;
+      if (stage->windowClosed()) break;
+      // 60 frames a second at most (a display without vsync would otherwise take a whole core).
+      nextFrame = std::max(nextFrame + std::chrono::microseconds(16667), std::chrono::steady_clock::now() - std::chrono::milliseconds(50));
+      std::this_thread::sleep_until(nextFrame);
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     if (idleExit > 0 && anyPacket && seconds(std::chrono::steady_clock::now()) - lastArrivalS.load() > idleExit) break;
   }
   // Release every note, let the tails ring out on the same timeline, then stop.
@@ -398,6 +446,7 @@ int run(int argc, char** argv) {
   counters["timeline_shift_ms"] = writer.shiftS() * 1000;
   counters["sounding_at_end"] = performer.player().sounding();
   counters["audio_out_s"] = double(writer.written()) / sr;
+  if (stage) counters["stage_frames"] = stageFrames;
   if (device) {
     counters["device"] = device->deviceName();
     counters["device_underflows"] = device->underflows();

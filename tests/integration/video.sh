@@ -41,4 +41,22 @@ expect_exit 1 "the trace has no column 'tempo'" -- "$BIN/duet-animator" --bundle
 env -u DISPLAY "$BIN/duet" avatar --png "$WORK/x.png" > /dev/null 2> "$WORK/nodisplay.err" && fail "rendering without a display succeeded"
 grep -q "no display for OpenGL" "$WORK/nodisplay.err" || fail "no clear message without a display: $(cat "$WORK/nodisplay.err")"
 pass "without a display: a clear message"
+# The stage window, live: the animator follows the tracker and draws every frame.
+xvfb-run -a -s "-screen 0 1280x720x24 -noreset" bash -c '
+  "$0/duet-animator" --bundle "$1/bundle" --listen 127.0.0.1:0 --port-file "$1/wport" --window --window-size 640x360 \
+    --idle-exit 1.0 --quiet > "$1/window.json" &
+  APID=$!
+  for _ in $(seq 100); do [ -s "$1/wport" ] && break; sleep 0.1; done
+  "$0/duet-tracker" --bundle "$1/bundle" --input "$1/live.wav" --realtime --send "127.0.0.1:$(cat "$1/wport")" --quiet > /dev/null
+  wait $APID' "$BIN" "$WORK" || fail "duet-animator --window failed"
+python3 - "$WORK" <<'PY'
+import json, sys, wave
+w = sys.argv[1]
+a = json.load(open(f"{w}/window.json"))
+f = wave.open(f"{w}/live.wav"); dur = f.getnframes() / f.getframerate()
+print("window:", a.get("stage_frames"), "frames over", round(dur, 1), "s")
+assert a["stage_frames"] > 20 * dur, a  # well above 20 fps on software OpenGL
+assert a["notes_started"] > 10 and a["sounding_at_end"] == 0, a
+print("ok: the stage window followed the duet")
+PY
 echo "video test passed"

@@ -11,6 +11,7 @@
 #include "animator/synth/engine.hpp"
 #include "common/device/device.hpp"
 #include "interpose.hpp"
+#include "packets.hpp"
 
 using namespace animator;
 using namespace animator::synth;
@@ -20,15 +21,7 @@ double g_now = 0;
 double fakeNow() { return g_now; }
 
 protocol::v1::Position packet(std::uint64_t seq, double live, double ref, protocol::v1::TrackerState s) {
-  protocol::v1::Position p;
-  p.seq = seq;
-  std::memcpy(p.session.data(), "0123456789abcdef", 16);
-  p.liveS = live;
-  p.refS = ref;
-  p.tempoRatio = 1.0;
-  p.state = s;
-  p.confidence = 0.8;
-  return p;
+  return duet::test::packet(seq, live, ref, 1.0, s);
 }
 }  // namespace
 

@@ -6,24 +6,14 @@
 #include "animator/score_player.hpp"
 #include "common/midi.hpp"
 #include "midi_builder.hpp"
+#include "packets.hpp"
 
 using namespace animator;
 using protocol::v1::Position;
 using protocol::v1::TrackerState;
 
 namespace {
-Position packet(std::uint64_t seq, double live, double ref, double tempo, TrackerState s = TrackerState::kTracking,
-                const char* session = "00000000000000aa") {
-  Position p;
-  p.seq = seq;
-  std::memcpy(p.session.data(), session, 16);
-  p.liveS = live;
-  p.refS = ref;
-  p.tempoRatio = tempo;
-  p.state = s;
-  p.confidence = 0.9;
-  return p;
-}
+using duet::test::packet;
 
 struct RecordingSink : EventSink {
   std::vector<duet::midi::Event> events;
@@ -45,6 +35,21 @@ TEST(LiveClock, UsesTheFastestPacketAndResetsOnNewSession) {
   EXPECT_NEAR(c.liveAt(102.001), 2.0, 1e-9);
   EXPECT_TRUE(c.observe(packet(0, 0.02, 0, 1, TrackerState::kTracking, "00000000000000bb"), 200.0));
   EXPECT_NEAR(c.liveAt(200.98), 1.0, 1e-9);
+}
+
+TEST(LiveClock, CountsTheSendersLatencyButNotAnAbsurdOne) {
+  LiveClock c;
+  auto withLatency = [](std::uint64_t seq, double live, double latency) {
+    auto p = packet(seq, live, 0, 1);
+    p.latencyS = latency;
+    return p;
+  };
+  // The tracker heard live time 1.0 12 ms before it sent the packet, which took 1 ms.
+  c.observe(withLatency(0, 1.0, 0.012), 50.013);
+  EXPECT_NEAR(c.liveAt(50.013), 1.012, 1e-9);
+  // One packet claiming 5 s of latency does not move the clock.
+  c.observe(withLatency(1, 1.02, 5.0), 50.033);
+  EXPECT_NEAR(c.liveAt(50.033), 1.032, 1e-9);
 }
 
 TEST(PositionFollower, DeadReckonsBetweenPackets) {

@@ -16,27 +16,8 @@ using Eigen::Vector3d;
 namespace fs = std::filesystem;
 
 namespace {
-// The standard rig's joints as a source pose, arms lowered and bent like a violinist's.
-PoseFrame violinistPose(double t = 0) {
-  PoseFrame f;
-  f[kHips] = {0, 0.95, 0};
-  f[kRHip] = {-0.09, 0.92, 0};
-  f[kLHip] = {0.09, 0.92, 0};
-  f[kRKnee] = {-0.10, 0.50, 0.02};
-  f[kLKnee] = {0.10, 0.50, 0.02};
-  f[kSpine] = {0, 1.06, 0};
-  f[kThorax] = {0, 1.22, 0};
-  f[kNeck] = {0, 1.44, 0};
-  f[kHead] = {0.0, 1.54, 0.02};
-  f[kLShoulder] = {0.18, 1.40, 0};
-  f[kRShoulder] = {-0.18, 1.40, 0};
-  // Left hand up at the scroll, right hand bowing: the bow arm moves with t.
-  f[kLElbow] = {0.25, 1.18, 0.15};
-  f[kLWrist] = {0.22, 1.35, 0.38};
-  f[kRElbow] = {-0.35 + 0.05 * std::sin(t), 1.20, 0.10};
-  f[kRWrist] = {-0.20 + 0.25 * std::sin(t), 1.28, 0.30};
-  return f;
-}
+// The library's playing posture with the bow arm moving with t.
+PoseFrame violinistPose(double t = 0) { return playingPose(std::sin(t)); }
 double angleDeg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
   return Eigen::AngleAxisd(a * b.conjugate()).angle() * 180.0 / 3.14159265358979;
 }

@@ -17,6 +17,7 @@
 #include "duet/roles.hpp"
 #include "common/tempo_curve.hpp"
 #include "midi_builder.hpp"
+#include "packets.hpp"
 
 using namespace animator;
 using namespace animator::synth;
@@ -27,17 +28,7 @@ namespace {
 double g_now = 0;
 double fakeNow() { return g_now; }
 
-Position packet(std::uint64_t seq, double live, double ref, double tempo, TrackerState s = TrackerState::kTracking) {
-  Position p;
-  p.seq = seq;
-  std::memcpy(p.session.data(), "00000000000000ab", 16);
-  p.liveS = live;
-  p.refS = ref;
-  p.tempoRatio = tempo;
-  p.state = s;
-  p.confidence = 0.9;
-  return p;
-}
+using duet::test::packet;
 
 std::vector<ScoreEvent> notesAt(const std::vector<double>& refs) {
   std::vector<ScoreEvent> ev;

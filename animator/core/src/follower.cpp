@@ -10,7 +10,11 @@ using protocol::v1::TrackerState;
 bool LiveClock::observe(const protocol::v1::Position& p, double arrival) noexcept {
   // The live instant liveS happened latencyS before the packet was sent (the sender's own
   // input latency and processing), and at least the network's fastest transit before arrival.
-  const double offset = arrival - (p.liveS + p.latencyS);
+  // The offset is a minimum over the session, so one packet claiming a huge latency would shift
+  // the clock for good: latencies beyond kMaxLatencyS (no audio input is that slow) count as 0.
+  constexpr double kMaxLatencyS = 0.5;
+  const double latency = p.latencyS > 0 && p.latencyS <= kMaxLatencyS ? p.latencyS : 0.0;
+  const double offset = arrival - (p.liveS + latency);
   const bool newSession = std::memcmp(p.session.data(), m_session.data(), m_session.size()) != 0;
   if (!m_valid || newSession) {
     m_session = p.session;
@@ -40,6 +44,13 @@ void PositionFollower::onPacket(const protocol::v1::Position& p) noexcept {
 }
 
 PositionFollower::Output PositionFollower::at(double t) noexcept {
+  const Output o = evaluate(t);
+  m_tempo = o.tempoRatio;
+  m_playing = o.playing;
+  return o;
+}
+
+PositionFollower::Output PositionFollower::evaluate(double t) noexcept {
   Output o;
   if (!m_have) return o;
   if (m_last.state == TrackerState::kWaiting) {

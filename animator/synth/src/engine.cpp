@@ -61,12 +61,17 @@ void AudioEngine::renderAudio(float* out, unsigned long frames, int channels, do
   double live = m_clock.next(measured, double(frames) / m_rate);
   m_resyncs.store(m_clock.resyncs(), std::memory_order_relaxed);
   m_lastLead.store(live - liveNow, std::memory_order_relaxed);
+  m_offsetForViews.store(m_arrival.offsetS, std::memory_order_relaxed);
   m_startedFlag.store(true, std::memory_order_release);
   unsigned long done = 0;
   while (done < frames) {
     const int n = static_cast<int>(std::min<unsigned long>(static_cast<unsigned long>(m_subBlock), frames - done));
     if (m_stopped) m_synth.render(m_scratch, n);  // tails only: nothing new starts
     else m_performer.renderBlock(live, m_scratch, n);
+    if (done == 0) {
+      const auto& f = m_performer.follower();
+      m_heard.write(Heard{live, m_performer.player().position(), f.tempo(), f.playing() && !m_stopped});
+    }
     for (int i = 0; i < n; ++i) {
       float* o = out + (done + static_cast<unsigned long>(i)) * static_cast<unsigned long>(channels);
       if (channels == 1) {

@@ -60,8 +60,11 @@ class PositionFollower {
   Output at(double liveS) noexcept;
 
   std::uint64_t resyncs() const { return m_resyncs; }
+  double tempo() const { return m_tempo; }    // of the last evaluation
+  bool playing() const { return m_playing; }  // ditto
 
  private:
+  Output evaluate(double liveS) noexcept;
   FollowerConfig m_cfg;
   bool m_have = false;
   protocol::v1::Position m_last{};
@@ -69,6 +72,8 @@ class PositionFollower {
   bool m_started = false;
   double m_out = 0, m_outLive = 0;
   std::uint64_t m_resyncs = 0;
+  double m_tempo = 0;
+  bool m_playing = false;
 };
 
 }  // namespace animator

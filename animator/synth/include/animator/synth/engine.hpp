@@ -54,6 +54,13 @@ struct Arrival {
   std::uint32_t epoch = 0;  // changes when the LiveClock was re-based (new session)
 };
 
+// Where the violin is, for the picture: the score place of the last buffer's start and the live
+// time it is heard at, with the tempo to extrapolate to any instant.
+struct Heard {
+  double liveS = 0, refS = 0, tempo = 0;
+  bool playing = false;
+};
+
 // Rendered audio, as heard, for writers (a file of the violin, the duet recording).
 struct OutputChunk {
   static constexpr int kMaxFrames = 256;
@@ -76,6 +83,10 @@ class AudioEngine final : public duet::device::AudioRenderer {
   std::uint64_t chunksDropped() const { return m_chunksDropped.load(); }
   std::uint64_t clockResyncs() const { return m_resyncs.load(); }
   double lastLeadS() const { return m_lastLead.load(); }  // live time heard - live time now
+  // The newest Heard (a render thread reads it; the audio thread publishes one per buffer).
+  bool heard(Heard& out) { return m_heard.read(out); }
+  // Live time now on the engine's clock (the network thread's offset), for the picture.
+  double liveNow() const { return m_now() - m_offsetForViews.load(std::memory_order_relaxed); }
 
  private:
   EngineConfig m_cfg;
@@ -92,7 +103,8 @@ class AudioEngine final : public duet::device::AudioRenderer {
   std::uint32_t m_epoch = 0;
   std::atomic<bool> m_stopRequested{false}, m_startedFlag{false};
   std::atomic<std::uint64_t> m_chunksDropped{0}, m_resyncs{0};
-  std::atomic<double> m_lastLead{0};
+  std::atomic<double> m_lastLead{0}, m_offsetForViews{0};
+  duet::TripleBuffer<Heard> m_heard;
   float m_scratch[2 * OutputChunk::kMaxFrames];
 };
 
