@@ -6,6 +6,7 @@
 // rendered off screen, written with OpenCV (H.264, avc1), and the audio (violin, or live piano
 // left + violin right with --record-piano) is muxed in with ffmpeg.
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -19,6 +20,7 @@ namespace animator::app {
 struct ConcertOptions {
   std::filesystem::path trace, videoOut;
   std::optional<std::filesystem::path> piano, avatar;
+  std::map<std::string, std::string> boneMap;  // see avatar::loadGltf
   int width = 1280, height = 720;
   double fps = 30;
   double tailSeconds = 1.5;

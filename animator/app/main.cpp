@@ -50,6 +50,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--video-size", "WxH", "video size (default 1280x720)"},
     {"--fps", "N", "video frames per second (default 30)"},
     {"--avatar", "FILE", "a glTF/VRM avatar instead of the project's own"},
+    {"--bone-map", "JSON", "for an avatar not named as VRM's humanoid: {\"hips\": \"NodeName\", ...}"},
     {"--window", "", "show the violinist in a window (the stage), following the sound"},
     {"--window-size", "WxH", "window size (default 1280x720)"},
     {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore"},
@@ -237,6 +238,8 @@ int run(int argc, char** argv) {
   if (idleExit < 0) throw duet::UsageError("--idle-exit must be >= 0");
   if (args.has("--video-out") && !args.has("--from-trace"))
     throw duet::UsageError("--video-out renders from a trace: add --from-trace trace.csv (live video: not yet)");
+  animator::avatar::BoneMap boneMap;
+  if (auto b = args.get("--bone-map")) boneMap = animator::avatar::readBoneMap(*b);
   if (args.has("--from-trace")) {
     const auto bundle = duet::bundle::Bundle::open(args.require("--bundle"));
     animator::app::ConcertOptions co;
@@ -250,6 +253,7 @@ int run(int argc, char** argv) {
     if (!(co.fps >= 1 && co.fps <= 240)) throw duet::UsageError("--fps must be in [1, 240]");
     if (auto p = args.get("--record-piano")) co.piano = *p;
     if (auto a = args.get("--avatar")) co.avatar = *a;
+    co.boneMap = boneMap;
     co.follower = cfg.follower;
     co.player = cfg.player;
     co.synth = cfg.synth;
@@ -389,7 +393,7 @@ int run(int argc, char** argv) {
     rc.window = true;
     rc.vsync = true;
     rc.title = "Duet: " + bundle.manifest().title;
-    avatar = std::make_unique<animator::avatar::Avatar>(args.has("--avatar") ? animator::avatar::loadGltf(*args.get("--avatar"))
+    avatar = std::make_unique<animator::avatar::Avatar>(args.has("--avatar") ? animator::avatar::loadGltf(*args.get("--avatar"), boneMap)
                                                                              : animator::avatar::makeDefaultAvatar());
     std::optional<animator::motion::PoseSequence> poses;
     if (!bundle.manifest().motion.empty()) poses = animator::motion::readPoseCsv(bundle.file(bundle.manifest().motion));

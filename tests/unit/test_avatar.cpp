@@ -118,3 +118,35 @@ TEST(Avatar, BadFilesAreNamed) {
   expectError(dir / "unnamed.gltf", "the skin lacks humanoid bones: head, leftUpperArm");
   fs::remove_all(dir);
 }
+
+TEST(Avatar, ABoneMapBindsARigNamedOtherwise) {
+  const fs::path dir = fs::temp_directory_path() / ("duet-avatar-map-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  avatar::writeGltf(avatar::makeDefaultAvatar(), dir / "ours.gltf");
+  std::ifstream in(dir / "ours.gltf");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string map = "{";
+  for (int b = 0; b < motion::kBoneCount; ++b) {  // rename every joint as another tool would
+    const std::string from = std::string("\"name\":\"") + motion::kBoneNames[b] + "\"";
+    const std::string to = "rig:Bone" + std::to_string(b);
+    const auto pos = text.find(from);
+    ASSERT_NE(pos, std::string::npos);
+    text.replace(pos, from.size(), "\"name\":\"" + to + "\"");
+    map += std::string(b ? "," : "") + "\"" + motion::kBoneNames[b] + "\":\"" + to + "\"";
+  }
+  map += "}";
+  std::ofstream(dir / "theirs.gltf") << text;
+  std::ofstream(dir / "map.json") << map;
+  EXPECT_THROW(avatar::loadGltf(dir / "theirs.gltf"), duet::Error);  // no humanoid names
+  const auto a = avatar::loadGltf(dir / "theirs.gltf", avatar::readBoneMap(dir / "map.json"));
+  const auto ref = avatar::makeDefaultAvatar();
+  for (int b = 0; b < motion::kBoneCount; ++b) EXPECT_LT((a.rig.rest[b] - ref.rig.rest[b]).norm(), 1e-6);
+  std::ofstream(dir / "bad.json") << R"({"pelvis": "rig:Bone0"})";
+  try {
+    avatar::readBoneMap(dir / "bad.json");
+    FAIL();
+  } catch (const duet::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'pelvis' is not a humanoid bone"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}

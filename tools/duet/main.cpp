@@ -409,6 +409,7 @@ int cmdAvatar(int argc, char** argv) {
   const std::vector<Option> opts = {
       {"--out", "FILE", "write the project's own avatar as glTF 2.0 (.gltf or .glb)"},
       {"--avatar", "FILE", "a glTF/VRM avatar to render instead of the project's own"},
+      {"--bone-map", "JSON", "for an avatar not named as VRM's humanoid: {\"hips\": \"NodeName\", ...}"},
       {"--png", "FILE", "render one frame of the avatar playing (needs a display: xvfb-run -a)"},
       {"--poses", "CSV", "the pose for --png: a pose file, at --time"},
       {"--time", "SECONDS", "reference time in --poses (default 0)"},
@@ -421,7 +422,9 @@ int cmdAvatar(int argc, char** argv) {
     std::cout << duet::cli::usage("Usage: duet avatar --out avatar.glb | --png frame.png [--avatar FILE] [--poses poses.csv --time T]", opts);
     return a.has("--help") ? 0 : 2;
   }
-  const auto av = a.has("--avatar") ? animator::avatar::loadGltf(a.require("--avatar")) : animator::avatar::makeDefaultAvatar();
+  const animator::avatar::BoneMap boneMap =
+      a.has("--bone-map") ? animator::avatar::readBoneMap(a.require("--bone-map")) : animator::avatar::BoneMap{};
+  const auto av = a.has("--avatar") ? animator::avatar::loadGltf(a.require("--avatar"), boneMap) : animator::avatar::makeDefaultAvatar();
   if (auto o = a.get("--out")) {
     animator::avatar::writeGltf(av, *o);
     std::cerr << "avatar: wrote " << *o << "\n";

@@ -6,7 +6,9 @@
 #include <cstring>
 #include <functional>
 #include <map>
+#include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "animator/avatar/avatar.hpp"
 #include "common/error.hpp"
@@ -282,7 +284,23 @@ void writeGltf(const Avatar& av, const std::filesystem::path& path) {
     throw duet::Error(path.string() + ": cannot write the glTF file");
 }
 
-Avatar loadGltf(const std::filesystem::path& path) {
+BoneMap readBoneMap(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw duet::Error(path.string() + ": cannot open the bone map");
+  const auto j = nlohmann::json::parse(in, nullptr, false);
+  if (!j.is_object()) throw duet::Error(path.string() + ": a bone map is a JSON object {\"hips\": \"NodeName\", ...}");
+  BoneMap m;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    bool known = false;
+    for (const char* b : kBoneNames) known = known || it.key() == b;
+    if (!known) throw duet::Error(path.string() + ": '" + it.key() + "' is not a humanoid bone (hips, spine, chest, neck, head, leftUpperArm, ...)");
+    if (!it.value().is_string()) throw duet::Error(path.string() + ": '" + it.key() + "' must map to a node name (a string)");
+    m[it.key()] = it.value().get<std::string>();
+  }
+  return m;
+}
+
+Avatar loadGltf(const std::filesystem::path& path, const BoneMap& boneMap) {
   const std::string file = path.string();
   if (!std::filesystem::exists(path)) throw duet::Error(file + ": avatar file not found");
   tinygltf::Model m;
@@ -303,7 +321,13 @@ Avatar loadGltf(const std::filesystem::path& path) {
       if (lower(kBoneNames[static_cast<std::size_t>(b)]) == n) return b;
     return -1;
   };
-  if (auto it = m.extensions.find("VRMC_vrm"); it != m.extensions.end()) {
+  if (!boneMap.empty()) {
+    for (const auto& [bone, nodeName] : boneMap) {
+      const int b = boneByName(bone);
+      for (std::size_t n = 0; n < m.nodes.size(); ++n)
+        if (m.nodes[n].name == nodeName && b >= 0) nodeBone[static_cast<int>(n)] = b;
+    }
+  } else if (auto it = m.extensions.find("VRMC_vrm"); it != m.extensions.end()) {
     const auto& hb = it->second.Get("humanoid").Get("humanBones");
     for (const auto& key : hb.Keys()) {
       const int b = boneByName(key);

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,12 @@ Avatar makeDefaultAvatar();
 
 // Throws duet::Error naming the file and the problem.
 void writeGltf(const Avatar& a, const std::filesystem::path& path);
-Avatar loadGltf(const std::filesystem::path& path);
+// boneMap: humanoid bone name (as in motion::kBoneNames) -> the rig's node name, for rigs named
+// otherwise (Mixamo's "mixamorig:Hips", Blender's "upper_arm.L", ...); it takes precedence over
+// a VRM map and over node names.
+using BoneMap = std::map<std::string, std::string>;
+Avatar loadGltf(const std::filesystem::path& path, const BoneMap& boneMap = {});
+// Reads a bone map from JSON: {"hips": "mixamorig:Hips", ...}; unknown humanoid names are errors.
+BoneMap readBoneMap(const std::filesystem::path& path);
 
 }  // namespace animator::avatar
