@@ -17,6 +17,7 @@
 #include "common/audio_file.hpp"
 #include "common/error.hpp"
 #include "common/log.hpp"
+#include "common/spsc_ring.hpp"
 
 namespace animator::app {
 namespace fs = std::filesystem;
@@ -89,6 +90,14 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
     std::vector<int> parts;
     if (m.roles.violinTrack >= 0) parts.push_back(m.roles.violinTrack);
     synth::Performer perf(opt.follower, opt.player, ScorePlayer::eventsOf(midi, parts), synth);
+    duet::SpscRing<synth::SoundedNote> sounded(1 << 12);
+    perf.setNoteLog(&sounded);
+    std::ofstream notesCsv;
+    if (opt.notesOut) {
+      notesCsv.open(*opt.notesOut);
+      if (!notesCsv) throw duet::Error(opt.notesOut->string() + ": cannot write the note log");
+      notesCsv << "live_s,ref_s,channel,key,velocity\n";
+    }
     const int sr = opt.synth.sampleRate, block = 64;
     std::vector<float> piano;
     if (opt.piano) piano = duet::audio::readMono(*opt.piano, sr);
@@ -108,6 +117,10 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
         pair[2 * i + 1] = opt.piano ? v : buf[2 * i + 1];
       }
       out.writeFrames(pair.data(), block);
+      synth::SoundedNote n;
+      while (sounded.pop(&n, 1) == 1)
+        if (notesCsv.is_open())
+          notesCsv << n.liveS << "," << n.refS << "," << int(n.channel) << "," << int(n.key) << "," << int(n.velocity) << "\n";
     }
     rep.notes = perf.player().notesStarted();
   }
@@ -129,12 +142,17 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   std::size_t next = 0;
   const auto frames = static_cast<std::size_t>(std::ceil(end * opt.fps));
   double refS = 0;
+  motion::PoseSequence shown;
   for (std::size_t k = 0; k < frames; ++k) {
     const double t = double(k) / opt.fps;
     while (next < packets.size() && packets[next].liveS <= t) follower.onPacket(packets[next++]);
     const auto o = follower.at(t);
     if (o.playing || o.jumped) refS = o.refS;
     const auto mf = source.at(refS);
+    if (opt.motionOut) {
+      shown.times.push_back(t);
+      shown.frames.push_back(mf.pose);
+    }
     const auto& pose = ik.solve(mf.pose);
     renderer.draw(pose, render::bindInstruments(pose, avatar, mf.string));
     renderer.readPixels(rgb);
@@ -150,6 +168,7 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   }
   std::cerr << "\n";
   video.release();
+  if (opt.motionOut) motion::writePoseCsv(*opt.motionOut, shown);
   // Mux: the video stream as is, the audio as AAC.
   const std::string cmd = "ffmpeg -y -loglevel error -i '" + silent.string() + "' -i '" + wav.string() +
                           "' -c:v copy -c:a aac -b:a 192k -shortest '" + opt.videoOut.string() + "'";

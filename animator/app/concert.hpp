@@ -21,6 +21,8 @@ struct ConcertOptions {
   std::filesystem::path trace, videoOut;
   std::optional<std::filesystem::path> piano, avatar;
   std::map<std::string, std::string> boneMap;  // see avatar::loadGltf
+  std::optional<std::filesystem::path> motionOut;  // the source poses of every frame, live timeline
+  std::optional<std::filesystem::path> notesOut;   // every violin note as it sounds (as --notes)
   int width = 1280, height = 720;
   double fps = 30;
   double tailSeconds = 1.5;

@@ -48,6 +48,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--from-trace", "CSV", "offline: render the concert from a tracker trace (no network), needs --video-out"},
     {"--video-out", "FILE", "with --from-trace: the concert as an MP4 (H.264, audio muxed with ffmpeg)"},
     {"--video-size", "WxH", "video size (default 1280x720)"},
+    {"--motion-out", "CSV", "with --from-trace: the pose of every video frame (pose CSV, live timeline)"},
     {"--fps", "N", "video frames per second (default 30)"},
     {"--avatar", "FILE", "a glTF/VRM avatar instead of the project's own"},
     {"--bone-map", "JSON", "for an avatar not named as VRM's humanoid: {\"hips\": \"NodeName\", ...}"},
@@ -254,6 +255,8 @@ int run(int argc, char** argv) {
     if (auto p = args.get("--record-piano")) co.piano = *p;
     if (auto a = args.get("--avatar")) co.avatar = *a;
     co.boneMap = boneMap;
+    if (auto mo = args.get("--motion-out")) co.motionOut = *mo;
+    if (auto no = args.get("--notes")) co.notesOut = *no;
     co.follower = cfg.follower;
     co.player = cfg.player;
     co.synth = cfg.synth;

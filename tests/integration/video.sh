@@ -6,7 +6,9 @@ command -v xvfb-run >/dev/null || fail "xvfb-run is not installed (scripts/deps 
 make_piece
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/trace.csv" --quiet >/dev/null
 xvfb-run -a -s "-screen 0 640x480x24 -noreset" "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --record-piano "$WORK/live.wav" \
-  --video-out "$WORK/concert.mp4" --video-size 320x180 --soundfont fluid 2>/dev/null > "$WORK/video.json" \
+  --video-out "$WORK/concert.mp4" --video-size 320x180 --soundfont fluid --motion-out "$WORK/shown.csv" \
+  --notes "$WORK/vnotes.csv" \
+  2>/dev/null > "$WORK/video.json" \
   || fail "duet-animator --from-trace failed"
 python3 - "$WORK" <<'PY'
 import json, subprocess, sys, csv
@@ -34,6 +36,25 @@ a, b = frame(4.0), frame(5.0)
 changed = sum(1 for i in range(0, len(a), 3) if abs(a[i] - b[i]) + abs(a[i+1] - b[i+1]) + abs(a[i+2] - b[i+2]) > 30)
 assert changed > 100, changed
 print(f"ok: {duration:.1f} s of H.264 + AAC at 320x180, {changed} pixels move between 4 s and 5 s")
+# The bow hand follows the violin notes: the stroke turns (the right wrist's x changes direction)
+# within 3 frames (100 ms) of most violin notes as they sound in the video's own audio.
+shown = list(csv.DictReader(open(f"{w}/shown.csv")))
+ts = [float(r["time_s"]) for r in shown]; xs = [float(r["r_wrist_x"]) for r in shown]
+turns, last = [], 0  # a turn: the wrist moves again, the other way (a held bow in between is no move)
+for i in range(1, len(xs)):
+    d = xs[i] - xs[i-1]
+    if abs(d) < 1e-4: continue
+    s = 1 if d > 0 else -1
+    if last and s != last: turns.append(ts[i-1])
+    last = s
+onsets = []  # one per stroke: a chord's notes sound together
+for r in csv.DictReader(open(f"{w}/vnotes.csv")):
+    if not onsets or float(r["live_s"]) - onsets[-1] > 0.01: onsets.append(float(r["live_s"]))
+onsets = onsets[1:]  # the first stroke starts from rest: no turn
+assert len(onsets) >= 10 and len(turns) >= 10, (len(onsets), len(turns))
+hit = sum(1 for o in onsets if any(abs(o - t) <= 0.1 for t in turns))
+print(f"ok: the bow turns with {hit} of {len(onsets)} violin notes (±100 ms), {len(turns)} turns in all")
+assert hit >= 0.8 * len(onsets), (hit, len(onsets))
 PY
 expect_exit 2 "--video-out renders from a trace" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --video-out "$WORK/x.mp4"
 expect_exit 2 "--video-size must be WxH" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --video-out "$WORK/x.mp4" --video-size 321x180

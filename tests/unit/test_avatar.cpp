@@ -150,3 +150,49 @@ TEST(Avatar, ABoneMapBindsARigNamedOtherwise) {
   }
   fs::remove_all(dir);
 }
+
+#include <nlohmann/json.hpp>
+
+namespace {
+// Our avatar as a .gltf whose joints are renamed, with a VRM humanoid extension naming them.
+nlohmann::json asVrm(const fs::path& gltf, bool vrm0) {
+  std::ifstream in(gltf);
+  auto j = nlohmann::json::parse(in);
+  nlohmann::json bones = vrm0 ? nlohmann::json::array() : nlohmann::json::object();
+  for (std::size_t n = 0; n < j["nodes"].size(); ++n) {
+    const std::string name = j["nodes"][n].value("name", "");
+    for (int b = 0; b < motion::kBoneCount; ++b)
+      if (name == motion::kBoneNames[b]) {
+        j["nodes"][n]["name"] = "J_Bip_" + std::to_string(b);
+        if (vrm0) bones.push_back({{"bone", name}, {"node", n}});
+        else bones[name] = {{"node", n}};
+      }
+  }
+  if (vrm0) j["extensions"]["VRM"] = {{"humanoid", {{"humanBones", bones}}}};
+  else j["extensions"]["VRMC_vrm"] = {{"specVersion", "1.0"}, {"humanoid", {{"humanBones", bones}}}};
+  j["extensionsUsed"] = {vrm0 ? "VRM" : "VRMC_vrm"};
+  return j;
+}
+}  // namespace
+
+TEST(Avatar, VrmHumanoidMapsAreReadAndVrm0IsTurnedToFaceTheAudience) {
+  const fs::path dir = fs::temp_directory_path() / ("duet-avatar-vrm-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const auto ours = avatar::makeDefaultAvatar();
+  avatar::writeGltf(ours, dir / "ours.gltf");
+  for (bool vrm0 : {false, true}) {
+    const fs::path p = dir / (vrm0 ? "v0.gltf" : "v1.gltf");
+    std::ofstream(p) << asVrm(dir / "ours.gltf", vrm0).dump();
+    const auto a = avatar::loadGltf(p);
+    for (int b = 0; b < motion::kBoneCount; ++b) {
+      Eigen::Vector3d expect = ours.rig.rest[b];
+      if (vrm0) expect = Eigen::Vector3d(-expect.x(), expect.y(), -expect.z());  // 0.x faces -z
+      EXPECT_LT((a.rig.rest[b] - expect).norm(), 1e-6) << (vrm0 ? "VRM 0.x " : "VRM 1.0 ") << motion::kBoneNames[b];
+    }
+    ASSERT_EQ(a.body.size(), ours.body.size());
+    const auto& v = a.body[0].vertices[10];
+    const auto& w = ours.body[0].vertices[10];
+    EXPECT_NEAR(v.position.x(), vrm0 ? -w.position.x() : w.position.x(), 1e-6);
+  }
+  fs::remove_all(dir);
+}

@@ -26,7 +26,18 @@ std::vector<ViolinNote> violinNotes(const duet::midi::File& f, int track) {
     }
   }
   std::stable_sort(out.begin(), out.end(), [](const ViolinNote& a, const ViolinNote& b) { return a.start < b.start; });
-  return out;
+  // A chord (a double or triple stop) is one stroke: notes that begin together merge, keeping the
+  // longest end and the top note (its string is where the bow is).
+  std::vector<ViolinNote> merged;
+  for (const auto& n : out) {
+    if (!merged.empty() && n.start - merged.back().start < 0.01) {
+      merged.back().end = std::max(merged.back().end, n.end);
+      merged.back().key = std::max(merged.back().key, n.key);
+    } else {
+      merged.push_back(n);
+    }
+  }
+  return merged;
 }
 
 MotionSource::MotionSource(std::vector<ViolinNote> notes, std::optional<motion::PoseSequence> poses)
@@ -66,10 +77,11 @@ MotionSource::Frame MotionSource::at(double t) const {
     return f;
   }
   f.pose = motion::playingPose(bow);
-  // A gentle sway: the upper body leans with a four-second breath; the head nods with it.
+  // A gentle sway: the upper body leans with a four-second breath; the head nods with it. The
+  // hands stay where the bowing puts them, so the bow hand moves only with the strokes.
   const double sway = 0.025 * std::sin(2 * M_PI * t / 4.0), nod = 0.01 * std::sin(2 * M_PI * t / 2.0);
   for (int j : {motion::kSpine, motion::kThorax, motion::kNeck, motion::kHead, motion::kLShoulder, motion::kRShoulder,
-                motion::kLElbow, motion::kLWrist, motion::kRElbow, motion::kRWrist}) {
+                motion::kLElbow, motion::kRElbow}) {
     const double k = j == motion::kSpine ? 0.4 : 1.0;
     f.pose[static_cast<std::size_t>(j)].x() += k * sway;
   }

@@ -15,6 +15,7 @@ struct ViolinNote {
   double start = 0, end = 0;  // reference seconds
   int key = 69;
 };
+// The part's notes in time order; notes that begin together (a chord) are one entry.
 std::vector<ViolinNote> violinNotes(const duet::midi::File& f, int track);
 
 class MotionSource {
