@@ -170,8 +170,13 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   video.release();
   if (opt.motionOut) motion::writePoseCsv(*opt.motionOut, shown);
   // Mux: the video stream as is, the audio as AAC.
-  const std::string cmd = "ffmpeg -y -loglevel error -i '" + silent.string() + "' -i '" + wav.string() +
-                          "' -c:v copy -c:a aac -b:a 192k -shortest '" + opt.videoOut.string() + "'";
+  auto quote = [](const fs::path& p) {  // for the shell: '...' with every ' spelled '\''
+    std::string q = "'";
+    for (char c : p.string()) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+  };
+  const std::string cmd = "ffmpeg -y -loglevel error -i " + quote(silent) + " -i " + quote(wav) +
+                          " -c:v copy -c:a aac -b:a 192k -shortest " + quote(opt.videoOut);
   if (std::system("command -v ffmpeg >/dev/null 2>&1") == 0 && std::system(cmd.c_str()) == 0) {
     rep.muxed = true;
     fs::remove(silent);

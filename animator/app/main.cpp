@@ -319,6 +319,31 @@ int run(int argc, char** argv) {
     std::fprintf(writer.noteLog, "live_s,ref_s,channel,key,velocity\n");
   }
 
+  // The stage window (on this, the main thread, as GLFW wants): each frame shows the avatar where
+  // the violin sounds now, extrapolated from the audio engine's last buffer. Opened before any
+  // thread starts, so a missing display is an error with nothing running.
+  std::unique_ptr<animator::render::Renderer> stage;
+  std::unique_ptr<animator::avatar::Avatar> avatar;
+  std::unique_ptr<animator::render::MotionSource> motionSource;
+  std::unique_ptr<animator::motion::IkSolver> ik;
+  if (args.has("--window")) {
+    animator::render::RendererConfig rc;
+    const std::string size = args.value("--window-size", "1280x720");
+    if (std::sscanf(size.c_str(), "%dx%d", &rc.width, &rc.height) != 2 || rc.width < 16 || rc.height < 16)
+      throw duet::UsageError("--window-size must be WxH, e.g. 1280x720");
+    rc.window = true;
+    rc.vsync = true;
+    rc.title = "Duet: " + bundle.manifest().title;
+    avatar = std::make_unique<animator::avatar::Avatar>(args.has("--avatar") ? animator::avatar::loadGltf(*args.get("--avatar"), boneMap)
+                                                                             : animator::avatar::makeDefaultAvatar());
+    std::optional<animator::motion::PoseSequence> poses;
+    if (!bundle.manifest().motion.empty()) poses = animator::motion::readPoseCsv(bundle.file(bundle.manifest().motion));
+    motionSource = std::make_unique<animator::render::MotionSource>(
+        animator::render::violinNotes(midi, bundle.manifest().roles.violinTrack), poses);
+    ik = std::make_unique<animator::motion::IkSolver>(avatar->rig);
+    stage = std::make_unique<animator::render::Renderer>(rc, *avatar);
+    duet::log::info("stage window open (" + stage->glRenderer() + ")");
+  }
   // Network: decode, keep the live clock, publish the newest packet.
   boost::asio::io_context io;
   auto [host, port] = duet::cli::parseEndpoint(args.value("--listen", "127.0.0.1:9870"), "--listen");
@@ -382,30 +407,6 @@ int run(int argc, char** argv) {
     writer.drain();
   });
 
-  // The stage window (on this, the main thread, as GLFW wants): each frame shows the avatar where
-  // the violin sounds now, extrapolated from the audio engine's last buffer.
-  std::unique_ptr<animator::render::Renderer> stage;
-  std::unique_ptr<animator::avatar::Avatar> avatar;
-  std::unique_ptr<animator::render::MotionSource> motionSource;
-  std::unique_ptr<animator::motion::IkSolver> ik;
-  if (args.has("--window")) {
-    animator::render::RendererConfig rc;
-    const std::string size = args.value("--window-size", "1280x720");
-    if (std::sscanf(size.c_str(), "%dx%d", &rc.width, &rc.height) != 2 || rc.width < 16 || rc.height < 16)
-      throw duet::UsageError("--window-size must be WxH, e.g. 1280x720");
-    rc.window = true;
-    rc.vsync = true;
-    rc.title = "Duet: " + bundle.manifest().title;
-    avatar = std::make_unique<animator::avatar::Avatar>(args.has("--avatar") ? animator::avatar::loadGltf(*args.get("--avatar"), boneMap)
-                                                                             : animator::avatar::makeDefaultAvatar());
-    std::optional<animator::motion::PoseSequence> poses;
-    if (!bundle.manifest().motion.empty()) poses = animator::motion::readPoseCsv(bundle.file(bundle.manifest().motion));
-    motionSource = std::make_unique<animator::render::MotionSource>(
-        animator::render::violinNotes(midi, bundle.manifest().roles.violinTrack), poses);
-    ik = std::make_unique<animator::motion::IkSolver>(avatar->rig);
-    stage = std::make_unique<animator::render::Renderer>(rc, *avatar);
-    duet::log::info("stage window open (" + stage->glRenderer() + ")");
-  }
   animator::synth::Heard heard;
   std::uint64_t stageFrames = 0;
   auto nextFrame = std::chrono::steady_clock::now();

@@ -62,6 +62,7 @@ expect_exit 1 "the trace has no column 'tempo'" -- "$BIN/duet-animator" --bundle
 env -u DISPLAY "$BIN/duet" avatar --png "$WORK/x.png" > /dev/null 2> "$WORK/nodisplay.err" && fail "rendering without a display succeeded"
 grep -q "no display for OpenGL" "$WORK/nodisplay.err" || fail "no clear message without a display: $(cat "$WORK/nodisplay.err")"
 pass "without a display: a clear message"
+DISPLAY= expect_exit 1 "no display for OpenGL" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --window
 # The stage window, live: the animator follows the tracker and draws every frame.
 xvfb-run -a -s "-screen 0 1280x720x24 -noreset" bash -c '
   "$0/duet-animator" --bundle "$1/bundle" --listen 127.0.0.1:0 --port-file "$1/wport" --window --window-size 640x360 \
