@@ -39,7 +39,8 @@ void onSignal(int) { g_stop = true; }
 
 const std::vector<duet::cli::Option> kOptions = {
     {"--bundle", "DIR", "piece bundle made by 'duet prepare' (required)"},
-    {"--listen", "HOST:PORT", "address to receive packets on (default 127.0.0.1:9870)"},
+    {"--listen", "HOST:PORT", "address to receive packets on (default 127.0.0.1:9870), or a multicast group"},
+    {"--multicast-if", "ADDR", "interface address to join a multicast group on (default 127.0.0.1)"},
     {"--device", "NAME|default", "play the violin on this PortAudio output device"},
     {"--audio-out", "FILE", "write the violin as heard, on the live timeline (WAV)"},
     {"--record", "FILE", "write the duet as heard: live piano left, violin right (WAV)"},
@@ -360,7 +361,7 @@ int run(int argc, char** argv) {
     latest.write(Arrival{p, clock.offset(), epoch});
     lastArrivalS = now;
     anyPacket = true;
-  });
+  }, args.value("--multicast-if", "127.0.0.1"));
   const auto bound = receiver.localEndpoint();
   if (auto pf = args.get("--port-file")) std::ofstream(*pf) << bound.port() << "\n";
   receiver.start();

@@ -31,7 +31,8 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--realtime", "", "process the input at the live pace (default with --input)"},
     {"--lead-in", "SECONDS", "silence before the input starts (default 0)"},
     {"--trace", "FILE", "write one CSV row per frame (live_s,rehearsal_s,reference_s,tempo,state,...)"},
-    {"--send", "HOST:PORT", "send packets to this address (repeatable)"},
+    {"--send", "HOST:PORT", "send packets to this address (repeatable; a multicast group reaches several animators)"},
+    {"--multicast-if", "ADDR", "interface address multicast goes out of (default 127.0.0.1: this machine only)"},
     {"--threads", "N", "threads for the online-DTW trackers, the caller included (default 2)"},
     {"--config", "FILE", "tracker config JSON (see configs/tracker.json)"},
     {"--dump-config", "", "print the effective config and exit"},
@@ -107,7 +108,8 @@ int run(int argc, char** argv) {
     targets.push_back(protocol::udp::resolve(io, host, port));
   }
   std::unique_ptr<protocol::udp::Sender> sender;
-  if (!targets.empty()) sender = std::make_unique<protocol::udp::Sender>(io, targets);
+  if (!targets.empty())
+    sender = std::make_unique<protocol::udp::Sender>(io, targets, args.value("--multicast-if", "127.0.0.1"));
   std::unique_ptr<tracker::io::TraceWriter> trace;
   if (auto t = args.get("--trace")) trace = std::make_unique<tracker::io::TraceWriter>(*t);
 

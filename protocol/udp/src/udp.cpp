@@ -1,6 +1,7 @@
 #include "protocol/udp/udp.hpp"
 
 #include <boost/asio/ip/address.hpp>
+#include <boost/asio/ip/multicast.hpp>
 #include <boost/asio/ip/udp.hpp>
 
 #include "common/error.hpp"
@@ -20,13 +21,30 @@ udp::endpoint resolve(asio::io_context& io, const std::string& host, unsigned sh
   return *results.begin();
 }
 
-Sender::Sender(asio::io_context& io, std::vector<udp::endpoint> targets)
+namespace {
+asio::ip::address_v4 interfaceAddress(const std::string& text) {
+  boost::system::error_code ec;
+  const auto a = asio::ip::make_address_v4(text, ec);
+  if (ec) throw duet::Error("multicast interface '" + text + "' is not an IPv4 address");
+  return a;
+}
+}  // namespace
+
+Sender::Sender(asio::io_context& io, std::vector<udp::endpoint> targets, const std::string& multicastInterface)
     : m_socket4(io), m_socket6(io), m_targets(std::move(targets)) {
   for (const auto& t : m_targets) {
     auto& s = t.address().is_v4() ? m_socket4 : m_socket6;
     if (!s.is_open()) {
       s.open(t.protocol());
       s.non_blocking(true);
+    }
+    if (t.address().is_multicast()) {
+      if (!t.address().is_v4()) throw duet::Error("multicast to " + t.address().to_string() + ": only IPv4 groups are supported");
+      boost::system::error_code ec;
+      s.set_option(asio::ip::multicast::outbound_interface(interfaceAddress(multicastInterface)), ec);
+      if (!ec) s.set_option(asio::ip::multicast::hops(1), ec);
+      if (!ec) s.set_option(asio::ip::multicast::enable_loopback(true), ec);
+      if (ec) throw duet::Error("cannot send to multicast group " + t.address().to_string() + " via " + multicastInterface + ": " + ec.message());
     }
   }
 }
@@ -60,14 +78,22 @@ nlohmann::json ReceiverCounters::toJson() const {
           {"lost_by_seq_gap", lostBySeqGap}, {"session_changes", sessionChanges}};
 }
 
-Receiver::Receiver(asio::io_context& io, const udp::endpoint& bindTo, Handler handler)
+Receiver::Receiver(asio::io_context& io, const udp::endpoint& bindTo, Handler handler, const std::string& multicastInterface)
     : m_socket(io), m_handler(std::move(handler)) {
   boost::system::error_code ec;
+  const bool group = bindTo.address().is_multicast();
+  if (group && !bindTo.address().is_v4())
+    throw duet::Error("cannot listen on " + bindTo.address().to_string() + ": only IPv4 multicast groups are supported");
   m_socket.open(bindTo.protocol(), ec);
-  if (!ec) m_socket.bind(bindTo, ec);
+  if (!ec && group) m_socket.set_option(asio::socket_base::reuse_address(true), ec);
+  // A group member binds the port on every address (the group's datagrams are addressed to it).
+  if (!ec) m_socket.bind(group ? udp::endpoint(asio::ip::address_v4::any(), bindTo.port()) : bindTo, ec);
+  if (!ec && group)
+    m_socket.set_option(asio::ip::multicast::join_group(bindTo.address().to_v4(), interfaceAddress(multicastInterface)), ec);
   if (ec)
     throw duet::Error("cannot listen on " + bindTo.address().to_string() + ":" +
-                      std::to_string(bindTo.port()) + ": " + ec.message());
+                      std::to_string(bindTo.port()) + (group ? " (multicast via " + multicastInterface + ")" : "") + ": " +
+                      ec.message());
 }
 
 void Receiver::start() { receiveNext(); }

@@ -25,7 +25,10 @@ boost::asio::ip::udp::endpoint resolve(boost::asio::io_context& io, const std::s
 
 class Sender {
  public:
-  Sender(boost::asio::io_context& io, std::vector<boost::asio::ip::udp::endpoint> targets);
+  // A multicast target (IPv4 224.0.0.0/4) goes out of the interface with address
+  // `multicastInterface` (loopback by default: nothing leaves the machine unless asked), TTL 1.
+  Sender(boost::asio::io_context& io, std::vector<boost::asio::ip::udp::endpoint> targets,
+         const std::string& multicastInterface = "127.0.0.1");
   // Encodes and sends; returns false if any target failed (counted in failures()).
   bool send(const v1::Position& p);
   std::uint64_t sent() const { return m_sent; }
@@ -49,7 +52,10 @@ struct ReceiverCounters {
 class Receiver {
  public:
   using Handler = std::function<void(const v1::Position&)>;
-  Receiver(boost::asio::io_context& io, const boost::asio::ip::udp::endpoint& bindTo, Handler handler);
+  // Binding to a multicast group (IPv4) joins it on the interface with address
+  // `multicastInterface` and shares the port with other listeners of the group.
+  Receiver(boost::asio::io_context& io, const boost::asio::ip::udp::endpoint& bindTo, Handler handler,
+           const std::string& multicastInterface = "127.0.0.1");
   void start();
   void stop();
   boost::asio::ip::udp::endpoint localEndpoint() const { return m_socket.local_endpoint(); }

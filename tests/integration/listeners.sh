@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# More listeners: one tracker, two animators on a multicast group (a violin and, say, a cello
+# player) and a third by unicast; every animator follows every packet. On loopback: the group is
+# joined and sent on 127.0.0.1, so nothing leaves the machine.
+source "$(dirname "$0")/lib.sh" "$@"
+make_piece
+GROUP=239.255.70.$(( $$ % 200 + 20 ))
+PORT=$(( 20000 + $$ % 20000 ))
+for n in 1 2; do
+  "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "$GROUP:$PORT" --idle-exit 1.0 --quiet > "$WORK/group$n.json" &
+  PIDS+=($!)
+done
+"$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/uport" --idle-exit 1.0 --quiet > "$WORK/uni.json" &
+UPID=$!
+PIDS+=($UPID)
+for _ in $(seq 50); do [ -s "$WORK/uport" ] && break; sleep 0.1; done
+sleep 0.5  # the group members have joined
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --send "$GROUP:$PORT" \
+  --send "127.0.0.1:$(cat "$WORK/uport")" --quiet > "$WORK/tracker.json"
+for pid in "${PIDS[@]}"; do wait "$pid" || fail "an animator failed"; done
+PIDS=()
+python3 - "$WORK" <<'PY'
+import json, sys
+w = sys.argv[1]
+t = json.load(open(f"{w}/tracker.json"))
+for name in ("group1", "group2", "uni"):
+    a = json.load(open(f"{w}/{name}.json"))
+    assert a["accepted"] >= t["frames"] - 5 and a["notes_started"] > 10, (name, a, t["frames"])
+    print(f"ok: {name}: {a['accepted']} of {t['frames']} packets, {a['notes_started']} notes")
+PY
+expect_exit 1 "multicast interface 'nowhere' is not an IPv4 address" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "$GROUP:$PORT" --multicast-if nowhere
+echo "listeners test passed"
