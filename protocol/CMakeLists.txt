@@ -1,4 +1,4 @@
-add_library(protocol STATIC src/codec.cpp)
+add_library(protocol STATIC src/codec.cpp src/osc.cpp)
 target_include_directories(protocol PUBLIC include)
 target_link_libraries(protocol PUBLIC common)
 

@@ -28,5 +28,34 @@ for name in ("group1", "group2", "uni"):
     assert a["accepted"] >= t["frames"] - 5 and a["notes_started"] > 10, (name, a, t["frames"])
     print(f"ok: {name}: {a['accepted']} of {t['frames']} packets, {a['notes_started']} notes")
 PY
+# OSC for Max / Pure Data / SuperCollider: a listener parses what the tracker sends.
+python3 - "$WORK" "$BIN" <<'PY'
+import socket, struct, subprocess, sys
+w, b = sys.argv[1], sys.argv[2]
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); s.settimeout(3)
+port = s.getsockname()[1]
+tracker = subprocess.Popen([f"{b}/duet-tracker", "--bundle", f"{w}/bundle", "--input", f"{w}/live.wav", "--realtime",
+                            "--osc", f"127.0.0.1:{port}", "--quiet"], stdout=subprocess.DEVNULL)
+def parse(d):
+    def string(i):
+        j = d.index(b"\0", i); return d[i:j].decode(), (j + 4) & ~3
+    addr, i = string(0); tags, i = string(i); args = []
+    for t in tags[1:]:
+        if t == "f": args.append(struct.unpack(">f", d[i:i+4])[0]); i += 4
+        elif t == "s": v, i = string(i); args.append(v)
+    return addr, args
+seen, last = {}, None
+try:
+    while True:
+        addr, args = parse(s.recv(2048)); seen[addr] = seen.get(addr, 0) + 1
+        if addr == "/duet/position": last = args
+except socket.timeout:
+    pass
+assert tracker.wait() == 0
+print("osc:", seen, "last position", last)
+assert set(seen) == {"/duet/position", "/duet/tempo", "/duet/confidence", "/duet/state", "/duet/live"}, seen
+assert min(seen.values()) > 100 and last[0] > 10 and last[1] > 5, (seen, last)
+print("ok: OSC position, tempo, confidence, state and live time every frame")
+PY
 expect_exit 1 "multicast interface 'nowhere' is not an IPv4 address" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "$GROUP:$PORT" --multicast-if nowhere
 echo "listeners test passed"

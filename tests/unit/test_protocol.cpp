@@ -172,3 +172,25 @@ TEST(Protocol, SequenceTrackerCountsLossStaleDuplicatesAndRestarts) {
   EXPECT_EQ(s.sessionChanges(), 1u);
   EXPECT_EQ(at(1, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);
 }
+
+#include "protocol/osc.hpp"
+
+TEST(Osc, MessagesAreOsc10Bytes) {
+  // "/duet/confidence" (16 chars + NUL -> 20 bytes), ",f" (-> 4), 0.5f big-endian 3f000000.
+  const auto m = protocol::osc::message("/duet/confidence", {{'f', 0.5f, {}}});
+  ASSERT_EQ(m.size(), 28u);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(m.data())), "/duet/confidence");
+  EXPECT_EQ(m[16], 0);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(&m[20])), ",f");
+  EXPECT_EQ(m[24], 0x3f);
+  EXPECT_EQ(m[25], 0x00);
+  const auto s = protocol::osc::message("/duet/state", {{'s', 0, "lost"}});
+  // "/duet/state" 11+1 -> 12, ",s" -> 4, "lost" 4+1 -> 8.
+  ASSERT_EQ(s.size(), 24u);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(&s[16])), "lost");
+  Position p = sample();
+  const auto all = protocol::osc::positionMessages(p);
+  ASSERT_EQ(all.size(), 5u);
+  for (const auto& msg : all) EXPECT_EQ(msg.size() % 4, 0u);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(all[0].data())), "/duet/position");
+}

@@ -32,6 +32,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--lead-in", "SECONDS", "silence before the input starts (default 0)"},
     {"--trace", "FILE", "write one CSV row per frame (live_s,rehearsal_s,reference_s,tempo,state,...)"},
     {"--send", "HOST:PORT", "send packets to this address (repeatable; a multicast group reaches several animators)"},
+    {"--osc", "HOST:PORT", "also send the position as OSC (Max, Pure Data, SuperCollider; repeatable)"},
     {"--multicast-if", "ADDR", "interface address multicast goes out of (default 127.0.0.1: this machine only)"},
     {"--threads", "N", "threads for the online-DTW trackers, the caller included (default 2)"},
     {"--config", "FILE", "tracker config JSON (see configs/tracker.json)"},
@@ -107,9 +108,15 @@ int run(int argc, char** argv) {
     if (port == 0) throw duet::UsageError("--send '" + s + "': port 0 is not a destination");
     targets.push_back(protocol::udp::resolve(io, host, port));
   }
+  std::vector<boost::asio::ip::udp::endpoint> oscTargets;
+  for (const auto& s : args.all("--osc")) {
+    auto [host, port] = duet::cli::parseEndpoint(s, "--osc");
+    if (port == 0) throw duet::UsageError("--osc '" + s + "': port 0 is not a destination");
+    oscTargets.push_back(protocol::udp::resolve(io, host, port));
+  }
   std::unique_ptr<protocol::udp::Sender> sender;
-  if (!targets.empty())
-    sender = std::make_unique<protocol::udp::Sender>(io, targets, args.value("--multicast-if", "127.0.0.1"));
+  if (!targets.empty() || !oscTargets.empty())
+    sender = std::make_unique<protocol::udp::Sender>(io, targets, args.value("--multicast-if", "127.0.0.1"), oscTargets);
   std::unique_ptr<tracker::io::TraceWriter> trace;
   if (auto t = args.get("--trace")) trace = std::make_unique<tracker::io::TraceWriter>(*t);
 

@@ -5,6 +5,7 @@
 #include <boost/asio/ip/udp.hpp>
 
 #include "common/error.hpp"
+#include "protocol/osc.hpp"
 #include "common/log.hpp"
 
 namespace protocol::udp {
@@ -30,9 +31,12 @@ asio::ip::address_v4 interfaceAddress(const std::string& text) {
 }
 }  // namespace
 
-Sender::Sender(asio::io_context& io, std::vector<udp::endpoint> targets, const std::string& multicastInterface)
-    : m_socket4(io), m_socket6(io), m_targets(std::move(targets)) {
-  for (const auto& t : m_targets) {
+Sender::Sender(asio::io_context& io, std::vector<udp::endpoint> targets, const std::string& multicastInterface,
+               std::vector<udp::endpoint> oscTargets)
+    : m_socket4(io), m_socket6(io), m_targets(std::move(targets)), m_osc(std::move(oscTargets)) {
+  std::vector<udp::endpoint> all = m_targets;
+  all.insert(all.end(), m_osc.begin(), m_osc.end());
+  for (const auto& t : all) {
     auto& s = t.address().is_v4() ? m_socket4 : m_socket6;
     if (!s.is_open()) {
       s.open(t.protocol());
@@ -50,9 +54,8 @@ Sender::Sender(asio::io_context& io, std::vector<udp::endpoint> targets, const s
 }
 
 bool Sender::send(const v1::Position& p) {
-  const std::string bytes = v1::encode(p);
   bool ok = true;
-  for (const auto& t : m_targets) {
+  auto sendTo = [&](const udp::endpoint& t, const auto& bytes) {
     boost::system::error_code ec;
     auto& s = t.address().is_v4() ? m_socket4 : m_socket6;
     s.send_to(asio::buffer(bytes), t, 0, ec);
@@ -62,7 +65,14 @@ bool Sender::send(const v1::Position& p) {
     } else {
       ++m_sent;
     }
+  };
+  if (!m_targets.empty()) {
+    const std::string bytes = v1::encode(p);
+    for (const auto& t : m_targets) sendTo(t, bytes);
   }
+  if (!m_osc.empty())
+    for (const auto& msg : osc::positionMessages(p))
+      for (const auto& t : m_osc) sendTo(t, msg);
   return ok;
 }
 

@@ -27,8 +27,10 @@ class Sender {
  public:
   // A multicast target (IPv4 224.0.0.0/4) goes out of the interface with address
   // `multicastInterface` (loopback by default: nothing leaves the machine unless asked), TTL 1.
+  // `oscTargets` get the position as OSC messages (protocol/osc.hpp) instead of duet/1 JSON.
   Sender(boost::asio::io_context& io, std::vector<boost::asio::ip::udp::endpoint> targets,
-         const std::string& multicastInterface = "127.0.0.1");
+         const std::string& multicastInterface = "127.0.0.1",
+         std::vector<boost::asio::ip::udp::endpoint> oscTargets = {});
   // Encodes and sends; returns false if any target failed (counted in failures()).
   bool send(const v1::Position& p);
   std::uint64_t sent() const { return m_sent; }
@@ -37,7 +39,7 @@ class Sender {
  private:
   boost::asio::ip::udp::socket m_socket4;
   boost::asio::ip::udp::socket m_socket6;
-  std::vector<boost::asio::ip::udp::endpoint> m_targets;
+  std::vector<boost::asio::ip::udp::endpoint> m_targets, m_osc;
   std::atomic<std::uint64_t> m_sent{0}, m_failures{0};
 };
 
