@@ -41,6 +41,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--bundle", "DIR", "piece bundle made by 'duet prepare' (required)"},
     {"--listen", "HOST:PORT", "address to receive packets on (default 127.0.0.1:9870), or a multicast group"},
     {"--multicast-if", "ADDR", "interface address to join a multicast group on (default 127.0.0.1)"},
+    {"--key", "FILE", "accept only packets signed with this shared key (HMAC-SHA256)"},
     {"--device", "NAME|default", "play the violin on this PortAudio output device"},
     {"--audio-out", "FILE", "write the violin as heard, on the live timeline (WAV)"},
     {"--record", "FILE", "write the duet as heard: live piano left, violin right (WAV)"},
@@ -362,6 +363,7 @@ int run(int argc, char** argv) {
     lastArrivalS = now;
     anyPacket = true;
   }, args.value("--multicast-if", "127.0.0.1"));
+  if (auto k = args.get("--key")) receiver.setKey(protocol::v1::Key::load(*k));
   const auto bound = receiver.localEndpoint();
   if (auto pf = args.get("--port-file")) std::ofstream(*pf) << bound.port() << "\n";
   receiver.start();

@@ -57,5 +57,37 @@ assert set(seen) == {"/duet/position", "/duet/tempo", "/duet/confidence", "/duet
 assert min(seen.values()) > 100 and last[0] > 10 and last[1] > 5, (seen, last)
 print("ok: OSC position, tempo, confidence, state and live time every frame")
 PY
+# A shared key: unsigned or wrongly signed packets never move the animator; signed ones do.
+head -c 32 /dev/urandom | base64 > "$WORK/duet.key"
+head -c 32 /dev/urandom | base64 > "$WORK/other.key"
+for who in none other same; do
+  rm -f "$WORK/kport"
+  "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/kport" --key "$WORK/duet.key" \
+    --quiet > "$WORK/key-$who.json" 2>/dev/null &
+  KPID=$!
+  for _ in $(seq 50); do [ -s "$WORK/kport" ] && break; sleep 0.1; done
+  KEYARG=()
+  [ "$who" = other ] && KEYARG=(--key "$WORK/other.key")
+  [ "$who" = same ] && KEYARG=(--key "$WORK/duet.key")
+  "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --lead-in 0 --send "127.0.0.1:$(cat "$WORK/kport")" \
+    "${KEYARG[@]}" --quiet > /dev/null &
+  TPID=$!
+  sleep 8  # long enough for the first violin notes of the test piece
+  kill $TPID; wait $TPID 2>/dev/null || true
+  kill -TERM $KPID  # (no accepted packet: the idle exit never starts)
+  wait $KPID || fail "the keyed animator failed"
+done
+python3 - "$WORK" <<'PY'
+import json, sys
+w = sys.argv[1]
+for who in ("none", "other"):
+    a = json.load(open(f"{w}/key-{who}.json"))
+    assert a["accepted"] == 0 and a["notes_started"] == 0 and a["rejected_by_reason"]["unauthenticated"] > 300, (who, a)
+a = json.load(open(f"{w}/key-same.json"))
+assert a["accepted"] > 300 and a["rejected_by_reason"]["unauthenticated"] == 0 and a["notes_started"] > 3, a
+print("ok: with a key, unsigned and foreign-signed packets are counted and ignored; signed ones are followed")
+PY
+printf 'short' > "$WORK/short.key"
+expect_exit 1 "a key must hold at least 16 bytes" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --key "$WORK/short.key"
 expect_exit 1 "multicast interface 'nowhere' is not an IPv4 address" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "$GROUP:$PORT" --multicast-if nowhere
 echo "listeners test passed"

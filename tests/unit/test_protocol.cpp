@@ -171,6 +171,10 @@ TEST(Protocol, SequenceTrackerCountsLossStaleDuplicatesAndRestarts) {
   EXPECT_EQ(at(0, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);  // tracker restarted
   EXPECT_EQ(s.sessionChanges(), 1u);
   EXPECT_EQ(at(1, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);
+  // A late (or replayed) packet of the session left behind does not switch back.
+  EXPECT_EQ(at(5), SequenceTracker::Verdict::kStale);
+  EXPECT_EQ(at(2, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);
+  EXPECT_EQ(s.sessionChanges(), 1u);
 }
 
 #include "protocol/osc.hpp"
@@ -193,4 +197,49 @@ TEST(Osc, MessagesAreOsc10Bytes) {
   ASSERT_EQ(all.size(), 5u);
   for (const auto& msg : all) EXPECT_EQ(msg.size() % 4, 0u);
   EXPECT_EQ(std::string(reinterpret_cast<const char*>(all[0].data())), "/duet/position");
+}
+
+#include "protocol/udp/udp.hpp"
+#include "protocol/v1/auth.hpp"
+
+TEST(Auth, SignedPacketsVerifyAndEveryTamperingIsCaught) {
+  protocol::v1::Key key{std::vector<unsigned char>(32, 7)}, other{std::vector<unsigned char>(32, 8)};
+  const std::string packet = encode(sample());
+  const std::string signedPacket = protocol::v1::sign(packet, key);
+  EXPECT_EQ(signedPacket.size(), packet.size() + 9 + 64 + 1);
+  std::string body;
+  EXPECT_EQ(protocol::v1::verify(signedPacket, key, &body), protocol::v1::AuthVerdict::kOk);
+  EXPECT_EQ(body, packet);
+  EXPECT_TRUE(decode(signedPacket).ok());  // a receiver without a key ignores the field
+  EXPECT_EQ(protocol::v1::verify(packet, key, &body), protocol::v1::AuthVerdict::kMissing);
+  EXPECT_EQ(protocol::v1::verify(signedPacket, other, &body), protocol::v1::AuthVerdict::kBad);
+  std::string tampered = signedPacket;
+  tampered[tampered.find("10.25")] = '9';  // the position moved
+  EXPECT_EQ(protocol::v1::verify(tampered, key, &body), protocol::v1::AuthVerdict::kBad);
+  std::string truncated = signedPacket.substr(0, signedPacket.size() - 3) + "\"}";
+  EXPECT_EQ(protocol::v1::verify(truncated, key, &body), protocol::v1::AuthVerdict::kBad);
+}
+
+TEST(Auth, AReceiverWithAKeyIgnoresUnsignedPacketsAndCountsThem) {
+  boost::asio::io_context io;
+  std::vector<Position> got;
+  protocol::udp::Receiver r(io, protocol::udp::resolve(io, "127.0.0.1", 0), [&](const Position& p) { got.push_back(p); });
+  protocol::v1::Key key{std::vector<unsigned char>(20, 1)};
+  r.setKey(key);
+  Position p = sample();
+  const std::string plain = encode(p);
+  r.handleDatagram(plain.data(), plain.size());
+  p.seq += 1;
+  const std::string forged = protocol::v1::sign(encode(p), protocol::v1::Key{std::vector<unsigned char>(20, 2)});
+  r.handleDatagram(forged.data(), forged.size());
+  EXPECT_TRUE(got.empty());
+  p.seq += 1;
+  const std::string good = protocol::v1::sign(encode(p), key);
+  r.handleDatagram(good.data(), good.size());
+  r.handleDatagram(good.data(), good.size());  // a replay: a duplicate
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].seq, p.seq);
+  const auto c = r.counters();
+  EXPECT_EQ(c.rejected[static_cast<std::size_t>(protocol::v1::Reject::kUnauthenticated)], 2u);
+  EXPECT_EQ(c.duplicates, 1u);
 }

@@ -32,6 +32,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--lead-in", "SECONDS", "silence before the input starts (default 0)"},
     {"--trace", "FILE", "write one CSV row per frame (live_s,rehearsal_s,reference_s,tempo,state,...)"},
     {"--send", "HOST:PORT", "send packets to this address (repeatable; a multicast group reaches several animators)"},
+    {"--key", "FILE", "sign every packet with this shared key (HMAC-SHA256; give the animator the same)"},
     {"--osc", "HOST:PORT", "also send the position as OSC (Max, Pure Data, SuperCollider; repeatable)"},
     {"--multicast-if", "ADDR", "interface address multicast goes out of (default 127.0.0.1: this machine only)"},
     {"--threads", "N", "threads for the online-DTW trackers, the caller included (default 2)"},
@@ -117,6 +118,10 @@ int run(int argc, char** argv) {
   std::unique_ptr<protocol::udp::Sender> sender;
   if (!targets.empty() || !oscTargets.empty())
     sender = std::make_unique<protocol::udp::Sender>(io, targets, args.value("--multicast-if", "127.0.0.1"), oscTargets);
+  if (auto k = args.get("--key")) {
+    if (!sender) throw duet::UsageError("--key signs packets: add --send HOST:PORT");
+    sender->setKey(protocol::v1::Key::load(*k));
+  }
   std::unique_ptr<tracker::io::TraceWriter> trace;
   if (auto t = args.get("--trace")) trace = std::make_unique<tracker::io::TraceWriter>(*t);
 

@@ -67,7 +67,7 @@ bool Sender::send(const v1::Position& p) {
     }
   };
   if (!m_targets.empty()) {
-    const std::string bytes = v1::encode(p);
+    const std::string bytes = m_key ? v1::sign(v1::encode(p), *m_key) : v1::encode(p);
     for (const auto& t : m_targets) sendTo(t, bytes);
   }
   if (!m_osc.empty())
@@ -125,7 +125,18 @@ void Receiver::receiveNext() {
 void Receiver::handleDatagram(const char* data, std::size_t size) {
   ++m_received;
   // Datagrams larger than the buffer arrive truncated; size == buffer size means oversized anyway.
-  const v1::DecodeResult r = v1::decode(std::string_view(data, size));
+  std::string body;
+  if (m_key && size <= v1::kMaxMessageSize) {
+    const auto verdict = v1::verify(std::string_view(data, size), *m_key, &body);
+    if (verdict != v1::AuthVerdict::kOk) {
+      const auto count = ++m_rejected[static_cast<std::size_t>(v1::Reject::kUnauthenticated)];
+      if (count <= 5 || count % 10000 == 0)
+        duet::log::warn("rejected packet #" + std::to_string(count) + " (unauthenticated): " +
+                        (verdict == v1::AuthVerdict::kMissing ? "no auth tag" : "the auth tag does not verify"));
+      return;
+    }
+  }
+  const v1::DecodeResult r = v1::decode(m_key && !body.empty() ? std::string_view(body) : std::string_view(data, size));
   if (!r.ok()) {
     const auto count = ++m_rejected[static_cast<std::size_t>(r.reject)];
     // Rate-limited: the first 5 of each reason, then every 10000th (a flood must not flood the log).

@@ -24,6 +24,7 @@ enum class Reject : std::uint8_t {
   kMissingField,  // a required field is absent
   kBadType,       // a field has the wrong JSON type
   kOutOfRange,    // a value is NaN, infinite or outside its range
+  kUnauthenticated,  // a key is configured and the packet's auth tag is missing or wrong
   kCount
 };
 inline constexpr std::size_t kRejectCount = static_cast<std::size_t>(Reject::kCount);

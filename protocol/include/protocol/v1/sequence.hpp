@@ -4,7 +4,8 @@
 // at once. Pure and single-threaded.
 //
 // Example: seq 0,1,2,5 -> accept all, lost = 2; then 4 -> stale (dropped); then session B seq 0
-// -> accepted, sessions = 2.
+// -> accepted, sessions = 2; then a late (or replayed) packet of session A -> stale: a sender never
+// goes back to a session it left, so the receiver does not either (the last 8 are remembered).
 #include <cstdint>
 #include <cstring>
 
@@ -17,7 +18,15 @@ class SequenceTracker {
   enum class Verdict { kAccept, kStale, kDuplicate };
   Verdict observe(const Position& p) noexcept {
     if (!m_have || std::memcmp(p.session.data(), m_session.data(), m_session.size()) != 0) {
-      if (m_have) ++m_sessionChanges;
+      for (const auto& old : m_previous)
+        if (std::memcmp(p.session.data(), old.data(), old.size()) == 0) {
+          ++m_stale;
+          return Verdict::kStale;
+        }
+      if (m_have) {
+        ++m_sessionChanges;
+        m_previous[m_nextPrevious++ % m_previous.size()] = m_session;
+      }
       m_session = p.session;
       m_have = true;
       m_last = p.seq;
@@ -42,6 +51,8 @@ class SequenceTracker {
 
  private:
   std::array<char, kSessionIdLength + 1> m_session{};
+  std::array<std::array<char, kSessionIdLength + 1>, 8> m_previous{};  // sessions left behind
+  std::size_t m_nextPrevious = 0;
   bool m_have = false;
   std::uint64_t m_last = 0;
   std::uint64_t m_lost = 0, m_stale = 0, m_duplicates = 0, m_sessionChanges = 0;

@@ -11,10 +11,12 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/udp.hpp>
 #include <functional>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "protocol/v1/auth.hpp"
 #include "protocol/v1/codec.hpp"
 #include "protocol/v1/sequence.hpp"
 
@@ -33,6 +35,8 @@ class Sender {
          std::vector<boost::asio::ip::udp::endpoint> oscTargets = {});
   // Encodes and sends; returns false if any target failed (counted in failures()).
   bool send(const v1::Position& p);
+  // Signs every duet/1 packet with this key from now on (see protocol/v1/auth.hpp).
+  void setKey(const v1::Key& key) { m_key = key; }
   std::uint64_t sent() const { return m_sent; }
   std::uint64_t failures() const { return m_failures; }
 
@@ -40,6 +44,7 @@ class Sender {
   boost::asio::ip::udp::socket m_socket4;
   boost::asio::ip::udp::socket m_socket6;
   std::vector<boost::asio::ip::udp::endpoint> m_targets, m_osc;
+  std::optional<v1::Key> m_key;
   std::atomic<std::uint64_t> m_sent{0}, m_failures{0};
 };
 
@@ -64,6 +69,8 @@ class Receiver {
   // Safe from any thread: a snapshot of the counters.
   ReceiverCounters counters() const;
 
+  // Accepts only packets signed with this key from now on (others: rejected, "unauthenticated").
+  void setKey(const v1::Key& key) { m_key = key; }
   // Exposed for tests: handles one datagram as if it had arrived.
   void handleDatagram(const char* data, std::size_t size);
 
@@ -74,6 +81,7 @@ class Receiver {
   std::array<char, 65536> m_buffer{};
   boost::asio::ip::udp::endpoint m_from;
   v1::SequenceTracker m_sequence;
+  std::optional<v1::Key> m_key;
   std::atomic<std::uint64_t> m_received{0}, m_accepted{0};
   std::array<std::atomic<std::uint64_t>, v1::kRejectCount> m_rejected{};
   std::atomic<std::uint64_t> m_stale{0}, m_duplicates{0}, m_lost{0}, m_sessions{0};
