@@ -105,11 +105,18 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
     std::vector<float> buf(2 * block), pair(2 * block);
     std::size_t next = 0;
     const auto total = static_cast<std::size_t>(end * sr);
+    bool stopped = false;
     for (std::size_t pos = 0; pos < total; pos += block) {
       const double t = double(pos) / sr;
       while (next < packets.size() && packets[next].liveS <= t) perf.onPacket(packets[next++]);
-      if (next == packets.size() && t > packets.back().liveS + 0.05 && perf.player().sounding() > 0) perf.stop();
-      perf.renderBlock(t, buf.data(), block);
+      // The trace has ended: release everything once, then only the tails ring (as the live
+      // animator does when it stops), so nothing starts in the tail.
+      if (!stopped && next == packets.size() && t > packets.back().liveS + 0.05) {
+        perf.stop();
+        stopped = true;
+      }
+      if (stopped) synth.render(buf.data(), block);
+      else perf.renderBlock(t, buf.data(), block);
       for (int i = 0; i < block; ++i) {
         const float v = 0.5f * (buf[2 * i] + buf[2 * i + 1]);
         const std::size_t k = pos + static_cast<std::size_t>(i);
