@@ -163,11 +163,13 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
     const auto& pose = ik.solve(mf.pose);
     renderer.draw(pose, render::bindInstruments(pose, avatar, mf.string));
     renderer.readPixels(rgb);
-    for (int y = 0; y < opt.height; ++y)
-      for (int x = 0; x < opt.width; ++x) {
-        const std::uint8_t* s = &rgb[(static_cast<std::size_t>(y) * opt.width + x) * 3];
-        frame.at<cv::Vec3b>(y, x) = cv::Vec3b(s[2], s[1], s[0]);
-      }
+    // RGB -> OpenCV's BGR, straight through the (continuous) frame buffer.
+    std::uint8_t* d = frame.ptr<std::uint8_t>(0);
+    for (std::size_t i = 0; i < rgb.size(); i += 3) {
+      d[i] = rgb[i + 2];
+      d[i + 1] = rgb[i + 1];
+      d[i + 2] = rgb[i];
+    }
     video.write(frame);
     ++rep.frames;
     if (k % 30 == 0 || k + 1 == frames)

@@ -152,6 +152,7 @@ struct Renderer::Gl {
   GLint uViewProj = -1, uModel = -1, uSkinned = -1, uColor = -1, uEye = -1, uFloor = -1;
   std::vector<Mesh> body, violin, bow;
   Mesh floor;
+  std::vector<std::uint8_t> readBack;  // GL's bottom-up rows, reused frame after frame
 };
 
 Renderer::Renderer(const RendererConfig& cfg, const avatar::Avatar& avatar)
@@ -301,7 +302,8 @@ void Renderer::readPixels(std::vector<std::uint8_t>& rgb) {
   glfwMakeContextCurrent(g.window);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, g.fbo);
   rgb.resize(static_cast<std::size_t>(m_cfg.width) * m_cfg.height * 3);
-  std::vector<std::uint8_t> flipped(rgb.size());
+  auto& flipped = g.readBack;
+  flipped.resize(rgb.size());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadPixels(0, 0, m_cfg.width, m_cfg.height, GL_RGB, GL_UNSIGNED_BYTE, flipped.data());
   const std::size_t row = static_cast<std::size_t>(m_cfg.width) * 3;
