@@ -10,8 +10,19 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(DUET_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(DUET_FUZZ "Build the libFuzzer targets (clang; see scripts/fuzz)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+if(DUET_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "DUET_FUZZ needs clang (CXX=clang++): libFuzzer is part of clang")
+  endif()
+  # Everything the targets link is instrumented for coverage, ASan and UBSan.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wno-missing-field-initializers)
 
@@ -37,7 +48,9 @@ add_subdirectory(animator)
 add_subdirectory(tools)
 add_subdirectory(bench)
 
-if(DUET_BUILD_TESTS)
+if(DUET_FUZZ)
+  add_subdirectory(tests/fuzz)
+elseif(DUET_BUILD_TESTS)
   find_package(GTest)
   if(GTest_FOUND)
     enable_testing()

@@ -33,5 +33,10 @@ add_library(animator_render STATIC render/src/binding.cpp render/src/renderer.cp
 target_include_directories(animator_render PUBLIC render/include)
 target_link_libraries(animator_render PUBLIC animator_avatar PRIVATE PkgConfig::GLFW OpenGL::GL)
 
+# The app's config (its own library, so the config fuzzer reads it as the app does).
+add_library(animator_config STATIC app/config.cpp)
+target_include_directories(animator_config PUBLIC app)
+target_link_libraries(animator_config PUBLIC animator_synth)
+
 add_executable(duet-animator app/main.cpp app/concert.cpp)
-target_link_libraries(duet-animator PRIVATE animator_synth animator_render protocol_udp audio_device opencv_video)
+target_link_libraries(duet-animator PRIVATE animator_config animator_synth animator_render protocol_udp audio_device opencv_video)

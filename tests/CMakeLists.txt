@@ -31,3 +31,6 @@ foreach(t cli_errors loopback device video listeners)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${t}.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(integration.${t} PROPERTIES TIMEOUT 300)
 endforeach()
+
+# Every parser of outside input replays its fuzzing seed corpus (the fuzzers: scripts/fuzz).
+add_subdirectory(fuzz)

@@ -21,6 +21,7 @@
 #include "animator/render/motion_source.hpp"
 #include "animator/render/renderer.hpp"
 #include "concert.hpp"
+#include "config.hpp"
 #include "common/audio_file.hpp"
 #include "common/bundle.hpp"
 #include "common/cli.hpp"
@@ -41,6 +42,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--bundle", "DIR", "piece bundle made by 'duet prepare' (required)"},
     {"--listen", "HOST:PORT", "address to receive packets on (default 127.0.0.1:9870), or a multicast group"},
     {"--multicast-if", "ADDR", "interface address to join a multicast group on (default 127.0.0.1)"},
+    {"--allow-network", "", "allow --listen/--multicast-if beyond loopback (packets from other machines)"},
     {"--key", "FILE", "accept only packets signed with this shared key (HMAC-SHA256)"},
     {"--device", "NAME|default", "play the violin on this PortAudio output device"},
     {"--audio-out", "FILE", "write the violin as heard, on the live timeline (WAV)"},
@@ -67,60 +69,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--help", "", "show this help"},
 };
 
-struct Config {
-  animator::FollowerConfig follower;
-  animator::ScorePlayerConfig player;
-  animator::synth::SynthConfig synth;
-  animator::synth::EngineConfig engine;
-  std::string soundfont;
-  double tailSeconds = 1.5;          // release tail rendered after the last note
-  double pacedPeriodSeconds = 0.005;  // without a device: the buffer a paced thread renders
-};
-
-void readConfig(duet::config::Reader& r, Config& c) {
-  auto f = r.child("follower");
-  animator::readConfig(f, c.follower);
-  auto p = r.child("player");
-  p.number("maxGapSeconds", c.player.maxGapSeconds, 0.01, 60);
-  p.finish();
-  auto s = r.child("synth");
-  s.integer("sampleRate", c.synth.sampleRate, 8000, 192000);
-  s.number("gain", c.synth.gain, 0, 10);
-  s.boolean("reverb", c.synth.reverb);
-  s.string("soundfont", c.soundfont);
-  s.number("tailSeconds", c.tailSeconds, 0, 30);
-  s.finish();
-  auto e = r.child("output");
-  e.number("subBlockSeconds", c.engine.subBlockSeconds, 0.0005, 0.005);
-  e.number("extraLeadSeconds", c.engine.extraLeadSeconds, -1, 1);
-  e.number("clockGain", c.engine.clockGain, 0, 1);
-  e.number("clockResyncSeconds", c.engine.clockResyncSeconds, 0.001, 1);
-  e.number("pacedPeriodSeconds", c.pacedPeriodSeconds, 0.001, 0.1);
-  e.finish();
-  r.finish();
-}
-
-nlohmann::json toJson(const Config& c) {
-  return {{"animator",
-           {{"follower",
-             {{"correctionSeconds", c.follower.correctionSeconds},
-              {"resyncSeconds", c.follower.resyncSeconds},
-              {"holdSeconds", c.follower.holdSeconds},
-              {"maxRateRatio", c.follower.maxRateRatio}}},
-            {"player", {{"maxGapSeconds", c.player.maxGapSeconds}}},
-            {"synth",
-             {{"sampleRate", c.synth.sampleRate},
-              {"gain", c.synth.gain},
-              {"reverb", c.synth.reverb},
-              {"soundfont", c.soundfont},
-              {"tailSeconds", c.tailSeconds}}},
-            {"output",
-             {{"subBlockSeconds", c.engine.subBlockSeconds},
-              {"extraLeadSeconds", c.engine.extraLeadSeconds},
-              {"clockGain", c.engine.clockGain},
-              {"clockResyncSeconds", c.engine.clockResyncSeconds},
-              {"pacedPeriodSeconds", c.pacedPeriodSeconds}}}}}};
-}
+using animator::app::Config;
 
 // Drains the engine's rings into files, off the audio thread. Chunks are placed at their live
 // time: silence fills a gap before one; a chunk that starts early (the clock re-based) is
@@ -349,11 +298,17 @@ int run(int argc, char** argv) {
   // Network: decode, keep the live clock, publish the newest packet.
   boost::asio::io_context io;
   auto [host, port] = duet::cli::parseEndpoint(args.value("--listen", "127.0.0.1:9870"), "--listen");
+  const bool allowNetwork = args.has("--allow-network");
+  const std::string multicastIf = args.value("--multicast-if", "127.0.0.1");
+  if (args.has("--multicast-if"))
+    protocol::udp::requireOnMachine(multicastIf, allowNetwork, "--multicast-if", "--allow-network");
+  const auto listenAt = protocol::udp::resolve(io, host, port);
+  protocol::udp::requireOnMachine(listenAt, multicastIf, allowNetwork, "--listen", "--allow-network");
   animator::LiveClock clock;
   std::uint32_t epoch = 0;
   std::atomic<double> lastArrivalS{0.0};
   std::atomic<bool> anyPacket{false};
-  protocol::udp::Receiver receiver(io, protocol::udp::resolve(io, host, port), [&](const protocol::v1::Position& p) {
+  protocol::udp::Receiver receiver(io, listenAt, [&](const protocol::v1::Position& p) {
     const double now = animator::synth::steadySeconds();
     if (clock.observe(p, now) && anyPacket) {
       ++epoch;
@@ -362,7 +317,7 @@ int run(int argc, char** argv) {
     latest.write(Arrival{p, clock.offset(), epoch});
     lastArrivalS = now;
     anyPacket = true;
-  }, args.value("--multicast-if", "127.0.0.1"));
+  }, multicastIf);
   if (auto k = args.get("--key")) receiver.setKey(protocol::v1::Key::load(*k));
   const auto bound = receiver.localEndpoint();
   if (auto pf = args.get("--port-file")) std::ofstream(*pf) << bound.port() << "\n";

@@ -4,31 +4,78 @@
 #include <sndfile.h>
 
 #include <algorithm>
+#include <cstring>
+#include <string>
 
 #include "common/error.hpp"
 
 namespace duet::audio {
+
+namespace {
+// Reads every frame of an open file in blocks, so a header that claims more frames than the
+// data holds cannot make us allocate them. Closes the file.
+Buffer readAll(SNDFILE* f, const SF_INFO& info, const std::string& name) {
+  if (info.channels <= 0 || info.channels > 256 || info.samplerate <= 0 || info.samplerate > 1'000'000) {
+    sf_close(f);
+    throw Error(name + ": audio file has " + std::to_string(info.channels) + " channels at " +
+                std::to_string(info.samplerate) + " Hz (need 1-256 channels, 1 Hz-1 MHz)");
+  }
+  Buffer b;
+  b.sampleRate = info.samplerate;
+  b.channels = info.channels;
+  constexpr sf_count_t kBlock = 1 << 15;
+  if (info.frames > 0) b.samples.reserve(static_cast<std::size_t>(std::min<sf_count_t>(info.frames, kBlock * 64)) * info.channels);
+  std::vector<float> block(static_cast<std::size_t>(kBlock) * info.channels);
+  for (;;) {
+    const sf_count_t got = sf_readf_float(f, block.data(), kBlock);
+    if (got <= 0) break;
+    b.samples.insert(b.samples.end(), block.begin(), block.begin() + got * info.channels);
+  }
+  const int err = sf_error(f);
+  std::string msg = err ? sf_strerror(f) : "";
+  sf_close(f);
+  if (err) throw Error(name + ": error while decoding audio: " + msg);
+  return b;
+}
+
+struct MemoryFile {
+  std::span<const std::uint8_t> bytes;
+  sf_count_t pos = 0;
+};
+sf_count_t memLength(void* user) { return static_cast<sf_count_t>(static_cast<MemoryFile*>(user)->bytes.size()); }
+sf_count_t memSeek(sf_count_t offset, int whence, void* user) {
+  auto* m = static_cast<MemoryFile*>(user);
+  const sf_count_t size = static_cast<sf_count_t>(m->bytes.size());
+  sf_count_t to = whence == SEEK_SET ? offset : whence == SEEK_CUR ? m->pos + offset : size + offset;
+  m->pos = std::clamp<sf_count_t>(to, 0, size);
+  return m->pos;
+}
+sf_count_t memRead(void* out, sf_count_t count, void* user) {
+  auto* m = static_cast<MemoryFile*>(user);
+  const sf_count_t n = std::clamp<sf_count_t>(static_cast<sf_count_t>(m->bytes.size()) - m->pos, 0, std::max<sf_count_t>(count, 0));
+  if (n > 0) std::memcpy(out, m->bytes.data() + m->pos, static_cast<std::size_t>(n));
+  m->pos += n;
+  return n;
+}
+sf_count_t memWrite(const void*, sf_count_t, void*) { return 0; }
+sf_count_t memTell(void* user) { return static_cast<MemoryFile*>(user)->pos; }
+}  // namespace
 
 Buffer read(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) throw Error(path.string() + ": audio file not found");
   SF_INFO info{};
   SNDFILE* f = sf_open(path.c_str(), SFM_READ, &info);
   if (!f) throw Error(path.string() + ": cannot read audio: " + sf_strerror(nullptr));
-  Buffer b;
-  b.sampleRate = info.samplerate;
-  b.channels = info.channels;
-  if (info.channels <= 0 || info.samplerate <= 0) {
-    sf_close(f);
-    throw Error(path.string() + ": audio file has no channels or no sample rate");
-  }
-  b.samples.resize(static_cast<std::size_t>(info.frames) * info.channels);
-  const sf_count_t got = sf_readf_float(f, b.samples.data(), info.frames);
-  const int err = sf_error(f);
-  std::string msg = err ? sf_strerror(f) : "";
-  sf_close(f);
-  if (err) throw Error(path.string() + ": error while decoding audio: " + msg);
-  b.samples.resize(static_cast<std::size_t>(std::max<sf_count_t>(got, 0)) * info.channels);
-  return b;
+  return readAll(f, info, path.string());
+}
+
+Buffer decode(std::span<const std::uint8_t> bytes, const std::string& sourceName) {
+  MemoryFile mem{bytes};
+  SF_VIRTUAL_IO io{memLength, memSeek, memRead, memWrite, memTell};
+  SF_INFO info{};
+  SNDFILE* f = sf_open_virtual(&io, SFM_READ, &info, &mem);
+  if (!f) throw Error(sourceName + ": cannot read audio: " + sf_strerror(nullptr));
+  return readAll(f, info, sourceName);
 }
 
 namespace {

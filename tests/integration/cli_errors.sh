@@ -16,6 +16,11 @@ expect_exit 2 "missing required option '--input'" -- "$BIN/duet-tracker" --bundl
 expect_exit 2 "needs a value" -- "$BIN/duet" render --midi
 expect_exit 2 "--offline and --realtime" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --realtime
 expect_exit 2 "must be HOST:PORT" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --send nowhere
+# Nothing crosses the network unless asked.
+expect_exit 2 "--send 10.1.2.3:9870 is not on this machine" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --send 10.1.2.3:9870
+expect_exit 2 "add --allow-network" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --osc 192.0.2.7:57120
+expect_exit 2 "--multicast-if 192.0.2.1 is not a loopback interface" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --send 239.255.0.9:9870 --multicast-if 192.0.2.1
+expect_exit 2 "--listen 0.0.0.0:9870 is not on this machine" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 0.0.0.0:9870
 expect_exit 1 "audio file not found" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/missing.wav" --offline
 expect_exit 1 "bundle folder not found" -- "$BIN/duet-tracker" --bundle "$WORK/nobundle" --input "$WORK/live.wav" --offline
 expect_exit 1 "cannot open MIDI file" -- "$BIN/duet" prepare --midi "$WORK/none.mid" --out "$WORK/b2"

@@ -35,6 +35,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--key", "FILE", "sign every packet with this shared key (HMAC-SHA256; give the animator the same)"},
     {"--osc", "HOST:PORT", "also send the position as OSC (Max, Pure Data, SuperCollider; repeatable)"},
     {"--multicast-if", "ADDR", "interface address multicast goes out of (default 127.0.0.1: this machine only)"},
+    {"--allow-network", "", "allow --send/--osc/--multicast-if beyond loopback (other machines)"},
     {"--threads", "N", "threads for the online-DTW trackers, the caller included (default 2)"},
     {"--config", "FILE", "tracker config JSON (see configs/tracker.json)"},
     {"--dump-config", "", "print the effective config and exit"},
@@ -104,20 +105,26 @@ int run(int argc, char** argv) {
   // Sockets before audio: a bad address fails fast.
   boost::asio::io_context io;
   std::vector<boost::asio::ip::udp::endpoint> targets;
+  const bool allowNetwork = args.has("--allow-network");
+  const std::string multicastIf = args.value("--multicast-if", "127.0.0.1");
+  if (args.has("--multicast-if"))
+    protocol::udp::requireOnMachine(multicastIf, allowNetwork, "--multicast-if", "--allow-network");
   for (const auto& s : args.all("--send")) {
     auto [host, port] = duet::cli::parseEndpoint(s, "--send");
     if (port == 0) throw duet::UsageError("--send '" + s + "': port 0 is not a destination");
     targets.push_back(protocol::udp::resolve(io, host, port));
+    protocol::udp::requireOnMachine(targets.back(), multicastIf, allowNetwork, "--send", "--allow-network");
   }
   std::vector<boost::asio::ip::udp::endpoint> oscTargets;
   for (const auto& s : args.all("--osc")) {
     auto [host, port] = duet::cli::parseEndpoint(s, "--osc");
     if (port == 0) throw duet::UsageError("--osc '" + s + "': port 0 is not a destination");
     oscTargets.push_back(protocol::udp::resolve(io, host, port));
+    protocol::udp::requireOnMachine(oscTargets.back(), multicastIf, allowNetwork, "--osc", "--allow-network");
   }
   std::unique_ptr<protocol::udp::Sender> sender;
   if (!targets.empty() || !oscTargets.empty())
-    sender = std::make_unique<protocol::udp::Sender>(io, targets, args.value("--multicast-if", "127.0.0.1"), oscTargets);
+    sender = std::make_unique<protocol::udp::Sender>(io, targets, multicastIf, oscTargets);
   if (auto k = args.get("--key")) {
     if (!sender) throw duet::UsageError("--key signs packets: add --send HOST:PORT");
     sender->setKey(protocol::v1::Key::load(*k));

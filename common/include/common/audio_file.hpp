@@ -3,7 +3,10 @@
 // any sample rate and channel count; conversion to the analysis format (mono, a fixed rate)
 // through libsamplerate.
 #include <filesystem>
+#include <cstdint>
 #include <memory>
+#include <span>
+#include <string>
 #include <vector>
 
 namespace duet::audio {
@@ -18,6 +21,8 @@ struct Buffer {
 
 // Throws duet::Error naming the file and libsndfile's reason.
 Buffer read(const std::filesystem::path& path);
+// The same from bytes in memory (a file received or embedded); `sourceName` names it in errors.
+Buffer decode(std::span<const std::uint8_t> bytes, const std::string& sourceName = "<memory>");
 
 enum class SampleFormat { kPcm16, kPcm24, kFloat };
 void write(const std::filesystem::path& path, const Buffer& buffer,

@@ -25,6 +25,14 @@ namespace protocol::udp {
 boost::asio::ip::udp::endpoint resolve(boost::asio::io_context& io, const std::string& host,
                                        unsigned short port);
 
+// Nothing reaches or leaves the machine unless asked. Throws duet::UsageError naming `option`
+// and `allowFlag` unless `allowNetwork` or the traffic stays on this machine: a loopback address
+// (127.0.0.0/8, ::1), or a multicast group used through a loopback interface.
+void requireOnMachine(const boost::asio::ip::udp::endpoint& endpoint, const std::string& multicastInterface,
+                      bool allowNetwork, const std::string& option, const std::string& allowFlag);
+void requireOnMachine(const std::string& interfaceAddress, bool allowNetwork, const std::string& option,
+                      const std::string& allowFlag);
+
 class Sender {
  public:
   // A multicast target (IPv4 224.0.0.0/4) goes out of the interface with address

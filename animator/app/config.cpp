@@ -1,0 +1,50 @@
+#include "config.hpp"
+
+namespace animator::app {
+
+void readConfig(duet::config::Reader& r, Config& c) {
+  auto f = r.child("follower");
+  animator::readConfig(f, c.follower);
+  auto p = r.child("player");
+  p.number("maxGapSeconds", c.player.maxGapSeconds, 0.01, 60);
+  p.finish();
+  auto s = r.child("synth");
+  s.integer("sampleRate", c.synth.sampleRate, 8000, 192000);
+  s.number("gain", c.synth.gain, 0, 10);
+  s.boolean("reverb", c.synth.reverb);
+  s.string("soundfont", c.soundfont);
+  s.number("tailSeconds", c.tailSeconds, 0, 30);
+  s.finish();
+  auto e = r.child("output");
+  e.number("subBlockSeconds", c.engine.subBlockSeconds, 0.0005, 0.005);
+  e.number("extraLeadSeconds", c.engine.extraLeadSeconds, -1, 1);
+  e.number("clockGain", c.engine.clockGain, 0, 1);
+  e.number("clockResyncSeconds", c.engine.clockResyncSeconds, 0.001, 1);
+  e.number("pacedPeriodSeconds", c.pacedPeriodSeconds, 0.001, 0.1);
+  e.finish();
+  r.finish();
+}
+
+nlohmann::json toJson(const Config& c) {
+  return {{"animator",
+           {{"follower",
+             {{"correctionSeconds", c.follower.correctionSeconds},
+              {"resyncSeconds", c.follower.resyncSeconds},
+              {"holdSeconds", c.follower.holdSeconds},
+              {"maxRateRatio", c.follower.maxRateRatio}}},
+            {"player", {{"maxGapSeconds", c.player.maxGapSeconds}}},
+            {"synth",
+             {{"sampleRate", c.synth.sampleRate},
+              {"gain", c.synth.gain},
+              {"reverb", c.synth.reverb},
+              {"soundfont", c.soundfont},
+              {"tailSeconds", c.tailSeconds}}},
+            {"output",
+             {{"subBlockSeconds", c.engine.subBlockSeconds},
+              {"extraLeadSeconds", c.engine.extraLeadSeconds},
+              {"clockGain", c.engine.clockGain},
+              {"clockResyncSeconds", c.engine.clockResyncSeconds},
+              {"pacedPeriodSeconds", c.pacedPeriodSeconds}}}}}};
+}
+
+}  // namespace animator::app

@@ -1,0 +1,30 @@
+#pragma once
+// duet-animator's config: every section of configs/animator.json, with its defaults, its
+// validating reader (named errors, unknown keys reported) and its JSON form (--dump-config).
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "animator/follower.hpp"
+#include "animator/score_player.hpp"
+#include "animator/synth/engine.hpp"
+#include "animator/synth/synth.hpp"
+#include "common/config.hpp"
+
+namespace animator::app {
+
+struct Config {
+  animator::FollowerConfig follower;
+  animator::ScorePlayerConfig player;
+  animator::synth::SynthConfig synth;
+  animator::synth::EngineConfig engine;
+  std::string soundfont;
+  double tailSeconds = 1.5;          // release tail rendered after the last note
+  double pacedPeriodSeconds = 0.005;  // without a device: the buffer a paced thread renders
+};
+
+// Reads the "animator" section; problems go to the reader's error list.
+void readConfig(duet::config::Reader& r, Config& c);
+// {"animator": {...}}, every field with its effective value.
+nlohmann::json toJson(const Config& c);
+
+}  // namespace animator::app

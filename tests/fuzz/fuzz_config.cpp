@@ -1,0 +1,50 @@
+// Fuzz target: the tracker's and the animator's config files, read as the programs read them.
+// Properties: any JSON is either accepted or turned into a list of named errors (never an
+// exception); an accepted config dumps to JSON that reads back without errors to the same dump.
+#include <cstddef>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+
+#include "common/config.hpp"
+#include "config.hpp"
+#include "fuzz_check.hpp"
+#include "tracker/tracker.hpp"
+
+namespace {
+template <class Cfg, class Read, class Dump>
+void roundTrip(const nlohmann::json& j, const char* section, Read read, Dump dump) {
+  Cfg cfg;
+  duet::config::Errors errors;
+  {
+    duet::config::Reader root(&j, "", errors.sink());
+    auto s = root.child(section);
+    read(s, cfg);
+    root.finish();
+  }
+  for (const auto& e : errors.list()) FUZZ_CHECK(!e.empty());
+  if (!errors.empty()) return;
+  const nlohmann::json dumped = dump(cfg);
+  Cfg again;
+  duet::config::Errors errors2;
+  {
+    duet::config::Reader root(&dumped, "", errors2.sink());
+    auto s = root.child(section);
+    read(s, again);
+    root.finish();
+  }
+  FUZZ_CHECK(errors2.empty());
+  FUZZ_CHECK(dump(again) == dumped);
+}
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const auto j = nlohmann::json::parse(data, data + size, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return 0;
+  roundTrip<tracker::TrackerConfig>(
+      j, "tracker", [](duet::config::Reader& r, tracker::TrackerConfig& c) { tracker::readConfig(r, c); },
+      [](const tracker::TrackerConfig& c) { return nlohmann::json{{"tracker", tracker::toJson(c)}}; });
+  roundTrip<animator::app::Config>(
+      j, "animator", [](duet::config::Reader& r, animator::app::Config& c) { animator::app::readConfig(r, c); },
+      [](const animator::app::Config& c) { return animator::app::toJson(c); });
+  return 0;
+}
