@@ -304,17 +304,12 @@ int run(int argc, char** argv) {
     protocol::udp::requireOnMachine(multicastIf, allowNetwork, "--multicast-if", "--allow-network");
   const auto listenAt = protocol::udp::resolve(io, host, port);
   protocol::udp::requireOnMachine(listenAt, multicastIf, allowNetwork, "--listen", "--allow-network");
-  animator::LiveClock clock;
-  std::uint32_t epoch = 0;
+  animator::synth::ArrivalPublisher publisher(latest);
   std::atomic<double> lastArrivalS{0.0};
   std::atomic<bool> anyPacket{false};
   protocol::udp::Receiver receiver(io, listenAt, [&](const protocol::v1::Position& p) {
     const double now = animator::synth::steadySeconds();
-    if (clock.observe(p, now) && anyPacket) {
-      ++epoch;
-      duet::log::info("tracker session changed: following the new session");
-    }
-    latest.write(Arrival{p, clock.offset(), epoch});
+    if (publisher.publish(p, now)) duet::log::info("tracker session changed: following the new session");
     lastArrivalS = now;
     anyPacket = true;
   }, multicastIf);

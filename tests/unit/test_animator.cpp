@@ -65,19 +65,43 @@ TEST(PositionFollower, DeadReckonsBetweenPackets) {
 TEST(PositionFollower, SmallErrorsAreMadeUpSmoothlyWithoutGoingBack) {
   FollowerConfig cfg;
   PositionFollower f(cfg);
-  f.onPacket(packet(0, 0.0, 0.0, 1.0));
-  double t = 0, last = f.at(0).refS;
-  // The tracker now says we are 0.1 s behind where dead reckoning put us.
-  f.onPacket(packet(1, 1.0, 0.9, 1.0));
-  for (int i = 1; i <= 150; ++i) {
-    t = i * 0.02;
+  double last = 0;
+  // Packets every 20 ms; from live 1.0 s on the tracker says we are 0.1 s behind where dead
+  // reckoning put us (no outage: no re-lock, a smooth correction).
+  for (int i = 0; i <= 150; ++i) {
+    const double t = i * 0.02;
+    f.onPacket(packet(static_cast<std::uint64_t>(i), t, t >= 1.0 ? t - 0.1 : t, 1.0));
     const auto o = f.at(t);
     ASSERT_GE(o.refS, last) << "went backwards at " << t;
-    ASSERT_FALSE(o.jumped);
+    ASSERT_TRUE(i == 0 || !o.jumped) << t;
     last = o.refS;
   }
-  // After 3 s (6 time constants) the output agrees with the target 0.9 + (3 - 1).
+  // After 2 s (4 time constants) the output agrees with the target 3.0 - 0.1.
   EXPECT_NEAR(last, 2.9, 0.01);
+  EXPECT_EQ(f.relocks(), 0u);
+}
+
+TEST(PositionFollower, AfterAnOutageTheFirstPacketReLocksAtOnce) {
+  PositionFollower f(FollowerConfig{});
+  for (int i = 0; i <= 50; ++i) {
+    f.onPacket(packet(static_cast<std::uint64_t>(i), i * 0.02, i * 0.02, 1.0));
+    f.at(i * 0.02);
+  }
+  // 0.5 s without packets (dead reckoning at tempo 1), then the piano turns out 60 ms further.
+  for (double t = 1.02; t < 1.5; t += 0.02) f.at(t);
+  f.onPacket(packet(76, 1.52, 1.58, 1.0));
+  const auto o = f.at(1.52);
+  EXPECT_NEAR(o.refS, 1.58, 1e-9);
+  EXPECT_FALSE(o.jumped);  // behind: moved on, the player plays through (no seek)
+  EXPECT_EQ(f.relocks(), 1u);
+  // Ahead after an outage: a seek back.
+  for (double t = 1.54; t < 2.19; t += 0.02) f.at(t);  // dead reckoning reaches ~2.26
+  f.onPacket(packet(110, 2.2, 2.2, 1.0));
+  const auto back = f.at(2.2);
+  EXPECT_NEAR(back.refS, 2.2, 1e-9);
+  EXPECT_TRUE(back.jumped);
+  EXPECT_EQ(f.relocks(), 2u);
+  EXPECT_EQ(f.resyncs(), 0u);
 }
 
 TEST(PositionFollower, LargeErrorsResync) {

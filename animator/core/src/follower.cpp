@@ -31,6 +31,8 @@ void readConfig(duet::config::Reader& r, FollowerConfig& c) {
   r.number("resyncSeconds", c.resyncSeconds, 0.05, 30);
   r.number("holdSeconds", c.holdSeconds, 0, 60);
   r.number("maxRateRatio", c.maxRateRatio, 1, 8);
+  r.number("relockAfterSeconds", c.relockAfterSeconds, 0.02, 10);
+  r.number("relockToleranceSeconds", c.relockToleranceSeconds, 0, 1);
   r.finish();
 }
 
@@ -38,6 +40,10 @@ void PositionFollower::onPacket(const protocol::v1::Position& p) noexcept {
   if (m_have && std::memcmp(p.session.data(), m_last.session.data(), m_last.session.size()) == 0 &&
       p.seq <= m_last.seq)
     return;  // older than what we have
+  const bool sameSession = m_have && std::memcmp(p.session.data(), m_last.session.data(), m_last.session.size()) == 0;
+  if (sameSession && p.state == TrackerState::kTracking &&
+      (p.liveS - m_last.liveS > m_cfg.relockAfterSeconds || m_last.state == TrackerState::kLost))
+    m_relock = true;
   m_last = p;
   m_have = true;
   if (p.state == TrackerState::kTracking) m_lastTrackingLive = p.liveS;
@@ -80,6 +86,12 @@ PositionFollower::Output PositionFollower::evaluate(double t) noexcept {
       m_out = target;
       o.jumped = true;
       ++m_resyncs;
+    } else if (m_relock && std::abs(err) > m_cfg.relockToleranceSeconds) {
+      // Behind: move there, the player plays through what lies between (no note cut); ahead:
+      // a seek back (the only way not to stay ahead of the piano).
+      o.jumped = target < m_out;
+      m_out = target;
+      ++m_relocks;
     } else {
       const double rate = std::clamp(tempo + err / m_cfg.correctionSeconds, 0.0,
                                      std::max(tempo, 0.05) * m_cfg.maxRateRatio);
@@ -87,6 +99,7 @@ PositionFollower::Output PositionFollower::evaluate(double t) noexcept {
     }
     m_outLive = t;
   }
+  m_relock = false;
   o.playing = true;
   o.refS = m_out;
   o.tempoRatio = tempo;

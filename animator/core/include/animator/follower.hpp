@@ -11,7 +11,11 @@
 // it runs at tempo + error / correctionSeconds (never below 0), so a 40 ms lag is made up over
 // ~0.5 s; an error larger than resyncSeconds jumps (a seek). While the tracker is waiting the
 // output holds; while it is lost, or packets stop, it continues at the last tempo for
-// holdSeconds, then stops.
+// holdSeconds, then stops. After an outage (no packet for relockAfterSeconds of live time, or
+// the tracker back from lost) the first packet re-locks at once: an error beyond
+// relockToleranceSeconds is closed at once, not made up slowly, so the violin is back with the
+// piano within one audio buffer of packets returning (behind: it moves on and the score player
+// plays through the notes between; ahead: a seek back).
 //
 // Pure: no clocks of its own, times are passed in (tests use a fake clock).
 #include <cstdint>
@@ -41,6 +45,8 @@ struct FollowerConfig {
   double resyncSeconds = 0.4;      // errors larger than this jump
   double holdSeconds = 3.0;        // keep playing at the last tempo when lost or silent
   double maxRateRatio = 2.0;       // correction never runs faster than this times the tempo
+  double relockAfterSeconds = 0.2;       // a silence this long (live time) counts as an outage
+  double relockToleranceSeconds = 0.01;  // after an outage, larger errors are jumped at once
 };
 void readConfig(duet::config::Reader& r, FollowerConfig& c);
 
@@ -60,6 +66,7 @@ class PositionFollower {
   Output at(double liveS) noexcept;
 
   std::uint64_t resyncs() const { return m_resyncs; }
+  std::uint64_t relocks() const { return m_relocks; }  // jumps made on re-locking after an outage
   double tempo() const { return m_tempo; }    // of the last evaluation
   bool playing() const { return m_playing; }  // ditto
 
@@ -71,7 +78,8 @@ class PositionFollower {
   double m_lastTrackingLive = 0;  // live time of the last packet in the tracking state
   bool m_started = false;
   double m_out = 0, m_outLive = 0;
-  std::uint64_t m_resyncs = 0;
+  std::uint64_t m_resyncs = 0, m_relocks = 0;
+  bool m_relock = false;  // the next evaluation follows an outage
   double m_tempo = 0;
   bool m_playing = false;
 };

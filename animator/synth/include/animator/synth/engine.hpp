@@ -54,6 +54,30 @@ struct Arrival {
   std::uint32_t epoch = 0;  // changes when the LiveClock was re-based (new session)
 };
 
+// The network side of the hand-over, run for every accepted packet: keeps the LiveClock and
+// publishes the packet with the clock's offset; a re-based clock (a new tracker session) gets
+// a new epoch, so the engine starts the new session's live time afresh. Not for the audio thread.
+class ArrivalPublisher {
+ public:
+  explicit ArrivalPublisher(duet::TripleBuffer<Arrival>& latest) : m_latest(latest) {}
+  // Returns true when the tracker's session changed (not for the very first packet).
+  bool publish(const protocol::v1::Position& p, double localArrivalS) noexcept {
+    const bool rebased = m_clock.observe(p, localArrivalS);
+    const bool changed = rebased && m_any;
+    if (changed) ++m_epoch;
+    m_any = true;
+    m_latest.write(Arrival{p, m_clock.offset(), m_epoch});
+    return changed;
+  }
+  const LiveClock& clock() const { return m_clock; }
+
+ private:
+  duet::TripleBuffer<Arrival>& m_latest;
+  LiveClock m_clock;
+  std::uint32_t m_epoch = 0;
+  bool m_any = false;
+};
+
 // Where the violin is, for the picture: the score place of the last buffer's start and the live
 // time it is heard at, with the tempo to extrapolate to any instant.
 struct Heard {

@@ -1,0 +1,328 @@
+// The animator through a faulty network: the real receive path (Receiver::handleDatagram:
+// decode, auth, sequence), the network thread's hand-over (ArrivalPublisher) and the audio
+// engine with FluidSynth, on a simulated clock, with the fault relay's own plan (FaultPlan)
+// deciding each datagram's fate. The pianist's tempo swings by +-12% so dead reckoning alone
+// drifts; every test asserts where the violin is heard against where the piano is, not just
+// that nothing broke.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <boost/asio/io_context.hpp>
+#include <cmath>
+#include <map>
+#include <cstdio>
+#include <numbers>
+
+#include "animator/synth/engine.hpp"
+#include "duet/relay.hpp"
+#include "packets.hpp"
+#include "protocol/udp/udp.hpp"
+#include "protocol/v1/auth.hpp"
+#include "protocol/v1/codec.hpp"
+
+using namespace animator;
+using namespace animator::synth;
+using protocol::v1::Position;
+
+namespace {
+double g_now = 0;
+double fakeNow() { return g_now; }
+
+// The pianist: tempo 1 +- 12% over a 7 s period; ref(t) is its integral.
+constexpr double kSwing = 0.12, kPeriod = 7.0;
+double tempoAt(double t) { return 1.0 + kSwing * std::sin(2 * std::numbers::pi * t / kPeriod); }
+double refAt(double t) {
+  return t + kSwing * kPeriod / (2 * std::numbers::pi) * (1 - std::cos(2 * std::numbers::pi * t / kPeriod));
+}
+
+std::vector<ScoreEvent> scale(double seconds) {
+  std::vector<ScoreEvent> ev;
+  duet::midi::Event prog;
+  prog.kind = duet::midi::EventKind::kProgramChange;
+  prog.a = 40;
+  ev.push_back({0.0, prog});
+  for (double r = 0.5; r < seconds; r += 0.25) {
+    duet::midi::Event on;
+    on.kind = duet::midi::EventKind::kNoteOn;
+    on.a = 60 + static_cast<int>(r * 4) % 24;
+    on.b = 90;
+    on.seconds = r;
+    ev.push_back({r, on});
+    duet::midi::Event off = on;
+    off.kind = duet::midi::EventKind::kNoteOff;
+    off.b = 0;
+    ev.push_back({r + 0.2, off});
+  }
+  return ev;
+}
+
+struct Sample {
+  double localS;  // when the buffer was rendered (simulated local clock)
+  double errMs;   // where the violin is heard minus where the piano is, in ms of live time
+};
+
+struct Scenario {
+  duet::tools::FaultConfig faults;
+  double seconds = 12;
+  // A tracker restart: from this live time on, a new session whose live time starts at 0.
+  double restartAt = -1;
+  // The animator starts (a restart) this long after the tracker.
+  double animatorStart = 0;
+  const protocol::v1::Key* key = nullptr;
+  bool garbage = false;  // a hostile datagram between every two packets
+  EngineConfig engine;
+  FollowerConfig follower;
+};
+
+struct Result {
+  std::vector<Sample> samples;
+  std::vector<double> deliveries;  // local times packets were accepted
+  protocol::udp::ReceiverCounters counters;
+  std::uint64_t relocks = 0, resyncs = 0;
+};
+
+constexpr double kLocalStart = 1000.0;  // the animator's clock is not the tracker's
+constexpr double kDac = 0.01;           // device output latency
+constexpr double kTransit = 0.001;      // the network's own fastest transit
+
+Result run(const Scenario& sc) {
+  SynthConfig synthCfg;
+  synthCfg.sampleRate = 48000;
+  Synth synth(synthCfg, defaultSoundfont());
+  Performer perf(sc.follower, ScorePlayerConfig{}, scale(refAt(sc.seconds) + 1), synth);
+  duet::TripleBuffer<Arrival> latest;
+  AudioEngine engine(sc.engine, perf, synth, 48000, latest, nullptr);
+  engine.setClock(&fakeNow);
+  ArrivalPublisher publisher(latest);
+  Result res;
+  double arrivalNow = 0;
+  boost::asio::io_context io;
+  protocol::udp::Receiver receiver(io, protocol::udp::resolve(io, "127.0.0.1", 0), [&](const Position& p) {
+    publisher.publish(p, arrivalNow);
+    res.deliveries.push_back(arrivalNow);
+  });
+  if (sc.key) receiver.setKey(*sc.key);
+
+  // The tracker's packets, every 20 ms, each through the fault plan: (delivery time, datagram).
+  duet::tools::FaultPlan plan(sc.faults);
+  std::multimap<double, std::string> inFlight;
+  std::uint64_t seq = 0;
+  const char* session = "00000000000000aa";
+  double sessionStart = 0;
+  for (double live = 0.02; live < sc.seconds; live += 0.02) {
+    if (sc.restartAt > 0 && live >= sc.restartAt && sessionStart == 0) {
+      session = "00000000000000bb";
+      sessionStart = live;  // the restarted tracker's live time 0 is this instant
+      seq = 0;
+    }
+    auto p = duet::test::packet(seq++, live - sessionStart, refAt(live), tempoAt(live),
+                                protocol::v1::TrackerState::kTracking, session);
+    std::string datagram = protocol::v1::encode(p);
+    if (sc.key) datagram = protocol::v1::sign(datagram, *sc.key);
+    for (double at : plan.fate(kLocalStart + live)) inFlight.emplace(at + kTransit, datagram);
+    if (sc.garbage) {
+      static const char* kHostile[] = {"\x01\x02 not json", R"({"v":"duet/2","type":"position"})",
+                                       R"({"v":"duet/1","type":"position","seq":1,"ref_s":NaN})",
+                                       R"({"v":"duet/1","type":"position","seq":"x"})"};
+      inFlight.emplace(kLocalStart + live + 0.01, kHostile[seq % 4]);
+    }
+  }
+
+  std::vector<float> buf(256 * 2);
+  const double bufferS = 256.0 / 48000;
+  for (double t = 0; t < sc.seconds; t += bufferS) {
+    g_now = kLocalStart + t;
+    while (!inFlight.empty() && inFlight.begin()->first <= g_now) {
+      arrivalNow = inFlight.begin()->first;
+      if (t >= sc.animatorStart) receiver.handleDatagram(inFlight.begin()->second.data(), inFlight.begin()->second.size());
+      inFlight.erase(inFlight.begin());
+    }
+    if (t < sc.animatorStart) continue;
+    engine.renderAudio(buf.data(), 256, 2, kDac);
+    Heard h;
+    if (!engine.heard(h) || !h.playing) continue;
+    const double heardLive = t + kDac;  // the true live time this buffer is heard at
+    res.samples.push_back({g_now, (h.refS - refAt(heardLive)) / tempoAt(heardLive) * 1000});
+  }
+  res.counters = receiver.counters();
+  res.relocks = perf.follower().relocks();
+  res.resyncs = perf.follower().resyncs();
+  return res;
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * (v.size() - 1))];
+}
+std::vector<double> absErrors(const Result& r, double fromLocal = kLocalStart + 1.0) {
+  std::vector<double> e;
+  for (const auto& s : r.samples)
+    if (s.localS >= fromLocal) e.push_back(std::abs(s.errMs));
+  return e;
+}
+
+// Outages: spans of more than `minGap` between accepted packets. For each, the largest error
+// while it lasted and the largest error from 100 ms after packets came back to 1 s after.
+struct Outage {
+  double from, to, driftMs, afterMs;
+};
+std::vector<Outage> outages(const Result& r, double minGap) {
+  std::vector<Outage> out;
+  for (std::size_t i = 1; i < r.deliveries.size(); ++i) {
+    const double a = r.deliveries[i - 1], b = r.deliveries[i];
+    if (b - a <= minGap) continue;
+    Outage o{a, b, 0, 0};
+    for (const auto& s : r.samples) {
+      if (s.localS > a && s.localS <= b) o.driftMs = std::max(o.driftMs, std::abs(s.errMs));
+      if (s.localS >= b + 0.1 && s.localS <= b + 1.0) o.afterMs = std::max(o.afterMs, std::abs(s.errMs));
+    }
+    out.push_back(o);
+  }
+  return out;
+}
+}  // namespace
+
+class Faults : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_FALSE(defaultSoundfont().empty()) << "install fluid-soundfont-gm"; }
+};
+
+TEST_F(Faults, ACleanNetworkIsTheBaseline) {
+  const auto r = run(Scenario{});
+  const auto e = absErrors(r);
+  EXPECT_LT(percentile(e, 0.5), 3.0);
+  EXPECT_LT(percentile(e, 1.0), 6.0);
+  EXPECT_EQ(r.counters.lostBySeqGap, 0u);
+  EXPECT_EQ(r.relocks + r.resyncs, 0u);
+}
+
+TEST_F(Faults, HalfThePacketsLostStillFollowsWithinAFewMilliseconds) {
+  Scenario sc;
+  sc.faults.loss = 0.5;
+  sc.faults.seed = 3;
+  const auto r = run(sc);
+  const auto e = absErrors(r);
+  EXPECT_GT(r.counters.lostBySeqGap, 200u);
+  EXPECT_LT(percentile(e, 0.5), 4.0);
+  EXPECT_LT(percentile(e, 1.0), 15.0);
+}
+
+TEST_F(Faults, AfterABurstOrAGapTheViolinIsBackWithin100Ms) {
+  for (double gap : {0.3, 1.0, 2.0}) {
+    Scenario sc;
+    sc.faults.gapStart = 4.0;  // seconds after the first datagram: where the tempo changes fastest
+    sc.faults.gapSeconds = gap;
+    const auto r = run(sc);
+    const auto o = outages(r, 0.2);
+    ASSERT_EQ(o.size(), 1u) << gap;
+    // Dead reckoning at the last tempo drifts while the piano changes tempo ...
+    EXPECT_GT(o[0].driftMs, gap >= 1 ? 15.0 : 2.0) << gap;
+    EXPECT_LT(o[0].driftMs, 150.0) << gap;  // ... but keeps playing (no hold, no stop)
+    // ... and 100 ms after packets return the violin is with the piano again.
+    EXPECT_LT(o[0].afterMs, 8.0) << gap;
+    std::printf("gap %.1f s: drift %.1f ms while out, %.1f ms 100 ms after\n", gap, o[0].driftMs, o[0].afterMs);
+    EXPECT_EQ(r.resyncs, 0u) << gap;
+    if (gap == 2.0) {
+      // Without the re-lock the same error would be made up over correctionSeconds.
+      sc.follower.relockToleranceSeconds = 1.0;
+      const auto slow = outages(run(sc), 0.2);
+      ASSERT_EQ(slow.size(), 1u);
+      EXPECT_GT(slow[0].afterMs, 30.0);
+    }
+  }
+  Scenario bursts;
+  bursts.faults.burstStart = 0.01;
+  bursts.faults.burstLength = 15;  // ~300 ms outages
+  bursts.faults.seed = 5;
+  const auto r = run(bursts);
+  const auto o = outages(r, 0.2);
+  ASSERT_GE(o.size(), 2u);
+  for (const auto& x : o) EXPECT_LT(x.afterMs, 8.0) << "burst at " << x.from - kLocalStart;
+}
+
+TEST_F(Faults, ReorderedAndDuplicatedPacketsAreOrderedBySequence) {
+  Scenario sc;
+  sc.faults.jitterSeconds = 0.2;  // up to 10 packet intervals: heavy reordering
+  sc.faults.duplicate = 0.3;
+  sc.faults.seed = 11;
+  const auto r = run(sc);
+  EXPECT_GT(r.counters.stale, 100u);
+  EXPECT_GT(r.counters.duplicates, 20u);
+  const auto e = absErrors(r);
+  // The clock takes the fastest packet, and a late one still says when its position held.
+  EXPECT_LT(percentile(e, 0.5), 4.0);
+  EXPECT_LT(percentile(e, 0.99), 12.0);
+}
+
+TEST_F(Faults, AConstantNetworkDelayIsALagUntilDeclared) {
+  // One-way packets cannot measure a constant transit: the violin is that much late, and
+  // output.extraLeadSeconds (the delay, declared) takes it back.
+  for (double lead : {0.0, 0.2}) {
+    Scenario sc;
+    sc.faults.delaySeconds = 0.2;
+    sc.faults.jitterSeconds = 0.05;
+    sc.engine.extraLeadSeconds = lead;
+    const auto r = run(sc);
+    std::vector<double> signedErr;
+    for (const auto& s : r.samples)
+      if (s.localS > kLocalStart + 1.5) signedErr.push_back(s.errMs);
+    const double median = percentile(signedErr, 0.5);
+    if (lead == 0) EXPECT_NEAR(median, -200.0, 8.0);
+    else EXPECT_NEAR(median, 0.0, 5.0);
+  }
+}
+
+TEST_F(Faults, EverythingAtOnceWithHostilePacketsAndAKey) {
+  protocol::v1::Key key;
+  key.bytes.assign(32, 7);
+  Scenario sc;
+  sc.faults.loss = 0.3;
+  sc.faults.burstStart = 0.005;
+  sc.faults.burstLength = 10;
+  sc.faults.jitterSeconds = 0.1;
+  sc.faults.duplicate = 0.1;
+  sc.faults.seed = 17;
+  sc.key = &key;
+  sc.garbage = true;
+  const auto r = run(sc);
+  using protocol::v1::Reject;
+  // With a key every hostile datagram is unauthenticated, whatever else is wrong with it.
+  EXPECT_GT(r.counters.rejected[static_cast<std::size_t>(Reject::kUnauthenticated)], 400u);
+  EXPECT_GT(r.counters.accepted, 200u);
+  const auto e = absErrors(r);
+  EXPECT_LT(percentile(e, 0.5), 5.0);
+  for (const auto& x : outages(r, 0.2)) EXPECT_LT(x.afterMs, 8.0) << "outage at " << x.from - kLocalStart;
+}
+
+TEST_F(Faults, ARestartedTrackerIsFollowedAtOnce) {
+  Scenario sc;
+  sc.restartAt = 6.0;
+  sc.faults.jitterSeconds = 0.06;  // the old session's last packets arrive after the new one's first
+  sc.faults.seed = 2;
+  const auto r = run(sc);
+  EXPECT_EQ(r.counters.sessionChanges, 1u);
+  double firstNew = 0;
+  for (double d : r.deliveries)
+    if (d >= kLocalStart + 6.0) {
+      firstNew = d;
+      break;
+    }
+  ASSERT_GT(firstNew, 0);
+  double worst = 0;
+  for (const auto& s : r.samples)
+    if (s.localS >= firstNew + 0.1 && s.localS < firstNew + 2) worst = std::max(worst, std::abs(s.errMs));
+  EXPECT_LT(worst, 6.0);
+}
+
+TEST_F(Faults, ARestartedAnimatorPicksUpThePlaceFromTheNextPacket) {
+  Scenario sc;
+  sc.animatorStart = 7.3;  // joins mid-piece
+  const auto r = run(sc);
+  ASSERT_FALSE(r.samples.empty());
+  EXPECT_LT(r.samples.front().localS - (kLocalStart + 7.3), 0.03);  // playing within 30 ms
+  double worst = 0;
+  for (const auto& s : r.samples)
+    if (s.localS >= kLocalStart + 7.4) worst = std::max(worst, std::abs(s.errMs));
+  EXPECT_LT(worst, 6.0);
+}
