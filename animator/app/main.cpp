@@ -5,6 +5,8 @@
 // the newest packet through a triple buffer; the audio thread (a PortAudio callback, or a paced
 // thread standing in for one when there is no device) runs the AudioEngine; a writer thread
 // drains the engine's lock-free rings into the WAV files and the note log.
+#include <sys/resource.h>
+
 #include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <chrono>
@@ -323,6 +325,7 @@ int run(int argc, char** argv) {
 
   // Audio: the device's callback, or a paced thread with the same engine.
   std::atomic<bool> audioStop{false};
+  std::atomic<std::uint64_t> pacedBuffers{0}, pacedLate{0};
   std::thread paced;
   if (device) {
     deferred.target = &engine;
@@ -342,7 +345,11 @@ int run(int argc, char** argv) {
         // Woken more than a period late: the device would have played silence meanwhile, so
         // the next buffer is heard a period from now (no catching up in a burst).
         const auto now = std::chrono::steady_clock::now();
-        if (now > next + step) next = now;
+        if (now > next + step) {
+          next = now;
+          pacedLate.fetch_add(1, std::memory_order_relaxed);
+        }
+        pacedBuffers.fetch_add(1, std::memory_order_relaxed);
         const double heardIn = seconds(next) + periodS - seconds(now);
         engine.renderAudio(buf.data(), static_cast<unsigned long>(period), 2, std::max(0.0, heardIn));
         next += step;
@@ -408,6 +415,15 @@ int run(int argc, char** argv) {
   counters["sounding_at_end"] = performer.player().sounding();
   counters["audio_out_s"] = double(writer.written()) / sr;
   if (stage) counters["stage_frames"] = stageFrames;
+  if (!device) {
+    counters["paced_buffers"] = pacedBuffers.load();
+    counters["paced_late"] = pacedLate.load();  // woken over a buffer late: a device would have underflowed
+  }
+  {
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    counters["max_rss_mb"] = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  }
   if (device) {
     counters["device"] = device->deviceName();
     counters["device_underflows"] = device->underflows();

@@ -65,7 +65,8 @@ nlohmann::json toJson(const Manifest& m) {
 }
 
 Manifest manifestFromJson(const nlohmann::json& j, const std::string& source) {
-  if (!j.is_object() || j.value("format", "") != "duet-bundle")
+  const auto format = j.is_object() ? j.find("format") : j.end();
+  if (!j.is_object() || format == j.end() || !format->is_string() || format->get<std::string>() != "duet-bundle")
     throw Error(source + ": not a Duet bundle manifest (\"format\" must be \"duet-bundle\")");
   if (!j.contains("version") || !j["version"].is_number_integer())
     throw Error(source + ": manifest has no integer \"version\"");

@@ -8,7 +8,7 @@ cleanup() {
   # Newest first: clients before the servers they use.
   for ((i=${#PIDS[@]}-1; i>=0; i--)); do kill "${PIDS[$i]}" 2>/dev/null || true; done
   sleep 0.2
-  rm -rf "$WORK"
+  [ -n "${DUET_KEEP_WORK:-}" ] && echo "work kept in $WORK" >&2 || rm -rf "$WORK"
 }
 trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }

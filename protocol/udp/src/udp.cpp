@@ -131,6 +131,12 @@ Receiver::Receiver(asio::io_context& io, const udp::endpoint& bindTo, Handler ha
   if (!ec) m_socket.bind(group ? udp::endpoint(asio::ip::address_v4::any(), bindTo.port()) : bindTo, ec);
   if (!ec && group)
     m_socket.set_option(asio::ip::multicast::join_group(bindTo.address().to_v4(), interfaceAddress(multicastInterface)), ec);
+  if (!ec) m_socket.non_blocking(true, ec);
+  if (!ec) {
+    // Room for bursts (a flood, a stall of this thread): ask for 4 MiB; the kernel may cap it.
+    boost::system::error_code ignored;
+    m_socket.set_option(asio::socket_base::receive_buffer_size(4 << 20), ignored);
+  }
   if (ec)
     throw duet::Error("cannot listen on " + bindTo.address().to_string() + ":" +
                       std::to_string(bindTo.port()) + (group ? " (multicast via " + multicastInterface + ")" : "") + ": " +
@@ -149,6 +155,15 @@ void Receiver::receiveNext() {
                               [this](const boost::system::error_code& ec, std::size_t n) {
                                 if (ec == asio::error::operation_aborted) return;
                                 if (!ec) handleDatagram(m_buffer.data(), n);
+                                // Then whatever else is queued, without a round trip through the
+                                // io_context per datagram (a flood is drained at full speed);
+                                // bounded, so stop() and other handlers still get their turn.
+                                boost::system::error_code rec;
+                                for (int i = 0; i < 256 && m_socket.is_open(); ++i) {
+                                  const std::size_t got = m_socket.receive_from(asio::buffer(m_buffer), m_from, 0, rec);
+                                  if (rec) break;  // would_block: the queue is empty
+                                  handleDatagram(m_buffer.data(), got);
+                                }
                                 if (m_socket.is_open()) receiveNext();
                               });
 }

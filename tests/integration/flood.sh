@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# A flood of 100,000 hostile datagrams a second on the animator's port while it plays a duet
+# with the stage window open: random bytes, foreign JSON, another version, oversized, truncated,
+# non-finite and out-of-range packets, and replays of the tracker's own packets. The violin
+# must keep time, the audio thread and the window must not stall, memory must stay flat, and
+# every rejection must be counted under its reason.
+source "$(dirname "$0")/lib.sh" "$@"
+make_piece
+
+xvfb-run -a -s "-screen 0 640x480x24 -noreset" "$BIN/duet-animator" --bundle "$WORK/bundle" \
+  --listen 127.0.0.1:0 --port-file "$WORK/port" --window --window-size 320x180 --soundfont fluid \
+  --notes "$WORK/notes.csv" --idle-exit 1.5 --quiet > "$WORK/animator.json" &
+XPID=$!
+PIDS+=($XPID)
+for _ in $(seq 100); do [ -s "$WORK/port" ] && break; sleep 0.1; done
+[ -s "$WORK/port" ] || fail "animator did not start listening"
+PORT=$(cat "$WORK/port")
+APID=$(pgrep -n -f "duet-animator --bundle $WORK/bundle") || fail "no animator process"
+
+"$BIN/duet_flood" --to 127.0.0.1:$PORT --rate 100000 --seconds 22 --capture-port-file "$WORK/capture" > "$WORK/flood.json" &
+FPID=$!
+PIDS+=($FPID)
+for _ in $(seq 50); do [ -s "$WORK/capture" ] && break; sleep 0.1; done
+sleep 2  # the flood is on before the music starts (and the soundfont is loaded)
+# The animator's resident memory, twice a second, from the music's start to its end.
+( while kill -0 "$APID" 2>/dev/null; do
+    awk '/VmRSS/ {print $2}' "/proc/$APID/status" 2>/dev/null || true
+    sleep 0.5
+  done ) > "$WORK/rss.txt" &
+PIDS+=($!)
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime \
+  --send 127.0.0.1:$PORT --send 127.0.0.1:"$(cat "$WORK/capture")" --quiet > "$WORK/tracker.json"
+wait $XPID || fail "animator exited with an error under the flood"
+wait $FPID || fail "flooder failed"
+"$BIN/duet" eval onsets --notes "$WORK/notes.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" > "$WORK/onsets.json"
+
+python3 - "$WORK" <<'PY'
+import json, sys
+w = sys.argv[1]
+a = json.load(open(f"{w}/animator.json")); f = json.load(open(f"{w}/flood.json"))
+t = json.load(open(f"{w}/tracker.json")); o = json.load(open(f"{w}/onsets.json"))
+rss = [int(x) / 1024 for x in open(f"{w}/rss.txt").read().split()]
+print("flood:", f); print("animator:", a); print("onsets:", o)
+def check(cond, what):
+    if not cond: sys.exit(f"FAIL: {what}")
+    print("ok:", what)
+check(f["rate"] > 80000, f"the flood ran at {f['rate']:.0f} datagrams/s")
+r = a["rejected_by_reason"]
+for reason in ("not_json", "foreign", "bad_version", "oversized", "out_of_range"):
+    check(r[reason] > 1000, f"{reason}: {r[reason]} counted")
+check(a["stale"] > 100 and f["replay"] > 100, f"replayed packets refused as stale ({a['stale']} of {f['replay']})")
+check(a["session_changes"] == 0, "no stranger's packet took over")
+check(a["received"] > 0.5 * f["sent"], f"the animator read {a['received']} of {f['sent']} datagrams")
+check(a["accepted"] > 0.9 * t["packets_sent"], f"{a['accepted']} of {t['packets_sent']} real packets followed")
+check(o["missing"] <= 2 and o["median_abs_ms"] < 60, f"the violin kept time (median {o['median_abs_ms']:.0f} ms, {o['missing']} missing)")
+late = a["paced_late"] / max(1, a["paced_buffers"])
+check(late < 0.02, f"the audio thread kept pace ({a['paced_late']} of {a['paced_buffers']} buffers late)")
+seconds = a["paced_buffers"] * 0.005
+check(a["stage_frames"] / seconds > 20, f"the stage window kept drawing ({a['stage_frames'] / seconds:.0f} fps)")
+steady = rss[4:]  # from 2 s into the music on
+check(len(steady) > 20 and max(steady) - min(steady) < 8, f"memory flat under the flood ({min(steady):.1f}-{max(steady):.1f} MiB)")
+PY
+echo "flood passed"
