@@ -33,10 +33,15 @@ add_library(animator_render STATIC render/src/binding.cpp render/src/renderer.cp
 target_include_directories(animator_render PUBLIC render/include)
 target_link_libraries(animator_render PUBLIC animator_avatar PRIVATE PkgConfig::GLFW OpenGL::GL)
 
+# VMC protocol output (OSC bones for VTuber software).
+add_library(animator_vmc STATIC vmc/src/vmc.cpp)
+target_include_directories(animator_vmc PUBLIC vmc/include)
+target_link_libraries(animator_vmc PUBLIC animator_motion protocol Boost::headers)
+
 # The app's config (its own library, so the config fuzzer reads it as the app does).
 add_library(animator_config STATIC app/config.cpp)
 target_include_directories(animator_config PUBLIC app)
 target_link_libraries(animator_config PUBLIC animator_synth)
 
 add_executable(duet-animator app/main.cpp app/concert.cpp)
-target_link_libraries(duet-animator PRIVATE animator_config animator_synth animator_render protocol_udp audio_device opencv_video)
+target_link_libraries(duet-animator PRIVATE animator_config animator_vmc animator_synth animator_render protocol_udp audio_device opencv_video)

@@ -22,6 +22,7 @@
 #include "animator/motion/ik.hpp"
 #include "animator/render/motion_source.hpp"
 #include "animator/render/renderer.hpp"
+#include "animator/vmc/vmc.hpp"
 #include "concert.hpp"
 #include "config.hpp"
 #include "common/audio_file.hpp"
@@ -44,7 +45,9 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--bundle", "DIR", "piece bundle made by 'duet prepare' (required)"},
     {"--listen", "HOST:PORT", "address to receive packets on (default 127.0.0.1:9870), or a multicast group"},
     {"--multicast-if", "ADDR", "interface address to join a multicast group on (default 127.0.0.1)"},
-    {"--allow-network", "", "allow --listen/--multicast-if beyond loopback (packets from other machines)"},
+    {"--allow-network", "", "allow --listen/--multicast-if/--vmc beyond loopback (other machines)"},
+    {"--vmc", "HOST:PORT", "send the violinist's pose to VTuber software (VMC protocol; its port is usually 39539)"},
+    {"--vmc-fps", "N", "VMC frames per second (default 60)"},
     {"--key", "FILE", "accept only packets signed with this shared key (HMAC-SHA256)"},
     {"--device", "NAME|default", "play the violin on this PortAudio output device"},
     {"--audio-out", "FILE", "write the violin as heard, on the live timeline (WAV)"},
@@ -279,6 +282,16 @@ int run(int argc, char** argv) {
   std::unique_ptr<animator::avatar::Avatar> avatar;
   std::unique_ptr<animator::render::MotionSource> motionSource;
   std::unique_ptr<animator::motion::IkSolver> ik;
+  const bool wantVmc = args.has("--vmc");
+  if (args.has("--window") || wantVmc) {
+    avatar = std::make_unique<animator::avatar::Avatar>(args.has("--avatar") ? animator::avatar::loadGltf(*args.get("--avatar"), boneMap)
+                                                                             : animator::avatar::makeDefaultAvatar());
+    std::optional<animator::motion::PoseSequence> poses;
+    if (!bundle.manifest().motion.empty()) poses = animator::motion::readPoseCsv(bundle.file(bundle.manifest().motion));
+    motionSource = std::make_unique<animator::render::MotionSource>(
+        animator::render::violinNotes(midi, bundle.manifest().roles.violinTrack), poses);
+    ik = std::make_unique<animator::motion::IkSolver>(avatar->rig);
+  }
   if (args.has("--window")) {
     animator::render::RendererConfig rc;
     const std::string size = args.value("--window-size", "1280x720");
@@ -287,13 +300,6 @@ int run(int argc, char** argv) {
     rc.window = true;
     rc.vsync = true;
     rc.title = "Duet: " + bundle.manifest().title;
-    avatar = std::make_unique<animator::avatar::Avatar>(args.has("--avatar") ? animator::avatar::loadGltf(*args.get("--avatar"), boneMap)
-                                                                             : animator::avatar::makeDefaultAvatar());
-    std::optional<animator::motion::PoseSequence> poses;
-    if (!bundle.manifest().motion.empty()) poses = animator::motion::readPoseCsv(bundle.file(bundle.manifest().motion));
-    motionSource = std::make_unique<animator::render::MotionSource>(
-        animator::render::violinNotes(midi, bundle.manifest().roles.violinTrack), poses);
-    ik = std::make_unique<animator::motion::IkSolver>(avatar->rig);
     stage = std::make_unique<animator::render::Renderer>(rc, *avatar);
     duet::log::info("stage window open (" + stage->glRenderer() + ")");
   }
@@ -306,6 +312,18 @@ int run(int argc, char** argv) {
     protocol::udp::requireOnMachine(multicastIf, allowNetwork, "--multicast-if", "--allow-network");
   const auto listenAt = protocol::udp::resolve(io, host, port);
   protocol::udp::requireOnMachine(listenAt, multicastIf, allowNetwork, "--listen", "--allow-network");
+  std::unique_ptr<animator::vmc::VmcSender> vmc;
+  const double vmcFps = args.number("--vmc-fps", 60.0);
+  if (!(vmcFps >= 1 && vmcFps <= 240)) throw duet::UsageError("--vmc-fps must be in [1, 240]");
+  if (auto v = args.get("--vmc")) {
+    auto [vhost, vport] = duet::cli::parseEndpoint(*v, "--vmc");
+    if (vport == 0) throw duet::UsageError("--vmc '" + *v + "': port 0 is not a destination (VMC apps listen on 39539)");
+    const auto to = protocol::udp::resolve(io, vhost, vport);
+    protocol::udp::requireOnMachine(to, multicastIf, allowNetwork, "--vmc", "--allow-network");
+    vmc = std::make_unique<animator::vmc::VmcSender>(io, to);
+  } else if (args.has("--vmc-fps")) {
+    throw duet::UsageError("--vmc-fps needs --vmc HOST:PORT");
+  }
   animator::synth::ArrivalPublisher publisher(latest);
   std::atomic<double> lastArrivalS{0.0};
   std::atomic<bool> anyPacket{false};
@@ -370,19 +388,30 @@ int run(int argc, char** argv) {
   animator::synth::Heard heard;
   std::uint64_t stageFrames = 0;
   auto nextFrame = std::chrono::steady_clock::now();
+  const auto framePeriod = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(stage ? 1.0 / 60 : 1.0 / vmcFps));
+  const auto startedAt = std::chrono::steady_clock::now();
   while (!g_stop) {
-    if (stage) {
+    if (stage || vmc) {
+      // Where the violin sounds now, the body that plays it, and its instruments.
       engine.heard(heard);
       const double now = engine.liveNow();
       const double ref = heard.playing ? heard.refS + heard.tempo * std::max(0.0, now - heard.liveS) : heard.refS;
       const auto f = motionSource->at(ref);
       const auto& pose = ik->solve(f.pose);
-      stage->draw(pose, animator::render::bindInstruments(pose, *avatar, f.string));
-      stage->pollEvents();
-      ++stageFrames;
-      if (stage->windowClosed()) break;
-      // 60 frames a second at most (a display without vsync would otherwise take a whole core).
-      nextFrame = std::max(nextFrame + std::chrono::microseconds(16667), std::chrono::steady_clock::now() - std::chrono::milliseconds(50));
+      const auto instruments = animator::render::bindInstruments(pose, *avatar, f.string);
+      if (stage) {
+        stage->draw(pose, instruments);
+        stage->pollEvents();
+        ++stageFrames;
+        if (stage->windowClosed()) break;
+      }
+      if (vmc)
+        vmc->send(animator::vmc::frame(avatar->rig, pose, animator::vmc::Instruments{instruments.violin, instruments.bow},
+                                       seconds(std::chrono::steady_clock::now()) - seconds(startedAt)));
+      // 60 frames a second at most with a window (a display without vsync would otherwise
+      // take a whole core), --vmc-fps without one.
+      nextFrame = std::max(nextFrame + framePeriod, std::chrono::steady_clock::now() - std::chrono::milliseconds(50));
       std::this_thread::sleep_until(nextFrame);
     } else {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -415,6 +444,10 @@ int run(int argc, char** argv) {
   counters["sounding_at_end"] = performer.player().sounding();
   counters["audio_out_s"] = double(writer.written()) / sr;
   if (stage) counters["stage_frames"] = stageFrames;
+  if (vmc) {
+    counters["vmc_frames"] = vmc->frames();
+    counters["vmc_failures"] = vmc->failures();
+  }
   if (!device) {
     counters["paced_buffers"] = pacedBuffers.load();
     counters["paced_late"] = pacedLate.load();  // woken over a buffer late: a device would have underflowed

@@ -4,6 +4,9 @@
 
 namespace protocol::osc {
 namespace {
+void bigEndian(std::vector<std::uint8_t>& out, std::uint32_t bits) {
+  for (int shift = 24; shift >= 0; shift -= 8) out.push_back(static_cast<std::uint8_t>(bits >> shift));
+}
 void padded(std::vector<std::uint8_t>& out, const std::string& s) {
   out.insert(out.end(), s.begin(), s.end());
   out.push_back(0);
@@ -21,10 +24,24 @@ std::vector<std::uint8_t> message(const std::string& address, const std::vector<
     if (a.type == 'f') {
       std::uint32_t bits;
       std::memcpy(&bits, &a.f, 4);
-      for (int shift = 24; shift >= 0; shift -= 8) out.push_back(static_cast<std::uint8_t>(bits >> shift));
+      bigEndian(out, bits);
+    } else if (a.type == 'i') {
+      bigEndian(out, static_cast<std::uint32_t>(a.i));
     } else {
       padded(out, a.s);
     }
+  }
+  return out;
+}
+
+std::vector<std::uint8_t> bundle(const std::vector<std::vector<std::uint8_t>>& messages) {
+  std::vector<std::uint8_t> out;
+  padded(out, "#bundle");
+  bigEndian(out, 0);
+  bigEndian(out, 1);  // time tag 1: immediately
+  for (const auto& m : messages) {
+    bigEndian(out, static_cast<std::uint32_t>(m.size()));
+    out.insert(out.end(), m.begin(), m.end());
   }
   return out;
 }

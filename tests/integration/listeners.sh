@@ -57,6 +57,65 @@ assert set(seen) == {"/duet/position", "/duet/tempo", "/duet/confidence", "/duet
 assert min(seen.values()) > 100 and last[0] > 10 and last[1] > 5, (seen, last)
 print("ok: OSC position, tempo, confidence, state and live time every frame")
 PY
+# VMC for VTuber software: a listener parses the animator's bone stream while the duet plays.
+python3 - "$WORK" "$BIN" <<'PY'
+import json, socket, struct, subprocess, sys, time
+w, b = sys.argv[1], sys.argv[2]
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); s.settimeout(4)
+port = s.getsockname()[1]
+anim = subprocess.Popen([f"{b}/duet-animator", "--bundle", f"{w}/bundle", "--listen", "127.0.0.1:0", "--port-file",
+                         f"{w}/vport", "--vmc", f"127.0.0.1:{port}", "--idle-exit", "1.0", "--quiet"], stdout=open(f"{w}/vmc-anim.json", "w"))
+for _ in range(100):
+    try:
+        vport = int(open(f"{w}/vport").read()); break
+    except (OSError, ValueError):
+        time.sleep(0.1)
+tracker = subprocess.Popen([f"{b}/duet-tracker", "--bundle", f"{w}/bundle", "--input", f"{w}/live.wav", "--realtime",
+                            "--send", f"127.0.0.1:{vport}", "--quiet"], stdout=subprocess.DEVNULL)
+def string(d, i):
+    j = d.index(b"\0", i); return d[i:j].decode(), (j + 4) & ~3
+def message(d):
+    addr, i = string(d, 0); tags, i = string(d, i); args = []
+    for t in tags[1:]:
+        if t == "f": args.append(struct.unpack(">f", d[i:i+4])[0]); i += 4
+        elif t == "i": args.append(struct.unpack(">i", d[i:i+4])[0]); i += 4
+        elif t == "s": v, i = string(d, i); args.append(v)
+    return addr, args
+frames, bones, forearm, t0 = 0, set(), [], time.time()
+try:
+    while True:
+        d = s.recv(4096)
+        assert d.startswith(b"#bundle\0"), d[:16]
+        i = 16
+        while i < len(d):
+            n = struct.unpack(">I", d[i:i+4])[0]; addr, args = message(d[i+4:i+4+n]); i += 4 + n
+            if addr == "/VMC/Ext/OK": frames += 1; assert args == [1, 3, 0, 1], args
+            if addr == "/VMC/Ext/Bone/Pos":
+                bones.add(args[0])
+                assert abs(sum(x * x for x in args[4:8]) - 1) < 1e-4, args
+                if args[0] in ("RightUpperArm", "RightLowerArm"): forearm.append((args[0], args[4:8]))
+except socket.timeout:
+    pass
+elapsed = time.time() - t0 - 4
+assert tracker.wait() == 0 and anim.wait() == 0
+a = json.load(open(f"{w}/vmc-anim.json"))
+print("vmc:", frames, "frames in", round(elapsed, 1), "s;", len(bones), "bones; animator", a.get("vmc_frames"), a.get("vmc_failures"))
+want = {"Hips", "Spine", "Chest", "Neck", "Head", "LeftShoulder", "LeftUpperArm", "LeftLowerArm", "LeftHand",
+        "RightShoulder", "RightUpperArm", "RightLowerArm", "RightHand", "LeftUpperLeg", "LeftLowerLeg", "LeftFoot",
+        "RightUpperLeg", "RightLowerLeg", "RightFoot"}
+assert bones == want, bones ^ want
+assert frames / elapsed > 40, (frames, elapsed)
+# The bow arm moves: the right arm's bones turn through a real range over the piece (degrees
+# between the most different frames of each bone).
+import math
+def angle(p, q): return math.degrees(2 * math.acos(min(1.0, abs(sum(x * y for x, y in zip(p, q))))))
+turn = {}
+for name in ("RightUpperArm", "RightLowerArm"):
+    qs = [q for n, q in forearm if n == name][::10]
+    turn[name] = max(angle(qs[0], q) for q in qs)
+assert max(turn.values()) > 15, turn
+print(f"ok: VMC bones at {frames / elapsed:.0f} fps, every humanoid bone, the bow arm moving ({turn})")
+PY
 # A shared key: unsigned or wrongly signed packets never move the animator; signed ones do.
 head -c 32 /dev/urandom | base64 > "$WORK/duet.key"
 head -c 32 /dev/urandom | base64 > "$WORK/other.key"

@@ -18,11 +18,14 @@
 namespace protocol::osc {
 
 struct Arg {
-  char type;  // 'f' or 's'
+  char type;  // 'f' (float32), 'i' (int32) or 's' (string)
   float f = 0;
   std::string s;
+  std::int32_t i = 0;
 };
 std::vector<std::uint8_t> message(const std::string& address, const std::vector<Arg>& args);
+// An OSC bundle ("#bundle", time tag 1 = immediately, then each message with its size).
+std::vector<std::uint8_t> bundle(const std::vector<std::vector<std::uint8_t>>& messages);
 // The five messages of one position.
 std::vector<std::vector<std::uint8_t>> positionMessages(const v1::Position& p);
 
