@@ -26,7 +26,7 @@ add_test(NAME render.xvfb COMMAND xvfb-run -a -s "-screen 0 640x480x24 -noreset"
 set_tests_properties(render.xvfb PROPERTIES TIMEOUT 120)
 
 # Process-level tests: the real binaries, as a user runs them.
-foreach(t cli_errors loopback device video listeners flood)
+foreach(t cli_errors loopback device video listeners flood netns)
   add_test(NAME integration.${t}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${t}.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(integration.${t} PROPERTIES TIMEOUT 300)
@@ -40,3 +40,4 @@ add_executable(duet_flood support/flood.cpp)
 target_link_libraries(duet_flood PRIVATE Boost::headers Threads::Threads)
 # The flood measures the audio thread and the window under load: alone, not beside other tests.
 set_tests_properties(integration.flood PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(integration.netns PROPERTIES SKIP_RETURN_CODE 77)
