@@ -1,4 +1,4 @@
-add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp)
+add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp duet/eval_motion.cpp)
 target_include_directories(duet_tools PUBLIC .)
 target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion protocol_udp PkgConfig::FFTW)
 

@@ -575,6 +575,34 @@ File excerpt(const File& src, double startBeats, double endBeats) {
   return out;
 }
 
+File repeat(const File& src, int times) {
+  if (times < 1 || times > 1000) throw Error("repeat: times must be in [1, 1000], got " + std::to_string(times));
+  std::uint32_t length = 0;
+  for (const auto& t : src.tracks)
+    for (const auto& e : t.events) length = std::max(length, e.tick);
+  if (length == 0) throw Error("repeat: the file has no length");
+  if (std::uint64_t(length) * std::uint64_t(times) > 0xFFFFFFF) throw Error("repeat: the result would be too long");
+  File out = src;
+  for (std::size_t ti = 0; ti < src.tracks.size(); ++ti) {
+    auto& events = out.tracks[ti].events;
+    events.clear();
+    for (int k = 0; k < times; ++k)
+      for (const auto& e : src.tracks[ti].events) {
+        if (e.kind == EventKind::kEndOfTrack) continue;
+        Event c = e;
+        c.tick = e.tick + static_cast<std::uint32_t>(k) * length;
+        events.push_back(c);
+      }
+    Event eot;
+    eot.kind = EventKind::kEndOfTrack;
+    eot.metaType = 0x2F;
+    eot.tick = length * static_cast<std::uint32_t>(times);
+    events.push_back(eot);
+  }
+  finalize(out);
+  return out;
+}
+
 const char* gmProgramName(int p) {
   static constexpr const char* kNames[128] = {
       "Acoustic Grand Piano", "Bright Acoustic Piano", "Electric Grand Piano", "Honky-tonk Piano",

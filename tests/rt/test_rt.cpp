@@ -12,6 +12,7 @@
 #include "common/device/device.hpp"
 #include "interpose.hpp"
 #include "packets.hpp"
+#include "score_events.hpp"
 
 using namespace animator;
 using namespace animator::synth;
@@ -56,28 +57,15 @@ TEST(Realtime, TheAudioEngineNeverAllocatesFreesOrLocks) {
   sc.sampleRate = 48000;
   Synth synth(sc, sf);
   // A dense part: a note every 100 ms with controllers and bends, so voices start and end.
+  using duet::midi::EventKind;
   std::vector<ScoreEvent> ev;
   for (int i = 0; i < 400; ++i) {
     const double t = 0.1 * i;
-    duet::midi::Event on;
-    on.kind = duet::midi::EventKind::kNoteOn;
-    on.a = 60 + i % 24;
-    on.b = 90;
-    on.seconds = t;
-    ev.push_back({t, on});
-    duet::midi::Event cc = on;
-    cc.kind = duet::midi::EventKind::kControlChange;
-    cc.a = 11;
-    cc.b = i % 128;
-    ev.push_back({t, cc});
-    duet::midi::Event bend = on;
-    bend.kind = duet::midi::EventKind::kPitchBend;
+    duet::test::addNote(ev, t, 60 + i % 24, 90, 0.15);
+    ev.push_back({t, duet::test::channelEvent(EventKind::kControlChange, 11, i % 128, t)});
+    auto bend = duet::test::channelEvent(EventKind::kPitchBend, 0, 0, t + 0.02);
     bend.value = (i % 5 - 2) * 500;
     ev.push_back({t + 0.02, bend});
-    duet::midi::Event off = on;
-    off.kind = duet::midi::EventKind::kNoteOff;
-    off.b = 0;
-    ev.push_back({t + 0.15, off});
   }
   Performer perf(FollowerConfig{}, ScorePlayerConfig{}, std::move(ev), synth);
   duet::SpscRing<SoundedNote> notes(1 << 12);

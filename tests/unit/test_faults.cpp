@@ -16,6 +16,7 @@
 #include "animator/synth/engine.hpp"
 #include "duet/relay.hpp"
 #include "packets.hpp"
+#include "score_events.hpp"
 #include "protocol/udp/udp.hpp"
 #include "protocol/v1/auth.hpp"
 #include "protocol/v1/codec.hpp"
@@ -35,25 +36,11 @@ double refAt(double t) {
   return t + kSwing * kPeriod / (2 * std::numbers::pi) * (1 - std::cos(2 * std::numbers::pi * t / kPeriod));
 }
 
+// A note every 250 ms, climbing two octaves and again.
 std::vector<ScoreEvent> scale(double seconds) {
-  std::vector<ScoreEvent> ev;
-  duet::midi::Event prog;
-  prog.kind = duet::midi::EventKind::kProgramChange;
-  prog.a = 40;
-  ev.push_back({0.0, prog});
-  for (double r = 0.5; r < seconds; r += 0.25) {
-    duet::midi::Event on;
-    on.kind = duet::midi::EventKind::kNoteOn;
-    on.a = 60 + static_cast<int>(r * 4) % 24;
-    on.b = 90;
-    on.seconds = r;
-    ev.push_back({r, on});
-    duet::midi::Event off = on;
-    off.kind = duet::midi::EventKind::kNoteOff;
-    off.b = 0;
-    ev.push_back({r + 0.2, off});
-  }
-  return ev;
+  std::vector<double> refs;
+  for (double r = 0.5; r < seconds; r += 0.25) refs.push_back(r);
+  return duet::test::violinPart(refs, 0.2, [](std::size_t i) { return 62 + static_cast<int>(i % 24); });
 }
 
 struct Sample {

@@ -86,6 +86,19 @@ TEST(Midi, WriteReadRoundTripAndExcerpt) {
   EXPECT_NEAR(ex.tracks[1].notes[0].onSeconds, 0.0, 1e-9);
 }
 
+TEST(Midi, RepeatPlaysTheExcerptAgainAndAgain) {
+  const auto f = midi::parse(duet::test::smallDuet(4, 100));
+  const auto ex = midi::excerpt(f, 4.0, 12.0);  // 8 beats at 100 bpm: 4.8 s
+  const auto three = midi::repeat(ex, 3);
+  ASSERT_EQ(three.tracks[1].notes.size(), 12u);
+  EXPECT_NEAR(three.durationSeconds, 3 * 4.8, 1e-6);
+  for (std::size_t k = 0; k < 4; ++k) {
+    EXPECT_NEAR(three.tracks[1].notes[k + 4].onSeconds, ex.tracks[1].notes[k].onSeconds + 4.8, 1e-9);
+    EXPECT_NEAR(three.tracks[1].notes[k + 8].onSeconds, ex.tracks[1].notes[k].onSeconds + 9.6, 1e-9);
+  }
+  EXPECT_THROW(midi::repeat(ex, 0), duet::Error);
+}
+
 // Corrupt files: each must be rejected with a message that says what is wrong.
 struct CorruptCase {
   const char* name;

@@ -18,6 +18,7 @@
 #include "common/tempo_curve.hpp"
 #include "midi_builder.hpp"
 #include "packets.hpp"
+#include "score_events.hpp"
 
 using namespace animator;
 using namespace animator::synth;
@@ -31,25 +32,7 @@ double fakeNow() { return g_now; }
 using duet::test::packet;
 
 std::vector<ScoreEvent> notesAt(const std::vector<double>& refs) {
-  std::vector<ScoreEvent> ev;
-  duet::midi::Event prog;
-  prog.kind = duet::midi::EventKind::kProgramChange;
-  prog.a = 40;
-  ev.push_back({0.0, prog});
-  for (double r : refs) {
-    duet::midi::Event on;
-    on.kind = duet::midi::EventKind::kNoteOn;
-    on.a = 69;
-    on.b = 100;
-    on.seconds = r;
-    ev.push_back({r, on});
-    duet::midi::Event off = on;
-    off.kind = duet::midi::EventKind::kNoteOff;
-    off.b = 0;
-    off.seconds = r + 0.2;
-    ev.push_back({r + 0.2, off});
-  }
-  return ev;
+  return duet::test::violinPart(refs, 0.2, [](std::size_t) { return 69; });
 }
 
 // Runs the engine as a device would: `rate` Hz, buffers of `frames`, a buffer heard `dac`

@@ -21,6 +21,7 @@
 #include "animator/render/renderer.hpp"
 #include "duet/eval.hpp"
 #include "duet/eval_tracking.hpp"
+#include "duet/eval_motion.hpp"
 #include "duet/prepare.hpp"
 #include "duet/relay.hpp"
 #include "duet/render.hpp"
@@ -45,6 +46,7 @@ const char* kTopUsage =
     "  inspect   list a MIDI file's tracks, programs, notes and the roles prepare would give\n"
     "  eval      eval trace: tracking error of a trace against a render's known truth\n"
     "            eval onsets: when the violin's notes sounded against the pianist's timing\n"
+    "            eval motion: L1 and bowing-attack F1 of a pose sequence against another\n"
     "            eval tracking: the paper's latency assessment of a duet recording\n"
     "  play      play an audio file to an output device (the speakers, or a JACK port)\n"
     "  relay     a fault-injecting UDP relay (loss, bursts, gaps, delay, jitter, duplicates)\n"
@@ -238,17 +240,21 @@ int cmdExcerpt(int argc, char** argv) {
       {"--out", "FILE", "excerpt MIDI to write (required)"},
       {"--from-bar", "N", "first bar, 1-based (required)"},
       {"--to-bar", "N", "bar after the last one (required)"},
+      {"--repeat", "N", "play the excerpt N times in a row (e.g. a long piece for an endurance run)"},
       {"--help", "", "show this help"},
   };
   duet::cli::Args a(argc, argv, opts, 2);
   if (a.has("--help")) {
-    std::cout << duet::cli::usage("Usage: duet excerpt --midi IN --out OUT --from-bar N --to-bar M", opts);
+    std::cout << duet::cli::usage("Usage: duet excerpt --midi IN --out OUT --from-bar N --to-bar M [--repeat N]", opts);
     return 0;
   }
   const auto f = duet::midi::read(a.require("--midi"));
   const double from = a.number("--from-bar", 0), to = a.number("--to-bar", 0);
   if (from < 1 || to <= from) throw duet::UsageError("excerpt: need 1 <= --from-bar < --to-bar");
-  const auto e = duet::midi::excerpt(f, f.beatsAtBar(from), f.beatsAtBar(to));
+  auto e = duet::midi::excerpt(f, f.beatsAtBar(from), f.beatsAtBar(to));
+  const double times = a.number("--repeat", 1);
+  if (times != std::floor(times) || times < 1 || times > 1000) throw duet::UsageError("--repeat must be a whole number in [1, 1000]");
+  if (times > 1) e = duet::midi::repeat(e, static_cast<int>(times));
   duet::midi::write(a.require("--out"), e);
   std::cerr << "excerpt: bars " << from << " to " << to << ", " << e.durationSeconds << " s\n";
   return 0;
@@ -303,6 +309,42 @@ int cmdEvalTrace(int argc, char** argv) {
   const auto truth = duet::tools::readTruth(a.require("--truth"));
   const auto score = duet::tools::scoreTracking(frames, truth);
   if (auto p = a.get("--plot")) duet::tools::plotTracking(frames, truth, *p, "Tracking: " + std::filesystem::path(a.require("--trace")).filename().string());
+  std::cout << score.toJson().dump() << std::endl;
+  return 0;
+}
+
+int cmdEvalMotion(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--pred", "FILE", "predicted pose CSV (required)"},
+      {"--truth", "FILE", "true pose CSV, the frames scored (required)"},
+      {"--delta", "N", "a predicted attack within +-N frames of a true one is a hit (default 1, as the paper)"},
+      {"--midi", "FILE", "the score: its quarter-note beats are the baseline's attacks"},
+      {"--beats", "FILE", "beat times in seconds, one per line (instead of --midi)"},
+      {"--plot", "PNG", "draw the right wrist's trajectories with the attacks marked"},
+      {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 3);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet eval motion --pred A.csv --truth B.csv [--delta 1] [--midi ref.mid | --beats FILE] [--plot out.png]\n"
+                                  "The paper's motion metrics: mean L1 distance of the joints, bowing-attack F1 per axis\n"
+                                  "(the right wrist turning), and the beat baseline beside them. Prints one JSON object.", opts);
+    return 0;
+  }
+  if (a.has("--midi") && a.has("--beats")) throw duet::UsageError("--midi and --beats exclude each other");
+  const double delta = a.number("--delta", 1);
+  if (delta < 0 || delta > 100 || delta != std::floor(delta)) throw duet::UsageError("--delta must be a whole number of frames in [0, 100]");
+  const auto pred = animator::motion::readPoseCsv(a.require("--pred"));
+  const auto truth = animator::motion::readPoseCsv(a.require("--truth"));
+  std::vector<double> beats;
+  if (auto m = a.get("--midi")) {
+    const auto f = duet::midi::read(*m);
+    for (double b = 0; f.tempo.beatsToSeconds(b) <= f.durationSeconds + 1e-9; b += 1) beats.push_back(f.tempo.beatsToSeconds(b));
+  } else if (auto bf = a.get("--beats")) {
+    beats = duet::tools::readBeats(*bf);
+  }
+  const auto score = duet::tools::scoreMotion(pred, truth, static_cast<int>(delta), beats);
+  if (auto p = a.get("--plot"))
+    duet::tools::plotMotion(pred, truth, static_cast<int>(delta), *p,
+                            "Bowing attacks: " + std::filesystem::path(a.require("--pred")).filename().string());
   std::cout << score.toJson().dump() << std::endl;
   return 0;
 }
@@ -401,8 +443,9 @@ int cmdEval(int argc, char** argv) {
   const std::string what = argc >= 3 ? argv[2] : "";
   if (what == "trace") return cmdEvalTrace(argc, argv);
   if (what == "onsets") return cmdEvalOnsets(argc, argv);
+  if (what == "motion") return cmdEvalMotion(argc, argv);
   if (what == "tracking") return cmdEvalTracking(argc, argv);
-  throw duet::UsageError("usage: duet eval trace|onsets|tracking ... (duet eval WHAT --help)");
+  throw duet::UsageError("usage: duet eval trace|onsets|tracking|motion ... (duet eval WHAT --help)");
 }
 
 int cmdAvatar(int argc, char** argv) {

@@ -127,6 +127,9 @@ void write(const std::filesystem::path& path, const File& file);
 // controller values in force at the start are restated at tick 0, notes sounding at the end are
 // cut there, and every track keeps its name.
 File excerpt(const File& file, double startBeats, double endBeats);
+// The file played `times` times in a row (each repeat restates its tempo and programs). Its
+// length is the latest end-of-track, as excerpt() writes it.
+File repeat(const File& file, int times);
 
 // Re-derives seconds, beats, notes and the tempo map from the events' ticks.
 void finalize(File& file);
