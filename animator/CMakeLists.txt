@@ -16,7 +16,7 @@ target_link_libraries(opencv_video INTERFACE ${OPENCV_VIDEOIO_LIB} ${OPENCV_CORE
 
 # Motion: pose sequences and the IK binding onto an avatar's skeleton (Eigen, pure).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-add_library(animator_motion STATIC motion/src/pose.cpp motion/src/ik.cpp)
+add_library(animator_motion STATIC motion/src/pose.cpp motion/src/ik.cpp motion/src/generator.cpp)
 target_include_directories(animator_motion PUBLIC motion/include)
 target_link_libraries(animator_motion PUBLIC common Eigen3::Eigen)
 

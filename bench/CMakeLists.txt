@@ -12,3 +12,7 @@ target_link_libraries(duet-bench-motion PRIVATE animator_motion)
 
 add_executable(duet-bench-render render_bench.cpp)
 target_link_libraries(duet-bench-render PRIVATE animator_render)
+
+add_executable(duet-bench-generator generator_bench.cpp)
+target_link_libraries(duet-bench-generator PRIVATE duet_tools animator_motion)
+target_compile_definitions(duet-bench-generator PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

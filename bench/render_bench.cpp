@@ -21,9 +21,9 @@ double run(bool window, bool readBack, int frames, std::vector<double>* ikUs) {
   rc.window = window;
   render::Renderer r(rc, av);
   motion::IkSolver ik(av.rig);
-  std::vector<render::ViolinNote> notes;
+  std::vector<motion::BowNote> notes;
   for (int i = 0; i < 400; ++i) notes.push_back({0.4 * i, 0.4 * i + 0.38, 62 + i % 20});
-  const render::MotionSource src(notes, std::nullopt);
+  const render::MotionSource src(notes, motion::BeatGrid::regular(0.4, 4, 170), std::nullopt);
   std::vector<std::uint8_t> rgb;
   for (int k = 0; k < 10; ++k) r.draw(ik.solve(src.at(0).pose), {});  // warm-up
   const auto t0 = Clock::now();

@@ -78,7 +78,7 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   const auto midi = duet::midi::read(bundle.file(m.midi));
   std::optional<motion::PoseSequence> poses;
   if (!m.motion.empty()) poses = motion::readPoseCsv(bundle.file(m.motion));
-  const render::MotionSource source(render::violinNotes(midi, m.roles.violinTrack), poses);
+  const render::MotionSource source(midi, m.roles.violinTrack, poses);
   const auto avatar = opt.avatar ? avatar::loadGltf(*opt.avatar, opt.boneMap) : avatar::makeDefaultAvatar();
   const double end = packets.back().liveS + opt.tailSeconds;
   rep.seconds = end;

@@ -288,8 +288,7 @@ int run(int argc, char** argv) {
                                                                              : animator::avatar::makeDefaultAvatar());
     std::optional<animator::motion::PoseSequence> poses;
     if (!bundle.manifest().motion.empty()) poses = animator::motion::readPoseCsv(bundle.file(bundle.manifest().motion));
-    motionSource = std::make_unique<animator::render::MotionSource>(
-        animator::render::violinNotes(midi, bundle.manifest().roles.violinTrack), poses);
+    motionSource = std::make_unique<animator::render::MotionSource>(midi, bundle.manifest().roles.violinTrack, poses);
     ik = std::make_unique<animator::motion::IkSolver>(avatar->rig);
   }
   if (args.has("--window")) {

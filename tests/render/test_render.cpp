@@ -121,8 +121,8 @@ TEST(Renderer, TheBowArmMovesTheImageAndTheFigureIsInFrame) {
 #include "animator/render/motion_source.hpp"
 
 TEST(MotionSource, TheBowChangesDirectionAtEveryNoteAndCrossesStringsWithThePitch) {
-  std::vector<render::ViolinNote> notes = {{0.0, 0.5, 67}, {0.5, 1.0, 74}, {1.0, 2.5, 81}, {3.0, 3.4, 60}};
-  const render::MotionSource src(notes, std::nullopt);
+  std::vector<motion::BowNote> notes = {{0.0, 0.5, 67}, {0.5, 1.0, 74}, {1.0, 2.5, 81}, {3.0, 3.4, 60}};
+  const render::MotionSource src(notes, motion::BeatGrid::regular(0.5, 4, 5), std::nullopt);
   auto dir = [&](double t) { return src.at(t + 0.01).bow - src.at(t).bow; };
   EXPECT_GT(dir(0.1), 0);  // down-bow first
   EXPECT_LT(dir(0.6), 0);  // up

@@ -1,4 +1,5 @@
 // duet: the offline tool. Subcommands: render, prepare, mix, excerpt, inspect, eval, play, relay.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -22,6 +23,7 @@
 #include "duet/eval.hpp"
 #include "duet/eval_tracking.hpp"
 #include "duet/eval_motion.hpp"
+#include "animator/motion/generator.hpp"
 #include "duet/prepare.hpp"
 #include "duet/relay.hpp"
 #include "duet/render.hpp"
@@ -49,6 +51,7 @@ const char* kTopUsage =
     "            eval motion: L1 and bowing-attack F1 of a pose sequence against another\n"
     "            eval tracking: the paper's latency assessment of a duet recording\n"
     "  play      play an audio file to an output device (the speakers, or a JACK port)\n"
+    "  motion    generate the violinist's body motion (pose CSV) from the violin part\n"
     "  relay     a fault-injecting UDP relay (loss, bursts, gaps, delay, jitter, duplicates)\n"
     "  avatar    write the project's own avatar as glTF, or render one frame of an avatar playing\n\n"
     "Options: --help, --version\n";
@@ -164,6 +167,8 @@ int cmdPrepare(int argc, char** argv) {
     duet::config::Reader root(&j, "", errors.sink());
     auto f = root.child("features");
     tracker::readConfig(f, po.features);
+    auto mg = root.child("motion");
+    animator::motion::readConfig(mg, po.generator);
     auto d = root.child("dtw");
     d.integer("radius", po.dtw.radius, 1, 1000);
     int full = static_cast<int>(po.dtw.fullBelow);
@@ -183,11 +188,78 @@ int cmdPrepare(int argc, char** argv) {
                             {"dtw_s", rep.alignSeconds},
                             {"dtw_cells", rep.dtwCells},
                             {"dtw_mean_cost", rep.meanCost}};
-  if (po.motion) {
+  if (rep.motionFrames > 0) {
     summary["motion_frames"] = rep.motionFrames;
     if (rep.motionAlignCost >= 0) summary["motion_dtw_mean_cost"] = rep.motionAlignCost;
   }
   std::cout << summary.dump() << std::endl;
+  return 0;
+}
+
+int cmdMotion(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--midi", "FILE", "the score with a violin part (required)"},
+      {"--out", "FILE", "pose CSV to write (required)"},
+      {"--violin-track", "N", "the violin track (default: from GM program / name)"},
+      {"--config", "FILE", "JSON with a \"motion\" section (see configs/README.md)"},
+      {"--fps", "N", "frames per second (default 30)"},
+      {"--dump-config", "", "print the generator's effective config and exit"},
+      {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet motion --midi ref.mid --out poses.csv [--config FILE]\n"
+                                  "The violinist's body from the violin part: bow strokes (slur groups, speed from\n"
+                                  "duration and dynamics, lifts in rests), string crossings, left-hand shifts, sway.", opts);
+    return 0;
+  }
+  animator::motion::GeneratorConfig cfg;
+  if (auto c = a.get("--config")) {
+    const auto j = duet::config::loadJsonFile(*c);
+    duet::config::Errors errors;
+    duet::config::Reader root(&j, "", errors.sink());
+    auto mg = root.child("motion");
+    animator::motion::readConfig(mg, cfg);
+    root.finish();
+    errors.throwIfErrors(*c);
+  }
+  if (a.has("--fps")) {
+    cfg.fps = a.number("--fps", 30);
+    if (!(cfg.fps >= 1 && cfg.fps <= 240)) throw duet::UsageError("--fps must be in [1, 240]");
+  }
+  if (a.has("--dump-config")) {
+    std::cout << nlohmann::json{{"motion", animator::motion::toJson(cfg)}}.dump(2) << "\n";
+    return 0;
+  }
+  const auto f = duet::midi::read(a.require("--midi"));
+  duet::tools::RoleChoice choice;
+  if (a.has("--violin-track")) {
+    const double v = a.number("--violin-track", -1);
+    if (v != std::floor(v) || v < 0) throw duet::UsageError("--violin-track must be a track number");
+    choice.violinTrack = static_cast<int>(v);
+  }
+  int violin = choice.violinTrack.value_or(-1);
+  if (violin >= static_cast<int>(f.tracks.size()))
+    throw duet::UsageError("--violin-track " + std::to_string(violin) + ": the file has " + std::to_string(f.tracks.size()) + " tracks");
+  if (violin < 0) {
+    try {
+      violin = duet::tools::detectRoles(f, choice, nullptr).violinTrack;
+    } catch (const duet::Error&) {
+      // No piano part (a violin solo): the violin is the track with a violin program or name.
+      for (std::size_t t = 0; t < f.tracks.size() && violin < 0; ++t) {
+        std::string name = f.tracks[t].name;
+        std::transform(name.begin(), name.end(), name.begin(), ::tolower);
+        if (f.tracks[t].program == 40 || name.find("violin") != std::string::npos) violin = static_cast<int>(t);
+      }
+    }
+  }
+  if (violin < 0) throw duet::Error(a.require("--midi") + ": no violin part found (name it with --violin-track N)");
+  struct { int violinTrack; } roles{violin};
+  const auto gen = animator::motion::generateMotion(f, roles.violinTrack, cfg);
+  animator::motion::writePoseCsv(a.require("--out"), gen.poses);
+  std::cout << nlohmann::json{{"out", a.require("--out")}, {"frames", gen.poses.size()}, {"fps", cfg.fps},
+                              {"violin_track", roles.violinTrack}, {"strokes", gen.strokes.size()},
+                              {"notes", animator::motion::bowNotes(f, roles.violinTrack).size()}}.dump()
+            << std::endl;
   return 0;
 }
 
@@ -610,6 +682,7 @@ int run(int argc, char** argv) {
   if (cmd == "eval") return cmdEval(argc, argv);
   if (cmd == "play") return cmdPlay(argc, argv);
   if (cmd == "relay") return cmdRelay(argc, argv);
+  if (cmd == "motion") return cmdMotion(argc, argv);
   if (cmd == "avatar") return cmdAvatar(argc, argv);
   throw duet::UsageError("unknown command '" + cmd + "' (see duet --help)");
 }

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "animator/motion/generator.hpp"
 #include "animator/motion/pose.hpp"
 #include "common/audio_file.hpp"
 #include "common/error.hpp"
@@ -151,6 +152,17 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
     rep.motionFrames = seq.size();
     m.motion = "motion.csv";
     m.motionSource = source;
+  } else if (rep.roles.violinTrack >= 0) {
+    namespace mo = animator::motion;
+    auto cfg = opt.generator;
+    cfg.fps = opt.motionFps;
+    const auto gen = mo::generateMotion(midiFile, rep.roles.violinTrack, cfg);
+    say("[motion] generated from the violin part: " + std::to_string(gen.strokes.size()) + " bow strokes, " +
+        std::to_string(gen.poses.size()) + " frames");
+    mo::writePoseCsv(opt.out / "motion.csv", gen.poses);
+    rep.motionFrames = gen.poses.size();
+    m.motion = "motion.csv";
+    m.motionSource = "generated from the score (duet motion)";
   }
   bundle::Bundle::writeManifest(opt.out, m);
   return rep;

@@ -7,6 +7,8 @@
 #include <optional>
 #include <string>
 
+#include "animator/motion/generator.hpp"
+
 #include "duet/roles.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/features.hpp"
@@ -25,8 +27,11 @@ struct PrepareOptions {
   // Optional body motion: a pose CSV (normalised and median-filtered here). With motionAudio
   // (the soundtrack of the video the poses came from) its times are on that recording's
   // timeline and are put onto the reference's by DTW against the rendered reference (all parts).
+  // Without a pose file the score-driven generator makes the motion from the violin part
+  // (motion.csv, source "generated"); a bundle without a violin part gets none.
   std::optional<std::filesystem::path> motion, motionAudio;
   double motionFps = 30;
+  animator::motion::GeneratorConfig generator;
 };
 
 struct PrepareReport {

@@ -7,7 +7,6 @@ namespace animator::render {
 using Eigen::Vector3d;
 using namespace motion;
 
-int stringForPitch(int key) { return key < 62 ? 0 : key < 69 ? 1 : key < 76 ? 2 : 3; }
 
 namespace {
 Vector3d unitOr(const Vector3d& v, const Vector3d& f) { return v.norm() > 1e-9 ? Vector3d(v.normalized()) : f; }

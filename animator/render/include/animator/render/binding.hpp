@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "animator/avatar/avatar.hpp"
+#include "animator/motion/generator.hpp"
 
 namespace animator::render {
 
@@ -19,7 +20,7 @@ struct InstrumentPose {
 };
 
 // The string a violin pitch is played on: 0 = G (below D4), 1 = D, 2 = A, 3 = E (from E5).
-int stringForPitch(int midiKey);
+using motion::stringForPitch;
 
 struct BindingConfig {
   double chinOffset = 0.04;    // the chinrest sits this far below the shoulder-neck midpoint
