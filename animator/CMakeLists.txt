@@ -20,6 +20,10 @@ add_library(animator_motion STATIC motion/src/pose.cpp motion/src/ik.cpp motion/
 target_include_directories(animator_motion PUBLIC motion/include)
 target_link_libraries(animator_motion PUBLIC common Eigen3::Eigen)
 
+# The paper's audio-to-body model (log-mel features through FFTW, LSTM inference in Eigen).
+add_library(animator_audio_model STATIC motion/src/audio_model.cpp)
+target_link_libraries(animator_audio_model PUBLIC animator_motion PRIVATE PkgConfig::FFTW)
+
 # The avatar: the project's own generated humanoid, glTF 2.0 / VRM reading and writing.
 find_package(TinyGLTF REQUIRED)
 add_library(animator_avatar STATIC avatar/src/generate.cpp avatar/src/gltf.cpp)

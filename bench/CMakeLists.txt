@@ -16,3 +16,7 @@ target_link_libraries(duet-bench-render PRIVATE animator_render)
 add_executable(duet-bench-generator generator_bench.cpp)
 target_link_libraries(duet-bench-generator PRIVATE duet_tools animator_motion)
 target_compile_definitions(duet-bench-generator PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(duet-bench-audio-model audio_model_bench.cpp)
+target_link_libraries(duet-bench-audio-model PRIVATE duet_tools animator_audio_model)
+target_compile_definitions(duet-bench-audio-model PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

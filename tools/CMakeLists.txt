@@ -1,8 +1,9 @@
-add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp duet/eval_motion.cpp)
+add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp duet/eval_motion.cpp duet/motion_data.cpp)
 target_include_directories(duet_tools PUBLIC .)
-target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion protocol_udp PkgConfig::FFTW)
+target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion animator_audio_model protocol_udp PkgConfig::FFTW)
 
 add_executable(duet duet/main.cpp)
+target_compile_definitions(duet PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(duet PRIVATE duet_tools audio_device animator_render)
 
 pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)

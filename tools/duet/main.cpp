@@ -23,7 +23,9 @@
 #include "duet/eval.hpp"
 #include "duet/eval_tracking.hpp"
 #include "duet/eval_motion.hpp"
+#include "animator/motion/audio_model.hpp"
 #include "animator/motion/generator.hpp"
+#include "duet/motion_data.hpp"
 #include "duet/prepare.hpp"
 #include "duet/relay.hpp"
 #include "duet/render.hpp"
@@ -51,7 +53,8 @@ const char* kTopUsage =
     "            eval motion: L1 and bowing-attack F1 of a pose sequence against another\n"
     "            eval tracking: the paper's latency assessment of a duet recording\n"
     "  play      play an audio file to an output device (the speakers, or a JACK port)\n"
-    "  motion    generate the violinist's body motion (pose CSV) from the violin part\n"
+    "  motion    the violinist's body motion (pose CSV) from the violin part, or from its sound\n"
+    "  motion-data  training data for the audio-to-body model (random parts, sound, motion)\n"
     "  relay     a fault-injecting UDP relay (loss, bursts, gaps, delay, jitter, duplicates)\n"
     "  avatar    write the project's own avatar as glTF, or render one frame of an avatar playing\n\n"
     "Options: --help, --version\n";
@@ -198,7 +201,9 @@ int cmdPrepare(int argc, char** argv) {
 
 int cmdMotion(int argc, char** argv) {
   const std::vector<Option> opts = {
-      {"--midi", "FILE", "the score with a violin part (required)"},
+      {"--midi", "FILE", "the score with a violin part (the score-driven generator)"},
+      {"--audio", "FILE", "the violin's sound (the learned model; with --model)"},
+      {"--model", "FILE", "the audio-to-body model's weights (see animator/README.md; default: the shipped one)"},
       {"--out", "FILE", "pose CSV to write (required)"},
       {"--violin-track", "N", "the violin track (default: from GM program / name)"},
       {"--config", "FILE", "JSON with a \"motion\" section (see configs/README.md)"},
@@ -208,10 +213,28 @@ int cmdMotion(int argc, char** argv) {
   duet::cli::Args a(argc, argv, opts, 2);
   if (a.has("--help")) {
     std::cout << duet::cli::usage("Usage: duet motion --midi ref.mid --out poses.csv [--config FILE]\n"
+                                  "       duet motion --audio violin.wav [--model weights.bin] --out poses.csv\n"
                                   "The violinist's body from the violin part: bow strokes (slur groups, speed from\n"
-                                  "duration and dynamics, lifts in rests), string crossings, left-hand shifts, sway.", opts);
+                                  "duration and dynamics, lifts in rests), string crossings, left-hand shifts, sway;\n"
+                                  "or from the violin's sound through the paper's LSTM model.", opts);
     return 0;
   }
+  if (a.has("--audio")) {
+    if (a.has("--midi")) throw duet::UsageError("--audio and --midi exclude each other");
+    const std::filesystem::path modelPath = a.value("--model", std::string(DUET_SOURCE_DIR) + "/models/motion-lstm.bin");
+    const auto model = animator::motion::AudioModel::load(modelPath);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto mono = duet::audio::readMono(a.require("--audio"), model.mel().sampleRate);
+    const auto mel = animator::motion::melSpectrogram(mono, model.mel());
+    const auto poses = model.predict(mel);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    animator::motion::writePoseCsv(a.require("--out"), poses);
+    std::cout << nlohmann::json{{"out", a.require("--out")}, {"frames", poses.size()}, {"model", modelPath.string()},
+                                {"seconds_of_audio", double(mono.size()) / model.mel().sampleRate}, {"compute_s", s}}.dump()
+              << std::endl;
+    return 0;
+  }
+  if (a.has("--model")) throw duet::UsageError("--model needs --audio FILE");
   animator::motion::GeneratorConfig cfg;
   if (auto c = a.get("--config")) {
     const auto j = duet::config::loadJsonFile(*c);
@@ -260,6 +283,40 @@ int cmdMotion(int argc, char** argv) {
                               {"violin_track", roles.violinTrack}, {"strokes", gen.strokes.size()},
                               {"notes", animator::motion::bowNotes(f, roles.violinTrack).size()}}.dump()
             << std::endl;
+  return 0;
+}
+
+int cmdMotionData(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--out", "DIR", "where to write the pieces and index.json (required)"},
+      {"--seeds", "A-B", "the pieces' seeds, e.g. 1-40 (default 1-8)"},
+      {"--seconds", "S", "length of each piece (default 60)"},
+      {"--soundfonts", "LIST", "soundfonts cycled over the pieces (default fluid,timgm)"},
+      {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet motion-data --out DIR [--seeds 1-40] [--seconds 60]\n"
+                                  "Random violin parts, their rendered sound (log-mel features) and their generated\n"
+                                  "motion: the audio-to-body model's training and test data (scripts/train-motion).", opts);
+    return 0;
+  }
+  duet::tools::MotionDataOptions o;
+  o.out = a.require("--out");
+  const std::string seeds = a.value("--seeds", "1-8");
+  unsigned lo = 0, hi = 0;
+  if (std::sscanf(seeds.c_str(), "%u-%u", &lo, &hi) != 2 || hi < lo || hi - lo > 10000)
+    throw duet::UsageError("--seeds must be A-B with A <= B, e.g. 1-40");
+  for (unsigned s2 = lo; s2 <= hi; ++s2) o.seeds.push_back(s2);
+  o.seconds = a.number("--seconds", 60);
+  if (!(o.seconds >= 5 && o.seconds <= 3600)) throw duet::UsageError("--seconds must be in [5, 3600]");
+  std::string list = a.value("--soundfonts", "fluid,timgm");
+  for (std::size_t p = 0; p <= list.size();) {
+    const auto q = std::min(list.find(',', p), list.size());
+    o.soundfonts.push_back(animator::synth::resolveSoundfont(list.substr(p, q - p)));
+    p = q + 1;
+  }
+  const auto frames = duet::tools::writeMotionData(o, [](const std::string& m) { std::cerr << "motion-data: " << m << "\n"; });
+  std::cout << nlohmann::json{{"out", o.out.string()}, {"pieces", o.seeds.size()}, {"frames", frames}}.dump() << std::endl;
   return 0;
 }
 
@@ -683,6 +740,7 @@ int run(int argc, char** argv) {
   if (cmd == "play") return cmdPlay(argc, argv);
   if (cmd == "relay") return cmdRelay(argc, argv);
   if (cmd == "motion") return cmdMotion(argc, argv);
+  if (cmd == "motion-data") return cmdMotionData(argc, argv);
   if (cmd == "avatar") return cmdAvatar(argc, argv);
   throw duet::UsageError("unknown command '" + cmd + "' (see duet --help)");
 }

@@ -154,9 +154,7 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
     m.motionSource = source;
   } else if (rep.roles.violinTrack >= 0) {
     namespace mo = animator::motion;
-    auto cfg = opt.generator;
-    cfg.fps = opt.motionFps;
-    const auto gen = mo::generateMotion(midiFile, rep.roles.violinTrack, cfg);
+    const auto gen = mo::generateMotion(midiFile, rep.roles.violinTrack, opt.generator);
     say("[motion] generated from the violin part: " + std::to_string(gen.strokes.size()) + " bow strokes, " +
         std::to_string(gen.poses.size()) + " frames");
     mo::writePoseCsv(opt.out / "motion.csv", gen.poses);

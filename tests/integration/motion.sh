@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Motion from music, as a user runs it: the score-driven generator, the paper's metrics, the
+# training data tool and the learned model with the shipped weights, and their errors.
+source "$(dirname "$0")/lib.sh" "$@"
+"$BIN/duet" excerpt --midi "$SRC/pieces/kreutzer-presto/score.mid" --out "$WORK/score.mid" --from-bar 1 --to-bar 13 2>/dev/null
+"$BIN/duet" motion --midi "$WORK/score.mid" --out "$WORK/gen.csv" > "$WORK/gen.json"
+head -1 "$WORK/gen.csv" | grep -q '^time_s,hips_x,hips_y,hips_z' || fail "pose CSV header"
+# The metrics: a sequence against itself, and against itself two frames late.
+"$BIN/duet" eval motion --pred "$WORK/gen.csv" --truth "$WORK/gen.csv" --midi "$WORK/score.mid" --plot "$WORK/motion.png" > "$WORK/self.json"
+python3 - "$WORK" <<'PY'
+import csv, json, sys
+w = sys.argv[1]
+rows = list(csv.reader(open(f"{w}/gen.csv")))
+with open(f"{w}/late.csv", "w", newline="") as f:
+    out = csv.writer(f); out.writerow(rows[0])
+    body = rows[1:]
+    for i, r in enumerate(body): out.writerow([r[0]] + body[max(0, i - 2)][1:])
+s = json.load(open(f"{w}/self.json"))
+assert s["l1"] == 0 and s["delta_frames"] == 1 and s["f1"]["avg"] == 1.0, s
+assert set(s["f1"]) == {"x", "y", "z", "avg"} and set(s["baseline_f1"]) == {"x", "y", "z", "avg"}, s
+assert s["baseline_f1"]["x"] < 0.6, s
+print("ok: eval motion on identical sequences: L1 0, F1 1; baseline", s["baseline_f1"])
+PY
+[ -s "$WORK/motion.png" ] || fail "eval motion drew no PNG"
+"$BIN/duet" eval motion --pred "$WORK/late.csv" --truth "$WORK/gen.csv" > "$WORK/late.json"
+python3 -c "import json; s=json.load(open('$WORK/late.json')); assert s['f1']['x'] == 0 and s['l1'] > 0 and s['baseline_f1'] is None, s; print('ok: two frames late at delta 1: F1 0')"
+# The learned model with the shipped weights, on a held-out piece of its training distribution.
+"$BIN/duet" motion-data --out "$WORK/data" --seeds 777-777 --seconds 20 > /dev/null 2>&1
+"$BIN/duet" motion --audio "$WORK/data/part-777.wav" --out "$WORK/learned.csv" > "$WORK/learned.json"
+"$BIN/duet" motion --midi "$WORK/data/part-777.mid" --out "$WORK/truth.csv" > /dev/null
+"$BIN/duet" eval motion --pred "$WORK/learned.csv" --truth "$WORK/truth.csv" --midi "$WORK/data/part-777.mid" > "$WORK/learned-score.json"
+python3 -c "import json; s=json.load(open('$WORK/learned-score.json')); print('learned model:', s); assert s['l1'] < 0.1 and s['frames'] > 500, s"
+pass "the learned model predicts a pose sequence from audio"
+expect_exit 1 "no DUETLSTM header" -- "$BIN/duet" motion --audio "$WORK/data/part-777.wav" --model "$WORK/score.mid" --out "$WORK/x.csv"
+expect_exit 2 "--model needs --audio" -- "$BIN/duet" motion --midi "$WORK/score.mid" --model x.bin --out "$WORK/x.csv"
+expect_exit 1 "pose" -- "$BIN/duet" eval motion --pred "$WORK/score.mid" --truth "$WORK/gen.csv"
+echo '{"motion": {"bowSpeed": -1, "slurs": 3}}' > "$WORK/bad.json"
+expect_exit 1 "motion.bowSpeed = -1" -- "$BIN/duet" motion --midi "$WORK/score.mid" --out "$WORK/x.csv" --config "$WORK/bad.json"
+expect_exit 1 "motion.slurs: unknown key" -- "$BIN/duet" motion --midi "$WORK/score.mid" --out "$WORK/x.csv" --config "$WORK/bad.json"
+echo "motion passed"
