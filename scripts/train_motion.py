@@ -7,7 +7,7 @@ and outputs are z-scored with the training set's statistics; L1 loss; Adam (beta
 0.98, eps 1e-9, lr 0.001); dropout 0.1 on the LSTM's output. Writes the weight file that
 animator/motion/audio_model.hpp reads (its layout is documented there).
 
-Usage: scripts/train-motion --data DIR --out models/motion-lstm.bin [--epochs 30] [--minutes 20]
+Usage: scripts/train-motion --data DIR --out models/motion-lstm.bin [--epochs 30] [--minutes 20] [--init FILE]
        scripts/train-motion --parity DIR   (a small random model, an input and its output, for the C++ test)
 """
 import argparse, json, os, struct, sys, time
@@ -40,6 +40,21 @@ def write_weights(path, model, in_mean, in_std, out_mean, out_std, delay, rate=2
                   fc.weight, fc.bias, out_mean, out_std):
             arr = a.detach().cpu().numpy() if torch.is_tensor(a) else np.asarray(a)
             f.write(np.ascontiguousarray(arr, dtype="<f4").tobytes())
+
+
+def read_weights(path, model):
+    """Loads a weight file written by write_weights (to continue training from it)."""
+    raw = open(path, "rb").read()
+    assert raw[:8] == MAGIC, f"{path}: not a DUETLSTM file"
+    version, d, h, o, delay, rate, fps, fft = struct.unpack("<8I", raw[8:40])
+    arr = np.frombuffer(raw[40:], dtype="<f4")
+    lstm, fc = model.lstm, model.fc
+    pos = 2 * d  # skip inMean, inStd (recomputed from the data)
+    for p in (lstm.weight_ih_l0, lstm.weight_hh_l0, lstm.bias_ih_l0, lstm.bias_hh_l0, fc.weight, fc.bias):
+        n = p.numel()
+        with torch.no_grad():
+            p.copy_(torch.tensor(arr[pos:pos + n].reshape(p.shape)))
+        pos += n
 
 
 def load(data):
@@ -76,6 +91,9 @@ def train(args):
     X, Y = torch.tensor(X, dtype=torch.float32), torch.tensor(Y, dtype=torch.float32)
     print(f"train-motion: {len(pieces)} pieces, {len(allx)} frames, {len(X)} samples of {args.length} frames", flush=True)
     model = Model(X.shape[2], args.hidden, Y.shape[2], 0.1)
+    if args.init:
+        read_weights(args.init, model)
+        print(f"train-motion: continuing from {args.init}", flush=True)
     opt = torch.optim.Adam(model.parameters(), lr=1e-3, betas=(0.9, 0.98), eps=1e-9)
     loss_fn = nn.L1Loss()
     start = time.time()
@@ -123,6 +141,7 @@ if __name__ == "__main__":
     ap.add_argument("--length", type=int, default=300); ap.add_argument("--delay", type=int, default=6)
     ap.add_argument("--hidden", type=int, default=200); ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--init", help="continue from this weight file")
     a = ap.parse_args()
     if a.parity:
         parity(a.parity)

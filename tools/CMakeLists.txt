@@ -1,6 +1,13 @@
-add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp duet/eval_motion.cpp duet/motion_data.cpp)
+# OpenCV's DNN module (and imgproc) for `duet pose`, from Debian's component packages.
+find_library(OPENCV_DNN_LIB opencv_dnn REQUIRED)
+find_library(OPENCV_IMGPROC_LIB opencv_imgproc REQUIRED)
+add_library(opencv_dnn INTERFACE)
+target_link_libraries(opencv_dnn INTERFACE ${OPENCV_DNN_LIB} ${OPENCV_IMGPROC_LIB} opencv_video)
+
+add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp duet/eval_motion.cpp duet/motion_data.cpp duet/pose_video.cpp)
 target_include_directories(duet_tools PUBLIC .)
-target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion animator_audio_model protocol_udp PkgConfig::FFTW)
+target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion animator_audio_model protocol_udp PkgConfig::FFTW
+  PRIVATE opencv_dnn)
 
 add_executable(duet duet/main.cpp)
 target_compile_definitions(duet PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -33,7 +33,7 @@ python3 -c "import json; s=json.load(open('$WORK/learned-score.json')); print('l
 pass "the learned model predicts a pose sequence from audio"
 expect_exit 1 "no DUETLSTM header" -- "$BIN/duet" motion --audio "$WORK/data/part-777.wav" --model "$WORK/score.mid" --out "$WORK/x.csv"
 expect_exit 2 "--model needs --audio" -- "$BIN/duet" motion --midi "$WORK/score.mid" --model x.bin --out "$WORK/x.csv"
-expect_exit 1 "pose" -- "$BIN/duet" eval motion --pred "$WORK/score.mid" --truth "$WORK/gen.csv"
+expect_exit 1 "score.mid:1: the header must be" -- "$BIN/duet" eval motion --pred "$WORK/score.mid" --truth "$WORK/gen.csv"
 echo '{"motion": {"bowSpeed": -1, "slurs": 3}}' > "$WORK/bad.json"
 expect_exit 1 "motion.bowSpeed = -1" -- "$BIN/duet" motion --midi "$WORK/score.mid" --out "$WORK/x.csv" --config "$WORK/bad.json"
 expect_exit 1 "motion.slurs: unknown key" -- "$BIN/duet" motion --midi "$WORK/score.mid" --out "$WORK/x.csv" --config "$WORK/bad.json"

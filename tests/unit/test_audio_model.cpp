@@ -38,7 +38,7 @@ TEST(AudioModel, SavesLoadsAndUndoesTheDelay) {
   m.save(path);
   const auto back = AudioModel::load(path);
   Eigen::MatrixXf mel = Eigen::MatrixXf::Random(50, 128);
-  const auto a = m.predict(mel), b = back.predict(mel);
+  const auto a = m.predict(mel, 1), b = back.predict(mel, 1);
   ASSERT_EQ(a.size(), 50u);  // one pose per feature frame
   for (std::size_t k = 0; k < a.size(); ++k)
     for (int j = 0; j < kJointCount; ++j) EXPECT_EQ(a.frames[k][j], b.frames[k][j]);

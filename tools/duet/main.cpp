@@ -26,6 +26,7 @@
 #include "animator/motion/audio_model.hpp"
 #include "animator/motion/generator.hpp"
 #include "duet/motion_data.hpp"
+#include "duet/pose_video.hpp"
 #include "duet/prepare.hpp"
 #include "duet/relay.hpp"
 #include "duet/render.hpp"
@@ -55,6 +56,7 @@ const char* kTopUsage =
     "  play      play an audio file to an output device (the speakers, or a JACK port)\n"
     "  motion    the violinist's body motion (pose CSV) from the violin part, or from its sound\n"
     "  motion-data  training data for the audio-to-body model (random parts, sound, motion)\n"
+    "  pose      the violinist's pose from a rehearsal video (2-D keypoints, optional 3-D lifting)\n"
     "  relay     a fault-injecting UDP relay (loss, bursts, gaps, delay, jitter, duplicates)\n"
     "  avatar    write the project's own avatar as glTF, or render one frame of an avatar playing\n\n"
     "Options: --help, --version\n";
@@ -317,6 +319,43 @@ int cmdMotionData(int argc, char** argv) {
   }
   const auto frames = duet::tools::writeMotionData(o, [](const std::string& m) { std::cerr << "motion-data: " << m << "\n"; });
   std::cout << nlohmann::json{{"out", o.out.string()}, {"pieces", o.seeds.size()}, {"frames", frames}}.dump() << std::endl;
+  return 0;
+}
+
+int cmdPose(int argc, char** argv) {
+  const std::vector<Option> opts = {
+      {"--video", "FILE", "the rehearsal video (required)"},
+      {"--model", "FILE", "2-D keypoint model, COCO's 17 keypoints (ONNX; required)"},
+      {"--lift", "FILE", "temporal 3-D lifting model (VideoPose3D-style; ONNX)"},
+      {"--lift-frames", "N", "frames the lifting model takes (default 27)"},
+      {"--input-size", "WxH", "the keypoint model's input (default 192x256)"},
+      {"--no-normalize", "", "feed 0..1 RGB without ImageNet mean/std"},
+      {"--out", "FILE", "pose CSV to write (required)"},
+      {"--help", "", "show this help"}};
+  duet::cli::Args a(argc, argv, opts, 2);
+  if (a.has("--help")) {
+    std::cout << duet::cli::usage("Usage: duet pose --video violinist.mp4 --model keypoints.onnx [--lift lift3d.onnx] --out poses.csv\n"
+                                  "The paper's basic path: 2-D keypoints per frame (OpenCV DNN), optionally lifted to 3-D, mapped\n"
+                                  "to the pose CSV's 15 joints. Then: duet prepare --motion poses.csv --motion-audio the-video's.wav", opts);
+    return 0;
+  }
+  duet::tools::PoseVideoOptions o;
+  o.video = a.require("--video");
+  o.model = a.require("--model");
+  if (auto l = a.get("--lift")) o.lift = *l;
+  o.liftFrames = static_cast<int>(a.number("--lift-frames", 27));
+  if (o.liftFrames < 1 || o.liftFrames > 1000) throw duet::UsageError("--lift-frames must be in [1, 1000]");
+  const std::string size = a.value("--input-size", "192x256");
+  if (std::sscanf(size.c_str(), "%dx%d", &o.inputW, &o.inputH) != 2 || o.inputW < 8 || o.inputH < 8 || o.inputW > 4096 || o.inputH > 4096)
+    throw duet::UsageError("--input-size must be WxH, e.g. 192x256");
+  o.normalize = !a.has("--no-normalize");
+  duet::tools::PoseVideoReport rep;
+  const auto seq = duet::tools::poseFromVideo(o, &rep, [](double f) { std::cerr << "\rpose: " << std::lround(100 * f) << "%" << std::flush; });
+  std::cerr << "\r";
+  animator::motion::writePoseCsv(a.require("--out"), seq);
+  std::cout << nlohmann::json{{"out", a.require("--out")}, {"frames", rep.frames}, {"fps", rep.fps}, {"width", rep.width},
+                              {"height", rep.height}, {"mean_score", rep.meanScore}, {"lifted", o.lift.has_value()}}.dump()
+            << std::endl;
   return 0;
 }
 
@@ -741,6 +780,7 @@ int run(int argc, char** argv) {
   if (cmd == "relay") return cmdRelay(argc, argv);
   if (cmd == "motion") return cmdMotion(argc, argv);
   if (cmd == "motion-data") return cmdMotionData(argc, argv);
+  if (cmd == "pose") return cmdPose(argc, argv);
   if (cmd == "avatar") return cmdAvatar(argc, argv);
   throw duet::UsageError("unknown command '" + cmd + "' (see duet --help)");
 }

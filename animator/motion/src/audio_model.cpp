@@ -217,7 +217,7 @@ Eigen::MatrixXf AudioModel::forward(const Eigen::MatrixXf& x) const {
   return y.transpose();
 }
 
-PoseSequence AudioModel::predict(const Eigen::MatrixXf& mel) const {
+PoseSequence AudioModel::predict(const Eigen::MatrixXf& mel, int medianFrames) const {
   const Eigen::Index frames = mel.rows();
   // z-score, and `delay` frames of the last frame's features after the end.
   Eigen::MatrixXf x(frames + m_delay, m_d);
@@ -234,6 +234,7 @@ PoseSequence AudioModel::predict(const Eigen::MatrixXf& mel) const {
     seq.times.push_back(double(k) / m_mel.fps);
     seq.frames.push_back(f);
   }
+  if (medianFrames > 1) medianFilter(seq, medianFrames);
   return seq;
 }
 

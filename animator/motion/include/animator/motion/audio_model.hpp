@@ -51,8 +51,9 @@ class AudioModel {
   // Raw network: z-scored features (T x D) -> z-scored outputs (T x O), no delay applied.
   Eigen::MatrixXf forward(const Eigen::MatrixXf& normalisedFeatures) const;
   // Poses for features from melSpectrogram(): one per feature frame, times k / fps, the delay
-  // undone (the last `delay` frames see padding after the end).
-  PoseSequence predict(const Eigen::MatrixXf& melFeatures) const;
+  // undone (the last `delay` frames see padding after the end), then median-filtered per joint
+  // over `medianFrames` (as pose data are in the paper's pipeline; 1: raw).
+  PoseSequence predict(const Eigen::MatrixXf& melFeatures, int medianFrames = 5) const;
 
   int inputs() const { return m_d; }
   int hidden() const { return m_h; }
