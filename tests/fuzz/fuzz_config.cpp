@@ -11,28 +11,26 @@
 #include "tracker/tracker.hpp"
 
 namespace {
+// Reads `section` of `j` as the programs do; returns the errors.
+template <class Cfg, class Read>
+duet::config::Errors readSection(const nlohmann::json& j, const char* section, Read read, Cfg& cfg) {
+  duet::config::Errors errors;
+  duet::config::Reader root(&j, "", errors.sink());
+  auto s = root.child(section);
+  read(s, cfg);
+  root.finish();
+  return errors;
+}
+
 template <class Cfg, class Read, class Dump>
 void roundTrip(const nlohmann::json& j, const char* section, Read read, Dump dump) {
   Cfg cfg;
-  duet::config::Errors errors;
-  {
-    duet::config::Reader root(&j, "", errors.sink());
-    auto s = root.child(section);
-    read(s, cfg);
-    root.finish();
-  }
+  const auto errors = readSection(j, section, read, cfg);
   for (const auto& e : errors.list()) FUZZ_CHECK(!e.empty());
   if (!errors.empty()) return;
   const nlohmann::json dumped = dump(cfg);
   Cfg again;
-  duet::config::Errors errors2;
-  {
-    duet::config::Reader root(&dumped, "", errors2.sink());
-    auto s = root.child(section);
-    read(s, again);
-    root.finish();
-  }
-  FUZZ_CHECK(errors2.empty());
+  FUZZ_CHECK(readSection(dumped, section, read, again).empty());
   FUZZ_CHECK(dump(again) == dumped);
 }
 }  // namespace

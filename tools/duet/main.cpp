@@ -278,12 +278,11 @@ int cmdMotion(int argc, char** argv) {
     }
   }
   if (violin < 0) throw duet::Error(a.require("--midi") + ": no violin part found (name it with --violin-track N)");
-  struct { int violinTrack; } roles{violin};
-  const auto gen = animator::motion::generateMotion(f, roles.violinTrack, cfg);
+  const auto gen = animator::motion::generateMotion(f, violin, cfg);
   animator::motion::writePoseCsv(a.require("--out"), gen.poses);
   std::cout << nlohmann::json{{"out", a.require("--out")}, {"frames", gen.poses.size()}, {"fps", cfg.fps},
-                              {"violin_track", roles.violinTrack}, {"strokes", gen.strokes.size()},
-                              {"notes", animator::motion::bowNotes(f, roles.violinTrack).size()}}.dump()
+                              {"violin_track", violin}, {"strokes", gen.strokes.size()},
+                              {"notes", animator::motion::bowNotes(f, violin).size()}}.dump()
             << std::endl;
   return 0;
 }

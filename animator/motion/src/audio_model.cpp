@@ -219,6 +219,7 @@ Eigen::MatrixXf AudioModel::forward(const Eigen::MatrixXf& x) const {
 
 PoseSequence AudioModel::predict(const Eigen::MatrixXf& mel, int medianFrames) const {
   const Eigen::Index frames = mel.rows();
+  if (frames == 0) return {};
   // z-score, and `delay` frames of the last frame's features after the end.
   Eigen::MatrixXf x(frames + m_delay, m_d);
   for (Eigen::Index t = 0; t < x.rows(); ++t) {
