@@ -184,6 +184,8 @@ GeneratedMotion generateMotion(const std::vector<BowNote>& notes, const BeatGrid
   double shift = 0;
   std::size_t stroke = 0, note = 0;
   const double dt = 1.0 / cfg.fps;
+  // One-pole smoothing per frame of string crossings and left-hand shifts.
+  const double crossing = 1 - std::exp(-dt / cfg.crossingSeconds), shifting = 1 - std::exp(-dt / cfg.shiftSeconds);
   for (std::size_t k = 0; k < frames; ++k) {
     const double t = static_cast<double>(k) * dt;
     // The bow: inside a stroke, eased from its start to its end; between strokes, held.
@@ -209,12 +211,10 @@ GeneratedMotion generateMotion(const std::vector<BowNote>& notes, const BeatGrid
     while (note + 1 < notes.size() && notes[note + 1].start <= t) ++note;
     const int string = notes.empty() ? 2 : stringForPitch(notes[note].key);
     const double velocity = notes.empty() ? 64 : notes[note].velocity;
-    // String crossing and left-hand shifts, smoothed (one-pole, per frame).
-    const double crossing = 1 - std::exp(-dt / cfg.crossingSeconds);
     tilt += crossing * (kWristTilt[static_cast<std::size_t>(string)] - tilt);
     const int semis = notes.empty() ? 0 : notes[note].key - kOpenString[static_cast<std::size_t>(string)];
     const double shiftTarget = std::clamp((semis - 5) / 12.0, 0.0, 1.0) * cfg.neckShiftMetres;
-    shift += (1 - std::exp(-dt / cfg.shiftSeconds)) * (shiftTarget - shift);
+    shift += shifting * (shiftTarget - shift);
 
     PoseFrame f = playingPose(bow);
     f[kRWrist].y() += tilt + lift;

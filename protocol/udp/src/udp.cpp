@@ -29,19 +29,18 @@ asio::ip::address_v4 interfaceAddress(const std::string& text) {
   if (ec) throw duet::Error("multicast interface '" + text + "' is not an IPv4 address");
   return a;
 }
-bool isLoopbackText(const std::string& text) {
+// An interface that keeps traffic on this machine: a loopback address, or text that is no
+// address at all (the socket's setup then names it).
+bool staysOnMachine(const std::string& interfaceText) {
   boost::system::error_code ec;
-  const auto a = asio::ip::make_address(text, ec);
-  return !ec && a.is_loopback();
+  const auto a = asio::ip::make_address(interfaceText, ec);
+  return ec || a.is_loopback();
 }
 }  // namespace
 
 void requireOnMachine(const std::string& interfaceAddress, bool allowNetwork, const std::string& option,
                       const std::string& allowFlag) {
-  boost::system::error_code ec;
-  asio::ip::make_address(interfaceAddress, ec);
-  if (ec) return;  // not an address: the socket's setup names it
-  if (allowNetwork || isLoopbackText(interfaceAddress)) return;
+  if (allowNetwork || staysOnMachine(interfaceAddress)) return;
   throw duet::UsageError(option + " " + interfaceAddress +
                          " is not a loopback interface: packets would cross the network. Add " + allowFlag +
                          " to mean it (and see the README on --key)");
@@ -52,11 +51,7 @@ void requireOnMachine(const udp::endpoint& endpoint, const std::string& multicas
   if (allowNetwork) return;
   const auto a = endpoint.address();
   if (a.is_loopback()) return;
-  if (a.is_multicast()) {
-    boost::system::error_code ec;
-    asio::ip::make_address(multicastInterface, ec);
-    if (ec || isLoopbackText(multicastInterface)) return;  // a bad interface: the socket's setup names it
-  }
+  if (a.is_multicast() && staysOnMachine(multicastInterface)) return;
   throw duet::UsageError(option + " " + endpoint.address().to_string() + ":" + std::to_string(endpoint.port()) +
                          " is not on this machine (not a loopback address): add " + allowFlag +
                          " to use the network (and see the README on --key)");
