@@ -22,14 +22,19 @@ FPID=$!
 PIDS+=($FPID)
 for _ in $(seq 50); do [ -s "$WORK/capture" ] && break; sleep 0.1; done
 sleep 2  # the flood is on before the music starts (and the soundfont is loaded)
-# The animator's resident memory, twice a second, from the music's start to its end.
-( while kill -0 "$APID" 2>/dev/null; do
-    awk '/VmRSS/ {print $2}' "/proc/$APID/status" 2>/dev/null || true
+# The animator's anonymous resident memory (heap, stacks: what a leak grows; file-backed pages
+# such as Mesa's libLLVM are the kernel's to evict and fault back, so VmRSS is not a leak
+# measure), twice a second while the music plays.
+( while kill -0 "$APID" 2>/dev/null && [ ! -e "$WORK/music-done" ]; do
+    awk '/RssAnon/ {print $2}' "/proc/$APID/status" 2>/dev/null || true
     sleep 0.5
   done ) > "$WORK/rss.txt" &
-PIDS+=($!)
+RSSPID=$!
+PIDS+=($RSSPID)
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime \
   --send 127.0.0.1:$PORT --send 127.0.0.1:"$(cat "$WORK/capture")" --quiet > "$WORK/tracker.json"
+touch "$WORK/music-done"
+wait $RSSPID || true
 wait $XPID || fail "animator exited with an error under the flood"
 wait $FPID || fail "flooder failed"
 "$BIN/duet" eval onsets --notes "$WORK/notes.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" > "$WORK/onsets.json"
@@ -57,7 +62,12 @@ late = a["paced_late"] / max(1, a["paced_buffers"])
 check(late < 0.02, f"the audio thread kept pace ({a['paced_late']} of {a['paced_buffers']} buffers late)")
 seconds = a["paced_buffers"] * 0.005
 check(a["stage_frames"] / seconds > 20, f"the stage window kept drawing ({a['stage_frames'] / seconds:.0f} fps)")
-steady = rss[4:]  # from 2 s into the music on
-check(len(steady) > 20 and max(steady) - min(steady) < 8, f"memory flat under the flood ({min(steady):.1f}-{max(steady):.1f} MiB)")
+# After a warm-up of a quarter of the music (first notes, first frames), the heap must not grow:
+# the last third's peak against the median of the samples before it.
+steady = rss[len(rss) // 4:]
+head, tail = steady[:len(steady) * 2 // 3], steady[len(steady) * 2 // 3:]
+growth = max(tail) - sorted(head)[len(head) // 2] if head and tail else float("inf")
+check(len(steady) > 12 and growth < 8,
+      f"memory flat under the flood (anonymous {min(steady):.1f}-{max(steady):.1f} MiB, growth {growth:+.1f} MiB)")
 PY
 echo "flood passed"
