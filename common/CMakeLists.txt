@@ -1,5 +1,5 @@
 add_library(common STATIC
-  src/audio_file.cpp src/bundle.cpp src/cli.cpp src/config.cpp src/log.cpp src/midi.cpp
+  src/audio_file.cpp src/bundle.cpp src/cli.cpp src/config.cpp src/csv.cpp src/log.cpp src/midi.cpp
   src/monotone_map.cpp src/tempo_curve.cpp)
 target_include_directories(common PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(common PUBLIC nlohmann_json::nlohmann_json Threads::Threads

@@ -8,13 +8,13 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include "animator/motion/ik.hpp"
 #include "animator/render/motion_source.hpp"
 #include "animator/render/renderer.hpp"
 #include "animator/synth/performer.hpp"
 #include "common/audio_file.hpp"
+#include "common/csv.hpp"
 #include "common/error.hpp"
 #include "common/log.hpp"
 #include "common/spsc_ring.hpp"
@@ -26,42 +26,19 @@ using protocol::v1::TrackerState;
 
 namespace {
 std::vector<Position> readTrace(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw duet::Error(path.string() + ": cannot open the trace");
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> header;
-  {
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) header.push_back(c);
-  }
-  auto col = [&](const char* name) {
-    for (std::size_t i = 0; i < header.size(); ++i)
-      if (header[i] == name) return static_cast<int>(i);
-    throw duet::Error(path.string() + ": the trace has no column '" + name + "' (make it with duet-tracker --trace)");
-  };
-  const int cl = col("live_s"), cr = col("reference_s"), ct = col("tempo"), cs = col("state");
+  const auto t = duet::csv::Table::read(path, "trace");
+  const char* hint = "make it with duet-tracker --trace";
+  const auto cl = t.column("live_s", hint), cr = t.column("reference_s", hint), ct = t.column("tempo", hint),
+             cs = t.column("state", hint);
   std::vector<Position> out;
-  std::size_t row = 1;
-  while (std::getline(in, line)) {
-    ++row;
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) f.push_back(c);
-    if (f.size() < header.size()) throw duet::Error(path.string() + ":" + std::to_string(row) + ": too few columns");
+  for (std::size_t r = 0; r < t.rows(); ++r) {
     Position p;
     p.seq = out.size();
     std::copy_n("7472616365000000", 16, p.session.begin());  // "trace" in hex: one session
-    try {
-      p.liveS = std::stod(f[static_cast<std::size_t>(cl)]);
-      p.refS = std::stod(f[static_cast<std::size_t>(cr)]);
-      p.tempoRatio = std::stod(f[static_cast<std::size_t>(ct)]);
-    } catch (const std::exception&) {
-      throw duet::Error(path.string() + ":" + std::to_string(row) + ": not a number");
-    }
-    const std::string& s = f[static_cast<std::size_t>(cs)];
+    p.liveS = t.number(r, cl);
+    p.refS = t.number(r, cr);
+    p.tempoRatio = t.number(r, ct);
+    const std::string& s = t.cell(r, cs);
     p.state = s == "tracking" ? TrackerState::kTracking : s == "lost" ? TrackerState::kLost : TrackerState::kWaiting;
     out.push_back(p);
   }

@@ -3,9 +3,9 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 
 #include "common/config.hpp"
+#include "common/csv.hpp"
 #include "common/error.hpp"
 
 namespace duet::bundle {
@@ -123,25 +123,15 @@ void Bundle::writeAlignment(const std::filesystem::path& path,
 }
 
 MonotoneMap Bundle::readAlignment(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path.string() + ": cannot open alignment");
-  std::string line;
-  std::getline(in, line);
-  if (line.rfind("rehearsal_s,reference_s", 0) != 0)
+  const auto t = csv::Table::read(path, "alignment");
+  if (t.header() != std::vector<std::string>{"rehearsal_s", "reference_s"})
     throw Error(path.string() + ": expected header 'rehearsal_s,reference_s'");
   std::vector<std::pair<double, double>> pts;
-  int lineNo = 1;
-  while (std::getline(in, line)) {
-    ++lineNo;
-    if (line.empty()) continue;
-    double r, t;
-    char c;
-    std::istringstream ls(line);
-    if (!(ls >> r >> c >> t) || c != ',' || !std::isfinite(r) || !std::isfinite(t))
-      throw Error(path.string() + ":" + std::to_string(lineNo) + ": malformed row '" + line + "'");
-    if (!pts.empty() && (r < pts.back().first || t < pts.back().second))
-      throw Error(path.string() + ":" + std::to_string(lineNo) + ": alignment is not monotone");
-    pts.emplace_back(r, t);
+  for (std::size_t row = 0; row < t.rows(); ++row) {
+    const double r = t.number(row, 0), ref = t.number(row, 1);
+    if (!pts.empty() && (r < pts.back().first || ref < pts.back().second))
+      throw Error(t.where(row) + ": alignment is not monotone");
+    pts.emplace_back(r, ref);
   }
   if (pts.size() < 2) throw Error(path.string() + ": alignment has fewer than two points");
   return MonotoneMap(std::move(pts));

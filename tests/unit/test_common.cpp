@@ -7,6 +7,7 @@
 
 #include "common/audio_file.hpp"
 #include "common/config.hpp"
+#include "common/csv.hpp"
 #include "common/error.hpp"
 #include "common/monotone_map.hpp"
 #include "common/spsc_ring.hpp"
@@ -211,4 +212,44 @@ TEST(Lockfree, TripleBufferReaderSeesLatestAndNeverTorn) {
   writer.join();
   tb.read(p);
   EXPECT_EQ(p.a, 300000);
+}
+
+namespace {
+// The message of the duet::Error `f` throws ("" when it throws none).
+template <class F>
+std::string errorOf(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Csv, ReadsHeaderAndRowsSkippingBlankLinesAndCarriageReturns) {
+  const auto t = csv::Table::parse("live_s,ref_s,key\r\n0.5,1.25,60\r\n\r\n2,3e-1,61\n", "notes.csv");
+  EXPECT_EQ(t.header(), (std::vector<std::string>{"live_s", "ref_s", "key"}));
+  ASSERT_EQ(t.rows(), 2u);
+  EXPECT_EQ(t.column("ref_s"), 1u);
+  EXPECT_DOUBLE_EQ(t.number(0, 1), 1.25);
+  EXPECT_DOUBLE_EQ(t.number(1, 1), 0.3);
+  EXPECT_EQ(t.integer(1, 2), 61);
+  EXPECT_EQ(t.where(1), "notes.csv:4");  // the blank line counts
+  EXPECT_EQ(csv::split("a,,b"), (std::vector<std::string>{"a", "", "b"}));
+}
+
+TEST(Csv, ErrorsNameTheFileTheLineAndTheColumn) {
+  EXPECT_EQ(errorOf([] { csv::Table::parse("", "e.csv"); }), "e.csv: empty file (no header row)");
+  EXPECT_EQ(errorOf([] { csv::Table::parse("a,b\n1,2\n3\n", "f.csv"); }), "f.csv:3: 1 columns, the header has 2");
+  EXPECT_EQ(errorOf([] { csv::Table::parse("a,b\n1,2,3\n", "f.csv"); }), "f.csv:2: 3 columns, the header has 2");
+  const auto t = csv::Table::parse("a,b\n1,x\n1,nan\n1,1e999\n1,\n1,7.5\n", "g.csv");
+  EXPECT_EQ(errorOf([&] { t.column("c", "make it with duet-tracker --trace"); }),
+            "g.csv: no column 'c' (make it with duet-tracker --trace)");
+  EXPECT_EQ(errorOf([&] { t.number(0, 1); }), "g.csv:2: column 'b': 'x' is not a finite number");
+  EXPECT_NE(errorOf([&] { t.number(1, 1); }), "");  // NaN
+  EXPECT_NE(errorOf([&] { t.number(2, 1); }), "");  // overflows to infinity
+  EXPECT_NE(errorOf([&] { t.number(3, 1); }), "");  // empty cell
+  EXPECT_EQ(errorOf([&] { t.integer(4, 1); }), "g.csv:6: column 'b': '7.5' is not an integer");
+  EXPECT_EQ(errorOf([] { csv::Table::read("/nonexistent/trace.csv", "trace"); }), "/nonexistent/trace.csv: cannot open the trace");
 }

@@ -54,7 +54,7 @@ TEST(PoseCsv, RoundTripsAndNamesEveryProblem) {
   std::getline(in, r1);
   std::getline(in, r2);
   expectError("time,x\n0,1\n", "the header must be");
-  expectError(h + "\n" + r1 + ",7\n", "47 columns, expected 46");
+  expectError(h + "\n" + r1 + ",7\n", "bad.csv:2: 47 columns, the header has 46");
   expectError(h + "\n" + r2 + "\n" + r1 + "\n", "does not increase");
   std::string nan = r1;
   nan.replace(nan.find(',') + 1, 0, "nan");

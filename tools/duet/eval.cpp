@@ -2,28 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
+#include "common/csv.hpp"
 #include "common/error.hpp"
 #include "plot/plot.hpp"
 
 namespace duet::tools {
-namespace {
-std::vector<std::string> splitCsv(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(item);
-  return out;
-}
-int column(const std::vector<std::string>& header, const std::string& name, const std::filesystem::path& p) {
-  const auto it = std::find(header.begin(), header.end(), name);
-  if (it == header.end()) throw Error(p.string() + ": no column '" + name + "'");
-  return static_cast<int>(it - header.begin());
-}
-}  // namespace
-
 nlohmann::json TrackingScore::toJson() const {
   return {{"frames", frames},        {"scored", scored},          {"mean_ms", meanMs},
           {"median_ms", medianMs},   {"p95_ms", p95Ms},           {"within_50ms_pct", 100 * within50},
@@ -63,35 +47,19 @@ TrackingScore scoreTracking(const std::vector<TrackedFrame>& frames, const Monot
 }
 
 std::vector<TrackedFrame> readTrace(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path.string() + ": cannot open trace");
-  std::string line;
-  std::getline(in, line);
-  const auto header = splitCsv(line);
-  const int cl = column(header, "live_s", path), cr = column(header, "reference_s", path),
-            cs = column(header, "state", path);
+  const auto t = csv::Table::read(path, "trace");
+  const char* hint = "make it with duet-tracker --trace";
+  const auto cl = t.column("live_s", hint), cr = t.column("reference_s", hint), cs = t.column("state", hint);
   std::vector<TrackedFrame> out;
-  while (std::getline(in, line)) {
-    const auto f = splitCsv(line);
-    if (f.size() < header.size()) continue;
-    out.push_back({std::stod(f[cl]), std::stod(f[cr]), f[cs] == "waiting"});
-  }
+  for (std::size_t r = 0; r < t.rows(); ++r) out.push_back({t.number(r, cl), t.number(r, cr), t.cell(r, cs) == "waiting"});
   return out;
 }
 
 MonotoneMap readTruth(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path.string() + ": cannot open truth");
-  std::string line;
-  std::getline(in, line);
-  const auto header = splitCsv(line);
-  const int cl = column(header, "live_s", path), cr = column(header, "reference_s", path);
+  const auto t = csv::Table::read(path, "truth");
+  const auto cl = t.column("live_s"), cr = t.column("reference_s");
   std::vector<std::pair<double, double>> pts;
-  while (std::getline(in, line)) {
-    const auto f = splitCsv(line);
-    if (f.size() < header.size()) continue;
-    pts.emplace_back(std::stod(f[cl]), std::stod(f[cr]));
-  }
+  for (std::size_t r = 0; r < t.rows(); ++r) pts.emplace_back(t.number(r, cl), t.number(r, cr));
   if (pts.size() < 2) throw Error(path.string() + ": truth has fewer than two rows");
   return MonotoneMap(std::move(pts));
 }
@@ -132,23 +100,14 @@ nlohmann::json OnsetScore::toJson() const {
 }
 
 std::vector<SoundedNoteRow> readNotes(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path.string() + ": cannot open the note log");
-  std::string line;
-  std::getline(in, line);
-  const auto header = splitCsv(line);
-  const int cl = column(header, "live_s", path), cr = column(header, "ref_s", path), ck = column(header, "key", path);
+  const auto t = csv::Table::read(path, "note log");
+  const char* hint = "make it with duet-animator --notes";
+  const auto cl = t.column("live_s", hint), cr = t.column("ref_s", hint), ck = t.column("key", hint);
   std::vector<SoundedNoteRow> out;
-  std::size_t row = 1;
-  while (std::getline(in, line)) {
-    ++row;
-    const auto f = splitCsv(line);
-    if (f.size() < header.size()) throw Error(path.string() + ":" + std::to_string(row) + ": too few columns");
-    try {
-      out.push_back({std::stod(f[cl]), std::stod(f[cr]), std::stoi(f[ck])});
-    } catch (const std::exception&) {
-      throw Error(path.string() + ":" + std::to_string(row) + ": not a number");
-    }
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    const long key = t.integer(r, ck);
+    if (key < 0 || key > 127) throw Error(t.where(r) + ": key " + std::to_string(key) + " is not a MIDI key (0-127)");
+    out.push_back({t.number(r, cl), t.number(r, cr), static_cast<int>(key)});
   }
   return out;
 }

@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <sstream>
 
+#include "common/csv.hpp"
 #include "common/error.hpp"
 
 namespace animator::motion {
@@ -24,42 +24,26 @@ PoseFrame PoseSequence::at(double t) const {
 }
 
 PoseSequence readPoseCsv(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw duet::Error(path.string() + ": cannot open the pose file");
-  std::string line;
-  if (!std::getline(in, line)) throw duet::Error(path.string() + ": empty pose file");
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  std::string expected = "time_s";
+  const auto t = duet::csv::Table::read(path, "pose file");
+  std::vector<std::string> expected = {"time_s"};
   for (const char* j : kJointNames) {
-    for (const char* c : {"_x", "_y", "_z"}) expected += std::string(",") + j + c;
+    for (const char* c : {"_x", "_y", "_z"}) expected.push_back(std::string(j) + c);
   }
-  if (line != expected)
-    throw duet::Error(path.string() + ":1: the header must be '" + expected.substr(0, 60) +
+  if (t.header() != expected) {
+    std::string text = expected[0];
+    for (std::size_t i = 1; i < expected.size(); ++i) text += "," + expected[i];
+    throw duet::Error(path.string() + ":1: the header must be '" + text.substr(0, 60) +
                       "...' (time_s, then x,y,z of the 15 joints in the documented order)");
+  }
   PoseSequence seq;
-  std::size_t lineNo = 1;
-  while (std::getline(in, line)) {
-    ++lineNo;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    std::vector<double> v;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) {
-      char* end = nullptr;
-      const double x = std::strtod(cell.c_str(), &end);
-      if (cell.empty() || end != cell.c_str() + cell.size() || !std::isfinite(x))
-        throw duet::Error(path.string() + ":" + std::to_string(lineNo) + ": '" + cell + "' is not a finite number");
-      v.push_back(x);
-    }
-    if (v.size() != 1 + 3 * kJointCount)
-      throw duet::Error(path.string() + ":" + std::to_string(lineNo) + ": " + std::to_string(v.size()) +
-                        " columns, expected " + std::to_string(1 + 3 * kJointCount));
-    if (!seq.times.empty() && v[0] <= seq.times.back())
-      throw duet::Error(path.string() + ":" + std::to_string(lineNo) + ": time " + cell + " does not increase");
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    const double time = t.number(r, 0);
+    if (!seq.times.empty() && time <= seq.times.back())
+      throw duet::Error(t.where(r) + ": time " + t.cell(r, 0) + " does not increase");
     PoseFrame f;
-    for (int j = 0; j < kJointCount; ++j) f[j] = Eigen::Vector3d(v[1 + 3 * j], v[2 + 3 * j], v[3 + 3 * j]);
-    seq.times.push_back(v[0]);
+    for (std::size_t j = 0; j < kJointCount; ++j)
+      f[j] = Eigen::Vector3d(t.number(r, 1 + 3 * j), t.number(r, 2 + 3 * j), t.number(r, 3 + 3 * j));
+    seq.times.push_back(time);
     seq.frames.push_back(f);
   }
   if (seq.frames.empty()) throw duet::Error(path.string() + ": no pose frames");
