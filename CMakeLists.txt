@@ -48,6 +48,11 @@ add_subdirectory(animator)
 add_subdirectory(tools)
 add_subdirectory(bench)
 
+# `cmake --install build --prefix /usr/local`: the three programs, and the data they look for in
+# <prefix>/share/duet (common/data_dir.hpp).
+install(TARGETS duet duet-tracker duet-animator RUNTIME DESTINATION bin)
+install(DIRECTORY models configs pieces DESTINATION share/duet)
+
 if(DUET_FUZZ)
   add_subdirectory(tests/fuzz)
 elseif(DUET_BUILD_TESTS)

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   const auto index = nlohmann::json::parse(std::ifstream(data / "index.json"));
   std::printf("| piece | frames | L1 | F1 x | F1 y | F1 z | F1 avg | baseline x | baseline y | baseline z | baseline avg |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
-  double l1 = 0, f[3] = {0, 0, 0}, b[3] = {0, 0, 0};
+  double l1 = 0, f[3] = {0, 0, 0}, b[3] = {0, 0, 0}, rl1 = 0, rf[3] = {0, 0, 0};
   std::size_t pieces = 0;
   for (const auto& p : index) {
     const std::string name = p["name"];
@@ -55,16 +55,23 @@ int main(int argc, char** argv) {
     std::printf("| %s | %lld | %.4f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |\n", name.c_str(), static_cast<long long>(n), s.l1,
                 s.axes[0].f1, s.axes[1].f1, s.axes[2].f1, j["f1"]["avg"].get<double>(), s.baseline[0].f1, s.baseline[1].f1,
                 s.baseline[2].f1, j["baseline_f1"]["avg"].get<double>());
+    // The pose regression alone (the paper's model), without the attack heads' stroke shaping.
+    const auto r = duet::tools::scoreMotion(model.predict(mel, {.shapeStrokes = false}), truth, 1, beats);
     l1 += s.l1;
+    rl1 += r.l1;
     for (int a = 0; a < 3; ++a) {
       f[a] += s.axes[a].f1;
       b[a] += s.baseline[a].f1;
+      rf[a] += r.axes[a].f1;
     }
     ++pieces;
   }
   const double np = double(std::max<std::size_t>(pieces, 1));
   std::printf("| **mean** | | %.4f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |\n", l1 / np, f[0] / np, f[1] / np, f[2] / np,
               (f[0] + f[1] + f[2]) / 3 / np, b[0] / np, b[1] / np, b[2] / np, (b[0] + b[1] + b[2]) / 3 / np);
+  if (model.attackHeads())
+    std::printf("| mean, regression only (no stroke shaping) | | %.4f | %.3f | %.3f | %.3f | %.3f | | | | |\n", rl1 / np, rf[0] / np,
+                rf[1] / np, rf[2] / np, (rf[0] + rf[1] + rf[2]) / 3 / np);
   std::printf("| paper (real violinists) | | 0.0393 | 0.353 | 0.413 | 0.330 | 0.366 | | | | ~0.167 |\n");
 
   // Inference speed: 10 minutes of features (18000 frames), best of 3.

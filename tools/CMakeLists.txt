@@ -10,7 +10,6 @@ target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_mot
   PRIVATE opencv_dnn)
 
 add_executable(duet duet/main.cpp)
-target_compile_definitions(duet PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(duet PRIVATE duet_tools audio_device animator_render)
 
 pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)

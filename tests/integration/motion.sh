@@ -31,6 +31,13 @@ python3 -c "import json; s=json.load(open('$WORK/late.json')); assert s['f1']['x
 "$BIN/duet" eval motion --pred "$WORK/learned.csv" --truth "$WORK/truth.csv" --midi "$WORK/data/part-777.mid" > "$WORK/learned-score.json"
 python3 -c "import json; s=json.load(open('$WORK/learned-score.json')); print('learned model:', s); assert s['l1'] < 0.1 and s['frames'] > 500, s"
 pass "the learned model predicts a pose sequence from audio"
+# Installed, the shipped weights are found beside the binary, not in the source tree.
+cmake --install "$BIN/.." --prefix "$WORK/prefix" > /dev/null
+"$WORK/prefix/bin/duet" motion --audio "$WORK/data/part-777.wav" --out "$WORK/installed.csv" > "$WORK/installed.json"
+python3 -c "import json; s=json.load(open('$WORK/installed.json')); assert s['model'] == '$WORK/prefix/share/duet/models/motion-lstm.bin', s"
+pass "an installed duet finds its model in <prefix>/share/duet"
+mkdir -p "$WORK/empty"
+expect_exit 1 "$WORK/empty/models/motion-lstm.bin" -- env DUET_DATA_DIR="$WORK/empty" "$WORK/prefix/bin/duet" motion --audio "$WORK/data/part-777.wav" --out "$WORK/x.csv"
 expect_exit 1 "no DUETLSTM header" -- "$BIN/duet" motion --audio "$WORK/data/part-777.wav" --model "$WORK/score.mid" --out "$WORK/x.csv"
 expect_exit 2 "--model needs --audio" -- "$BIN/duet" motion --midi "$WORK/score.mid" --model x.bin --out "$WORK/x.csv"
 expect_exit 1 "score.mid:1: the header must be" -- "$BIN/duet" eval motion --pred "$WORK/score.mid" --truth "$WORK/gen.csv"

@@ -15,6 +15,7 @@
 #include "common/cli.hpp"
 #include "common/config.hpp"
 #include "common/device/device.hpp"
+#include "common/data_dir.hpp"
 #include "common/error.hpp"
 #include "common/log.hpp"
 #include "common/version.hpp"
@@ -205,7 +206,7 @@ int cmdMotion(int argc, char** argv) {
   const std::vector<Option> opts = {
       {"--midi", "FILE", "the score with a violin part (the score-driven generator)"},
       {"--audio", "FILE", "the violin's sound (the learned model; with --model)"},
-      {"--model", "FILE", "the audio-to-body model's weights (see animator/README.md; default: the shipped one)"},
+      {"--model", "FILE", "the audio-to-body model's weights (see animator/README.md; default: models/motion-lstm.bin in the data folder, common/data_dir.hpp)"},
       {"--out", "FILE", "pose CSV to write (required)"},
       {"--violin-track", "N", "the violin track (default: from GM program / name)"},
       {"--config", "FILE", "JSON with a \"motion\" section (see configs/README.md)"},
@@ -223,7 +224,8 @@ int cmdMotion(int argc, char** argv) {
   }
   if (a.has("--audio")) {
     if (a.has("--midi")) throw duet::UsageError("--audio and --midi exclude each other");
-    const std::filesystem::path modelPath = a.value("--model", std::string(DUET_SOURCE_DIR) + "/models/motion-lstm.bin");
+    const std::filesystem::path modelPath = a.has("--model") ? std::filesystem::path(*a.get("--model"))
+                                                             : duet::dataFile("models/motion-lstm.bin");
     const auto model = animator::motion::AudioModel::load(modelPath);
     const auto t0 = std::chrono::steady_clock::now();
     const auto mono = duet::audio::readMono(a.require("--audio"), model.mel().sampleRate);

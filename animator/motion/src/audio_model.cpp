@@ -108,12 +108,21 @@ AudioModel AudioModel::load(const std::filesystem::path& path) {
   if (!r.in.read(magic, 8) || std::memcmp(magic, kMagic, 8) != 0)
     throw Error(path.string() + ": not a Duet motion model (no DUETLSTM header)");
   const std::uint32_t version = r.u32();
-  if (version != 1) throw Error(path.string() + ": model format version " + std::to_string(version) + " is not supported (this build reads 1)");
+  if (version != 1 && version != 2)
+    throw Error(path.string() + ": model format version " + std::to_string(version) + " is not supported (this build reads 1 and 2)");
   AudioModel m;
   const std::uint32_t d = r.u32(), h = r.u32(), o = r.u32(), delay = r.u32();
   m.m_mel.sampleRate = static_cast<int>(r.u32());
   m.m_mel.fps = r.u32();
   m.m_mel.fftSize = static_cast<int>(r.u32());
+  if (version == 2) {
+    const std::uint32_t heads = r.u32();
+    if (heads != 0 && heads != 3)
+      throw Error(path.string() + ": " + std::to_string(heads) + " attack heads (a model has 0 or 3: x, y, z)");
+    m.m_heads = static_cast<int>(heads);
+    r.floats(&m.m_threshold, 1, "attackThreshold");
+    if (!(m.m_threshold > 0 && m.m_threshold < 1)) throw Error(path.string() + ": attackThreshold must be in (0, 1)");
+  }
   if (d == 0 || d > 4096 || h == 0 || h > 4096 || o == 0 || o > 4096 || delay > 1000)
     throw Error(path.string() + ": implausible model sizes (D " + std::to_string(d) + ", H " + std::to_string(h) + ", O " +
                 std::to_string(o) + ", delay " + std::to_string(delay) + ")");
@@ -132,8 +141,8 @@ AudioModel AudioModel::load(const std::filesystem::path& path) {
   readMatrix(r, m.m_whh, 4 * h, h, "Whh");
   readVector(r, m.m_bih, 4 * h, "bih");
   readVector(r, m.m_bhh, 4 * h, "bhh");
-  readMatrix(r, m.m_wfc, o, h, "Wfc");
-  readVector(r, m.m_bfc, o, "bfc");
+  readMatrix(r, m.m_wfc, o + m.m_heads, h, "Wfc");
+  readVector(r, m.m_bfc, o + m.m_heads, "bfc");
   readVector(r, m.m_outMean, o, "outMean");
   readVector(r, m.m_outStd, o, "outStd");
   if (r.in.peek() != std::char_traits<char>::eof()) throw Error(path.string() + ": trailing bytes after the weights");
@@ -141,8 +150,10 @@ AudioModel AudioModel::load(const std::filesystem::path& path) {
   return m;
 }
 
-AudioModel AudioModel::random(int inputs, int hidden, int outputs, int delay, unsigned seed) {
+AudioModel AudioModel::random(int inputs, int hidden, int outputs, int delay, unsigned seed, int heads) {
+  if (heads != 0 && heads != 3) throw Error("motion model: attack heads must be 0 or 3");
   AudioModel m;
+  m.m_heads = heads;
   m.m_d = inputs;
   m.m_h = hidden;
   m.m_o = outputs;
@@ -156,10 +167,10 @@ AudioModel AudioModel::random(int inputs, int hidden, int outputs, int delay, un
   };
   m.m_wih.resize(4 * hidden, inputs);
   m.m_whh.resize(4 * hidden, hidden);
-  m.m_wfc.resize(outputs, hidden);
+  m.m_wfc.resize(outputs + heads, hidden);
   m.m_bih.resize(4 * hidden);
   m.m_bhh.resize(4 * hidden);
-  m.m_bfc.resize(outputs);
+  m.m_bfc.resize(outputs + heads);
   fill(m.m_wih);
   fill(m.m_whh);
   fill(m.m_wfc);
@@ -178,9 +189,11 @@ void AudioModel::save(const std::filesystem::path& path) const {
   std::ofstream out(path, std::ios::binary);
   if (!out) throw Error(path.string() + ": cannot write the model");
   out.write(kMagic, 8);
-  for (std::uint32_t v : {1u, std::uint32_t(m_d), std::uint32_t(m_h), std::uint32_t(m_o), std::uint32_t(m_delay),
-                          std::uint32_t(m_mel.sampleRate), std::uint32_t(m_mel.fps), std::uint32_t(m_mel.fftSize)})
+  for (std::uint32_t v : {2u, std::uint32_t(m_d), std::uint32_t(m_h), std::uint32_t(m_o), std::uint32_t(m_delay),
+                          std::uint32_t(m_mel.sampleRate), std::uint32_t(m_mel.fps), std::uint32_t(m_mel.fftSize),
+                          std::uint32_t(m_heads)})
     writeU32(out, v);
+  out.write(reinterpret_cast<const char*>(&m_threshold), 4);
   writeVector(out, m_inMean);
   writeVector(out, m_inStd);
   writeMatrix(out, m_wih);
@@ -217,7 +230,7 @@ Eigen::MatrixXf AudioModel::forward(const Eigen::MatrixXf& x) const {
   return y.transpose();
 }
 
-PoseSequence AudioModel::predict(const Eigen::MatrixXf& mel, int medianFrames) const {
+PoseSequence AudioModel::predict(const Eigen::MatrixXf& mel, const PredictOptions& options) const {
   const Eigen::Index frames = mel.rows();
   if (frames == 0) return {};
   // z-score, and `delay` frames of the last frame's features after the end.
@@ -229,14 +242,96 @@ PoseSequence AudioModel::predict(const Eigen::MatrixXf& mel, int medianFrames) c
   const Eigen::MatrixXf y = forward(x);
   PoseSequence seq;
   for (Eigen::Index k = 0; k < frames; ++k) {
-    const Eigen::VectorXf out = (y.row(k + m_delay).transpose().array() * m_outStd.array() + m_outMean.array()).matrix();
+    const Eigen::VectorXf out =
+        (y.row(k + m_delay).head(m_o).transpose().array() * m_outStd.array() + m_outMean.array()).matrix();
     PoseFrame f;
     for (int j = 0; j < kJointCount; ++j) f[static_cast<std::size_t>(j)] = out.segment<3>(3 * j).cast<double>();
     seq.times.push_back(double(k) / m_mel.fps);
     seq.frames.push_back(f);
   }
-  if (medianFrames > 1) medianFilter(seq, medianFrames);
+  if (options.medianFrames > 1) medianFilter(seq, options.medianFrames);
+  if (m_heads == 3 && options.shapeStrokes) {
+    std::vector<float> p(static_cast<std::size_t>(frames));
+    std::vector<double> s(p.size());
+    for (int axis = 0; axis < 3; ++axis) {
+      for (Eigen::Index k = 0; k < frames; ++k) {
+        p[static_cast<std::size_t>(k)] = sigmoid(y(k + m_delay, m_o + axis));
+        s[static_cast<std::size_t>(k)] = seq.frames[static_cast<std::size_t>(k)][kRWrist][axis];
+      }
+      const auto shaped = shapeStrokes(s, pickAttacks(p, m_threshold));
+      for (std::size_t k = 0; k < shaped.size(); ++k) seq.frames[k][kRWrist][axis] = shaped[k];
+    }
+  }
   return seq;
+}
+
+std::vector<int> pickAttacks(const std::vector<float>& p, float threshold, int radius) {
+  std::vector<int> out;
+  const int n = static_cast<int>(p.size());
+  for (int t = 0; t < n; ++t) {
+    if (p[static_cast<std::size_t>(t)] < threshold) continue;
+    bool peak = true;
+    for (int u = std::max(0, t - radius); u <= std::min(n - 1, t + radius) && peak; ++u) {
+      const float q = p[static_cast<std::size_t>(u)], v = p[static_cast<std::size_t>(t)];
+      if (q > v || (u < t && q == v)) peak = false;
+    }
+    if (peak) out.push_back(t);
+  }
+  return out;
+}
+
+std::vector<double> isotonic(const std::vector<double>& y, bool increasing) {
+  // Blocks of pooled values: (mean, count); a block that falls below its predecessor merges.
+  std::vector<std::pair<double, std::size_t>> blocks;
+  blocks.reserve(y.size());
+  for (double v : y) {
+    blocks.emplace_back(increasing ? v : -v, 1);
+    while (blocks.size() > 1 && blocks[blocks.size() - 2].first > blocks.back().first) {
+      const auto last = blocks.back();
+      blocks.pop_back();
+      auto& prev = blocks.back();
+      prev.first = (prev.first * double(prev.second) + last.first * double(last.second)) / double(prev.second + last.second);
+      prev.second += last.second;
+    }
+  }
+  std::vector<double> out;
+  out.reserve(y.size());
+  for (const auto& [v, n] : blocks) out.insert(out.end(), n, increasing ? v : -v);
+  return out;
+}
+
+std::vector<double> shapeStrokes(const std::vector<double>& s, const std::vector<int>& attacks, double ramp) {
+  if (s.size() < 3) return s;
+  std::vector<std::size_t> bounds{0};
+  for (int a : attacks)
+    if (a > 0 && static_cast<std::size_t>(a) + 1 < s.size() && static_cast<std::size_t>(a) > bounds.back())
+      bounds.push_back(static_cast<std::size_t>(a));
+  bounds.push_back(s.size() - 1);
+  std::vector<double> best;
+  double bestErr = 0;
+  for (int first : {1, -1}) {
+    std::vector<double> out = s;
+    int d = first;
+    double lastEnd = 0;  // the previous stroke's value at the shared frame
+    for (std::size_t b = 0; b + 1 < bounds.size(); ++b) {
+      const std::size_t a = bounds[b], e = bounds[b + 1];
+      const std::vector<double> seg(s.begin() + static_cast<std::ptrdiff_t>(a), s.begin() + static_cast<std::ptrdiff_t>(e) + 1);
+      const auto mono = isotonic(seg, d > 0);
+      for (std::size_t i = 0; i < mono.size(); ++i) out[a + i] = mono[i] + d * ramp * double(i);
+      // The turn frame is the extreme of both strokes it joins (a maximum after a rise), so the
+      // first difference changes sign exactly there.
+      if (b > 0) out[a] = d < 0 ? std::max(lastEnd, out[a]) + ramp : std::min(lastEnd, out[a]) - ramp;
+      lastEnd = out[e];
+      d = -d;
+    }
+    double err = 0;
+    for (std::size_t i = 0; i < s.size(); ++i) err += std::abs(out[i] - s[i]);
+    if (best.empty() || err < bestErr) {
+      best = std::move(out);
+      bestErr = err;
+    }
+  }
+  return best;
 }
 
 }  // namespace animator::motion

@@ -1,0 +1,16 @@
+#pragma once
+// Where the data Duet ships (models/, configs/, pieces/) is found at run time:
+//   1. $DUET_DATA_DIR, when set (then nowhere else);
+//   2. <prefix>/share/duet beside an installed binary (<prefix>/bin/duet, `cmake --install`);
+//   3. the source tree the binary was built from (running from build/bin).
+#include <filesystem>
+#include <string>
+
+namespace duet {
+
+// The first of the places above that exists (the source tree when none does).
+std::filesystem::path dataDir();
+// dataDir() / relative; throws duet::Error naming every place looked in when it is not there.
+std::filesystem::path dataFile(const std::string& relative);
+
+}  // namespace duet
