@@ -8,18 +8,25 @@ and outputs are z-scored with the training set's statistics; L1 loss; Adam (beta
 animator/motion/audio_model.hpp reads (its layout is documented there).
 
 Beyond the paper, all optional:
-- --val-pieces N holds N whole pieces out; after every epoch the model predicts them as the C++
-  side does (denormalised, 5-frame median) and is scored with the bowing-attack F1 of
-  `duet eval motion` (right wrist, x/y/z, delta 1). The weights with the best held-out F1 are the
-  ones written, so a longer run cannot make the shipped file worse; --patience stops early.
+- --attack-heads adds three outputs: per frame, the logit that the right wrist turns there along
+  x, y and z (targets from the training poses: 1 at a turn, 0.5 beside it; binary cross-entropy
+  with positives weighted up to 10x). AudioModel::predict makes the wrist monotone between the
+  picked attacks. Weight file version 2, with the threshold that did best on the held-out pieces.
+- --val-pieces N holds N whole pieces out (or --val-data DIRS names them); after every epoch
+  the model predicts them as the C++ side does (denormalised, 5-frame median, stroke shaping)
+  and is scored with the bowing-attack F1 of `duet eval motion` (right wrist, x/y/z, delta 1).
+  The weights with the best held-out F1 are the ones written, so a longer run cannot make the
+  shipped file worse; --patience stops early.
 - --samples-per-epoch N draws N of the (overlapping, downbeat-cut) samples each epoch, so a large
   data set costs the same per epoch and every epoch sees other music.
 - --velocity-weight W adds W x the L1 of the frame-to-frame difference to the loss: the attack
   metric is about the sign of the wrist's velocity, which the position loss alone hardly sees.
+- --data and --val-data take several folders, comma-separated.
 
-Usage: scripts/train-motion --data DIR --out models/motion-lstm.bin [--epochs 30] [--minutes 20] [--init FILE]
-                            [--val-pieces 20] [--samples-per-epoch 1000] [--velocity-weight 1] [--patience 8]
-       scripts/train-motion --parity DIR   (a small random model, an input and its output, for the C++ test)
+Usage: scripts/train-motion --data DIRS --out models/motion-lstm.bin [--epochs 30] [--minutes 20] [--init FILE]
+                            [--attack-heads] [--val-pieces 20 | --val-data DIRS] [--samples-per-epoch 800]
+                            [--velocity-weight 1] [--patience 10] [--threads N]
+       scripts/train-motion --parity DIR   (small random models, an input and their outputs, for the C++ tests)
 """
 import argparse, json, os, struct, sys, time
 import numpy as np
@@ -90,6 +97,9 @@ def read_weights(path, model):
 
 
 def load(data):
+    """Every piece of one or more data folders (comma-separated)."""
+    if "," in data:
+        return [p for d in data.split(",") for p in load(d)]
     index = json.load(open(os.path.join(data, "index.json")))
     pieces = []
     for p in index:
@@ -124,7 +134,7 @@ def samples(pieces, length, delay, heads=0):
     return np.stack(xs), np.stack(ys)
 
 
-THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7)  # tried on the held-out pieces; the best is written
+THRESHOLDS = (0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6)  # tried on the held-out pieces; the best is written
 RWRIST = 14  # animator/motion/pose.hpp: the right wrist's x, y, z are outputs 42..44
 
 
@@ -253,7 +263,9 @@ def train(args):
     torch.set_num_threads(args.threads or max(1, os.cpu_count() or 1))
     pieces = load(args.data)
     val_raw = []
-    if args.val_pieces:
+    if args.val_data:
+        val_raw = load(args.val_data)
+    elif args.val_pieces:
         if args.val_pieces >= len(pieces):
             sys.exit(f"train-motion: --val-pieces {args.val_pieces} leaves no piece to train on ({len(pieces)} in all)")
         order = np.random.permutation(len(pieces))
@@ -363,6 +375,7 @@ if __name__ == "__main__":
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--init", help="continue from this weight file")
     ap.add_argument("--val-pieces", type=int, default=0, help="hold out N pieces; keep the weights with their best F1")
+    ap.add_argument("--val-data", help="held-out pieces from these folders instead of --val-pieces")
     ap.add_argument("--samples-per-epoch", type=int, default=0, help="draw N samples per epoch (default: all)")
     ap.add_argument("--velocity-weight", type=float, default=0.0, help="weight of the L1 of frame differences")
     ap.add_argument("--patience", type=int, default=0, help="stop after N epochs without a better held-out F1")

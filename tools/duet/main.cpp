@@ -295,6 +295,8 @@ int cmdMotionData(int argc, char** argv) {
       {"--seeds", "A-B", "the pieces' seeds, e.g. 1-40 (default 1-8)"},
       {"--seconds", "S", "length of each piece (default 60)"},
       {"--soundfonts", "LIST", "soundfonts cycled over the pieces (default fluid,timgm)"},
+      {"--room", "RT60", "a simulated room on the sound: reverberation time in seconds (default none)"},
+      {"--noise-db", "DBFS", "add white noise at this RMS level (e.g. -45)"},
       {"--help", "", "show this help"}};
   duet::cli::Args a(argc, argv, opts, 2);
   if (a.has("--help")) {
@@ -318,6 +320,9 @@ int cmdMotionData(int argc, char** argv) {
     o.soundfonts.push_back(animator::synth::resolveSoundfont(list.substr(p, q - p)));
     p = q + 1;
   }
+  o.room.rt60Seconds = a.number("--room", 0.0);
+  o.room.noiseDb = a.number("--noise-db", -200.0);
+  if (o.room.rt60Seconds < 0 || o.room.rt60Seconds > 10) throw duet::UsageError("--room must be in [0, 10] seconds");
   const auto frames = duet::tools::writeMotionData(o, [](const std::string& m) { std::cerr << "motion-data: " << m << "\n"; });
   std::cout << nlohmann::json{{"out", o.out.string()}, {"pieces", o.seeds.size()}, {"frames", frames}}.dump() << std::endl;
   return 0;

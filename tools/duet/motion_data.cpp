@@ -104,7 +104,12 @@ std::size_t writeMotionData(const MotionDataOptions& opt, const std::function<vo
     ro.soundfont = opt.soundfonts.at(i % opt.soundfonts.size());
     ro.sampleRate = 44100;
     ro.tailSeconds = 1.0;
-    const auto r = renderMidi(file, ro);
+    auto r = renderMidi(file, ro);
+    if (opt.room.rt60Seconds > 0 || opt.room.noiseDb > -200) {
+      RoomOptions room = opt.room;
+      room.seed = seed;
+      applyRoom(r.audio, room);
+    }
     audio::write(opt.out / (name + ".wav"), r.audio);
     const auto mono = audio::resample(audio::mixToMono(r.audio), r.audio.sampleRate, mel.sampleRate);
     const Eigen::MatrixXf features = mo::melSpectrogram(mono, mel);

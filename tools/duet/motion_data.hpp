@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/midi.hpp"
+#include "duet/room.hpp"
 
 namespace duet::tools {
 
@@ -25,6 +26,7 @@ struct MotionDataOptions {
   std::vector<unsigned> seeds;
   double seconds = 60;
   std::vector<std::filesystem::path> soundfonts;  // cycled over the pieces
+  RoomOptions room;  // a simulated room and noise on the rendered sound (none by default)
 };
 // Returns the number of frames written in all.
 std::size_t writeMotionData(const MotionDataOptions& opt, const std::function<void(const std::string&)>& say);

@@ -3,6 +3,7 @@
 #include <fluidsynth.h>
 
 #include <algorithm>
+#include <vector>
 
 #include "common/error.hpp"
 
@@ -11,7 +12,8 @@ namespace fs = std::filesystem;
 
 fs::path defaultSoundfont() {
   for (const char* p : {"/usr/share/sounds/sf2/FluidR3_GM.sf2", "/usr/share/sounds/sf2/TimGM6mb.sf2",
-                        "/usr/share/sounds/sf3/MuseScore_General.sf3", "/usr/share/sounds/sf2/default-GM.sf2"})
+                        "/usr/share/sounds/sf3/MuseScore_General.sf3", "/usr/share/sounds/sf3/MuseScore_General_Lite.sf3",
+                        "/usr/share/sounds/sf2/default-GM.sf2"})
     if (fs::exists(p)) return p;
   return {};
 }
@@ -23,14 +25,20 @@ fs::path resolveSoundfont(const std::string& choice) {
       throw duet::Error("no General MIDI soundfont found; install fluid-soundfont-gm or pass --soundfont FILE");
     return d;
   }
-  const std::pair<const char*, const char*> names[] = {
-      {"fluid", "/usr/share/sounds/sf2/FluidR3_GM.sf2"},
-      {"timgm", "/usr/share/sounds/sf2/TimGM6mb.sf2"},
-      {"musescore", "/usr/share/sounds/sf3/MuseScore_General.sf3"}};
-  for (const auto& [name, path] : names)
+  // Each name: its Debian package's file(s), the first installed one wins (musescore-general-
+  // soundfont-small installs the Lite file, musescore-general-soundfont the full one).
+  const std::pair<const char*, std::vector<const char*>> names[] = {
+      {"fluid", {"/usr/share/sounds/sf2/FluidR3_GM.sf2"}},
+      {"timgm", {"/usr/share/sounds/sf2/TimGM6mb.sf2"}},
+      {"musescore", {"/usr/share/sounds/sf3/MuseScore_General.sf3", "/usr/share/sounds/sf3/MuseScore_General_Lite.sf3"}}};
+  for (const auto& [name, paths] : names)
     if (choice == name) {
-      if (!fs::exists(path)) throw duet::Error(std::string("soundfont '") + name + "' is not installed (" + path + ")");
-      return path;
+      std::string tried;
+      for (const char* path : paths) {
+        if (fs::exists(path)) return path;
+        tried += (tried.empty() ? "" : " or ") + std::string(path);
+      }
+      throw duet::Error(std::string("soundfont '") + name + "' is not installed (" + tried + ")");
     }
   if (!fs::exists(choice)) throw duet::Error(choice + ": soundfont not found");
   return choice;
