@@ -17,33 +17,33 @@ namespace fs = std::filesystem;
 
 namespace {
 fs::path temp(const std::string& name) { return fs::temp_directory_path() / (name + "-" + std::to_string(::getpid())); }
+const fs::path kFixtures = fs::path(DUET_TEST_DATA) / "motion";
+// The C++ forward pass of a fixture model on the fixture input against PyTorch's output.
+float parityError(const AudioModel& model, const std::string& outputFile, Eigen::Index columns) {
+  const auto x = readFloat32Rows(kFixtures / "parity-input.f32", 12, 6);
+  const auto expected = readFloat32Rows(kFixtures / outputFile, 12, columns);
+  const Eigen::MatrixXf y = model.forward(x);
+  EXPECT_EQ(y.rows(), 12);
+  EXPECT_EQ(y.cols(), columns);
+  return y.rows() == 12 && y.cols() == columns ? (y - expected).cwiseAbs().maxCoeff() : 1e9f;
+}
 }  // namespace
 
 TEST(AudioModel, TheForwardPassEqualsPyTorch) {
-  const fs::path dir = fs::path(DUET_TEST_DATA) / "motion";
-  const auto model = AudioModel::load(dir / "parity.bin");
+  const auto model = AudioModel::load(kFixtures / "parity.bin");
   EXPECT_EQ(model.inputs(), 6);
   EXPECT_EQ(model.hidden(), 5);
   EXPECT_EQ(model.delay(), 2);
-  const auto x = readFloat32Rows(dir / "parity-input.f32", 12, 6);
-  const auto expected = readFloat32Rows(dir / "parity-output.f32", 12, 45);
-  const Eigen::MatrixXf y = model.forward(x);
-  ASSERT_EQ(y.rows(), 12);
-  ASSERT_EQ(y.cols(), 45);
-  EXPECT_LT((y - expected).cwiseAbs().maxCoeff(), 1e-5f);
+  EXPECT_EQ(model.attackHeads(), 0);
+  EXPECT_LT(parityError(model, "parity-output.f32", 45), 1e-5f);
 }
 
 TEST(AudioModel, AttackHeadsEqualPyTorchAndKeepTheirThreshold) {
-  const fs::path dir = fs::path(DUET_TEST_DATA) / "motion";
-  const auto model = AudioModel::load(dir / "parity-heads.bin");
+  const auto model = AudioModel::load(kFixtures / "parity-heads.bin");
   EXPECT_EQ(model.outputs(), 45);
   EXPECT_EQ(model.attackHeads(), 3);
   EXPECT_FLOAT_EQ(model.attackThreshold(), 0.4f);
-  const auto x = readFloat32Rows(dir / "parity-input.f32", 12, 6);
-  const auto expected = readFloat32Rows(dir / "parity-heads-output.f32", 12, 48);
-  const Eigen::MatrixXf y = model.forward(x);
-  ASSERT_EQ(y.cols(), 48);
-  EXPECT_LT((y - expected).cwiseAbs().maxCoeff(), 1e-5f);
+  EXPECT_LT(parityError(model, "parity-heads-output.f32", 48), 1e-5f);
 }
 
 TEST(StrokeShaping, IsotonicPoolsViolators) {
@@ -90,7 +90,9 @@ TEST(AudioModel, AttackHeadsShapeOnlyTheRightWrist) {
   ASSERT_EQ(shaped.size(), 120u);
   for (std::size_t k = 0; k < shaped.size(); ++k)
     for (int j = 0; j < kJointCount; ++j)
-      if (j != kRWrist) EXPECT_EQ(shaped.frames[k][j], plain.frames[k][j]);
+      if (j != kRWrist) {
+        EXPECT_EQ(shaped.frames[k][j], plain.frames[k][j]);
+      }
   // The wrist's turns along each axis are the attack head's picks.
   Eigen::MatrixXf x(123, 16);
   for (int t = 0; t < 123; ++t) x.row(t) = ((mel.row(std::min(t, 119)).array() + 3.0f) / 2.0f).matrix();

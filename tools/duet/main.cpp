@@ -207,6 +207,7 @@ int cmdMotion(int argc, char** argv) {
       {"--midi", "FILE", "the score with a violin part (the score-driven generator)"},
       {"--audio", "FILE", "the violin's sound (the learned model; with --model)"},
       {"--model", "FILE", "the audio-to-body model's weights (see animator/README.md; default: models/motion-lstm.bin in the data folder, common/data_dir.hpp)"},
+      {"--no-stroke-shaping", "", "with --audio: the pose regression alone, without the attack heads' stroke shaping"},
       {"--out", "FILE", "pose CSV to write (required)"},
       {"--violin-track", "N", "the violin track (default: from GM program / name)"},
       {"--config", "FILE", "JSON with a \"motion\" section (see configs/README.md)"},
@@ -216,10 +217,11 @@ int cmdMotion(int argc, char** argv) {
   duet::cli::Args a(argc, argv, opts, 2);
   if (a.has("--help")) {
     std::cout << duet::cli::usage("Usage: duet motion --midi ref.mid --out poses.csv [--config FILE]\n"
-                                  "       duet motion --audio violin.wav [--model weights.bin] --out poses.csv\n"
+                                  "       duet motion --audio violin.wav [--model weights.bin] [--no-stroke-shaping] --out poses.csv\n"
                                   "The violinist's body from the violin part: bow strokes (slur groups, speed from\n"
                                   "duration and dynamics, lifts in rests), string crossings, left-hand shifts, sway;\n"
-                                  "or from the violin's sound through the paper's LSTM model.", opts);
+                                  "or from the violin's sound through the paper's LSTM model (with attack heads that\n"
+                                  "place the bow's turns, beyond the paper).", opts);
     return 0;
   }
   if (a.has("--audio")) {
@@ -230,15 +232,17 @@ int cmdMotion(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto mono = duet::audio::readMono(a.require("--audio"), model.mel().sampleRate);
     const auto mel = animator::motion::melSpectrogram(mono, model.mel());
-    const auto poses = model.predict(mel);
+    const auto poses = model.predict(mel, {.shapeStrokes = !a.has("--no-stroke-shaping")});
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     animator::motion::writePoseCsv(a.require("--out"), poses);
     std::cout << nlohmann::json{{"out", a.require("--out")}, {"frames", poses.size()}, {"model", modelPath.string()},
+                                {"attack_heads", model.attackHeads()}, {"stroke_shaping", model.attackHeads() > 0 && !a.has("--no-stroke-shaping")},
                                 {"seconds_of_audio", double(mono.size()) / model.mel().sampleRate}, {"compute_s", s}}.dump()
               << std::endl;
     return 0;
   }
   if (a.has("--model")) throw duet::UsageError("--model needs --audio FILE");
+  if (a.has("--no-stroke-shaping")) throw duet::UsageError("--no-stroke-shaping needs --audio FILE");
   animator::motion::GeneratorConfig cfg;
   if (auto c = a.get("--config")) {
     const auto j = duet::config::loadJsonFile(*c);
