@@ -29,8 +29,18 @@ python3 -c "import json; s=json.load(open('$WORK/late.json')); assert s['f1']['x
 "$BIN/duet" motion --audio "$WORK/data/part-777.wav" --out "$WORK/learned.csv" > "$WORK/learned.json"
 "$BIN/duet" motion --midi "$WORK/data/part-777.mid" --out "$WORK/truth.csv" > /dev/null
 "$BIN/duet" eval motion --pred "$WORK/learned.csv" --truth "$WORK/truth.csv" --midi "$WORK/data/part-777.mid" > "$WORK/learned-score.json"
-python3 -c "import json; s=json.load(open('$WORK/learned-score.json')); print('learned model:', s); assert s['l1'] < 0.1 and s['frames'] > 500, s"
-pass "the learned model predicts a pose sequence from audio"
+python3 - "$WORK" <<'PY'
+import json, sys
+s = json.load(open(f"{sys.argv[1]}/learned-score.json"))
+print("learned model:", s)
+assert s["l1"] < 0.1 and s["frames"] > 500, s
+# The shipped weights place the bow's turns: above the beat baseline on every axis, by a margin.
+for axis in ("x", "y", "z"):
+    assert s["f1"][axis] > s["baseline_f1"][axis] + 0.1, (axis, s)
+PY
+pass "the learned model predicts a pose sequence from audio, its bow turns above the beat baseline"
+"$BIN/duet" motion --audio "$WORK/data/part-777.wav" --no-stroke-shaping --out "$WORK/regression.csv" > "$WORK/regression.json"
+python3 -c "import json; s=json.load(open('$WORK/regression.json')); assert s['attack_heads'] == 3 and s['stroke_shaping'] is False, s"
 # Installed, the shipped weights are found beside the binary, not in the source tree.
 cmake --install "$BIN/.." --prefix "$WORK/prefix" > /dev/null
 "$WORK/prefix/bin/duet" motion --audio "$WORK/data/part-777.wav" --out "$WORK/installed.csv" > "$WORK/installed.json"
@@ -40,6 +50,7 @@ mkdir -p "$WORK/empty"
 expect_exit 1 "$WORK/empty/models/motion-lstm.bin" -- env DUET_DATA_DIR="$WORK/empty" "$WORK/prefix/bin/duet" motion --audio "$WORK/data/part-777.wav" --out "$WORK/x.csv"
 expect_exit 1 "no DUETLSTM header" -- "$BIN/duet" motion --audio "$WORK/data/part-777.wav" --model "$WORK/score.mid" --out "$WORK/x.csv"
 expect_exit 2 "--model needs --audio" -- "$BIN/duet" motion --midi "$WORK/score.mid" --model x.bin --out "$WORK/x.csv"
+expect_exit 2 "--no-stroke-shaping needs --audio" -- "$BIN/duet" motion --midi "$WORK/score.mid" --no-stroke-shaping --out "$WORK/x.csv"
 expect_exit 1 "score.mid:1: the header must be" -- "$BIN/duet" eval motion --pred "$WORK/score.mid" --truth "$WORK/gen.csv"
 echo '{"motion": {"bowSpeed": -1, "slurs": 3}}' > "$WORK/bad.json"
 expect_exit 1 "motion.bowSpeed = -1" -- "$BIN/duet" motion --midi "$WORK/score.mid" --out "$WORK/x.csv" --config "$WORK/bad.json"
