@@ -1,6 +1,7 @@
 #include "common/bundle.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 
@@ -64,6 +65,19 @@ nlohmann::json toJson(const Manifest& m) {
   return j;
 }
 
+namespace {
+// A track number from the manifest: an integer JSON number in [lowest, 65535] (a MIDI file has at
+// most 65535 tracks). nlohmann's get<int>() would cast a fractional or huge number silently (or
+// with undefined behaviour), so the value is checked first.
+int trackNumber(const nlohmann::json& v, const std::string& source, const std::string& what, int lowest) {
+  if (!v.is_number_integer()) throw Error(source + ": " + what + " must be an integer track number, not " + v.dump());
+  const std::int64_t n = v.is_number_unsigned() && v.get<std::uint64_t>() > 65535 ? 65536 : v.get<std::int64_t>();
+  if (n < lowest || n > 65535)
+    throw Error(source + ": " + what + " " + v.dump() + " is not a track number (" + std::to_string(lowest) + "-65535)");
+  return static_cast<int>(n);
+}
+}  // namespace
+
 Manifest manifestFromJson(const nlohmann::json& j, const std::string& source) {
   const auto format = j.is_object() ? j.find("format") : j.end();
   if (!j.is_object() || format == j.end() || !format->is_string() || format->get<std::string>() != "duet-bundle")
@@ -86,8 +100,10 @@ Manifest manifestFromJson(const nlohmann::json& j, const std::string& source) {
     m.featureConfig = j.at("features").at("config");
     m.alignment = j.at("alignment").at("file").get<std::string>();
     m.alignmentCost = j.at("alignment").value("mean_cost", 0.0);
-    m.roles.pianoTracks = j.at("roles").at("piano_tracks").get<std::vector<int>>();
-    m.roles.violinTrack = j.at("roles").at("violin_track").get<int>();
+    const auto& piano = j.at("roles").at("piano_tracks");
+    if (!piano.is_array()) throw Error(source + ": roles.piano_tracks must be an array of track numbers");
+    for (const auto& t : piano) m.roles.pianoTracks.push_back(trackNumber(t, source, "roles.piano_tracks", 0));
+    m.roles.violinTrack = trackNumber(j.at("roles").at("violin_track"), source, "roles.violin_track", -1);
     m.referenceSeconds = j.at("duration_s").at("reference").get<double>();
     m.rehearsalSeconds = j.at("duration_s").at("rehearsal").get<double>();
     if (j.contains("motion")) {  // optional

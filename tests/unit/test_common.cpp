@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "common/audio_file.hpp"
+#include "common/bundle.hpp"
 #include "common/config.hpp"
 #include "common/csv.hpp"
 #include "common/error.hpp"
@@ -252,4 +253,36 @@ TEST(Csv, ErrorsNameTheFileTheLineAndTheColumn) {
   EXPECT_NE(errorOf([&] { t.number(3, 1); }), "");  // empty cell
   EXPECT_EQ(errorOf([&] { t.integer(4, 1); }), "g.csv:6: column 'b': '7.5' is not an integer");
   EXPECT_EQ(errorOf([] { csv::Table::read("/nonexistent/trace.csv", "trace"); }), "/nonexistent/trace.csv: cannot open the trace");
+}
+
+TEST(Manifest, TrackNumbersMustBeIntegersInRange) {
+  // A manifest as prepare writes it, then with bad track numbers (found by the manifest fuzzer:
+  // a number too large for an int used to be cast with undefined behaviour).
+  bundle::Manifest m;
+  m.midi = "reference.mid";
+  m.referencePiano = "reference_piano.wav";
+  m.rehearsal = "rehearsal.wav";
+  m.features = "rehearsal.features";
+  m.alignment = "alignment.csv";
+  m.roles.pianoTracks = {2, 3};
+  m.roles.violinTrack = 1;
+  const auto good = bundle::toJson(m);
+  EXPECT_EQ(bundle::manifestFromJson(good, "m.json").roles.pianoTracks, (std::vector<int>{2, 3}));
+  auto withPiano = [&](const nlohmann::json& tracks) {
+    auto j = good;
+    j["roles"]["piano_tracks"] = tracks;
+    return errorOf([&] { bundle::manifestFromJson(j, "m.json"); });
+  };
+  EXPECT_EQ(withPiano(nlohmann::json::array({5.5e300, 3})), "m.json: roles.piano_tracks must be an integer track number, not 5.5e+300");
+  EXPECT_EQ(withPiano(nlohmann::json::array({2.5})), "m.json: roles.piano_tracks must be an integer track number, not 2.5");
+  EXPECT_EQ(withPiano(nlohmann::json::array({70000})), "m.json: roles.piano_tracks 70000 is not a track number (0-65535)");
+  EXPECT_EQ(withPiano(nlohmann::json::array({-1})), "m.json: roles.piano_tracks -1 is not a track number (0-65535)");
+  EXPECT_EQ(withPiano(nlohmann::json::array({18446744073709551615ull})),
+            "m.json: roles.piano_tracks 18446744073709551615 is not a track number (0-65535)");
+  EXPECT_EQ(withPiano(3), "m.json: roles.piano_tracks must be an array of track numbers");
+  auto j = good;
+  j["roles"]["violin_track"] = -1;  // a tracking-only bundle
+  EXPECT_EQ(bundle::manifestFromJson(j, "m.json").roles.violinTrack, -1);
+  j["roles"]["violin_track"] = -2;
+  EXPECT_NE(errorOf([&] { bundle::manifestFromJson(j, "m.json"); }), "");
 }
