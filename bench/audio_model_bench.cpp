@@ -55,14 +55,15 @@ int main(int argc, char** argv) {
     std::printf("| %s | %lld | %.4f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |\n", name.c_str(), static_cast<long long>(n), s.l1,
                 s.axes[0].f1, s.axes[1].f1, s.axes[2].f1, j["f1"]["avg"].get<double>(), s.baseline[0].f1, s.baseline[1].f1,
                 s.baseline[2].f1, j["baseline_f1"]["avg"].get<double>());
-    // The pose regression alone (the paper's model), without the attack heads' stroke shaping.
-    const auto r = duet::tools::scoreMotion(model.predict(mel, {.shapeStrokes = false}), truth, 1, beats);
     l1 += s.l1;
-    rl1 += r.l1;
     for (int a = 0; a < 3; ++a) {
       f[a] += s.axes[a].f1;
       b[a] += s.baseline[a].f1;
-      rf[a] += r.axes[a].f1;
+    }
+    if (model.attackHeads()) {  // the pose regression alone, without the heads' stroke shaping
+      const auto r = duet::tools::scoreMotion(model.predict(mel, {.shapeStrokes = false}), truth, 1, beats);
+      rl1 += r.l1;
+      for (int a = 0; a < 3; ++a) rf[a] += r.axes[a].f1;
     }
     ++pieces;
   }

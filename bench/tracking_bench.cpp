@@ -611,8 +611,12 @@ int main(int argc, char** argv) {
         specs.push_back({"accel", s});
       }
       s = LiveSpec{};
-      s.soundfont = fs::exists("/usr/share/sounds/sf3/MuseScore_General.sf3") || fs::exists("/usr/share/sounds/sf3/MuseScore_General_Lite.sf3")
-                        ? "musescore" : "timgm";
+      s.soundfont = "musescore";
+      try {
+        animator::synth::resolveSoundfont(s.soundfont);
+      } catch (const duet::Error&) {
+        s.soundfont = "timgm";  // MuseScore's soundfont is not installed
+      }
       specs.push_back({"sf-" + s.soundfont, s});
       s = LiveSpec{};
       s.rt60 = 1.6;

@@ -9,8 +9,8 @@
 namespace duet {
 namespace {
 std::vector<std::filesystem::path> candidates() {
-  std::vector<std::filesystem::path> out;
   if (const char* env = std::getenv("DUET_DATA_DIR"); env && *env) return {env};  // set: the only place
+  std::vector<std::filesystem::path> out;
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (!ec) out.push_back(exe.parent_path().parent_path() / "share" / "duet");
@@ -18,14 +18,6 @@ std::vector<std::filesystem::path> candidates() {
   return out;
 }
 }  // namespace
-
-std::filesystem::path dataDir() {
-  const auto c = candidates();
-  std::error_code ec;
-  for (const auto& d : c)
-    if (std::filesystem::is_directory(d, ec)) return d;
-  return c.back();
-}
 
 std::filesystem::path dataFile(const std::string& relative) {
   std::string looked;

@@ -105,11 +105,9 @@ std::size_t writeMotionData(const MotionDataOptions& opt, const std::function<vo
     ro.sampleRate = 44100;
     ro.tailSeconds = 1.0;
     auto r = renderMidi(file, ro);
-    if (opt.room.rt60Seconds > 0 || opt.room.noiseDb > -200) {
-      RoomOptions room = opt.room;
-      room.seed = seed;
-      applyRoom(r.audio, room);
-    }
+    RoomOptions room = opt.room;  // none by default: applyRoom leaves the sound as it is
+    room.seed = seed;
+    applyRoom(r.audio, room);
     audio::write(opt.out / (name + ".wav"), r.audio);
     const auto mono = audio::resample(audio::mixToMono(r.audio), r.audio.sampleRate, mel.sampleRate);
     const Eigen::MatrixXf features = mo::melSpectrogram(mono, mel);

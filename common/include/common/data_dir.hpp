@@ -8,9 +8,7 @@
 
 namespace duet {
 
-// The first of the places above that exists (the source tree when none does).
-std::filesystem::path dataDir();
-// dataDir() / relative; throws duet::Error naming every place looked in when it is not there.
+// The first <place>/relative that exists; throws duet::Error naming every place looked in.
 std::filesystem::path dataFile(const std::string& relative);
 
 }  // namespace duet
