@@ -6,6 +6,11 @@ add_library(animator_synth STATIC synth/src/synth.cpp synth/src/performer.cpp sy
 target_include_directories(animator_synth PUBLIC synth/include)
 target_link_libraries(animator_synth PUBLIC animator_core audio_device PRIVATE PkgConfig::FLUIDSYNTH)
 
+# The animator's live outputs off the audio thread (recordings), no devices or sockets.
+add_library(animator_io STATIC io/src/recorder.cpp)
+target_include_directories(animator_io PUBLIC io/include)
+target_link_libraries(animator_io PUBLIC animator_synth)
+
 # OpenCV's video I/O, from Debian's component packages (they ship no CMake config or .pc file).
 find_path(OPENCV_INCLUDE_DIR opencv2/videoio.hpp PATH_SUFFIXES opencv4 REQUIRED)
 find_library(OPENCV_CORE_LIB opencv_core REQUIRED)
@@ -22,7 +27,7 @@ target_link_libraries(animator_motion PUBLIC common Eigen3::Eigen)
 
 # The paper's audio-to-body model (log-mel features through FFTW, LSTM inference in Eigen).
 add_library(animator_audio_model STATIC motion/src/audio_model.cpp)
-target_link_libraries(animator_audio_model PUBLIC animator_motion PRIVATE PkgConfig::FFTW)
+target_link_libraries(animator_audio_model PUBLIC animator_motion PRIVATE common_fft)
 
 # The avatar: the project's own generated humanoid, glTF 2.0 / VRM reading and writing.
 find_package(TinyGLTF REQUIRED)
@@ -48,4 +53,4 @@ target_include_directories(animator_config PUBLIC app)
 target_link_libraries(animator_config PUBLIC animator_synth)
 
 add_executable(duet-animator app/main.cpp app/concert.cpp)
-target_link_libraries(duet-animator PRIVATE animator_config animator_vmc animator_synth animator_render protocol_udp audio_device opencv_video)
+target_link_libraries(duet-animator PRIVATE animator_io animator_config animator_vmc animator_synth animator_render protocol_udp audio_device opencv_video)

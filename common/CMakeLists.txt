@@ -11,3 +11,7 @@ target_link_libraries(common PUBLIC nlohmann_json::nlohmann_json Threads::Thread
 add_library(audio_device STATIC device/src/device.cpp)
 target_include_directories(audio_device PUBLIC device/include)
 target_link_libraries(audio_device PUBLIC common PRIVATE PkgConfig::PORTAUDIO PkgConfig::SAMPLERATE)
+
+# The one real FFT (FFTW, its planner under one lock): common/fft.hpp.
+add_library(common_fft STATIC src/fft.cpp)
+target_link_libraries(common_fft PUBLIC common PRIVATE PkgConfig::FFTW)

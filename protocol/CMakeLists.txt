@@ -1,5 +1,5 @@
 find_package(OpenSSL REQUIRED)
-add_library(protocol STATIC src/codec.cpp src/osc.cpp src/auth.cpp)
+add_library(protocol STATIC src/codec.cpp src/gate.cpp src/osc.cpp src/auth.cpp)
 target_include_directories(protocol PUBLIC include)
 target_link_libraries(protocol PUBLIC common PRIVATE OpenSSL::Crypto)
 

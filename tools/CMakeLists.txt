@@ -6,7 +6,7 @@ target_link_libraries(opencv_dnn INTERFACE ${OPENCV_DNN_LIB} ${OPENCV_IMGPROC_LI
 
 add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp duet/eval_motion.cpp duet/motion_data.cpp duet/pose_video.cpp)
 target_include_directories(duet_tools PUBLIC .)
-target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion animator_audio_model protocol_udp PkgConfig::FFTW
+target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion animator_audio_model protocol_udp common_fft
   PRIVATE opencv_dnn)
 
 add_executable(duet duet/main.cpp)

@@ -2,7 +2,7 @@ add_library(tracker_core STATIC
   core/src/features.cpp core/src/dtw.cpp core/src/odtw.cpp core/src/detector.cpp
   core/src/estimator.cpp core/src/tempo_model.cpp core/src/tracker.cpp)
 target_include_directories(tracker_core PUBLIC core/include)
-target_link_libraries(tracker_core PUBLIC common PkgConfig::FFTW)
+target_link_libraries(tracker_core PUBLIC common common_fft)
 
 add_library(tracker_io STATIC io/src/runner.cpp io/src/thread_pool.cpp)
 target_include_directories(tracker_io PUBLIC io/include)

@@ -22,6 +22,8 @@ void readConfig(duet::config::Reader& r, Config& c) {
   e.number("clockResyncSeconds", c.engine.clockResyncSeconds, 0.001, 1);
   e.number("pacedPeriodSeconds", c.pacedPeriodSeconds, 0.001, 0.1);
   e.finish();
+  auto g = r.child("gate");
+  protocol::v1::readConfig(g, c.gate);
   r.finish();
 }
 
@@ -34,6 +36,7 @@ nlohmann::json toJson(const Config& c) {
               {"maxRateRatio", c.follower.maxRateRatio},
               {"relockAfterSeconds", c.follower.relockAfterSeconds},
               {"relockToleranceSeconds", c.follower.relockToleranceSeconds}}},
+            {"gate", protocol::v1::toJson(c.gate)},
             {"player", {{"maxGapSeconds", c.player.maxGapSeconds}}},
             {"synth",
              {{"sampleRate", c.synth.sampleRate},

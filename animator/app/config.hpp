@@ -9,6 +9,7 @@
 #include "animator/synth/engine.hpp"
 #include "animator/synth/synth.hpp"
 #include "common/config.hpp"
+#include "protocol/v1/gate.hpp"
 
 namespace animator::app {
 
@@ -17,6 +18,7 @@ struct Config {
   animator::ScorePlayerConfig player;
   animator::synth::SynthConfig synth;
   animator::synth::EngineConfig engine;
+  protocol::v1::GateConfig gate;     // the receiver's judgement of packets
   std::string soundfont;
   double tailSeconds = 1.5;          // release tail rendered after the last note
   double pacedPeriodSeconds = 0.005;  // without a device: the buffer a paced thread renders

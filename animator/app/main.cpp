@@ -15,9 +15,11 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <mutex>
 #include <optional>
 #include <thread>
 
+#include "animator/io/recorder.hpp"
 #include "animator/synth/engine.hpp"
 #include "animator/motion/ik.hpp"
 #include "animator/render/motion_source.hpp"
@@ -38,8 +40,11 @@ namespace {
 using animator::synth::Arrival;
 using animator::synth::OutputChunk;
 using animator::synth::SoundedNote;
-std::atomic<bool> g_stop{false};
-void onSignal(int) { g_stop = true; }
+// SIGINT/SIGTERM: the first stops the show (the tails ring briefly), a second ends at once.
+std::atomic<int> g_signals{0};
+void onSignal(int) { g_signals.fetch_add(1); }
+bool stopRequested() { return g_signals.load() > 0; }
+constexpr double kSignalTailSeconds = 0.25;  // after a signal the tails ring at most this long
 
 const std::vector<duet::cli::Option> kOptions = {
     {"--bundle", "DIR", "piece bundle made by 'duet prepare' (required)"},
@@ -76,73 +81,33 @@ const std::vector<duet::cli::Option> kOptions = {
 
 using animator::app::Config;
 
-// Drains the engine's rings into files, off the audio thread. Chunks are placed at their live
-// time: silence fills a gap before one; a chunk that starts early (the clock re-based) is
-// appended, and counted.
-class Writer {
+// What any thread's failure leaves behind, for the final JSON line (not for the audio thread).
+class Faults {
  public:
-  Writer(int rate, double toleranceS, duet::SpscRing<OutputChunk>& chunks, duet::SpscRing<SoundedNote>& notes)
-      : m_rate(rate), m_tolerance(std::llround(toleranceS * rate)), m_chunks(chunks), m_notes(notes) {}
-  std::unique_ptr<duet::audio::StreamWriter> violin, duet;
-  std::vector<float> piano;  // mono, at the output rate, live time 0 = sample 0
-  std::FILE* noteLog = nullptr;
-
-  void drain() {
-    OutputChunk c;
-    while (m_chunks.pop(&c, 1) == 1) place(c);
-    SoundedNote n;
-    while (m_notes.pop(&n, 1) == 1) {
-      ++m_notesLogged;
-      if (noteLog)
-        std::fprintf(noteLog, "%.6f,%.6f,%d,%d,%d\n", n.liveS, n.refS, n.channel, n.key, n.velocity);
+  void add(const std::string& thread, const std::string& what) {
+    duet::log::error(thread + " thread: " + what);
+    std::lock_guard<std::mutex> lock(m_mutex);
+    m_list.push_back(thread + ": " + what);
+  }
+  // Runs body, catching whatever it throws into this list: a thread never takes the process down.
+  template <class F>
+  void guard(const std::string& thread, F&& body) noexcept {
+    try {
+      body();
+    } catch (const std::exception& e) {
+      add(thread, e.what());
+    } catch (...) {
+      add(thread, "unknown exception");
     }
   }
-  std::uint64_t slips() const { return m_slips; }
-  double shiftS() const { return double(m_shift) / m_rate; }
-  std::uint64_t written() const { return m_written; }
+  std::vector<std::string> list() const {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    return m_list;
+  }
 
  private:
-  void place(const OutputChunk& c) {
-    // The stream is contiguous: a chunk's live time only re-places it when it is off by more
-    // than the engine's clock re-sync (a device that stalled, a new tracker session). Late:
-    // silence fills the gap, as the device played it. Early (the clock moved back): what was
-    // heard stays contiguous, and the file's timeline is shifted by that much from then on.
-    const auto at = static_cast<std::int64_t>(std::llround(c.liveS * m_rate)) - m_shift;
-    const auto written = static_cast<std::int64_t>(m_written);
-    if (m_written == 0 || at - written > m_tolerance) {
-      if (m_written > 0) ++m_slips;  // a gap inside the stream (the first one is the lead-in)
-      const auto gap = static_cast<std::size_t>(std::max<std::int64_t>(0, at - written));
-      std::vector<float> zeros(2 * std::min<std::size_t>(gap, 4096), 0.0f);
-      for (std::size_t done = 0; done < gap;) {
-        const std::size_t k = std::min<std::size_t>(gap - done, 4096);
-        write(zeros.data(), k);
-        done += k;
-      }
-    } else if (written - at > m_tolerance) {
-      ++m_slips;
-      m_shift += at - written;
-    }
-    write(c.stereo, static_cast<std::size_t>(c.frames));
-  }
-  void write(const float* stereo, std::size_t frames) {
-    if (violin) violin->writeFrames(stereo, frames);
-    if (duet) {
-      m_pair.resize(2 * frames);
-      for (std::size_t i = 0; i < frames; ++i) {
-        const std::size_t t = m_written + i;
-        m_pair[2 * i] = t < piano.size() ? piano[t] : 0.0f;
-        m_pair[2 * i + 1] = 0.5f * (stereo[2 * i] + stereo[2 * i + 1]);
-      }
-      duet->writeFrames(m_pair.data(), frames);
-    }
-    m_written += frames;
-  }
-  int m_rate;
-  std::int64_t m_tolerance, m_shift = 0;
-  duet::SpscRing<OutputChunk>& m_chunks;
-  duet::SpscRing<SoundedNote>& m_notes;
-  std::vector<float> m_pair;
-  std::uint64_t m_written = 0, m_slips = 0, m_notesLogged = 0;
+  mutable std::mutex m_mutex;
+  std::vector<std::string> m_list;
 };
 
 double seconds(std::chrono::steady_clock::time_point t) {
@@ -174,6 +139,12 @@ int run(int argc, char** argv) {
                 << " out, " << d.defaultRate << " Hz)\n";
     return 0;
   }
+
+  // From here on a signal is a request (a stop during setup comes right after it), and a file
+  // size limit (ulimit -f, a quota) is a failed write, not death by SIGXFSZ.
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  std::signal(SIGXFSZ, SIG_IGN);
 
   Config cfg;
   duet::config::Errors errors;
@@ -263,17 +234,10 @@ int run(int argc, char** argv) {
   const bool toFiles = args.has("--audio-out") || args.has("--record");
   animator::synth::AudioEngine engine(cfg.engine, performer, synth, sr, latest, toFiles ? &chunks : nullptr);
 
-  Writer writer(sr, cfg.engine.clockResyncSeconds, chunks, notes);
-  if (auto a = args.get("--audio-out")) writer.violin = std::make_unique<duet::audio::StreamWriter>(*a, sr, 2);
-  if (auto r = args.get("--record")) {
-    writer.piano = duet::audio::readMono(*args.get("--record-piano"), sr);
-    writer.duet = std::make_unique<duet::audio::StreamWriter>(*r, sr, 2);
-  }
-  if (auto n = args.get("--notes")) {
-    writer.noteLog = std::fopen(n->c_str(), "w");
-    if (!writer.noteLog) throw duet::Error(*n + ": cannot write the note log");
-    std::fprintf(writer.noteLog, "live_s,ref_s,channel,key,velocity\n");
-  }
+  animator::io::Recorder recorder(animator::io::RecorderConfig{sr, cfg.engine.clockResyncSeconds, 1.0}, chunks, notes);
+  if (auto a = args.get("--audio-out")) recorder.openViolin(*a);
+  if (auto r = args.get("--record")) recorder.openDuet(*r, duet::audio::readMono(*args.get("--record-piano"), sr));
+  if (auto n = args.get("--notes")) recorder.openNotes(*n);
 
   // The stage window (on this, the main thread, as GLFW wants): each frame shows the avatar where
   // the violin sounds now, extrapolated from the audio engine's last buffer. Opened before any
@@ -326,19 +290,18 @@ int run(int argc, char** argv) {
   animator::synth::ArrivalPublisher publisher(latest);
   std::atomic<double> lastArrivalS{0.0};
   std::atomic<bool> anyPacket{false};
-  protocol::udp::Receiver receiver(io, listenAt, [&](const protocol::v1::Position& p) {
-    const double now = animator::synth::steadySeconds();
-    if (publisher.publish(p, now)) duet::log::info("tracker session changed: following the new session");
-    lastArrivalS = now;
+  protocol::udp::Receiver receiver(io, listenAt, [&](const protocol::v1::Position& p, const protocol::udp::Delivery& d) {
+    if (publisher.publish(p, d.arrivalS, d.rebased) && d.sessionChanged)
+      duet::log::info("tracker session changed: following the new session");
+    lastArrivalS = d.arrivalS;
     anyPacket = true;
-  }, multicastIf);
+  }, multicastIf, cfg.gate);
   if (auto k = args.get("--key")) receiver.setKey(protocol::v1::Key::load(*k));
   const auto bound = receiver.localEndpoint();
   if (auto pf = args.get("--port-file")) std::ofstream(*pf) << bound.port() << "\n";
   receiver.start();
-  std::thread net([&] { io.run(); });
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
+  Faults faults;
+  std::thread net([&] { faults.guard("network", [&] { io.run(); }); });
 
   // Audio: the device's callback, or a paced thread with the same engine.
   std::atomic<bool> audioStop{false};
@@ -350,7 +313,7 @@ int run(int argc, char** argv) {
     duet::log::info("playing on '" + device->deviceName() + "' at " + std::to_string(sr) + " Hz, output latency " +
                     std::to_string(std::lround(device->outputLatency() * 1000)) + " ms");
   } else {
-    paced = std::thread([&] {
+    paced = std::thread([&] { faults.guard("audio", [&] {
       const int period = std::max(16, static_cast<int>(cfg.pacedPeriodSeconds * sr));
       const double periodS = double(period) / sr;
       std::vector<float> buf(static_cast<std::size_t>(period) * 2);
@@ -372,17 +335,19 @@ int run(int argc, char** argv) {
         next += step;
         std::this_thread::sleep_until(next);
       }
-    });
+    }); });
   }
   duet::log::info("listening on " + bound.address().to_string() + ":" + std::to_string(bound.port()) +
                   ", soundfont " + soundfont.string());
-  std::thread drain([&] {
+  const auto recordingStart = std::chrono::steady_clock::now();
+  auto recordingWall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - recordingStart).count(); };
+  std::thread drain([&] { faults.guard("recorder", [&] {
     while (!audioStop) {
-      writer.drain();
+      recorder.drain(recordingWall());
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
-    writer.drain();
-  });
+    recorder.drain(recordingWall());
+  }); });
 
   animator::synth::Heard heard;
   std::uint64_t stageFrames = 0;
@@ -390,7 +355,14 @@ int run(int argc, char** argv) {
   const auto framePeriod = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
       std::chrono::duration<double>(stage ? 1.0 / 60 : 1.0 / vmcFps));
   const auto startedAt = std::chrono::steady_clock::now();
-  while (!g_stop) {
+  bool windowClosed = false;
+  while (!stopRequested()) {
+    if (stage && stage->windowClosed()) {
+      // The picture is gone; the violin is not: report it and play on.
+      duet::log::warn("the stage window was closed: the violin plays on (Ctrl-C stops the animator)");
+      stage.reset();
+      windowClosed = true;
+    }
     if (stage || vmc) {
       // Where the violin sounds now, the body that plays it, and its instruments.
       engine.heard(heard);
@@ -403,7 +375,6 @@ int run(int argc, char** argv) {
         stage->draw(pose, instruments);
         stage->pollEvents();
         ++stageFrames;
-        if (stage->windowClosed()) break;
       }
       if (vmc)
         vmc->send(animator::vmc::frame(avatar->rig, pose, animator::vmc::Instruments{instruments.violin, instruments.bow},
@@ -417,18 +388,23 @@ int run(int argc, char** argv) {
     }
     if (idleExit > 0 && anyPacket && seconds(std::chrono::steady_clock::now()) - lastArrivalS.load() > idleExit) break;
   }
-  // Release every note, let the tails ring out on the same timeline, then stop.
+  // Release every note, let the tails ring out on the same timeline, then stop. Stopped by a
+  // signal, the tails are cut short (a stop within a second), and a second signal ends at once.
   engine.requestStop();
-  std::this_thread::sleep_for(std::chrono::duration<double>(engine.started() ? cfg.tailSeconds : 0.0));
+  const bool bySignal = stopRequested();
+  const int signalsAtStop = g_signals.load();
+  const double tail = engine.started() ? (bySignal ? std::min(cfg.tailSeconds, kSignalTailSeconds) : cfg.tailSeconds) : 0.0;
+  for (const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(tail);
+       std::chrono::steady_clock::now() < until && g_signals.load() == signalsAtStop;)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   audioStop = true;
+  recorder.requestAbort();
+  receiver.stop();
+  io.stop();
   if (paced.joinable()) paced.join();
   if (device) device->stop();
   drain.join();
-  if (writer.violin) writer.violin->close();
-  if (writer.duet) writer.duet->close();
-  if (writer.noteLog) std::fclose(writer.noteLog);
-  receiver.stop();
-  io.stop();
+  recorder.close();
   net.join();
   nlohmann::json counters = receiver.counters().toJson();
   counters["notes_started"] = performer.player().notesStarted();
@@ -438,11 +414,23 @@ int run(int argc, char** argv) {
   counters["lead_ms"] = engine.lastLeadS() * 1000;
   counters["chunks_dropped"] = engine.chunksDropped();
   counters["notes_dropped"] = performer.notesDropped();
-  counters["timeline_slips"] = writer.slips();
-  counters["timeline_shift_ms"] = writer.shiftS() * 1000;
+  counters["timeline_slips"] = recorder.slips();
+  counters["timeline_shift_ms"] = recorder.shiftS() * 1000;
+  counters["timeline_gaps_cut"] = recorder.gapsCut();
   counters["sounding_at_end"] = performer.player().sounding();
-  counters["audio_out_s"] = double(writer.written()) / sr;
-  if (stage) counters["stage_frames"] = stageFrames;
+  counters["audio_out_s"] = double(recorder.written()) / sr;
+  counters["notes_logged"] = recorder.notesLogged();
+  nlohmann::json recordingErrors = nlohmann::json::array();
+  for (const auto& f : recorder.failures()) recordingErrors.push_back(f.path + ": " + f.reason);
+  counters["recording_failed"] = !recorder.failures().empty();
+  counters["recording_errors"] = recordingErrors;
+  const auto threadFaults = faults.list();
+  counters["faults"] = threadFaults;
+  counters["stopped_by"] = bySignal ? "signal" : (idleExit > 0 ? "idle" : "window");
+  if (args.has("--window")) {
+    counters["stage_frames"] = stageFrames;
+    counters["window_closed"] = windowClosed;
+  }
   if (vmc) {
     counters["vmc_frames"] = vmc->frames();
     counters["vmc_failures"] = vmc->failures();
@@ -462,7 +450,8 @@ int run(int argc, char** argv) {
     counters["device_callbacks"] = device->callbacks();
   }
   std::cout << counters.dump() << std::endl;
-  return 0;
+  // The show went on, but something was lost (a recording, a thread): say so in the exit code.
+  return recorder.failures().empty() && threadFaults.empty() ? 0 : 1;
 }
 }  // namespace
 

@@ -4,6 +4,7 @@
 #include <sndfile.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <string>
 
@@ -153,9 +154,13 @@ StreamWriter::~StreamWriter() { close(); }
 
 void StreamWriter::writeFrames(const float* data, std::size_t frames) {
   if (!m_impl->file) throw Error(m_path.string() + ": write after close");
+  errno = 0;
   const sf_count_t n = sf_writef_float(m_impl->file, data, static_cast<sf_count_t>(frames));
-  if (n != static_cast<sf_count_t>(frames))
-    throw Error(m_path.string() + ": write failed: " + sf_strerror(m_impl->file));
+  if (n != static_cast<sf_count_t>(frames)) {
+    // libsndfile says "System error." for a full disk; errno says which.
+    const int err = errno;
+    throw Error(m_path.string() + ": write failed: " + (err ? std::strerror(err) : sf_strerror(m_impl->file)));
+  }
   m_frames += frames;
 }
 

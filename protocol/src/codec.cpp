@@ -22,7 +22,8 @@ std::string_view toString(Reject r) {
   static constexpr std::string_view kNames[] = {"none",         "oversized",   "not_json",
                                                 "not_object",   "foreign",     "bad_version",
                                                 "unknown_type", "missing_field", "bad_type",
-                                                "out_of_range", "unauthenticated"};
+                                                "out_of_range", "unauthenticated", "implausible"};
+  static_assert(std::size(kNames) == kRejectCount);
   const auto i = static_cast<std::size_t>(r);
   return i < std::size(kNames) ? kNames[i] : "?";
 }

@@ -1,4 +1,5 @@
-// Fuzz target: the duet/1 packet decoder, the auth check and the receiver's sequence bookkeeping.
+// Fuzz target: the duet/1 packet decoder, the auth check and the receiver's gate (sequence and
+// plausibility).
 // Properties: decode never throws; an accepted packet is valid, re-encodes, and decodes to the
 // same packet; a tag check never accepts a datagram it did not sign.
 #include <cstddef>
@@ -8,7 +9,7 @@
 #include "fuzz_check.hpp"
 #include "protocol/v1/auth.hpp"
 #include "protocol/v1/codec.hpp"
-#include "protocol/v1/sequence.hpp"
+#include "protocol/v1/gate.hpp"
 
 namespace {
 const protocol::v1::Key& key() {
@@ -19,7 +20,8 @@ const protocol::v1::Key& key() {
   }();
   return k;
 }
-protocol::v1::SequenceTracker g_sequence;  // across inputs, as a long-running receiver
+protocol::v1::Gate g_gate;  // across inputs, as a long-running receiver
+double g_arrival = 0;
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -35,7 +37,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(back.ok());
     FUZZ_CHECK(back.position.seq == r.position.seq && back.position.state == r.position.state);
     FUZZ_CHECK(encode(back.position) == again);
-    (void)g_sequence.observe(r.position);
+    g_arrival += 0.02;
+    (void)g_gate.observe(r.position, g_arrival);
     // Signing and checking: our own tag verifies; the fuzzer's bytes with it appended do not
     // unless they are exactly what was signed.
     std::string body;

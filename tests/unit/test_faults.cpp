@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <boost/asio/io_context.hpp>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <cstdio>
 #include <numbers>
@@ -28,6 +29,8 @@ using protocol::v1::Position;
 namespace {
 double g_now = 0;
 double fakeNow() { return g_now; }
+double g_arrival = 0;  // the receive clock: when the datagram being handled arrived
+double fakeArrival() { return g_arrival; }
 
 // The pianist: tempo 1 +- 12% over a 7 s period; ref(t) is its integral.
 constexpr double kSwing = 0.12, kPeriod = 7.0;
@@ -57,6 +60,14 @@ struct Scenario {
   double animatorStart = 0;
   const protocol::v1::Key* key = nullptr;
   bool garbage = false;  // a hostile datagram between every two packets
+  // Forged packets that decode and are in range: at a tracker live time, a copy of that real
+  // packet with the next seq, changed by `forge`, arriving 5 ms after it and before the next real
+  // one (a stranger who reads the stream and is quicker than the tracker).
+  struct Attack {
+    double atLive;
+    std::function<void(Position&)> forge;
+  };
+  std::vector<Attack> attacks;
   EngineConfig engine;
   FollowerConfig follower;
 };
@@ -82,12 +93,13 @@ Result run(const Scenario& sc) {
   engine.setClock(&fakeNow);
   ArrivalPublisher publisher(latest);
   Result res;
-  double arrivalNow = 0;
   boost::asio::io_context io;
-  protocol::udp::Receiver receiver(io, protocol::udp::resolve(io, "127.0.0.1", 0), [&](const Position& p) {
-    publisher.publish(p, arrivalNow);
-    res.deliveries.push_back(arrivalNow);
-  });
+  protocol::udp::Receiver receiver(io, protocol::udp::resolve(io, "127.0.0.1", 0),
+                                   [&](const Position& p, const protocol::udp::Delivery& d) {
+                                     publisher.publish(p, d.arrivalS, d.rebased);
+                                     res.deliveries.push_back(d.arrivalS);
+                                   });
+  receiver.setClock(&fakeArrival);
   if (sc.key) receiver.setKey(*sc.key);
 
   // The tracker's packets, every 20 ms, each through the fault plan: (delivery time, datagram).
@@ -107,6 +119,13 @@ Result run(const Scenario& sc) {
     std::string datagram = protocol::v1::encode(p);
     if (sc.key) datagram = protocol::v1::sign(datagram, *sc.key);
     for (double at : plan.fate(kLocalStart + live)) inFlight.emplace(at + kTransit, datagram);
+    for (const auto& a : sc.attacks)
+      if (a.atLive >= live - 0.01 && a.atLive < live + 0.01) {
+        Position f = p;
+        ++f.seq;
+        a.forge(f);
+        inFlight.emplace(kLocalStart + live + kTransit + 0.005, protocol::v1::encode(f));
+      }
     if (sc.garbage) {
       static const char* kHostile[] = {"\x01\x02 not json", R"({"v":"duet/2","type":"position"})",
                                        R"({"v":"duet/1","type":"position","seq":1,"ref_s":NaN})",
@@ -120,7 +139,7 @@ Result run(const Scenario& sc) {
   for (double t = 0; t < sc.seconds; t += bufferS) {
     g_now = kLocalStart + t;
     while (!inFlight.empty() && inFlight.begin()->first <= g_now) {
-      arrivalNow = inFlight.begin()->first;
+      g_arrival = inFlight.begin()->first;
       if (t >= sc.animatorStart) receiver.handleDatagram(inFlight.begin()->second.data(), inFlight.begin()->second.size());
       inFlight.erase(inFlight.begin());
     }
@@ -280,6 +299,48 @@ TEST_F(Faults, EverythingAtOnceWithHostilePacketsAndAKey) {
   const auto e = absErrors(r);
   EXPECT_LT(percentile(e, 0.5), 5.0);
   for (const auto& x : outages(r, 0.2)) EXPECT_LT(x.afterMs, 8.0) << "outage at " << x.from - kLocalStart;
+}
+
+// One forged packet at a time, each well-formed and in range, between the real ones: the violin
+// is where it would have been without them (issue 13's attacks on the accepted path).
+TEST_F(Faults, NoSinglePacketMovesTheViolin) {
+  Scenario sc;
+  sc.seconds = 14;
+  const auto baseline = run(sc);
+  const char* other = "00000000000000ff";
+  using S = protocol::v1::TrackerState;
+  const std::vector<std::pair<const char*, std::function<void(Position&)>>> forgeries = {
+      {"live_s 1e12", [](Position& p) { p.liveS = 1e12; }},
+      {"live_s 1e308", [](Position& p) { p.liveS = 1e308; }},
+      {"live_s +30 s", [](Position& p) { p.liveS += 30; }},
+      {"live_s +0.09 s", [](Position& p) { p.liveS += 0.09; }},
+      {"latency_s 0.45", [](Position& p) { p.latencyS = 0.45; }},
+      {"seq 2^62", [](Position& p) { p.seq = std::uint64_t{1} << 62; }},
+      {"seq +40", [](Position& p) { p.seq += 40; }},
+      {"ref_s +100", [](Position& p) { p.refS += 100; }},
+      {"ref_s 0", [](Position& p) { p.refS = 0; }},
+      {"tempo 0", [](Position& p) { p.tempoRatio = 0; }},
+      {"tempo 16", [](Position& p) { p.tempoRatio = 16; }},
+      {"state waiting", [](Position& p) { p.state = S::kWaiting; }},
+      {"state lost", [](Position& p) { p.state = S::kLost; }},
+      {"new session", [other](Position& p) { std::memcpy(p.session.data(), other, 16); p.seq = 0; p.refS = 90; }},
+  };
+  for (std::size_t i = 0; i < forgeries.size(); ++i)
+    sc.attacks.push_back({2.0 + 0.8 * double(i), forgeries[i].second});
+  const auto r = run(sc);
+  const auto e = absErrors(r), b = absErrors(baseline);
+  std::printf("forged: accepted %llu of %llu real, implausible %llu; |error| median %.2f ms (baseline %.2f), max %.2f ms (baseline %.2f)\n",
+              static_cast<unsigned long long>(r.counters.accepted), static_cast<unsigned long long>(baseline.counters.accepted),
+              static_cast<unsigned long long>(r.counters.rejected[static_cast<std::size_t>(protocol::v1::Reject::kImplausible)]),
+              percentile(e, 0.5), percentile(b, 0.5), percentile(e, 1.0), percentile(b, 1.0));
+  // Every real packet still accepted, but one that a forged packet accepted in its place (its
+  // seq taken, so the real one is a duplicate): "state lost" is plausible, and harmless.
+  EXPECT_GE(r.counters.accepted + 2, baseline.counters.accepted);
+  EXPECT_GE(r.counters.rejected[static_cast<std::size_t>(protocol::v1::Reject::kImplausible)], forgeries.size() - 2);
+  EXPECT_LE(r.counters.sessionChanges, 0u);
+  EXPECT_EQ(r.resyncs, 0u) << "a forged packet made the violin jump";
+  EXPECT_LT(percentile(e, 0.5), percentile(b, 0.5) + 0.5);
+  EXPECT_LT(percentile(e, 1.0), percentile(b, 1.0) + 10.0);
 }
 
 TEST_F(Faults, ARestartedTrackerIsFollowedAtOnce) {

@@ -7,7 +7,6 @@
 #include <sstream>
 
 #include "protocol/v1/codec.hpp"
-#include "protocol/v1/sequence.hpp"
 
 using namespace protocol::v1;
 
@@ -154,29 +153,6 @@ TEST(Protocol, GoldenPackets) {
   EXPECT_DOUBLE_EQ(decode(readFile(dir / "accept_canonical.json")).position.latencyS, 0.0);
 }
 
-TEST(Protocol, SequenceTrackerCountsLossStaleDuplicatesAndRestarts) {
-  SequenceTracker s;
-  Position p = sample();
-  auto at = [&](std::uint64_t seq, const char* session = "0123456789abcdef") {
-    p.seq = seq;
-    std::copy(session, session + 16, p.session.begin());
-    return s.observe(p);
-  };
-  EXPECT_EQ(at(0), SequenceTracker::Verdict::kAccept);
-  EXPECT_EQ(at(1), SequenceTracker::Verdict::kAccept);
-  EXPECT_EQ(at(4), SequenceTracker::Verdict::kAccept);
-  EXPECT_EQ(s.lost(), 2u);
-  EXPECT_EQ(at(3), SequenceTracker::Verdict::kStale);
-  EXPECT_EQ(at(4), SequenceTracker::Verdict::kDuplicate);
-  EXPECT_EQ(at(0, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);  // tracker restarted
-  EXPECT_EQ(s.sessionChanges(), 1u);
-  EXPECT_EQ(at(1, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);
-  // A late (or replayed) packet of the session left behind does not switch back.
-  EXPECT_EQ(at(5), SequenceTracker::Verdict::kStale);
-  EXPECT_EQ(at(2, "fedcba9876543210"), SequenceTracker::Verdict::kAccept);
-  EXPECT_EQ(s.sessionChanges(), 1u);
-}
-
 #include "protocol/osc.hpp"
 
 TEST(Osc, MessagesAreOsc10Bytes) {
@@ -223,7 +199,7 @@ TEST(Auth, SignedPacketsVerifyAndEveryTamperingIsCaught) {
 TEST(Auth, AReceiverWithAKeyIgnoresUnsignedPacketsAndCountsThem) {
   boost::asio::io_context io;
   std::vector<Position> got;
-  protocol::udp::Receiver r(io, protocol::udp::resolve(io, "127.0.0.1", 0), [&](const Position& p) { got.push_back(p); });
+  protocol::udp::Receiver r(io, protocol::udp::resolve(io, "127.0.0.1", 0), [&](const Position& p, const protocol::udp::Delivery&) { got.push_back(p); });
   protocol::v1::Key key{std::vector<unsigned char>(20, 1)};
   r.setKey(key);
   Position p = sample();

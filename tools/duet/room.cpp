@@ -1,10 +1,10 @@
 #include "duet/room.hpp"
 
-#include <fftw3.h>
-
 #include <algorithm>
 #include <cmath>
 #include <random>
+
+#include "common/fft.hpp"
 
 namespace duet::tools {
 namespace {
@@ -37,35 +37,16 @@ std::vector<float> impulseResponse(int rate, const RoomOptions& opt, std::mt1993
 void convolve(std::vector<float>& x, const std::vector<float>& h) {
   std::size_t n = 1;
   while (n < x.size() + h.size()) n <<= 1;
-  const std::size_t bins = n / 2 + 1;
-  float* a = fftwf_alloc_real(n);
-  float* b = fftwf_alloc_real(n);
-  fftwf_complex* A = fftwf_alloc_complex(bins);
-  fftwf_complex* B = fftwf_alloc_complex(bins);
-  fftwf_plan pa = fftwf_plan_dft_r2c_1d(static_cast<int>(n), a, A, FFTW_ESTIMATE);
-  fftwf_plan pb = fftwf_plan_dft_r2c_1d(static_cast<int>(n), b, B, FFTW_ESTIMATE);
-  fftwf_plan pi = fftwf_plan_dft_c2r_1d(static_cast<int>(n), A, a, FFTW_ESTIMATE);
-  std::fill(a, a + n, 0.0f);
-  std::fill(b, b + n, 0.0f);
-  std::copy(x.begin(), x.end(), a);
-  std::copy(h.begin(), h.end(), b);
-  fftwf_execute(pa);
-  fftwf_execute(pb);
-  for (std::size_t i = 0; i < bins; ++i) {
-    const float re = A[i][0] * B[i][0] - A[i][1] * B[i][1];
-    const float im = A[i][0] * B[i][1] + A[i][1] * B[i][0];
-    A[i][0] = re;
-    A[i][1] = im;
-  }
-  fftwf_execute(pi);
-  for (std::size_t i = 0; i < x.size(); ++i) x[i] = a[i] / static_cast<float>(n);
-  fftwf_destroy_plan(pa);
-  fftwf_destroy_plan(pb);
-  fftwf_destroy_plan(pi);
-  fftwf_free(a);
-  fftwf_free(b);
-  fftwf_free(A);
-  fftwf_free(B);
+  duet::fft::RealFft fx(static_cast<int>(n), true), fh(static_cast<int>(n));
+  std::fill(fx.input(), fx.input() + n, 0.0f);
+  std::fill(fh.input(), fh.input() + n, 0.0f);
+  std::copy(x.begin(), x.end(), fx.input());
+  std::copy(h.begin(), h.end(), fh.input());
+  fx.forward();
+  fh.forward();
+  for (int i = 0; i < fx.bins(); ++i) fx.spectrum()[i] *= fh.spectrum()[i];
+  fx.inverse();
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = fx.input()[i] / static_cast<float>(n);
 }
 
 }  // namespace

@@ -1,28 +1,38 @@
 #include "animator/follower.hpp"
 
+#include "protocol/v1/gate.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 namespace animator {
 using protocol::v1::TrackerState;
 
-bool LiveClock::observe(const protocol::v1::Position& p, double arrival) noexcept {
+bool LiveClock::observe(const protocol::v1::Position& p, double arrival, bool rebase) noexcept {
   // The live instant liveS happened latencyS before the packet was sent (the sender's own
   // input latency and processing), and at least the network's fastest transit before arrival.
   // The offset is a minimum over the session, so one packet claiming a huge latency would shift
-  // the clock for good: latencies beyond kMaxLatencyS (no audio input is that slow) count as 0.
-  constexpr double kMaxLatencyS = 0.5;
-  const double latency = p.latencyS > 0 && p.latencyS <= kMaxLatencyS ? p.latencyS : 0.0;
+  // the clock for good: latencies beyond kMaxBelievedLatencyS (no audio input is that slow)
+  // count as 0, and the offset is the second smallest, not the smallest.
+  const double latency = p.latencyS > 0 && p.latencyS <= protocol::v1::kMaxBelievedLatencyS ? p.latencyS : 0.0;
   const double offset = arrival - (p.liveS + latency);
   const bool newSession = std::memcmp(p.session.data(), m_session.data(), m_session.size()) != 0;
-  if (!m_valid || newSession) {
+  if (!m_valid || newSession || rebase) {
     m_session = p.session;
-    m_offset = offset;
+    m_offset = m_smallest[0] = offset;
+    m_smallest[1] = std::numeric_limits<double>::infinity();
     m_valid = true;
     return true;
   }
-  if (offset < m_offset) m_offset = offset;
+  if (offset < m_smallest[0]) {
+    m_smallest[1] = m_smallest[0];
+    m_smallest[0] = offset;
+  } else if (offset < m_smallest[1]) {
+    m_smallest[1] = offset;
+  }
+  m_offset = m_smallest[1];
   return false;
 }
 

@@ -1,7 +1,5 @@
 #include "animator/motion/audio_model.hpp"
 
-#include <fftw3.h>
-
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -9,6 +7,7 @@
 #include <random>
 
 #include "common/error.hpp"
+#include "common/fft.hpp"
 
 namespace animator::motion {
 using duet::Error;
@@ -32,9 +31,9 @@ Eigen::MatrixXf melSpectrogram(const std::vector<float>& mono, const MelConfig& 
     }
   std::vector<float> window(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) window[static_cast<std::size_t>(i)] = static_cast<float>(0.5 - 0.5 * std::cos(2 * std::numbers::pi * i / n));
-  float* in = fftwf_alloc_real(static_cast<std::size_t>(n));
-  fftwf_complex* out = fftwf_alloc_complex(static_cast<std::size_t>(bins));
-  const fftwf_plan plan = fftwf_plan_dft_r2c_1d(n, in, out, FFTW_ESTIMATE);
+  duet::fft::RealFft fft(n);
+  float* in = fft.input();
+  const std::complex<float>* out = fft.spectrum();
   Eigen::MatrixXf result(frames, cfg.bands);
   Eigen::VectorXf power(bins);
   for (Eigen::Index k = 0; k < frames; ++k) {
@@ -43,13 +42,10 @@ Eigen::MatrixXf melSpectrogram(const std::vector<float>& mono, const MelConfig& 
       const long s = centre - n / 2 + i;
       in[i] = s >= 0 && s < static_cast<long>(mono.size()) ? mono[static_cast<std::size_t>(s)] * window[static_cast<std::size_t>(i)] : 0.0f;
     }
-    fftwf_execute(plan);
-    for (int b = 0; b < bins; ++b) power[b] = out[b][0] * out[b][0] + out[b][1] * out[b][1];
+    fft.forward();
+    for (int b = 0; b < bins; ++b) power[b] = std::norm(out[b]);
     result.row(k) = ((filters * power).array() + 1e-6f).log10().transpose();
   }
-  fftwf_destroy_plan(plan);
-  fftwf_free(in);
-  fftwf_free(out);
   return result;
 }
 

@@ -3,6 +3,8 @@
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/ip/multicast.hpp>
 #include <boost/asio/ip/udp.hpp>
+#include <chrono>
+#include <cstdio>
 
 #include "common/error.hpp"
 #include "protocol/osc.hpp"
@@ -108,14 +110,27 @@ nlohmann::json ReceiverCounters::toJson() const {
     rej[std::string(v1::toString(static_cast<v1::Reject>(i)))] = rejected[i];
   std::uint64_t total = 0;
   for (auto r : rejected) total += r;
+  nlohmann::json rules = nlohmann::json::object();
+  for (std::size_t i = 1; i < v1::kRuleCount; ++i)
+    rules[std::string(v1::toString(static_cast<v1::Rule>(i)))] = implausibleByRule[i];
   return {{"received", received},         {"accepted", accepted},
           {"rejected", total},            {"rejected_by_reason", rej},
           {"stale", stale},               {"duplicates", duplicates},
-          {"lost_by_seq_gap", lostBySeqGap}, {"session_changes", sessionChanges}};
+          {"lost_by_seq_gap", lostBySeqGap}, {"session_changes", sessionChanges},
+          {"implausible_by_rule", rules},  {"jumps_followed", jumpsFollowed},
+          {"handler_errors", handlerErrors}};
 }
 
-Receiver::Receiver(asio::io_context& io, const udp::endpoint& bindTo, Handler handler, const std::string& multicastInterface)
-    : m_socket(io), m_handler(std::move(handler)) {
+namespace {
+double steadyNow() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+Receiver::Receiver(asio::io_context& io, const udp::endpoint& bindTo, Handler handler, const std::string& multicastInterface,
+                   const v1::GateConfig& gate)
+    : m_socket(io), m_handler(std::move(handler)), m_gate(gate), m_now(&steadyNow) {
+  if (const auto problems = v1::validate(gate); !problems.empty()) throw duet::Error("receiver: " + problems.front());
   boost::system::error_code ec;
   const bool group = bindTo.address().is_multicast();
   if (group && !bindTo.address().is_v4())
@@ -149,7 +164,7 @@ void Receiver::receiveNext() {
   m_socket.async_receive_from(asio::buffer(m_buffer), m_from,
                               [this](const boost::system::error_code& ec, std::size_t n) {
                                 if (ec == asio::error::operation_aborted) return;
-                                if (!ec) handleDatagram(m_buffer.data(), n);
+                                if (!ec) handleSafely(m_buffer.data(), n);
                                 // Then whatever else is queued, without a round trip through the
                                 // io_context per datagram (a flood is drained at full speed);
                                 // bounded, so stop() and other handlers still get their turn.
@@ -157,10 +172,26 @@ void Receiver::receiveNext() {
                                 for (int i = 0; i < 256 && m_socket.is_open(); ++i) {
                                   const std::size_t got = m_socket.receive_from(asio::buffer(m_buffer), m_from, 0, rec);
                                   if (rec) break;  // would_block: the queue is empty
-                                  handleDatagram(m_buffer.data(), got);
+                                  handleSafely(m_buffer.data(), got);
                                 }
                                 if (m_socket.is_open()) receiveNext();
                               });
+}
+
+void Receiver::handleSafely(const char* data, std::size_t size) noexcept {
+  // Whatever a datagram or the handler throws (out of memory, a bug), receiving goes on.
+  try {
+    handleDatagram(data, size);
+  } catch (const std::exception& e) {
+    const auto count = ++m_errors;
+    try {
+      if (count <= 5 || count % 10000 == 0)
+        duet::log::error("receiver: error #" + std::to_string(count) + " handling a packet: " + e.what());
+    } catch (...) {
+    }
+  } catch (...) {
+    ++m_errors;
+  }
 }
 
 void Receiver::handleDatagram(const char* data, std::size_t size) {
@@ -186,15 +217,34 @@ void Receiver::handleDatagram(const char* data, std::size_t size) {
                       std::string(v1::toString(r.reject)) + "): " + r.message);
     return;
   }
-  switch (m_sequence.observe(r.position)) {
-    case v1::SequenceTracker::Verdict::kStale: ++m_stale; return;
-    case v1::SequenceTracker::Verdict::kDuplicate: ++m_duplicates; return;
-    case v1::SequenceTracker::Verdict::kAccept: break;
+  const double arrival = m_now();
+  const auto j = m_gate.observe(r.position, arrival);
+  switch (j.verdict) {
+    case v1::Gate::Verdict::kStale: ++m_stale; return;
+    case v1::Gate::Verdict::kDuplicate: ++m_duplicates; return;
+    case v1::Gate::Verdict::kImplausible: {
+      const auto count = ++m_rejected[static_cast<std::size_t>(v1::Reject::kImplausible)];
+      ++m_implausible[static_cast<std::size_t>(j.rule)];
+      if (count <= 5 || count % 10000 == 0) {
+        char what[160];
+        std::snprintf(what, sizeof what, "seq %llu, live_s %.6g, ref_s %.6g, tempo %.4g, %s",
+                      static_cast<unsigned long long>(r.position.seq), r.position.liveS, r.position.refS,
+                      r.position.tempoRatio, std::string(v1::toString(r.position.state)).c_str());
+        duet::log::warn("rejected packet #" + std::to_string(count) + " (implausible: " +
+                        std::string(v1::toString(j.rule)) + "): " + what + " contradicts the stream");
+      }
+      return;
+    }
+    case v1::Gate::Verdict::kAccept: break;
   }
-  m_lost = m_sequence.lost();
-  m_sessions = m_sequence.sessionChanges();
+  m_lost = m_gate.lost();
+  m_sessions = m_gate.sessionChanges();
+  m_jumps = m_gate.jumpsFollowed();
+  if (j.jumpFollowed)
+    duet::log::info("the tracker's stream moved (" + std::to_string(m_gate.config().confirmPackets) +
+                    " packets agreed): following it");
   ++m_accepted;
-  m_handler(r.position);
+  m_handler(r.position, Delivery{arrival, j.sessionChanged, j.jumpFollowed});
 }
 
 ReceiverCounters Receiver::counters() const {
@@ -206,6 +256,9 @@ ReceiverCounters Receiver::counters() const {
   c.duplicates = m_duplicates;
   c.lostBySeqGap = m_lost;
   c.sessionChanges = m_sessions;
+  c.jumpsFollowed = m_jumps;
+  c.handlerErrors = m_errors;
+  for (std::size_t i = 0; i < v1::kRuleCount; ++i) c.implausibleByRule[i] = m_implausible[i];
   return c;
 }
 

@@ -2,18 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <mutex>
 
 #include "common/error.hpp"
 
 namespace tracker {
-namespace {
-std::mutex& fftwPlanMutex() {  // FFTW's planner is not thread-safe
-  static std::mutex m;
-  return m;
-}
-}  // namespace
-
 void readConfig(duet::config::Reader& r, FeatureConfig& c) {
   r.integer("sampleRate", c.sampleRate, 8000, 96000);
   r.integer("hopSamples", c.hopSamples, 32, 8192);
@@ -84,19 +76,10 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
   m_blocks = std::max(1, static_cast<int>(std::lround(cfg.noiseWindowSeconds / 0.5)));
   m_blockMin.assign(m_bins, 1e30f);
   m_blockMins.assign(static_cast<std::size_t>(m_blocks) * m_bins, 1e30f);
-  std::lock_guard lock(fftwPlanMutex());
-  m_fftIn = fftwf_alloc_real(n);
-  m_fftOut = fftwf_alloc_complex(n / 2 + 1);
-  m_plan = fftwf_plan_dft_r2c_1d(n, m_fftIn, m_fftOut, FFTW_ESTIMATE);
-  if (!m_plan) throw duet::Error("FFTW could not make a plan of size " + std::to_string(n));
+  m_fft = std::make_unique<duet::fft::RealFft>(n);
 }
 
-FeatureExtractor::~FeatureExtractor() {
-  std::lock_guard lock(fftwPlanMutex());
-  if (m_plan) fftwf_destroy_plan(m_plan);
-  fftwf_free(m_fftIn);
-  fftwf_free(m_fftOut);
-}
+FeatureExtractor::~FeatureExtractor() = default;
 
 void FeatureExtractor::reset() noexcept {
   std::fill(m_ring.begin(), m_ring.end(), 0.f);
@@ -116,20 +99,21 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
     m_ringPos = (m_ringPos + 1) % n;
   }
   double energy = 0.0;
+  float* in = m_fft->input();
   for (int i = 0; i < n; ++i) {
     const float s = m_ring[(m_ringPos + i) % n];
     energy += double(s) * s;
-    m_fftIn[i] = s * m_window[i];
+    in[i] = s * m_window[i];
   }
   const double rms = std::sqrt(energy / n);
   const double db = 20.0 * std::log10(rms + 1e-12);
-  fftwf_execute(m_plan);
+  m_fft->forward();
+  const std::complex<float>* spectrum = m_fft->spectrum();
   std::fill(m_spec.begin(), m_spec.end(), 0.f);
   for (int k = 1; k <= n / 2; ++k) {
     const int b = m_binOfFft[k];
     if (b < 0) continue;
-    const float re = m_fftOut[k][0], im = m_fftOut[k][1];
-    m_spec[b] += re * re + im * im;
+    m_spec[b] += std::norm(spectrum[k]);
   }
   const bool silent = db < m_cfg.silenceDb;
   const float k = static_cast<float>(m_cfg.noiseSubtract);

@@ -4,7 +4,9 @@
 //
 // LiveClock maps the animator's own clock to the tracker's live time: offset = the smallest
 // (arrival - live_s - latency_s) seen in the current session, i.e. the packet that travelled
-// fastest, less the latency its sender reported (input device, processing).
+// fastest, less the latency its sender reported (input device, processing). It is the second
+// smallest offset of the session, so no single packet (one that claims a live time or a latency
+// ahead of the truth) can move the clock.
 //
 // PositionFollower: the target at live time t from the latest packet p is
 // p.ref_s + p.tempo_ratio * (t - p.live_s). The output never steps backwards for small errors:
@@ -27,8 +29,9 @@ namespace animator {
 
 class LiveClock {
  public:
-  // Returns true when the mapping changed a lot (new session or first packet).
-  bool observe(const protocol::v1::Position& p, double localArrivalS) noexcept;
+  // Returns true when the mapping changed a lot (new session, first packet, or `rebase`: the
+  // receiver followed a confirmed change of the stream, so the old minimum no longer holds).
+  bool observe(const protocol::v1::Position& p, double localArrivalS, bool rebase = false) noexcept;
   bool valid() const { return m_valid; }
   double liveAt(double localS) const { return localS - m_offset; }
   double localAt(double liveS) const { return liveS + m_offset; }
@@ -37,6 +40,7 @@ class LiveClock {
  private:
   bool m_valid = false;
   double m_offset = 0;
+  double m_smallest[2] = {0, 0};  // the two smallest offsets of the session
   std::array<char, 17> m_session{};
 };
 

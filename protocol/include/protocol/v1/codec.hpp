@@ -25,6 +25,8 @@ enum class Reject : std::uint8_t {
   kBadType,       // a field has the wrong JSON type
   kOutOfRange,    // a value is NaN, infinite or outside its range
   kUnauthenticated,  // a key is configured and the packet's auth tag is missing or wrong
+  kImplausible,   // well-formed, but contradicts the stream it claims to belong to (v1/gate.hpp);
+                  // decode() never returns it, the receiver's Gate does
   kCount
 };
 inline constexpr std::size_t kRejectCount = static_cast<std::size_t>(Reject::kCount);

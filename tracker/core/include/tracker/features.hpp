@@ -17,13 +17,14 @@
 // Example (defaults): 22050 Hz, 2048-sample Hann window (93 ms), 441-sample hop (20 ms):
 // 34 linear bins up to 370 Hz plus 58 semitone bins up to 10.5 kHz = 92 bins; the feature vector
 // has 2 * (92 + 1) + 13 = 199 dimensions. Frame t covers the samples ending at t * hop (causal).
-#include <fftw3.h>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "common/config.hpp"
+#include "common/fft.hpp"
 
 namespace tracker {
 
@@ -91,9 +92,7 @@ class FeatureExtractor {
   int m_blockFrames = 25, m_blocks = 16, m_blockPos = 0, m_blocksFilled = 0, m_blockHead = 0;
   std::size_t m_ringPos = 0;
   float m_onsetKeep = 0.f;
-  float* m_fftIn = nullptr;
-  fftwf_complex* m_fftOut = nullptr;
-  fftwf_plan m_plan = nullptr;
+  std::unique_ptr<duet::fft::RealFft> m_fft;
 };
 
 // Low-resolution features for the rough position estimator: the spectrum part and the onset

@@ -60,9 +60,10 @@ struct Arrival {
 class ArrivalPublisher {
  public:
   explicit ArrivalPublisher(duet::TripleBuffer<Arrival>& latest) : m_latest(latest) {}
-  // Returns true when the tracker's session changed (not for the very first packet).
-  bool publish(const protocol::v1::Position& p, double localArrivalS) noexcept {
-    const bool rebased = m_clock.observe(p, localArrivalS);
+  // Returns true when the clock was re-based (a new tracker session, or `rebase`: the receiver
+  // followed a confirmed change of the stream), not for the very first packet.
+  bool publish(const protocol::v1::Position& p, double localArrivalS, bool rebase = false) noexcept {
+    const bool rebased = m_clock.observe(p, localArrivalS, rebase);
     const bool changed = rebased && m_any;
     if (changed) ++m_epoch;
     m_any = true;

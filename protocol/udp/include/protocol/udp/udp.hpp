@@ -4,8 +4,9 @@
 // Sender: thread-safe send of one encoded packet to one or more endpoints (synchronous
 // non-blocking send_to; a full socket buffer drops the packet and counts it).
 // Receiver: binds HOST:PORT, decodes and validates each datagram, keeps per-reason rejection
-// counters, applies SequenceTracker, and calls the handler for each accepted packet from the
-// thread running the io_context. A bad datagram is logged (rate-limited), counted and skipped.
+// counters, judges each decoded packet with the Gate (sequence and plausibility, v1/gate.hpp),
+// and calls the handler for each accepted packet from the thread running the io_context. A bad
+// datagram is logged (rate-limited), counted and skipped.
 #include <array>
 #include <atomic>
 #include <boost/asio/io_context.hpp>
@@ -18,7 +19,7 @@
 
 #include "protocol/v1/auth.hpp"
 #include "protocol/v1/codec.hpp"
-#include "protocol/v1/sequence.hpp"
+#include "protocol/v1/gate.hpp"
 
 namespace protocol::udp {
 
@@ -60,17 +61,27 @@ struct ReceiverCounters {
   std::uint64_t received = 0;
   std::uint64_t accepted = 0;
   std::array<std::uint64_t, v1::kRejectCount> rejected{};
-  std::uint64_t stale = 0, duplicates = 0, lostBySeqGap = 0, sessionChanges = 0;
+  std::array<std::uint64_t, v1::kRuleCount> implausibleByRule{};
+  std::uint64_t stale = 0, duplicates = 0, lostBySeqGap = 0, sessionChanges = 0, jumpsFollowed = 0;
+  std::uint64_t handlerErrors = 0;  // exceptions while handling a datagram (receiving went on)
   nlohmann::json toJson() const;
+};
+
+// What the receiver knows of an accepted packet besides its content.
+struct Delivery {
+  double arrivalS = 0;          // the receive clock (steady seconds, or the injected clock)
+  bool sessionChanged = false;  // the first packet of a new tracker session
+  bool rebased = false;         // the gate followed a confirmed change of the same session's
+                                // stream (its live clock or position moved): re-base on it
 };
 
 class Receiver {
  public:
-  using Handler = std::function<void(const v1::Position&)>;
+  using Handler = std::function<void(const v1::Position&, const Delivery&)>;
   // Binding to a multicast group (IPv4) joins it on the interface with address
   // `multicastInterface` and shares the port with other listeners of the group.
   Receiver(boost::asio::io_context& io, const boost::asio::ip::udp::endpoint& bindTo, Handler handler,
-           const std::string& multicastInterface = "127.0.0.1");
+           const std::string& multicastInterface = "127.0.0.1", const v1::GateConfig& gate = {});
   void start();
   void stop();
   boost::asio::ip::udp::endpoint localEndpoint() const { return m_socket.local_endpoint(); }
@@ -79,20 +90,26 @@ class Receiver {
 
   // Accepts only packets signed with this key from now on (others: rejected, "unauthenticated").
   void setKey(const v1::Key& key) { m_key = key; }
-  // Exposed for tests: handles one datagram as if it had arrived.
+  // The receive clock (seconds of a monotonic clock; the steady clock by default). Tests inject
+  // a simulated one. Set before start().
+  void setClock(double (*now)()) { m_now = now; }
+  // Exposed for tests: handles one datagram as if it had arrived now (on the receive clock).
   void handleDatagram(const char* data, std::size_t size);
 
  private:
   void receiveNext();
+  void handleSafely(const char* data, std::size_t size) noexcept;
   boost::asio::ip::udp::socket m_socket;
   Handler m_handler;
   std::array<char, 65536> m_buffer{};
   boost::asio::ip::udp::endpoint m_from;
-  v1::SequenceTracker m_sequence;
+  v1::Gate m_gate;
+  double (*m_now)();
   std::optional<v1::Key> m_key;
   std::atomic<std::uint64_t> m_received{0}, m_accepted{0};
   std::array<std::atomic<std::uint64_t>, v1::kRejectCount> m_rejected{};
-  std::atomic<std::uint64_t> m_stale{0}, m_duplicates{0}, m_lost{0}, m_sessions{0};
+  std::array<std::atomic<std::uint64_t>, v1::kRuleCount> m_implausible{};
+  std::atomic<std::uint64_t> m_stale{0}, m_duplicates{0}, m_lost{0}, m_sessions{0}, m_jumps{0}, m_errors{0};
 };
 
 }  // namespace protocol::udp
