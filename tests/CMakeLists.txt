@@ -4,7 +4,7 @@ add_library(test_support STATIC support/midi_builder.cpp support/alloc_counter.c
 target_include_directories(test_support PUBLIC support)
 
 add_executable(duet_unit_tests
-  unit/test_midi.cpp unit/test_common.cpp unit/test_protocol.cpp unit/test_gate.cpp unit/test_features_dtw.cpp
+  unit/test_midi.cpp unit/test_common.cpp unit/test_protocol.cpp unit/test_gate.cpp unit/test_recorder.cpp unit/test_features_dtw.cpp
   unit/test_animator.cpp unit/test_tracking.cpp unit/test_roles.cpp unit/test_plot.cpp unit/test_anytime.cpp unit/test_sound.cpp unit/test_motion.cpp unit/test_avatar.cpp unit/test_faults.cpp unit/test_vmc.cpp unit/test_eval_motion.cpp unit/test_generator.cpp unit/test_audio_model.cpp unit/test_pose_video.cpp)
 target_link_libraries(duet_unit_tests PRIVATE test_support animator_io animator_vmc opencv_dnn duet_tools protocol_udp tracker_io animator_motion animator_avatar GTest::gtest_main)
 target_compile_definitions(duet_unit_tests PRIVATE
@@ -26,7 +26,7 @@ add_test(NAME render.xvfb COMMAND xvfb-run -a -s "-screen 0 640x480x24 -noreset"
 set_tests_properties(render.xvfb PROPERTIES TIMEOUT 120)
 
 # Process-level tests: the real binaries, as a user runs them.
-foreach(t cli_errors loopback device video listeners flood netns motion)
+foreach(t cli_errors loopback device video listeners flood netns motion hostile)
   add_test(NAME integration.${t}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${t}.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(integration.${t} PROPERTIES TIMEOUT 300)
@@ -35,9 +35,12 @@ endforeach()
 # Every parser of outside input replays its fuzzing seed corpus (the fuzzers: scripts/fuzz).
 add_subdirectory(fuzz)
 
-# Hostile traffic for the flood test (tests/integration/flood.sh).
+# Hostile traffic for the flood test (tests/integration/flood.sh), and forged packets that are
+# well-formed and in range for the hostile-relay test (tests/integration/hostile.sh).
 add_executable(duet_flood support/flood.cpp)
 target_link_libraries(duet_flood PRIVATE Boost::headers Threads::Threads)
+add_executable(duet_hostile support/hostile.cpp)
+target_link_libraries(duet_hostile PRIVATE duet_tools protocol_udp)
 # The flood measures the audio thread and the window under load: alone, not beside other tests.
-set_tests_properties(integration.flood PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(integration.flood integration.hostile PROPERTIES RUN_SERIAL TRUE)
 set_tests_properties(integration.netns PROPERTIES SKIP_RETURN_CODE 77)

@@ -80,6 +80,22 @@ DecodeResult decode(std::string_view datagram) {
   if (datagram.size() > kMaxMessageSize)
     return fail(Reject::kOversized, "datagram of " + std::to_string(datagram.size()) + " bytes exceeds " +
                                         std::to_string(kMaxMessageSize));
+  // What cannot be JSON is refused before the parser (which builds an error message even when it
+  // does not throw): a flood of random bytes or truncated packets costs nanoseconds each. A JSON
+  // text starts with a value and ends with that value's last character; whitespace aside.
+  {
+    auto ws = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
+    std::size_t a = 0, b = datagram.size();
+    while (a < b && ws(datagram[a])) ++a;
+    while (b > a && ws(datagram[b - 1])) --b;
+    if (a == b) return fail(Reject::kNotJson, "datagram is not valid JSON");
+    const char first = datagram[a], last = datagram[b - 1];
+    const bool digit = (first >= '0' && first <= '9') || first == '-';
+    const bool plausible = (first == '{' && last == '}') || (first == '[' && last == ']') ||
+                           (first == '"' && last == '"' && b - a >= 2) || (digit && last >= '0' && last <= '9') ||
+                           (first == 't' && last == 'e') || (first == 'f' && last == 'e') || (first == 'n' && last == 'l');
+    if (!plausible) return fail(Reject::kNotJson, "datagram is not valid JSON");
+  }
   nlohmann::json j = nlohmann::json::parse(datagram.begin(), datagram.end(), nullptr, false);
   if (j.is_discarded()) return fail(Reject::kNotJson, "datagram is not valid JSON");
   if (!j.is_object()) return fail(Reject::kNotObject, "packet is not a JSON object");

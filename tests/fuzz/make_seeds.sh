@@ -8,7 +8,7 @@ here="$(cd "$(dirname "$0")" && pwd)"
 root="$here/../.."
 bin="${1:-$root/build/bin}"
 c="$here/corpus"
-rm -rf "$c" && mkdir -p "$c"/{packet,midi,audio,manifest,config}
+rm -rf "$c" && mkdir -p "$c"/{packet,midi,audio,manifest,config,stream}
 
 # Packets: the protocol goldens (accepted and rejected), a signed one, hostile ones.
 cp "$root"/tests/data/protocol/v1/*.json "$c/packet/"
@@ -77,4 +77,23 @@ rm -rf "$c/tmp-bundle"
 cp "$root"/configs/{tracker,animator}.json "$c/config/"
 printf '{"tracker":{"odtw":{"searchSeconds":-2},"detektor":{}}}' > "$c/config/errors.json"
 printf '{"animator":{"synth":{"gain":"loud"},"output":{"subBlockSeconds":1e9}}}' > "$c/config/animator_errors.json"
+# Streams (fuzz_stream.cpp scripts, one op byte then its arguments): a clean stream, one with
+# forged extremes between real packets, a restart, a jump, an outage and a stalled clock.
+python3 - "$c/stream" <<'PY'
+import sys, struct
+out = sys.argv[1]
+real = lambda jitter=40, buffers=2: bytes([0, jitter, buffers])
+def write(name, ops): open(f"{out}/{name}.bin", "wb").write(b"".join(ops))
+write("clean", [real() for _ in range(150)])
+forged = []
+for i in range(120):
+    forged.append(real())
+    if i % 6 == 5: forged.append(bytes([2, i % 10, i % 11]))  # an extreme in field i % 10
+write("forged_extremes", forged)
+raw = [real() for _ in range(40)] + [bytes([2, 0x82]) + struct.pack(">d", 1e308), real(), bytes([2, 0x83]) + struct.pack(">d", -0.0)]
+write("forged_raw", raw + [real() for _ in range(40)])
+write("restart", [real() for _ in range(60)] + [bytes([3, 7])] + [real() for _ in range(60)])
+write("jump", [real() for _ in range(60)] + [bytes([4, 255])] + [real() for _ in range(60)] + [bytes([5, 200])] + [real() for _ in range(30)])
+write("outage", [real() for _ in range(50)] + [bytes([6, 60, 50])] + [real() for _ in range(50)] + [bytes([7, 250])] + [real() for _ in range(30)])
+PY
 echo "seeds: $(find "$c" -type f | wc -l) files in $c"

@@ -28,13 +28,28 @@ struct RecordingSink : EventSink {
 };
 }  // namespace
 
-TEST(LiveClock, UsesTheFastestPacketAndResetsOnNewSession) {
+TEST(LiveClock, UsesTheFastestPacketsAndResetsOnNewSession) {
   LiveClock c;
   EXPECT_TRUE(c.observe(packet(0, 1.0, 0, 1), 101.005));
-  EXPECT_FALSE(c.observe(packet(1, 1.02, 0, 1), 101.021));  // 1 ms faster
+  EXPECT_FALSE(c.observe(packet(1, 1.02, 0, 1), 101.021));  // 4 ms faster: one packet alone does not set it
+  EXPECT_NEAR(c.liveAt(102.001), 1.996, 1e-9);
+  EXPECT_FALSE(c.observe(packet(2, 1.04, 0, 1), 101.041));  // a second as fast: it does
   EXPECT_NEAR(c.liveAt(102.001), 2.0, 1e-9);
   EXPECT_TRUE(c.observe(packet(0, 0.02, 0, 1, TrackerState::kTracking, "00000000000000bb"), 200.0));
   EXPECT_NEAR(c.liveAt(200.98), 1.0, 1e-9);
+}
+
+TEST(LiveClock, OnePacketClaimingALiveTimeAheadDoesNotMoveIt) {
+  LiveClock c;
+  for (int i = 0; i < 50; ++i) c.observe(packet(i, 1.0 + 0.02 * i, 0, 1), 101.001 + 0.02 * i);
+  const double before = c.offset();
+  c.observe(packet(50, 2.0 + 0.049, 0, 1), 102.001);  // 49 ms ahead: within the gate's tolerance
+  EXPECT_DOUBLE_EQ(c.offset(), before);
+  c.observe(packet(51, 2.02, 0, 1), 102.021);
+  EXPECT_DOUBLE_EQ(c.offset(), before);
+  // A rebase (the receiver followed a confirmed change) starts afresh.
+  EXPECT_TRUE(c.observe(packet(52, 5.04, 0, 1), 102.041, true));
+  EXPECT_NEAR(c.offset(), 102.041 - 5.04, 1e-12);
 }
 
 TEST(LiveClock, CountsTheSendersLatencyButNotAnAbsurdOne) {
@@ -46,10 +61,11 @@ TEST(LiveClock, CountsTheSendersLatencyButNotAnAbsurdOne) {
   };
   // The tracker heard live time 1.0 12 ms before it sent the packet, which took 1 ms.
   c.observe(withLatency(0, 1.0, 0.012), 50.013);
-  EXPECT_NEAR(c.liveAt(50.013), 1.012, 1e-9);
-  // One packet claiming 5 s of latency does not move the clock.
-  c.observe(withLatency(1, 1.02, 5.0), 50.033);
+  c.observe(withLatency(1, 1.02, 0.012), 50.033);
   EXPECT_NEAR(c.liveAt(50.033), 1.032, 1e-9);
+  // One packet claiming 5 s of latency does not move the clock.
+  c.observe(withLatency(2, 1.04, 5.0), 50.053);
+  EXPECT_NEAR(c.liveAt(50.053), 1.052, 1e-9);
 }
 
 TEST(PositionFollower, DeadReckonsBetweenPackets) {

@@ -45,8 +45,11 @@ void Recorder::openNotes(const std::filesystem::path& path) {
     throw duet::Error(path.string() + ": cannot write the note log: " + std::strerror(errno));
 }
 
-void Recorder::fail(const char* output, const std::filesystem::path& path, const std::string& reason) noexcept {
+void Recorder::fail(const char* output, const std::filesystem::path& path, const std::string& why) noexcept {
   try {
+    // The writer's own message names the file already: keep the reason alone.
+    const std::string prefix = path.string() + ": ";
+    const std::string reason = why.rfind(prefix, 0) == 0 ? why.substr(prefix.size()) : why;
     duet::log::error("--" + std::string(output) + " " + path.string() + ": " + reason +
                      ": this recording stops here, the performance goes on");
     m_failures.push_back(Failure{output, path.string(), reason});

@@ -1,5 +1,9 @@
 #include "protocol/udp/udp.hpp"
 
+#ifdef __linux__
+#include <sys/socket.h>
+#endif
+
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/ip/multicast.hpp>
 #include <boost/asio/ip/udp.hpp>
@@ -168,14 +172,42 @@ void Receiver::receiveNext() {
                                 // Then whatever else is queued, without a round trip through the
                                 // io_context per datagram (a flood is drained at full speed);
                                 // bounded, so stop() and other handlers still get their turn.
-                                boost::system::error_code rec;
-                                for (int i = 0; i < 256 && m_socket.is_open(); ++i) {
-                                  const std::size_t got = m_socket.receive_from(asio::buffer(m_buffer), m_from, 0, rec);
-                                  if (rec) break;  // would_block: the queue is empty
-                                  handleSafely(m_buffer.data(), got);
-                                }
+                                drainQueued();
                                 if (m_socket.is_open()) receiveNext();
                               });
+}
+
+void Receiver::drainQueued() {
+#ifdef __linux__
+  // Many datagrams per system call (recvmmsg): under a flood the calls, not the packets, cost.
+  constexpr unsigned kBatch = 32;
+  constexpr std::size_t kSlot = 2048;  // > kMaxMessageSize: what is cut to this is oversized anyway
+  if (m_batch.empty()) m_batch.resize(kBatch * kSlot);
+  std::array<mmsghdr, kBatch> msgs{};
+  std::array<iovec, kBatch> iov{};
+  for (int round = 0; round < 8 && m_socket.is_open(); ++round) {
+    for (unsigned i = 0; i < kBatch; ++i) {
+      iov[i] = iovec{m_batch.data() + i * kSlot, kSlot};
+      msgs[i] = mmsghdr{};
+      msgs[i].msg_hdr.msg_iov = &iov[i];
+      msgs[i].msg_hdr.msg_iovlen = 1;
+    }
+    const int got = ::recvmmsg(m_socket.native_handle(), msgs.data(), kBatch, MSG_DONTWAIT, nullptr);
+    if (got <= 0) return;  // would block: the queue is empty
+    for (int i = 0; i < got; ++i) {
+      const bool cut = msgs[i].msg_hdr.msg_flags & MSG_TRUNC;
+      handleSafely(m_batch.data() + std::size_t(i) * kSlot, cut ? kSlot + 1 : msgs[i].msg_len);
+    }
+    if (got < static_cast<int>(kBatch)) return;
+  }
+#else
+  boost::system::error_code rec;
+  for (int i = 0; i < 256 && m_socket.is_open(); ++i) {
+    const std::size_t got = m_socket.receive_from(asio::buffer(m_buffer), m_from, 0, rec);
+    if (rec) break;  // would_block: the queue is empty
+    handleSafely(m_buffer.data(), got);
+  }
+#endif
 }
 
 void Receiver::handleSafely(const char* data, std::size_t size) noexcept {

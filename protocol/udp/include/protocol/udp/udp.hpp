@@ -98,10 +98,12 @@ class Receiver {
 
  private:
   void receiveNext();
+  void drainQueued();
   void handleSafely(const char* data, std::size_t size) noexcept;
   boost::asio::ip::udp::socket m_socket;
   Handler m_handler;
   std::array<char, 65536> m_buffer{};
+  std::vector<char> m_batch;  // recvmmsg slots
   boost::asio::ip::udp::endpoint m_from;
   v1::Gate m_gate;
   double (*m_now)();
