@@ -211,11 +211,23 @@ int run(int argc, char** argv) {
   // The device decides the sample rate (a JACK server runs at one rate); open it first.
   std::unique_ptr<duet::device::PortAudioSession> pa;
   if (args.has("--device")) pa = std::make_unique<duet::device::PortAudioSession>("duet-animator");
-  struct Deferred : duet::device::AudioRenderer {  // lets the device open before the engine exists
-    duet::device::AudioRenderer* target = nullptr;
+  // Between the device and the engine: lets the device open before the engine exists, and lets
+  // a paced thread take over if the device stops calling back (it vanished), with a try-lock so
+  // the two never render at once (lock-free: the loser renders silence).
+  struct Deferred : duet::device::AudioRenderer {
+    std::atomic<duet::device::AudioRenderer*> target{nullptr};
+    std::atomic<bool> deviceLost{false}, busy{false};
     void renderAudio(float* out, unsigned long frames, int channels, double delay) noexcept override {
-      if (target) target->renderAudio(out, frames, channels, delay);
-      else std::fill(out, out + frames * static_cast<unsigned long>(channels), 0.0f);
+      render(out, frames, channels, delay, !deviceLost.load(std::memory_order_acquire));
+    }
+    void render(float* out, unsigned long frames, int channels, double delay, bool allowed) noexcept {
+      auto* t = target.load(std::memory_order_acquire);
+      if (t && allowed && !busy.exchange(true, std::memory_order_acquire)) {
+        t->renderAudio(out, frames, channels, delay);
+        busy.store(false, std::memory_order_release);
+      } else {
+        std::fill(out, out + frames * static_cast<unsigned long>(channels), 0.0f);
+      }
     }
   } deferred;
   std::unique_ptr<duet::device::DeviceOutput> device;
@@ -307,12 +319,8 @@ int run(int argc, char** argv) {
   std::atomic<bool> audioStop{false};
   std::atomic<std::uint64_t> pacedBuffers{0}, pacedLate{0};
   std::thread paced;
-  if (device) {
-    deferred.target = &engine;
-    device->start();
-    duet::log::info("playing on '" + device->deviceName() + "' at " + std::to_string(sr) + " Hz, output latency " +
-                    std::to_string(std::lround(device->outputLatency() * 1000)) + " ms");
-  } else {
+  deferred.target = &engine;
+  auto startPaced = [&] {
     paced = std::thread([&] { faults.guard("audio", [&] {
       const int period = std::max(16, static_cast<int>(cfg.pacedPeriodSeconds * sr));
       const double periodS = double(period) / sr;
@@ -331,11 +339,18 @@ int run(int argc, char** argv) {
         }
         pacedBuffers.fetch_add(1, std::memory_order_relaxed);
         const double heardIn = seconds(next) + periodS - seconds(now);
-        engine.renderAudio(buf.data(), static_cast<unsigned long>(period), 2, std::max(0.0, heardIn));
+        deferred.render(buf.data(), static_cast<unsigned long>(period), 2, std::max(0.0, heardIn), true);
         next += step;
         std::this_thread::sleep_until(next);
       }
     }); });
+  };
+  if (device) {
+    device->start();
+    duet::log::info("playing on '" + device->deviceName() + "' at " + std::to_string(sr) + " Hz, output latency " +
+                    std::to_string(std::lround(device->outputLatency() * 1000)) + " ms");
+  } else {
+    startPaced();
   }
   duet::log::info("listening on " + bound.address().to_string() + ":" + std::to_string(bound.port()) +
                   ", soundfont " + soundfont.string());
@@ -356,7 +371,24 @@ int run(int argc, char** argv) {
       std::chrono::duration<double>(stage ? 1.0 / 60 : 1.0 / vmcFps));
   const auto startedAt = std::chrono::steady_clock::now();
   bool windowClosed = false;
+  std::uint64_t lastCallbacks = 0;
+  auto lastCallbackAt = std::chrono::steady_clock::now();
   while (!stopRequested()) {
+    if (device && !deferred.deviceLost.load()) {
+      // A device that stops calling back has gone (unplugged, its server died): the violin goes
+      // on for the files, the window and VMC on a paced thread, and the end says so.
+      const auto cb = device->callbacks();
+      const auto now = std::chrono::steady_clock::now();
+      if (cb != lastCallbacks) {
+        lastCallbacks = cb;
+        lastCallbackAt = now;
+      } else if (now - lastCallbackAt > std::chrono::milliseconds(500)) {
+        duet::log::error("the audio device '" + device->deviceName() +
+                         "' stopped calling back (gone?): the violin goes on in the recordings, the window and VMC");
+        deferred.deviceLost = true;
+        startPaced();
+      }
+    }
     if (stage && stage->windowClosed()) {
       // The picture is gone; the violin is not: report it and play on.
       duet::log::warn("the stage window was closed: the violin plays on (Ctrl-C stops the animator)");
@@ -402,7 +434,7 @@ int run(int argc, char** argv) {
   receiver.stop();
   io.stop();
   if (paced.joinable()) paced.join();
-  if (device) device->stop();
+  if (device && !deferred.deviceLost) device->stop();
   drain.join();
   recorder.close();
   net.join();
@@ -435,7 +467,7 @@ int run(int argc, char** argv) {
     counters["vmc_frames"] = vmc->frames();
     counters["vmc_failures"] = vmc->failures();
   }
-  if (!device) {
+  if (!device || deferred.deviceLost) {
     counters["paced_buffers"] = pacedBuffers.load();
     counters["paced_late"] = pacedLate.load();  // woken over a buffer late: a device would have underflowed
   }
@@ -448,10 +480,17 @@ int run(int argc, char** argv) {
     counters["device"] = device->deviceName();
     counters["device_underflows"] = device->underflows();
     counters["device_callbacks"] = device->callbacks();
+    counters["device_lost"] = deferred.deviceLost.load();
   }
   std::cout << counters.dump() << std::endl;
-  // The show went on, but something was lost (a recording, a thread): say so in the exit code.
-  return recorder.failures().empty() && threadFaults.empty() ? 0 : 1;
+  if (deferred.deviceLost) {
+    // A device whose server died cannot be closed (PortAudio waits for it for ever): leave it to
+    // the process's exit.
+    (void)device.release();
+    (void)pa.release();
+  }
+  // The show went on, but something was lost (a recording, a thread, the device): the exit code says so.
+  return recorder.failures().empty() && threadFaults.empty() && !deferred.deviceLost ? 0 : 1;
 }
 }  // namespace
 

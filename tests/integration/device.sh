@@ -84,6 +84,44 @@ assert a["lead_ms"] > 1, a  # it plays ahead by the device's output latency
 assert o["missing"] <= 2 and o["median_abs_ms"] < 60, o
 print("ok: the violin played through JACK, ahead by", round(a["lead_ms"], 1), "ms, median onset lag", round(o["median_abs_ms"]), "ms")
 PY
+# The device vanishes mid-piece (its JACK server dies): the violin goes on for the recording and
+# the note log on a paced thread, the animator says so, and exits 1 when the music is over.
+VANISH="duet-vanish-$$"
+JACK_DEFAULT_SERVER="$VANISH" jackd -n "$VANISH" -r -d dummy -r 48000 -p 256 > "$WORK/jackd2.log" 2>&1 &
+JPID2=$!
+PIDS+=($JPID2)
+for _ in $(seq 50); do JACK_DEFAULT_SERVER="$VANISH" jack_lsp > /dev/null 2>&1 && break; sleep 0.1; done
+JACK_DEFAULT_SERVER="$VANISH" "$BIN/duet-animator" --bundle "$WORK/bundle" --device system --listen 127.0.0.1:0   --port-file "$WORK/vport" --notes "$WORK/vnotes.csv" --audio-out "$WORK/vviolin.wav" --idle-exit 1.0   > "$WORK/vanim.json" 2> "$WORK/vanim.err" &
+APID=$!
+PIDS+=($APID)
+for _ in $(seq 50); do [ -s "$WORK/vport" ] && break; sleep 0.1; done
+[ -s "$WORK/vport" ] || fail "the animator did not start on the second JACK server"
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --send "127.0.0.1:$(cat "$WORK/vport")" \
+  --quiet > /dev/null &
+TPID=$!
+PIDS+=($TPID)
+sleep 4
+kill -9 $JPID2
+wait $TPID || fail "the tracker failed"
+rc=0
+wait $APID || rc=$?
+[ "$rc" = 1 ] || fail "the animator whose device vanished exited $rc, expected 1: $(tail -3 "$WORK/vanim.err")"
+grep -q "stopped calling back" "$WORK/vanim.err" || fail "no message about the vanished device: $(cat "$WORK/vanim.err")"
+"$BIN/duet" eval onsets --notes "$WORK/vnotes.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" > "$WORK/vonsets.json"
+python3 - "$WORK" <<'PY'
+import json, sys, wave
+w = sys.argv[1]
+a = json.load(open(f"{w}/vanim.json")); o = json.load(open(f"{w}/vonsets.json"))
+print("animator:", a); print("onsets:", o)
+assert a["device_lost"] and a["paced_buffers"] > 100, a
+assert o["missing"] <= 2, o
+with wave.open(f"{w}/vviolin.wav") as f:
+    secs = f.getnframes() / f.getframerate()
+truth_end = max(float(l.split(",")[0]) for l in open(f"{w}/live.truth.csv").read().split()[1:])
+assert secs > 0.9 * truth_end, (secs, truth_end)
+print(f"ok: the device vanished; every note still played ({o['scored']} scored), violin.wav {secs:.1f} s, exit 1")
+PY
+
 # The input callback's body under the allocator and lock interposer, with a real device there.
 "$BIN/duet_rt_tests" --gtest_filter='*Capture*' > "$WORK/rt.txt" 2>&1 || { cat "$WORK/rt.txt"; fail "duet_rt_tests"; }
 grep -q "\[       OK \] Realtime.TheCaptureCallbackNeverAllocatesFreesOrLocks" "$WORK/rt.txt" || { cat "$WORK/rt.txt"; fail "the capture test did not run"; }
