@@ -140,10 +140,7 @@ int run(int argc, char** argv) {
     return 0;
   }
 
-  // From here on a signal is a request (a stop during setup comes right after it), and a file
-  // size limit (ulimit -f, a quota) is a failed write, not death by SIGXFSZ.
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
+  // A file size limit (ulimit -f, a quota) is a failed write, not death by SIGXFSZ.
   std::signal(SIGXFSZ, SIG_IGN);
 
   Config cfg;
@@ -197,6 +194,10 @@ int run(int argc, char** argv) {
               << std::endl;
     return 0;
   }
+  // The live show: from here on a signal is a request to stop (one during setup stops the show
+  // as soon as it begins).
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
   if (args.has("--record") != args.has("--record-piano"))
     throw duet::UsageError(args.has("--record") ? "--record needs --record-piano FILE (the live piano)"
                                                 : "--record-piano is only used with --record FILE");
@@ -458,7 +459,7 @@ int run(int argc, char** argv) {
   counters["recording_errors"] = recordingErrors;
   const auto threadFaults = faults.list();
   counters["faults"] = threadFaults;
-  counters["stopped_by"] = bySignal ? "signal" : (idleExit > 0 ? "idle" : "window");
+  counters["stopped_by"] = bySignal ? "signal" : "idle";
   if (args.has("--window")) {
     counters["stage_frames"] = stageFrames;
     counters["window_closed"] = windowClosed;

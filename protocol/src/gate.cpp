@@ -26,6 +26,7 @@ std::string_view toString(Rule r) {
     case Rule::kTempoJump: return "tempo_jump";
     case Rule::kStateBack: return "state_back";
     case Rule::kSessionUnconfirmed: return "session_unconfirmed";
+    case Rule::kLiveAbsurd: return "live_absurd";
     case Rule::kCount: break;
   }
   return "?";
@@ -47,7 +48,7 @@ constexpr NumberKey kNumbers[] = {
     {"tempoStepRatio", &GateConfig::tempoStepRatio, 1.01, 1000},
     {"confirmSeconds", &GateConfig::confirmSeconds, 0, 10},
     {"sessionSilenceSeconds", &GateConfig::sessionSilenceSeconds, 0, 60},
-    {"clockWindowSeconds", &GateConfig::clockWindowSeconds, 1, 3600},
+    {"maxLiveSeconds", &GateConfig::maxLiveSeconds, 3600, 1e15},
 };
 constexpr int kConfirmPacketsMax = 100;
 }  // namespace
@@ -77,38 +78,6 @@ nlohmann::json toJson(const GateConfig& c) {
   return j;
 }
 
-namespace {
-void keepTwoSmallest(double (&two)[2], double x) {
-  if (x < two[0]) {
-    two[1] = two[0];
-    two[0] = x;
-  } else if (x < two[1]) {
-    two[1] = x;
-  }
-}
-}  // namespace
-
-void Gate::ClockRef::start(double offset, double arrival) noexcept {
-  ref = offset;
-  bucket[0][0] = offset;
-  bucket[0][1] = bucket[1][0] = bucket[1][1] = kInf;
-  bucketStart = arrival;
-}
-
-void Gate::ClockRef::add(double offset, double arrival, double windowS) noexcept {
-  if (arrival - bucketStart > 0.5 * windowS) {  // two half-window buckets: the last window
-    bucket[1][0] = bucket[0][0];
-    bucket[1][1] = bucket[0][1];
-    bucket[0][0] = bucket[0][1] = kInf;
-    bucketStart = arrival;
-  }
-  keepTwoSmallest(bucket[0], offset);
-  double two[2] = {kInf, kInf};
-  for (const auto& b : bucket)
-    for (double x : b) keepTwoSmallest(two, x);
-  ref = std::isfinite(two[1]) ? two[1] : two[0];  // the second smallest: one packet cannot set it
-}
-
 double Gate::offsetOf(const Position& p, double arrival) noexcept {
   const double latency = p.latencyS > 0 && p.latencyS <= kMaxBelievedLatencyS ? p.latencyS : 0.0;
   return arrival - (p.liveS + latency);
@@ -123,7 +92,7 @@ std::uint64_t Gate::implausible() const {
 Rule Gate::judge(const Track& t, const Position& p, double arrival) const noexcept {
   const Position& last = t.last;
   // Live time against the receive clock (in double: 1e308 stays finite, comparisons hold).
-  const double ahead = t.clock.ref - offsetOf(p, arrival);
+  const double ahead = t.clock.value() - offsetOf(p, arrival);
   if (ahead > m_cfg.liveAheadSeconds) return Rule::kLiveAhead;
   if (-ahead > m_cfg.liveBehindSeconds) return Rule::kLiveBehind;
   // Back in live time: by more than a packet accepted as ahead could have been (so one such
@@ -151,14 +120,15 @@ void Gate::startTrack(Track& t, const Position& p, double arrival) noexcept {
   t.last = p;
   t.firstArrival = t.lastArrival = arrival;
   t.packets = 1;
-  t.clock.start(offsetOf(p, arrival), arrival);
+  t.clock.reset();
+  t.clock.add(offsetOf(p, arrival));
 }
 
 void Gate::extend(Track& t, const Position& p, double arrival) noexcept {
   t.last = p;
   t.lastArrival = arrival;
   ++t.packets;
-  t.clock.add(offsetOf(p, arrival), arrival, m_cfg.clockWindowSeconds);
+  t.clock.add(offsetOf(p, arrival));
 }
 
 void Gate::leave(const Track& t) noexcept {
@@ -207,6 +177,7 @@ Gate::Judgement Gate::candidate(const Position& p, double arrival, Rule why) noe
 }
 
 Gate::Judgement Gate::observe(const Position& p, double arrival) noexcept {
+  if (p.liveS > m_cfg.maxLiveSeconds) return reject(Rule::kLiveAbsurd);
   if (!m_track.valid) {
     startTrack(m_track, p, arrival);
     return Judgement{};

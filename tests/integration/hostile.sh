@@ -14,6 +14,22 @@ source "$(dirname "$0")/lib.sh" "$@"
 make_piece
 
 wait_port() { for _ in $(seq 100); do [ -s "$1" ] && return 0; sleep 0.1; done; fail "no port in $1"; }
+# interrupt PID WHAT COUNTERS_JSON [MIN_ACCEPTED]: SIGINT, then a clean stop within a second,
+# exit 0, the counters (with at least MIN_ACCEPTED packets followed: it was playing).
+interrupt() {
+  local t0 t1 rc=0
+  t0=$(date +%s.%N)
+  kill -INT "$1"
+  wait "$1" || rc=$?
+  t1=$(date +%s.%N)
+  [ "$rc" = 0 ] || fail "SIGINT $2: exit $rc"
+  python3 -c "
+import json
+c = json.load(open('$3')); dt = $t1 - $t0
+assert c['stopped_by'] == 'signal' and c['accepted'] >= ${4:-0}, c
+assert dt < 1.0, f'stopped in {dt:.2f} s'
+print(f'ok: SIGINT $2: stopped in {dt:.2f} s, exit 0, {c[\"accepted\"]} packets followed')"
+}
 
 "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port" --soundfont fluid \
   --audio-out "$WORK/violin.wav" --record "$WORK/duet.wav" --record-piano "$WORK/live.wav" --notes "$WORK/notes.csv" \
@@ -64,7 +80,7 @@ check(a["accepted"] + a["stale"] >= 0.9 * real,
       f"{a['accepted']} of {real} real packets followed, {a['stale']} stale (reordered or replayed)")
 check(a["session_changes"] == 0, "no stranger's session taken over")
 check(a["resyncs"] <= 2, f"no forged packet made the violin jump ({a['resyncs']} resyncs)")
-for rule in ("live_ahead", "live_behind", "seq_jump", "position_jump", "tempo_jump", "state_back", "session_unconfirmed"):
+for rule in ("live_absurd", "live_ahead", "live_behind", "seq_jump", "position_jump", "tempo_jump", "state_back", "session_unconfirmed"):
     check(rules[rule] >= 1, f"implausible by {rule}: {rules[rule]}")
 check(a["rejected"] == sum(a["rejected_by_reason"].values()), "every rejection counted under a reason")
 check(a["rejected_by_reason"]["implausible"] == sum(rules.values()), "every implausible packet counted under a rule")
@@ -105,18 +121,7 @@ PIDS+=($!)
 TPID=$!
 PIDS+=($TPID)
 sleep 4
-T0=$(date +%s.%N)
-kill -INT $APID
-rc=0
-wait $APID || rc=$?
-T1=$(date +%s.%N)
-[ "$rc" = 0 ] || fail "SIGINT under a flood: exit $rc"
-python3 -c "
-import json, sys
-c = json.load(open('$WORK/animator3.json')); dt = $T1 - $T0
-assert c['stopped_by'] == 'signal' and c['accepted'] > 50, c
-assert dt < 1.0, f'stopped in {dt:.2f} s'
-print(f'ok: SIGINT while flooded and playing: stopped in {dt:.2f} s, exit 0')"
+interrupt $APID "while flooded and playing" "$WORK/animator3.json" 50
 kill $TPID 2>/dev/null || true
 
 # SIGINT while waiting for a tracker.
@@ -125,14 +130,5 @@ kill $TPID 2>/dev/null || true
 APID=$!
 PIDS+=($APID)
 wait_port "$WORK/port4"
-T0=$(date +%s.%N)
-kill -INT $APID
-rc=0
-wait $APID || rc=$?
-T1=$(date +%s.%N)
-[ "$rc" = 0 ] || fail "SIGINT while waiting: exit $rc"
-python3 -c "
-dt = $T1 - $T0
-assert dt < 1.0, f'stopped in {dt:.2f} s'
-print(f'ok: SIGINT while waiting: stopped in {dt:.2f} s, exit 0')"
+interrupt $APID "while waiting" "$WORK/animator4.json"
 echo "hostile passed"

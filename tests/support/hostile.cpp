@@ -30,61 +30,14 @@
 #include <string>
 #include <vector>
 
+#include "attacks.hpp"
 #include "duet/relay.hpp"
 #include "protocol/udp/udp.hpp"
 #include "protocol/v1/codec.hpp"
 
 namespace {
+using duet::test::Attack;
 using protocol::v1::Position;
-using protocol::v1::TrackerState;
-
-struct Attack {
-  const char* name;
-  std::function<void(Position&)> forge;  // applied to a copy of the newest real packet, seq + 1
-};
-
-std::vector<Attack> attacks() {
-  constexpr double kHuge = 1e308;
-  return {
-      {"live_zero", [](Position& p) { p.liveS = 0; }},
-      {"live_1e12", [](Position& p) { p.liveS = 1e12; }},
-      {"live_1e308", [](Position& p) { p.liveS = kHuge; }},
-      {"live_future", [](Position& p) { p.liveS += 30; }},
-      {"live_back", [](Position& p) { p.liveS = std::max(0.0, p.liveS - 5); }},
-      {"live_near", [](Position& p) { p.liveS += 0.04; }},
-      {"latency_max", [](Position& p) { p.latencyS = 10; }},
-      {"latency_believed", [](Position& p) { p.latencyS = 0.45; }},
-      {"ref_zero", [](Position& p) { p.refS = p.rehearsalS = p.refBeats = 0; }},
-      {"ref_1e308", [](Position& p) { p.refS = kHuge; }},
-      {"ref_jump", [](Position& p) { p.refS += 100; }},
-      {"beats_1e308", [](Position& p) { p.refBeats = kHuge; }},
-      {"rehearsal_1e308", [](Position& p) { p.rehearsalS = kHuge; }},
-      {"tempo_zero", [](Position& p) { p.tempoRatio = 0; }},
-      {"tempo_max", [](Position& p) { p.tempoRatio = 16; }},
-      {"bpm_zero", [](Position& p) { p.tempoBpm = 0; }},
-      {"bpm_max", [](Position& p) { p.tempoBpm = 2000; }},
-      {"confidence_zero", [](Position& p) { p.confidence = 0; }},
-      {"state_waiting", [](Position& p) { p.state = TrackerState::kWaiting; }},
-      {"state_lost", [](Position& p) { p.state = TrackerState::kLost; }},
-      {"seq_huge", [](Position& p) { p.seq = std::uint64_t{1} << 62; }},
-      {"seq_max", [](Position& p) { p.seq = std::numeric_limits<std::int64_t>::max(); }},
-      {"seq_ahead", [](Position& p) { p.seq += 40; }},
-      {"seq_dup", [](Position& p) {  // the real packet's own seq, arriving before it, elsewhere
-         p.seq -= 1;
-         p.refS += 100;
-       }},
-      {"seq_back", [](Position& p) { p.seq = p.seq > 6 ? p.seq - 6 : 0; }},
-      {"session_new",
-       [](Position& p) {
-         std::memcpy(p.session.data(), "5eed5eed5eed5eed", 16);
-         p.seq = 0;
-         p.refS += 50;
-       }},
-      {"sent_zero", [](Position& p) { p.sentNs = 0; }},
-      {"sent_max", [](Position& p) { p.sentNs = std::numeric_limits<std::int64_t>::max(); }},
-      {"replay", nullptr},  // a real packet of a second ago, as it was
-  };
-}
 
 struct Options {
   std::string listen = "127.0.0.1:0", forward, portFile, attack, last;
@@ -96,7 +49,7 @@ struct Options {
 
 int main(int argc, char** argv) {
   Options o;
-  const auto all = attacks();
+  const auto all = duet::test::attacks();
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
     if (k == "--list") {

@@ -120,6 +120,24 @@ TEST(PositionFollower, AfterAnOutageTheFirstPacketReLocksAtOnce) {
   EXPECT_EQ(f.resyncs(), 0u);
 }
 
+TEST(PositionFollower, OneLostPacketIsNotAnOutageButBeingLostIs) {
+  PositionFollower f(FollowerConfig{});
+  std::uint64_t seq = 0;
+  auto feed = [&](double live, double ref, TrackerState s) {
+    f.onPacket(packet(seq++, live, ref, 1.0, s));
+    return f.at(live);
+  };
+  for (int i = 0; i <= 50; ++i) feed(i * 0.02, i * 0.02, TrackerState::kTracking);
+  // One lost packet (a flicker, or a forged one), then tracking 15 ms off: made up smoothly.
+  feed(1.02, 1.02, TrackerState::kLost);
+  feed(1.04, 1.055, TrackerState::kTracking);
+  EXPECT_EQ(f.relocks(), 0u);
+  // Lost for 0.3 s, then tracking 30 ms off: a re-lock.
+  for (int i = 0; i < 15; ++i) feed(1.06 + 0.02 * i, 1.075 + 0.02 * i, TrackerState::kLost);
+  feed(1.38, 1.42, TrackerState::kTracking);
+  EXPECT_EQ(f.relocks(), 1u);
+}
+
 TEST(PositionFollower, LargeErrorsResync) {
   PositionFollower f(FollowerConfig{});
   f.onPacket(packet(0, 0.0, 0.0, 1.0));

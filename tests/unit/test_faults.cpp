@@ -15,6 +15,7 @@
 #include <numbers>
 
 #include "animator/synth/engine.hpp"
+#include "attacks.hpp"
 #include "duet/relay.hpp"
 #include "packets.hpp"
 #include "score_events.hpp"
@@ -105,6 +106,7 @@ Result run(const Scenario& sc) {
   // The tracker's packets, every 20 ms, each through the fault plan: (delivery time, datagram).
   duet::tools::FaultPlan plan(sc.faults);
   std::multimap<double, std::string> inFlight;
+  std::vector<std::string> history;  // every real datagram, for replays
   std::uint64_t seq = 0;
   const char* session = "00000000000000aa";
   double sessionStart = 0;
@@ -119,10 +121,15 @@ Result run(const Scenario& sc) {
     std::string datagram = protocol::v1::encode(p);
     if (sc.key) datagram = protocol::v1::sign(datagram, *sc.key);
     for (double at : plan.fate(kLocalStart + live)) inFlight.emplace(at + kTransit, datagram);
+    history.push_back(datagram);
     for (const auto& a : sc.attacks)
       if (a.atLive >= live - 0.01 && a.atLive < live + 0.01) {
         Position f = p;
         ++f.seq;
+        if (!a.forge) {  // a replay of the real packet of a second ago
+          inFlight.emplace(kLocalStart + live + kTransit + 0.005, history[history.size() > 50 ? history.size() - 51 : 0]);
+          continue;
+        }
         a.forge(f);
         inFlight.emplace(kLocalStart + live + kTransit + 0.005, protocol::v1::encode(f));
       }
@@ -341,6 +348,34 @@ TEST_F(Faults, NoSinglePacketMovesTheViolin) {
   EXPECT_EQ(r.resyncs, 0u) << "a forged packet made the violin jump";
   EXPECT_LT(percentile(e, 0.5), percentile(b, 0.5) + 0.5);
   EXPECT_LT(percentile(e, 1.0), percentile(b, 1.0) + 10.0);
+}
+
+// Every attack of the hostile relay (tests/support/attacks.hpp), one every 0.2 s, over a faulty
+// network: the violin as close to the piano as over the same network without them, no jump.
+TEST_F(Faults, EveryAttackOfTheHostileRelayOverAFaultyNetwork) {
+  Scenario sc;
+  sc.seconds = 16;
+  sc.faults.loss = 0.05;
+  sc.faults.duplicate = 0.05;
+  sc.faults.jitterSeconds = 0.03;
+  sc.faults.seed = 8;
+  const auto baseline = run(sc);
+  const auto all = duet::test::attacks();
+  for (int i = 0; 1.0 + 0.2 * i < sc.seconds - 1; ++i) {
+    const auto& a = all[static_cast<std::size_t>(i) % all.size()];
+    sc.attacks.push_back({1.0 + 0.2 * i, a.forge});
+  }
+  const auto r = run(sc);
+  const auto e = absErrors(r), b = absErrors(baseline);
+  std::printf("every attack: %zu forged, implausible %llu; |error| median %.2f ms (baseline %.2f), p99 %.2f (%.2f), max %.2f (%.2f); relocks %llu (%llu)\n",
+              sc.attacks.size(), static_cast<unsigned long long>(r.counters.rejected[static_cast<std::size_t>(protocol::v1::Reject::kImplausible)]),
+              percentile(e, 0.5), percentile(b, 0.5), percentile(e, 0.99), percentile(b, 0.99), percentile(e, 1.0),
+              percentile(b, 1.0), static_cast<unsigned long long>(r.relocks), static_cast<unsigned long long>(baseline.relocks));
+  EXPECT_EQ(r.resyncs, 0u);
+  EXPECT_EQ(r.counters.sessionChanges, 0u);
+  EXPECT_LE(r.relocks, baseline.relocks);
+  EXPECT_LT(percentile(e, 0.5), percentile(b, 0.5) + 0.5);
+  EXPECT_LT(percentile(e, 0.99), percentile(b, 0.99) + 5.0);
 }
 
 TEST_F(Faults, ARestartedTrackerIsFollowedAtOnce) {

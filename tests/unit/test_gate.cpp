@@ -9,6 +9,7 @@
 #include <random>
 
 #include "common/config.hpp"
+#include "packets.hpp"
 #include "protocol/v1/codec.hpp"
 #include "protocol/v1/gate.hpp"
 
@@ -21,15 +22,7 @@ constexpr const char* kB = "fedcba9876543210";
 
 Position packet(std::uint64_t seq, double live, double ref, double tempo = 1.0,
                 TrackerState s = TrackerState::kTracking, const char* session = kA) {
-  Position p;
-  p.seq = seq;
-  std::copy(session, session + 16, p.session.begin());
-  p.liveS = live;
-  p.refS = ref;
-  p.tempoRatio = tempo;
-  p.state = s;
-  p.confidence = 0.9;
-  return p;
+  return duet::test::packet(seq, live, ref, tempo, s, session);
 }
 
 // A real tracker: a packet every 20 ms of its live time, arriving `transit` later on a receive
@@ -90,7 +83,7 @@ TEST(Gate, OneHugeLiveTimeIsImplausibleAndTheStreamGoesOn) {
     Position p = packet(t.seq, forged, t.ref + 0.02);  // the next seq, everything else normal
     const auto j = g.observe(p, t.arrival() + 0.01);
     EXPECT_EQ(j.verdict, Verdict::kImplausible) << forged;
-    EXPECT_EQ(j.rule, Rule::kLiveAhead) << forged;
+    EXPECT_EQ(j.rule, forged > 1e9 ? Rule::kLiveAbsurd : Rule::kLiveAhead) << forged;
     for (int i = 0; i < 50; ++i) ASSERT_EQ(feed(g, t).verdict, Verdict::kAccept) << forged << " packet " << i;
     EXPECT_EQ(g.implausible(), 1u);
     EXPECT_EQ(g.jumpsFollowed(), 0u);
@@ -112,6 +105,15 @@ TEST(Gate, ASequenceJumpIsNotBelievedFromOnePacket) {
   for (int i = 0; i < 100; ++i) t.next();
   EXPECT_EQ(feed(g, t).verdict, Verdict::kAccept);
   EXPECT_EQ(g.lost(), 100u);
+}
+
+TEST(Gate, AnAbsurdLiveTimeIsRejectedEvenAsTheFirstPacketOfASession) {
+  Gate g;
+  EXPECT_EQ(g.observe(packet(0, 1e12, 0), 10.0).rule, Rule::kLiveAbsurd);  // nothing to judge it by but its size
+  EXPECT_EQ(g.observe(packet(0, 0.02, 0), 10.02).verdict, Verdict::kAccept);
+  // After the tracker fell silent, a stranger's new session claiming 1e308 s is not followed.
+  EXPECT_EQ(g.observe(packet(0, 1e308, 0, 1.0, TrackerState::kTracking, kB), 20.0).rule, Rule::kLiveAbsurd);
+  EXPECT_EQ(g.sessionChanges(), 0u);
 }
 
 TEST(Gate, AForgedSessionIsNotFollowedWhileTheTrackerSends) {
@@ -278,6 +280,27 @@ TEST(Gate, ConfigIsValidatedAndRead) {
   ASSERT_EQ(errors.size(), 1u);
   EXPECT_NE(errors[0].find("bogus"), std::string::npos);
   EXPECT_EQ(toJson(GateConfig{})["confirmPackets"], 3);
+}
+
+TEST(FastestOffset, AFewLyingPacketsCannotMoveItButDriftDoes) {
+  FastestOffset f;
+  f.add(10.005);
+  EXPECT_DOUBLE_EQ(f.value(), 10.005);
+  f.add(10.001);
+  EXPECT_DOUBLE_EQ(f.value(), 10.005);  // never the smallest: one packet cannot set it
+  for (int i = 0; i < 500; ++i) f.add(10.0 + 0.001 * (i % 7));
+  EXPECT_NEAR(f.value(), 10.0, 1e-12);
+  for (int i = 0; i < 8; ++i) {  // 8 packets 40 ms ahead among 512
+    f.add(9.96);
+    for (int k = 0; k < 20; ++k) f.add(10.0 + 0.001 * (k % 7));
+  }
+  EXPECT_NEAR(f.value(), 10.0, 1e-12);
+  for (int i = 0; i < 30; ++i) f.add(9.96);  // a stream of them: followed
+  EXPECT_NEAR(f.value(), 9.96, 1e-12);
+  // A sender's clock running 500 ppm slow: the offset grows 10 ms per 20 s, and follows.
+  FastestOffset d;
+  for (int i = 0; i < 3000; ++i) d.add(5.0 + 0.0005 * 0.02 * i);
+  EXPECT_NEAR(d.value(), 5.0 + 0.0005 * 0.02 * 2999, 0.006);
 }
 
 // Golden streams (tests/data/protocol/v1/streams/*.jsonl, kept forever like the packets): each

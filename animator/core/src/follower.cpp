@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
 
 namespace animator {
 using protocol::v1::TrackerState;
@@ -15,24 +14,20 @@ bool LiveClock::observe(const protocol::v1::Position& p, double arrival, bool re
   // input latency and processing), and at least the network's fastest transit before arrival.
   // The offset is a minimum over the session, so one packet claiming a huge latency would shift
   // the clock for good: latencies beyond kMaxBelievedLatencyS (no audio input is that slow)
-  // count as 0, and the offset is the second smallest, not the smallest.
+  // count as 0, and the offset is a low quantile, not the smallest.
   const double latency = p.latencyS > 0 && p.latencyS <= protocol::v1::kMaxBelievedLatencyS ? p.latencyS : 0.0;
   const double offset = arrival - (p.liveS + latency);
   const bool newSession = std::memcmp(p.session.data(), m_session.data(), m_session.size()) != 0;
   if (!m_valid || newSession || rebase) {
     m_session = p.session;
-    m_offset = m_smallest[0] = offset;
-    m_smallest[1] = std::numeric_limits<double>::infinity();
+    m_fastest.reset();
+    m_fastest.add(offset);
+    m_offset = m_fastest.value();
     m_valid = true;
     return true;
   }
-  if (offset < m_smallest[0]) {
-    m_smallest[1] = m_smallest[0];
-    m_smallest[0] = offset;
-  } else if (offset < m_smallest[1]) {
-    m_smallest[1] = offset;
-  }
-  m_offset = m_smallest[1];
+  m_fastest.add(offset);
+  m_offset = m_fastest.value();
   return false;
 }
 
@@ -51,8 +46,12 @@ void PositionFollower::onPacket(const protocol::v1::Position& p) noexcept {
       p.seq <= m_last.seq)
     return;  // older than what we have
   const bool sameSession = m_have && std::memcmp(p.session.data(), m_last.session.data(), m_last.session.size()) == 0;
+  // Lost for a while (as long as an outage): the position may be off, re-lock. One lost packet
+  // between tracking ones (a flicker, or a forged packet) is not worth a jump.
+  if (p.state == TrackerState::kLost && (!sameSession || m_last.state != TrackerState::kLost)) m_lostSinceLive = p.liveS;
   if (sameSession && p.state == TrackerState::kTracking &&
-      (p.liveS - m_last.liveS > m_cfg.relockAfterSeconds || m_last.state == TrackerState::kLost))
+      (p.liveS - m_last.liveS > m_cfg.relockAfterSeconds ||
+       (m_last.state == TrackerState::kLost && p.liveS - m_lostSinceLive >= m_cfg.relockAfterSeconds)))
     m_relock = true;
   m_last = p;
   m_have = true;

@@ -4,9 +4,10 @@
 //
 // LiveClock maps the animator's own clock to the tracker's live time: offset = the smallest
 // (arrival - live_s - latency_s) seen in the current session, i.e. the packet that travelled
-// fastest, less the latency its sender reported (input device, processing). It is the second
-// smallest offset of the session, so no single packet (one that claims a live time or a latency
-// ahead of the truth) can move the clock.
+// fastest, less the latency its sender reported (input device, processing): a low quantile of
+// the last 512 packets' offsets (protocol/v1/clock_offset.hpp), so that packets claiming a live
+// time or a latency ahead of the truth cannot move the clock unless they are one in fifty, and a
+// sender's clock drifting either way is followed.
 //
 // PositionFollower: the target at live time t from the latest packet p is
 // p.ref_s + p.tempo_ratio * (t - p.live_s). The output never steps backwards for small errors:
@@ -14,7 +15,7 @@
 // ~0.5 s; an error larger than resyncSeconds jumps (a seek). While the tracker is waiting the
 // output holds; while it is lost, or packets stop, it continues at the last tempo for
 // holdSeconds, then stops. After an outage (no packet for relockAfterSeconds of live time, or
-// the tracker back from lost) the first packet re-locks at once: an error beyond
+// the tracker back from being lost for as long) the first packet re-locks at once: an error beyond
 // relockToleranceSeconds is closed at once, not made up slowly, so the violin is back with the
 // piano within one audio buffer of packets returning (behind: it moves on and the score player
 // plays through the notes between; ahead: a seek back).
@@ -23,6 +24,7 @@
 #include <cstdint>
 
 #include "common/config.hpp"
+#include "protocol/v1/clock_offset.hpp"
 #include "protocol/v1/messages.hpp"
 
 namespace animator {
@@ -40,7 +42,7 @@ class LiveClock {
  private:
   bool m_valid = false;
   double m_offset = 0;
-  double m_smallest[2] = {0, 0};  // the two smallest offsets of the session
+  protocol::v1::FastestOffset m_fastest;
   std::array<char, 17> m_session{};
 };
 
@@ -80,6 +82,7 @@ class PositionFollower {
   bool m_have = false;
   protocol::v1::Position m_last{};
   double m_lastTrackingLive = 0;  // live time of the last packet in the tracking state
+  double m_lostSinceLive = 0;     // live time of the first packet of the current lost run
   bool m_started = false;
   double m_out = 0, m_outLive = 0;
   std::uint64_t m_resyncs = 0, m_relocks = 0;

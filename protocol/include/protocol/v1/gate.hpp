@@ -7,7 +7,7 @@
 //
 // The gate follows one *track*: a session, its last accepted packet, and the receive clock's
 // relation to its live time (offset = arrival - (live_s + latency_s) of the packets that
-// travelled fastest: the second smallest over the last clockWindowSeconds, so that one packet
+// travelled fastest: a low quantile of the last 512, FastestOffset, so that a few lying packets
 // cannot set it). A packet of the track's session is consistent when
 //   - its live time is where the receive clock puts it: no more than liveAheadSeconds ahead of
 //     arrival - offset (e.g. 0.05 s), no more than liveBehindSeconds behind it (e.g. 2 s);
@@ -27,6 +27,8 @@
 // A new session id is a change too: it is followed at once when the current session has been
 // silent for sessionSilenceSeconds (a tracker that restarted), otherwise it must be confirmed.
 // A session left behind is remembered with its last seq: its old packets (replays) are stale.
+// Every packet, even the first of a session, whose live time is beyond maxLiveSeconds (1e9 s) is
+// implausible: there is no stream to judge the first packet against, but no stream is that old.
 //
 // Worked example (defaults, packets every 20 ms): seq 100..102 accepted; a packet seq 103 with
 // live_s 1e12 -> implausible (live_ahead), candidate; seq 103 (real) -> accepted, the candidate
@@ -47,6 +49,7 @@
 #include <vector>
 
 #include "common/config.hpp"
+#include "protocol/v1/clock_offset.hpp"
 #include "protocol/v1/messages.hpp"
 
 namespace protocol::v1 {
@@ -65,7 +68,7 @@ struct GateConfig {
   int confirmPackets = 3;               // consecutive agreeing packets that confirm a change ...
   double confirmSeconds = 0.03;         // ... spanning at least this much receive time
   double sessionSilenceSeconds = 0.25;  // a new session is followed at once after this silence
-  double clockWindowSeconds = 30;       // the clock offset is the smallest of this window
+  double maxLiveSeconds = 1e9;          // no input stream has run this long (31 years): any packet beyond is implausible
 };
 // Named problems (empty = valid).
 std::vector<std::string> validate(const GateConfig& c);
@@ -83,6 +86,7 @@ enum class Rule : std::uint8_t {
   kTempoJump,          // tempo changed by more than tempoStepRatio
   kStateBack,          // tracking or lost, then waiting again
   kSessionUnconfirmed, // a new session while the current one is still sending
+  kLiveAbsurd,         // a live time beyond maxLiveSeconds (checked on every packet, the first too)
   kCount
 };
 inline constexpr std::size_t kRuleCount = static_cast<std::size_t>(Rule::kCount);
@@ -113,22 +117,13 @@ class Gate {
 
  private:
   using SessionId = std::array<char, kSessionIdLength + 1>;
-  // The relation of the receive clock to a track's live time: the second smallest offset of the
-  // last window (two half-window buckets), so that no single packet sets it.
-  struct ClockRef {
-    double ref = 0;  // the offset in force
-    double bucket[2][2] = {};  // per bucket, its two smallest offsets
-    double bucketStart = 0;
-    void start(double offset, double arrival) noexcept;
-    void add(double offset, double arrival, double windowS) noexcept;
-  };
   struct Track {
     bool valid = false;
     Position last{};
     double lastArrival = 0;
     double firstArrival = 0;
     int packets = 0;
-    ClockRef clock;
+    FastestOffset clock;  // the receive clock against the track's live time
   };
   struct LeftSession {
     SessionId id{};
