@@ -24,6 +24,10 @@ void readConfig(duet::config::Reader& r, Config& c) {
   e.finish();
   auto g = r.child("gate");
   protocol::v1::readConfig(g, c.gate);
+  if (c.gate.positionJumpSeconds >= c.follower.resyncSeconds)
+    r.error("animator.gate.positionJumpSeconds = " + std::to_string(c.gate.positionJumpSeconds) +
+            ": must be below animator.follower.resyncSeconds (" + std::to_string(c.follower.resyncSeconds) +
+            "), or one packet the gate lets through can make the violin seek");
   r.finish();
 }
 

@@ -24,7 +24,7 @@ std::string_view toString(Rule r) {
     case Rule::kSeqJump: return "seq_jump";
     case Rule::kPositionJump: return "position_jump";
     case Rule::kTempoJump: return "tempo_jump";
-    case Rule::kStateBack: return "state_back";
+    case Rule::kStateOrder: return "state_order";
     case Rule::kSessionUnconfirmed: return "session_unconfirmed";
     case Rule::kLiveAbsurd: return "live_absurd";
     case Rule::kCount: break;
@@ -102,7 +102,10 @@ Rule Gate::judge(const Track& t, const Position& p, double arrival) const noexce
   const double allowed = m_cfg.seqSlack + m_cfg.maxPacketsPerSecond * std::max(0.0, arrival - t.lastArrival);
   if (gap > allowed) return Rule::kSeqJump;
   using S = TrackerState;
-  if (last.state != S::kWaiting && p.state == S::kWaiting) return Rule::kStateBack;
+  // The tracker goes waiting -> tracking <-> lost: never back to waiting, never lost before it
+  // has tracked.
+  if ((last.state != S::kWaiting && p.state == S::kWaiting) || (last.state == S::kWaiting && p.state == S::kLost))
+    return Rule::kStateOrder;
   const double dt = std::max(0.0, p.liveS - last.liveS);
   if (last.state != S::kWaiting && p.state != S::kWaiting) {
     const double predicted = last.refS + last.tempoRatio * dt;

@@ -44,6 +44,10 @@ expect_exit 2 "--record needs --record-piano FILE" -- "$BIN/duet-animator" --bun
 expect_exit 1 "/nope.wav" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --record "$WORK/d.wav" --record-piano /nope.wav
 echo '{"animator": {"output": {"subBlockSecs": 0.001}}}' > "$WORK/bad4.json"
 expect_exit 1 "animator.output.subBlockSecs" -- "$BIN/duet-animator" --config "$WORK/bad4.json" --dump-config
+echo '{"animator": {"gate": {"positionJumpSeconds": 0.5}, "follower": {"resyncSeconds": 0.4}}}' > "$WORK/bad5.json"
+expect_exit 1 "animator.gate.positionJumpSeconds = 0.500000: must be below animator.follower.resyncSeconds" -- "$BIN/duet-animator" --config "$WORK/bad5.json" --dump-config
+echo '{"animator": {"gate": {"confirmPackets": 0}}}' > "$WORK/bad6.json"
+expect_exit 1 "animator.gate.confirmPackets" -- "$BIN/duet-animator" --config "$WORK/bad6.json" --dump-config
 expect_exit 2 "--loss must be in [0, 1]" -- "$BIN/duet" relay --forward 127.0.0.1:9 --loss 2
 expect_exit 2 "--gap expects A:B" -- "$BIN/duet" relay --forward 127.0.0.1:9 --gap 5
 expect_exit 1 "no column 'live_s'" -- "$BIN/duet" eval onsets --notes "$WORK/bad2.json" --truth "$WORK/bad2.json"

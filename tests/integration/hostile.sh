@@ -80,7 +80,7 @@ check(a["accepted"] + a["stale"] >= 0.9 * real,
       f"{a['accepted']} of {real} real packets followed, {a['stale']} stale (reordered or replayed)")
 check(a["session_changes"] == 0, "no stranger's session taken over")
 check(a["resyncs"] <= 2, f"no forged packet made the violin jump ({a['resyncs']} resyncs)")
-for rule in ("live_absurd", "live_ahead", "live_behind", "seq_jump", "position_jump", "tempo_jump", "state_back", "session_unconfirmed"):
+for rule in ("live_absurd", "live_ahead", "live_behind", "seq_jump", "position_jump", "tempo_jump", "state_order", "session_unconfirmed"):
     check(rules[rule] >= 1, f"implausible by {rule}: {rules[rule]}")
 check(a["rejected"] == sum(a["rejected_by_reason"].values()), "every rejection counted under a reason")
 check(a["rejected_by_reason"]["implausible"] == sum(rules.values()), "every implausible packet counted under a rule")

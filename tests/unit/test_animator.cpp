@@ -138,6 +138,18 @@ TEST(PositionFollower, OneLostPacketIsNotAnOutageButBeingLostIs) {
   EXPECT_EQ(f.relocks(), 1u);
 }
 
+TEST(PositionFollower, LostBeforeEverTrackingHolds) {
+  PositionFollower f(FollowerConfig{});
+  f.onPacket(packet(0, 0.02, 0.0, 1.0, TrackerState::kWaiting));
+  EXPECT_FALSE(f.at(0.02).playing);
+  f.onPacket(packet(1, 0.04, 0.0, 1.0, TrackerState::kLost));  // no tracker says this: hold
+  EXPECT_FALSE(f.at(0.04).playing);
+  f.onPacket(packet(2, 0.06, 0.0, 1.0, TrackerState::kTracking));
+  EXPECT_TRUE(f.at(0.06).playing);
+  f.onPacket(packet(3, 0.08, 0.02, 1.0, TrackerState::kLost));  // lost after tracking: carries on
+  EXPECT_TRUE(f.at(0.08).playing);
+}
+
 TEST(PositionFollower, LargeErrorsResync) {
   PositionFollower f(FollowerConfig{});
   f.onPacket(packet(0, 0.0, 0.0, 1.0));

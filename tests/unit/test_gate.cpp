@@ -220,7 +220,7 @@ TEST(Gate, ContradictionsAreCountedByRule) {
     EXPECT_EQ(feed(g, t).verdict, Verdict::kAccept);
     return r;
   };
-  EXPECT_EQ(forged([](Position& p) { p.state = TrackerState::kWaiting; }), Rule::kStateBack);
+  EXPECT_EQ(forged([](Position& p) { p.state = TrackerState::kWaiting; }), Rule::kStateOrder);
   EXPECT_EQ(forged([](Position& p) { p.tempoRatio = 0; }), Rule::kTempoJump);
   EXPECT_EQ(forged([](Position& p) { p.tempoRatio = 16; }), Rule::kTempoJump);
   EXPECT_EQ(forged([](Position& p) { p.liveS -= 1.0; }), Rule::kTimeBack);
@@ -230,6 +230,13 @@ TEST(Gate, ContradictionsAreCountedByRule) {
   EXPECT_EQ(forged([](Position& p) { p.latencyS = 0.45; }), Rule::kLiveAhead);
   EXPECT_EQ(g.implausible(), 7u);
   for (int i = 0; i < 10; ++i) EXPECT_EQ(feed(g, t).verdict, Verdict::kAccept);
+  // Lost before the tracker ever tracked is out of order.
+  {
+    Gate w;
+    EXPECT_EQ(w.observe(packet(0, 0.02, 0, 1.0, TrackerState::kWaiting), 1.0).verdict, Verdict::kAccept);
+    EXPECT_EQ(w.observe(packet(1, 0.04, 0, 1.0, TrackerState::kLost), 1.02).rule, Rule::kStateOrder);
+    EXPECT_EQ(w.observe(packet(1, 0.04, 0, 1.0, TrackerState::kTracking), 1.021).verdict, Verdict::kAccept);
+  }
   // The tracker's own lost state is not a contradiction, nor its return to tracking.
   Position lost = t.next();
   lost.state = TrackerState::kLost;

@@ -53,9 +53,13 @@ void PositionFollower::onPacket(const protocol::v1::Position& p) noexcept {
       (p.liveS - m_last.liveS > m_cfg.relockAfterSeconds ||
        (m_last.state == TrackerState::kLost && p.liveS - m_lostSinceLive >= m_cfg.relockAfterSeconds)))
     m_relock = true;
+  if (!sameSession) m_tracked = false;
   m_last = p;
   m_have = true;
-  if (p.state == TrackerState::kTracking) m_lastTrackingLive = p.liveS;
+  if (p.state == TrackerState::kTracking) {
+    m_lastTrackingLive = p.liveS;
+    m_tracked = true;
+  }
 }
 
 PositionFollower::Output PositionFollower::at(double t) noexcept {
@@ -68,7 +72,8 @@ PositionFollower::Output PositionFollower::at(double t) noexcept {
 PositionFollower::Output PositionFollower::evaluate(double t) noexcept {
   Output o;
   if (!m_have) return o;
-  if (m_last.state == TrackerState::kWaiting) {
+  // Waiting, or "lost" before the session ever tracked (no real tracker says that): hold.
+  if (m_last.state == TrackerState::kWaiting || (m_last.state == TrackerState::kLost && !m_tracked)) {
     o.refS = m_started ? m_out : m_last.refS;
     m_outLive = t;
     return o;

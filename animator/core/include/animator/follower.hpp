@@ -83,6 +83,7 @@ class PositionFollower {
   protocol::v1::Position m_last{};
   double m_lastTrackingLive = 0;  // live time of the last packet in the tracking state
   double m_lostSinceLive = 0;     // live time of the first packet of the current lost run
+  bool m_tracked = false;         // the session has tracked at least once
   bool m_started = false;
   double m_out = 0, m_outLive = 0;
   std::uint64_t m_resyncs = 0, m_relocks = 0;

@@ -63,7 +63,8 @@ struct GateConfig {
   double liveBehindSeconds = 2.0;       // ... this far behind it (a packet that late is useless anyway)
   double maxPacketsPerSecond = 200;     // seq may run ahead by this per second of receive time ...
   double seqSlack = 8;                  // ... plus this many
-  double positionJumpSeconds = 1.0;     // reference seconds away from the extrapolated position
+  double positionJumpSeconds = 0.25;    // reference seconds away from the extrapolated position; below the
+                                        // follower's resyncSeconds (0.4), so a packet let through never makes the violin seek
   double tempoStepRatio = 2.0;          // tempo may change by at most this factor between packets
   int confirmPackets = 3;               // consecutive agreeing packets that confirm a change ...
   double confirmSeconds = 0.03;         // ... spanning at least this much receive time
@@ -84,7 +85,7 @@ enum class Rule : std::uint8_t {
   kSeqJump,            // seq far ahead of what the elapsed time allows
   kPositionJump,       // position far from the extrapolated one
   kTempoJump,          // tempo changed by more than tempoStepRatio
-  kStateBack,          // tracking or lost, then waiting again
+  kStateOrder,          // tracking or lost, then waiting again
   kSessionUnconfirmed, // a new session while the current one is still sending
   kLiveAbsurd,         // a live time beyond maxLiveSeconds (checked on every packet, the first too)
   kCount
