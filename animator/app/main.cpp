@@ -93,11 +93,14 @@ class Faults {
   template <class F>
   void guard(const std::string& thread, F&& body) noexcept {
     try {
-      body();
-    } catch (const std::exception& e) {
-      add(thread, e.what());
-    } catch (...) {
-      add(thread, "unknown exception");
+      try {
+        body();
+      } catch (const std::exception& e) {
+        add(thread, e.what());
+      } catch (...) {
+        add(thread, "unknown exception");
+      }
+    } catch (...) {  // out of memory while reporting: the thread has ended all the same
     }
   }
   std::vector<std::string> list() const {
