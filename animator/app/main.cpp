@@ -3,8 +3,9 @@
 //
 // Threads: the network thread decodes packets and keeps the live clock (LiveClock), publishing
 // the newest packet through a triple buffer; the audio thread (a PortAudio callback, or a paced
-// thread standing in for one when there is no device) runs the AudioEngine; a writer thread
-// drains the engine's lock-free rings into the WAV files and the note log.
+// thread standing in for one when there is no device, or after the device vanished) runs the
+// AudioEngine; a recorder thread (animator/io/recorder.hpp) drains the engine's lock-free rings
+// into the WAV files and the note log. Any thread's exception is caught into the final JSON line.
 #include <sys/resource.h>
 
 #include <atomic>

@@ -3,14 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
 
 namespace protocol::v1 {
 namespace {
 bool sameSession(const Position& a, const Position& b) {
   return std::memcmp(a.session.data(), b.session.data(), kSessionIdLength) == 0;
 }
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTempoFloor = 0.1;         // tempi below this count as this in the tempo rule
 constexpr double kCandidateExpiryS = 1.0;   // a candidate with no agreeing packet for this long is dropped
 }  // namespace
