@@ -192,6 +192,12 @@ bool Track::hasChannel(int channel) const {
   });
 }
 
+bool Track::playsDrums() const {
+  if (notes.empty()) return false;
+  const auto drums = std::count_if(notes.begin(), notes.end(), [](const Note& n) { return n.channel == 9; });
+  return 2 * static_cast<std::size_t>(drums) > notes.size();
+}
+
 TempoMap::TempoMap(int ticksPerQuarter, std::vector<TempoPoint> points)
     : m_tpq(ticksPerQuarter), m_points(std::move(points)) {
   if (m_points.empty() || m_points.front().tick != 0)

@@ -58,3 +58,22 @@ TEST(Roles, FlagsOverrideAndBadChoicesAreNamed) {
   }
   EXPECT_THROW(tools::parseTrackList("1,x", "--piano-tracks"), UsageError);
 }
+
+// A performance MIDI (ASAP's Sham06.mid, say) resets all 16 channels on its single piano track:
+// program and controller messages on channel 10 too. A drum track is told by its notes.
+TEST(Roles, ADrumTrackIsToldByItsNotesNotBySetupMessages) {
+  TrackBuilder piano;
+  piano.name("");
+  for (int ch = 0; ch < 16; ++ch) piano.program(0, ch, 0).cc(0, ch, 7, 100).cc(0, ch, 121, 0);
+  piano.on(0, 0, 60, 80).off(480, 0, 60).on(0, 0, 64, 80).off(480, 0, 64).end();
+  TrackBuilder drums;
+  drums.name("Drums").program(0, 9, 0);
+  drums.on(0, 9, 36, 100).off(120, 9, 36).on(0, 9, 38, 100).off(120, 9, 38).end();
+  const auto f = midi::parse(buildSmf(1, 480, {piano, drums}));
+  EXPECT_FALSE(f.tracks[0].playsDrums());
+  EXPECT_TRUE(f.tracks[1].playsDrums());
+  const auto r = tools::detectRoles(f, {}, nullptr);
+  EXPECT_EQ(r.pianoTracks, (std::vector<int>{0}));
+  // Only the drum track: still no piano part.
+  EXPECT_THROW(tools::detectRoles(midi::parse(buildSmf(1, 480, {drums})), {}, nullptr), Error);
+}

@@ -49,7 +49,7 @@ bundle::Roles detectRoles(const midi::File& f, const RoleChoice& choice, std::ve
     std::vector<int> found;
     for (int i = 0; i < n; ++i) {
       const auto& t = f.tracks[static_cast<std::size_t>(i)];
-      if (t.notes.empty() || t.usesDrumChannel()) continue;
+      if (t.notes.empty() || t.playsDrums()) continue;
       if (t.program == 40 || (t.program < 0 && nameHas(t, {"violin", "violino", "geige", "violon"})))
         found.push_back(i);
     }
@@ -67,7 +67,7 @@ bundle::Roles detectRoles(const midi::File& f, const RoleChoice& choice, std::ve
   } else {
     for (int i = 0; i < n; ++i) {
       const auto& t = f.tracks[static_cast<std::size_t>(i)];
-      if (t.notes.empty() || i == roles.violinTrack || t.usesDrumChannel()) continue;
+      if (t.notes.empty() || i == roles.violinTrack || t.playsDrums()) continue;
       const bool pianoProgram = t.program >= 0 && t.program <= 7;
       const bool pianoName = nameHas(t, {"piano", "klavier", "pianoforte", "cembalo", "keyboard"});
       if (pianoProgram || (t.program < 0 && pianoName)) roles.pianoTracks.push_back(i);

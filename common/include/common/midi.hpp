@@ -63,8 +63,10 @@ struct Track {
   int program = -1;            // first program change on the track (GM 0..127), -1 if none
   std::vector<Event> events;   // in file order (sorted by tick)
   std::vector<Note> notes;     // paired on/off, sorted by onset
-  bool hasChannel(int channel) const;
-  bool usesDrumChannel() const { return hasChannel(9); }
+  bool hasChannel(int channel) const;  // any channel message (setup messages too) on it
+  // A drum track by its notes: most of them on GM channel 10 (index 9). Setup messages do not
+  // count: performance files reset all 16 channels, channel 10 included, on every track.
+  bool playsDrums() const;
 };
 
 struct TempoPoint {
