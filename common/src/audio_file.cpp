@@ -1,6 +1,5 @@
 #include "common/audio_file.hpp"
 
-#include <samplerate.h>
 #include <sndfile.h>
 
 #include <algorithm>
@@ -9,6 +8,7 @@
 #include <string>
 
 #include "common/error.hpp"
+#include "common/resampler.hpp"
 
 namespace duet::audio {
 
@@ -110,20 +110,7 @@ std::vector<float> mixToMono(const Buffer& b) {
 }
 
 std::vector<float> resample(const std::vector<float>& mono, int fromRate, int toRate) {
-  if (fromRate == toRate || mono.empty()) return mono;
-  SRC_DATA d{};
-  const double ratio = double(toRate) / fromRate;
-  std::vector<float> out(static_cast<std::size_t>(mono.size() * ratio) + 16);
-  d.data_in = mono.data();
-  d.input_frames = static_cast<long>(mono.size());
-  d.data_out = out.data();
-  d.output_frames = static_cast<long>(out.size());
-  d.src_ratio = ratio;
-  d.end_of_input = 1;
-  const int err = src_simple(&d, SRC_SINC_MEDIUM_QUALITY, 1);
-  if (err) throw Error(std::string("resampling failed: ") + src_strerror(err));
-  out.resize(static_cast<std::size_t>(d.output_frames_gen));
-  return out;
+  return resampleAligned(mono, fromRate, toRate);
 }
 
 std::vector<float> readMono(const std::filesystem::path& path, int rate) {

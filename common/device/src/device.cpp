@@ -91,11 +91,17 @@ DeviceInput::DeviceInput(const PortAudioSession& pa, const std::string& name, in
   const int dev = pa.find(name, true);
   m_rate = Pa_GetDeviceInfo(dev)->defaultSampleRate;
   m_stream = openStream(dev, true, m_rate, &m_channels, &m_name, inputCallback, this);
-  int e = 0;
-  m_src = src_new(SRC_SINC_MEDIUM_QUALITY, 1, &e);
-  if (!m_src) throw duet::Error(std::string("libsamplerate: ") + src_strerror(e));
   m_in.resize(4096);
-  m_out.resize(static_cast<std::size_t>(4096.0 * analysisRate / m_rate) + 64);
+  const int rate = static_cast<int>(m_rate);
+  if (rate == m_rate && duet::audio::Resampler::supports(rate, analysisRate)) {
+    m_poly = std::make_unique<duet::audio::Resampler>(rate, analysisRate);
+    m_out.resize(m_poly->maxOutput(m_in.size()));
+  } else {
+    int e = 0;
+    m_src = src_new(SRC_SINC_MEDIUM_QUALITY, 1, &e);
+    if (!m_src) throw duet::Error(std::string("libsamplerate: ") + src_strerror(e));
+    m_out.resize(static_cast<std::size_t>(4096.0 * analysisRate / m_rate) + 64);
+  }
 }
 
 DeviceInput::~DeviceInput() {
@@ -106,7 +112,7 @@ DeviceInput::~DeviceInput() {
 
 double DeviceInput::inputLatency() const {
   const PaStreamInfo* info = m_stream ? Pa_GetStreamInfo(static_cast<PaStream*>(m_stream)) : nullptr;
-  return info ? info->inputLatency : 0.0;
+  return (info ? info->inputLatency : 0.0) + (m_poly ? m_poly->delaySeconds() : 0.0);
 }
 
 void DeviceInput::start() {
@@ -147,6 +153,11 @@ std::size_t DeviceInput::read(float* out, std::size_t n) {
     }
     const std::size_t got = m_ring.pop(m_in.data(), m_in.size());
     if (got == 0) break;
+    if (m_poly) {
+      m_outLen = m_poly->process(m_in.data(), got, m_out.data());
+      m_outPos = 0;
+      continue;
+    }
     SRC_DATA d{};
     d.data_in = m_in.data();
     d.input_frames = static_cast<long>(got);

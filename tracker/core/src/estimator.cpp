@@ -16,11 +16,7 @@ void readConfig(duet::config::Reader& r, EstimatorConfig& c) {
 }
 
 namespace {
-inline float dot26(const float* a, const float* b) noexcept {
-  float s = 0;
-  for (int i = 0; i < ChromaProjector::kDims; ++i) s += a[i] * b[i];
-  return s;
-}
+inline float dot26(const float* a, const float* b) noexcept { return dot(a, b, ChromaProjector::kDims); }
 }  // namespace
 
 RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtractor& fx, const float* rehearsal,
@@ -40,6 +36,7 @@ RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtracto
   m_liveRing.assign(m_q * K, 0.f);
   m_query.assign(m_q * K, 0.f);
   m_D.assign(m_q, 0);
+  m_d.assign(m_q, 0);
   m_L.assign(m_q, 1);
   m_S.assign(m_q, 0);
   m_prevD = m_D;
@@ -54,7 +51,6 @@ RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtracto
 
 bool RoughEstimator::process(const float* live) noexcept {
   constexpr int K = ChromaProjector::kDims;
-  constexpr double kInf = std::numeric_limits<double>::infinity();
   ++m_frame;
   m_proj.accumulate(live, m_acc.data());
   if (++m_poolCount == static_cast<std::size_t>(m_cfg.poolFrames)) {
@@ -82,20 +78,38 @@ bool RoughEstimator::process(const float* live) noexcept {
     const float* r = &m_refLow[m_col * K];
     // Column j = m_col of a subsequence DTW, query (live) on the vertical axis, free start in
     // rehearsal: D(0, j) = d; D(i, j) = min(D(i-1, j-1) + 2d, D(i-1, j) + d, D(i, j-1) + d).
-    for (std::size_t i = 0; i < m_q; ++i) {
-      const double d = std::clamp(1.0 - dot26(&m_query[i * K], r), 0.0, 1.0);
-      double D = kInf, L = 1;
-      int S = static_cast<int>(m_col);
-      if (i == 0) {
-        D = d;
-      } else {
-        if (m_col > 0 && m_prevD[i - 1] + 2 * d < D) { D = m_prevD[i - 1] + 2 * d; L = m_prevL[i - 1] + 2; S = m_prevS[i - 1]; }
-        if (m_D[i - 1] + d < D) { D = m_D[i - 1] + d; L = m_L[i - 1] + 1; S = m_S[i - 1]; }
-        if (m_col > 0 && m_prevD[i] + d < D) { D = m_prevD[i] + d; L = m_prevL[i] + 1; S = m_prevS[i]; }
+    // The column's local costs first (independent dot products), then the recursion, whose
+    // choices are selects rather than branches (they are unpredictable); ties keep the order
+    // diagonal, vertical, horizontal.
+    for (std::size_t i = 0; i < m_q; ++i) m_d[i] = std::clamp(1.0 - double(dot26(&m_query[i * K], r)), 0.0, 1.0);
+    m_D[0] = m_d[0];
+    m_L[0] = 1;
+    m_S[0] = static_cast<int>(m_col);
+    if (m_col == 0) {
+      for (std::size_t i = 1; i < m_q; ++i) {
+        m_D[i] = m_D[i - 1] + m_d[i];
+        m_L[i] = m_L[i - 1] + 1;
+        m_S[i] = m_S[i - 1];
       }
-      m_D[i] = D;
-      m_L[i] = L;
-      m_S[i] = S;
+    } else {
+      for (std::size_t i = 1; i < m_q; ++i) {
+        const double d = m_d[i];
+        double D = m_prevD[i - 1] + 2 * d, L = m_prevL[i - 1] + 2;
+        int S = m_prevS[i - 1];
+        const double v = m_D[i - 1] + d;
+        const bool tv = v < D;
+        D = tv ? v : D;
+        L = tv ? m_L[i - 1] + 1 : L;
+        S = tv ? m_S[i - 1] : S;
+        const double hz = m_prevD[i] + d;
+        const bool th = hz < D;
+        D = th ? hz : D;
+        L = th ? m_prevL[i] + 1 : L;
+        S = th ? m_prevS[i] : S;
+        m_D[i] = D;
+        m_L[i] = L;
+        m_S[i] = S;
+      }
     }
     m_endCost[m_col] = m_D[m_q - 1] / m_L[m_q - 1];
     m_endStart[m_col] = m_S[m_q - 1];

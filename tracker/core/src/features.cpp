@@ -94,17 +94,25 @@ void FeatureExtractor::reset() noexcept {
 double FeatureExtractor::process(const float* hop, float* out) noexcept {
   const int n = m_cfg.windowSamples;
   const int h = m_cfg.hopSamples;
-  for (int i = 0; i < h; ++i) {
-    m_ring[m_ringPos] = hop[i];
-    m_ringPos = (m_ringPos + 1) % n;
+  // The ring in two straight runs (a modulo per sample was a fifth of the extractor's time).
+  const auto un = static_cast<std::size_t>(n);
+  for (std::size_t i = 0, uh = static_cast<std::size_t>(h); i < uh;) {
+    const std::size_t run = std::min(uh - i, un - m_ringPos);
+    std::copy(hop + i, hop + i + run, m_ring.begin() + static_cast<std::ptrdiff_t>(m_ringPos));
+    i += run;
+    m_ringPos = (m_ringPos + run) % un;
   }
-  double energy = 0.0;
   float* in = m_fft->input();
-  for (int i = 0; i < n; ++i) {
-    const float s = m_ring[(m_ringPos + i) % n];
-    energy += double(s) * s;
-    in[i] = s * m_window[i];
-  }
+  // Oldest samples first: m_ring[m_ringPos..n), then [0..m_ringPos).
+  const auto pos = static_cast<std::ptrdiff_t>(m_ringPos);
+  std::copy(m_ring.begin() + pos, m_ring.end(), in);
+  std::copy(m_ring.begin(), m_ring.begin() + pos, in + (n - pos));
+  double part[4] = {0, 0, 0, 0};
+  for (int i = 0; i + 4 <= n; i += 4)
+    for (int j = 0; j < 4; ++j) part[j] += double(in[i + j]) * in[i + j];
+  for (int i = n - n % 4; i < n; ++i) part[0] += double(in[i]) * in[i];
+  const double energy = (part[0] + part[1]) + (part[2] + part[3]);
+  for (int i = 0; i < n; ++i) in[i] *= m_window[i];
   const double rms = std::sqrt(energy / n);
   const double db = 20.0 * std::log10(rms + 1e-12);
   m_fft->forward();

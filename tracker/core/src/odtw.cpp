@@ -84,7 +84,10 @@ void OnlineDtw::computeRow(const float* live, bool first, double predicted) noex
 void OnlineDtw::computeLiveRow(const float* live, bool first, double predicted) noexcept {
   const double pull = m_cfg.tempoPull * m_hop;
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  const int maxStep = m_cfg.maxRun + 1;
+  const int maxStep = std::min(m_cfg.maxRun + 1, kMaxStep);
+  double pen[kMaxStep + 1];  // the penalty of a step of k rehearsal frames, this row
+  for (int k = 0; k <= maxStep; ++k)
+    pen[k] = k < m_freeLo ? m_cfg.stallPenalty * (m_freeLo - k) : k > m_freeHi ? m_cfg.skipPenalty * (k - m_freeHi) : 0.0;
   double bestScore = kInf, bestD = kInf, bestLocal = 1.0;
   std::size_t best = m_pos;
   for (std::size_t j = m_lo; j <= m_hi; ++j) {
@@ -96,9 +99,7 @@ void OnlineDtw::computeLiveRow(const float* live, bool first, double predicted) 
         if (j < m_prevLo + static_cast<std::size_t>(k)) break;
         const std::size_t i = j - static_cast<std::size_t>(k);
         if (i > m_prevHi) continue;
-        const double pen = k < m_freeLo ? m_cfg.stallPenalty * (m_freeLo - k)
-                           : k > m_freeHi ? m_cfg.skipPenalty * (k - m_freeHi) : 0.0;
-        from = std::min(from, m_prevD[i] + pen);
+        from = std::min(from, m_prevD[i] + pen[k]);
       }
     }
     if (from == kInf) {

@@ -60,6 +60,7 @@ class RoughEstimator {
   std::vector<float> m_query;             // Q x kDims snapshot
   std::size_t m_col = 0, m_colsPerFrame = 1;
   std::vector<double> m_D, m_L, m_prevD, m_prevL;
+  std::vector<double> m_d;                // the column's local costs
   std::vector<int> m_S, m_prevS;          // start column of the path
   std::vector<double> m_endCost;          // per column: normalised end cost
   std::vector<int> m_endStart;

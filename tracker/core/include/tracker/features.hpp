@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "common/config.hpp"
+#include "common/dot.hpp"
 #include "common/fft.hpp"
 
 namespace tracker {
@@ -111,11 +112,11 @@ class ChromaProjector {
   int m_bins;
 };
 
+using duet::dot;
+
 // Cost between two feature vectors: 1 - dot, clamped to [0, 1]. Realtime-safe.
 inline float frameCost(const float* a, const float* b, int dims) noexcept {
-  float dot = 0.f;
-  for (int i = 0; i < dims; ++i) dot += a[i] * b[i];
-  const float c = 1.f - dot;
+  const float c = 1.f - dot(a, b, dims);
   return c < 0.f ? 0.f : (c > 1.f ? 1.f : c);
 }
 

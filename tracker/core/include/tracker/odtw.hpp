@@ -75,6 +75,7 @@ class OnlineDtw {
   double localCost() const { return m_local; }         // cost of this frame at the position
 
  private:
+  static constexpr int kMaxStep = 101;  // maxRun + 1 at the config's upper bound
   void computeRow(const float* live, bool first, double predicted) noexcept;
   void computeLiveRow(const float* live, bool first, double predicted) noexcept;
   OdtwConfig m_cfg;

@@ -3,12 +3,13 @@
 // only mixes the device's channels to mono and copies them into a lock-free SPSC ring; samples
 // that do not fit are counted as overruns (atomically). It never allocates, locks or logs.
 // The reading side (a worker thread) converts the device rate to the analysis rate with
-// libsamplerate and hands out hop-sized blocks.
+// the polyphase resampler (libsamplerate for odd rates) and hands out hop-sized blocks.
 #include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "common/resampler.hpp"
 #include "common/spsc_ring.hpp"
 
 namespace duet::device {
@@ -37,7 +38,8 @@ class DeviceInput {
   // Opens the device at its default rate with up to 2 input channels. Throws duet::Error.
   DeviceInput(const PortAudioSession& pa, const std::string& name, int analysisRate);
   ~DeviceInput();
-  // Seconds from sound at the device to the callback that delivers it, as PortAudio reports it.
+  // Seconds from sound at the device to the analysis sample that holds it: PortAudio's input
+  // latency plus the resampler's group delay.
   double inputLatency() const;
   void start();
   void stop();
@@ -58,7 +60,8 @@ class DeviceInput {
   std::string m_name;
   duet::SpscRing<float> m_ring;
   std::atomic<std::uint64_t> m_overruns{0};
-  void* m_src = nullptr;  // SRC_STATE
+  std::unique_ptr<duet::audio::Resampler> m_poly;  // the usual rates (44.1, 48, 96 kHz)
+  void* m_src = nullptr;  // SRC_STATE, for rates the polyphase filter refuses
   std::vector<float> m_in, m_out;
   std::size_t m_outPos = 0, m_outLen = 0;
 };
