@@ -5,7 +5,7 @@ source "$(dirname "$0")/lib.sh" "$@"
 make_piece
 
 # Offline trace: the contract of DESIGN.md.
-"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/offline.csv" --quiet >/dev/null
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --threads 2 --trace "$WORK/offline.csv" --quiet >/dev/null
 [ -s "$WORK/bundle/alignment.png" ] || fail "prepare drew no alignment.png"
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --threads 1 --trace "$WORK/offline1.csv" --quiet >/dev/null
 cmp -s "$WORK/offline.csv" "$WORK/offline1.csv" || fail "one thread and two threads give different traces"

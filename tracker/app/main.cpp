@@ -36,7 +36,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--osc", "HOST:PORT", "also send the position as OSC (Max, Pure Data, SuperCollider; repeatable)"},
     {"--multicast-if", "ADDR", "interface address multicast goes out of (default 127.0.0.1: this machine only)"},
     {"--allow-network", "", "allow --send/--osc/--multicast-if beyond loopback (other machines)"},
-    {"--threads", "N", "threads for the online-DTW trackers, the caller included (default 2)"},
+    {"--threads", "N", "threads for the online-DTW trackers, the caller included (default 1: measured fastest, see tracker/README.md)"},
     {"--config", "FILE", "tracker config JSON (see configs/tracker.json)"},
     {"--dump-config", "", "print the effective config and exit"},
     {"--quiet", "", "only warnings and errors on stderr"},
@@ -132,7 +132,7 @@ int run(int argc, char** argv) {
   std::unique_ptr<tracker::io::TraceWriter> trace;
   if (auto t = args.get("--trace")) trace = std::make_unique<tracker::io::TraceWriter>(*t);
 
-  const double threads = args.number("--threads", 2);
+  const double threads = args.number("--threads", 1);
   if (threads < 1 || threads > 16 || threads != std::floor(threads)) throw duet::UsageError("--threads must be 1..16");
   tracker::io::ThreadPoolExecutor pool(static_cast<int>(threads));
   tracker::Tracker trk(cfg, piece, &pool);
