@@ -198,3 +198,27 @@ TEST(ScorePlayer, PlaysInOrderAndReleasesOnSeek) {
   player.stop(sink);
   EXPECT_EQ(player.sounding(), 0);
 }
+
+// A tracker whose tempo lags its own positions (a regression over seconds in an accelerando
+// says 0.93 while the positions advance at 1.0): the proportional correction alone leaves
+// (1.0 - 0.93) * correctionSeconds = 35 ms of constant lag, every note late; the learnt bias
+// removes it.
+TEST(PositionFollower, ATempoThatLagsThePositionsLeavesNoConstantLag) {
+  auto lagAfter = [](double integralSeconds) {
+    FollowerConfig cfg;
+    cfg.integralSeconds = integralSeconds;
+    PositionFollower f(cfg);
+    double lag = 0;
+    for (int i = 0; i <= 1000; ++i) {  // 20 s of packets every 20 ms
+      const double t = i * 0.02;
+      f.onPacket(packet(static_cast<std::uint64_t>(i), t, t, 0.93));
+      for (int k = 0; k < 4; ++k) {  // audio blocks of 5 ms between packets
+        const double at = t + 0.005 * k;
+        lag = at - f.at(at).refS;
+      }
+    }
+    return lag;
+  };
+  EXPECT_NEAR(lagAfter(0), 0.035, 0.003);  // the old behaviour, for the record
+  EXPECT_LT(std::abs(lagAfter(FollowerConfig{}.integralSeconds)), 0.003);
+}

@@ -33,6 +33,9 @@ bool LiveClock::observe(const protocol::v1::Position& p, double arrival, bool re
 
 void readConfig(duet::config::Reader& r, FollowerConfig& c) {
   r.number("correctionSeconds", c.correctionSeconds, 0.01, 10);
+  r.number("integralSeconds", c.integralSeconds, 0, 60);
+  r.number("maxBiasRatio", c.maxBiasRatio, 0, 1);
+  r.number("integralAfterSeconds", c.integralAfterSeconds, 0, 60);
   r.number("resyncSeconds", c.resyncSeconds, 0.05, 30);
   r.number("holdSeconds", c.holdSeconds, 0, 60);
   r.number("maxRateRatio", c.maxRateRatio, 1, 8);
@@ -53,7 +56,11 @@ void PositionFollower::onPacket(const protocol::v1::Position& p) noexcept {
       (p.liveS - m_last.liveS > m_cfg.relockAfterSeconds ||
        (m_last.state == TrackerState::kLost && p.liveS - m_lostSinceLive >= m_cfg.relockAfterSeconds)))
     m_relock = true;
-  if (!sameSession) m_tracked = false;
+  if (!sameSession) {
+    m_tracked = false;
+    m_bias = 0;  // what the old tracker's tempo lacked says nothing of the new one's
+    m_sessionLive = p.liveS;
+  }
   m_last = p;
   m_have = true;
   if (p.state == TrackerState::kTracking) {
@@ -76,6 +83,7 @@ PositionFollower::Output PositionFollower::evaluate(double t) noexcept {
   if (m_last.state == TrackerState::kWaiting || (m_last.state == TrackerState::kLost && !m_tracked)) {
     o.refS = m_started ? m_out : m_last.refS;
     m_outLive = t;
+    m_bias = 0;
     return o;
   }
   // Lost, or no packet for a while: carry on at the last tempo for holdSeconds.
@@ -83,12 +91,14 @@ PositionFollower::Output PositionFollower::evaluate(double t) noexcept {
   if (sinceTracking > m_cfg.holdSeconds) {
     o.refS = m_out;
     m_outLive = t;
+    m_bias = 0;
     return o;
   }
   const double tempo = std::max(0.0, m_last.tempoRatio);
   const double target = m_last.refS + tempo * (t - m_last.liveS);
   if (!m_started) {
     m_started = true;
+    m_bias = 0;
     m_out = target;
     m_outLive = t;
     o.jumped = true;
@@ -99,15 +109,23 @@ PositionFollower::Output PositionFollower::evaluate(double t) noexcept {
     if (std::abs(err) > m_cfg.resyncSeconds) {
       m_out = target;
       o.jumped = true;
+      m_bias = 0;
       ++m_resyncs;
     } else if (m_relock && std::abs(err) > m_cfg.relockToleranceSeconds) {
       // Behind: move there, the player plays through what lies between (no note cut); ahead:
       // a seek back (the only way not to stay ahead of the piano).
       o.jumped = target < m_out;
       m_out = target;
+      m_bias = 0;
       ++m_relocks;
     } else {
-      const double rate = std::clamp(tempo + err / m_cfg.correctionSeconds, 0.0,
+      // The bias learns once the session has settled (its clock offset and lock-on dominate the
+      // first seconds' errors, and are not a tempo's).
+      if (m_cfg.integralSeconds > 0 && t - m_sessionLive >= m_cfg.integralAfterSeconds) {
+        const double limit = m_cfg.maxBiasRatio * std::max(tempo, 0.05);
+        m_bias = std::clamp(m_bias + err * dt / (m_cfg.correctionSeconds * m_cfg.integralSeconds), -limit, limit);
+      }
+      const double rate = std::clamp(tempo + m_bias + err / m_cfg.correctionSeconds, 0.0,
                                      std::max(tempo, 0.05) * m_cfg.maxRateRatio);
       m_out += rate * dt;
     }

@@ -11,8 +11,14 @@
 //
 // PositionFollower: the target at live time t from the latest packet p is
 // p.ref_s + p.tempo_ratio * (t - p.live_s). The output never steps backwards for small errors:
-// it runs at tempo + error / correctionSeconds (never below 0), so a 40 ms lag is made up over
-// ~0.5 s; an error larger than resyncSeconds jumps (a seek). While the tracker is waiting the
+// it runs at tempo + bias + error / correctionSeconds (never below 0), so a 40 ms lag is made up
+// over ~0.5 s; an error larger than resyncSeconds jumps (a seek). The bias learns a persistent
+// difference between the packets' tempo and the rate their positions actually advance at (a
+// tracker whose tempo lags an accelerando, as a regression over seconds does): it integrates the
+// error, bias' = error / (correctionSeconds * integralSeconds), so such a difference leaves no
+// constant lag (with the proportional term alone it left (rate - tempo) * correctionSeconds: ~30 ms
+// on the loopback test's take, every note late). integralSeconds = 4 * correctionSeconds is
+// critically damped; 0 turns the bias off. While the tracker is waiting the
 // output holds; while it is lost, or packets stop, it continues at the last tempo for
 // holdSeconds, then stops. After an outage (no packet for relockAfterSeconds of live time, or
 // the tracker back from being lost for as long) the first packet re-locks at once: an error beyond
@@ -48,6 +54,9 @@ class LiveClock {
 
 struct FollowerConfig {
   double correctionSeconds = 0.5;  // time constant for making up small errors
+  double integralSeconds = 4.0;    // time constant of the learnt rate bias (0: none)
+  double maxBiasRatio = 0.3;       // the bias stays within this fraction of the tempo
+  double integralAfterSeconds = 2.0;  // the bias learns from this long into a session on
   double resyncSeconds = 0.4;      // errors larger than this jump
   double holdSeconds = 3.0;        // keep playing at the last tempo when lost or silent
   double maxRateRatio = 2.0;       // correction never runs faster than this times the tempo
@@ -86,6 +95,8 @@ class PositionFollower {
   bool m_tracked = false;         // the session has tracked at least once
   bool m_started = false;
   double m_out = 0, m_outLive = 0;
+  double m_bias = 0;  // learnt rate correction (see integralSeconds)
+  double m_sessionLive = 0;  // live time of the session's first packet
   std::uint64_t m_resyncs = 0, m_relocks = 0;
   bool m_relock = false;  // the next evaluation follows an outage
   double m_tempo = 0;
