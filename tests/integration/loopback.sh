@@ -101,6 +101,9 @@ o = json.load(open(f"{w}/onsets.json")); p = json.load(open(f"{w}/paper.json"))
 print("onsets:", o); print("paper:", p)
 assert o["scored"] >= 20 and o["missing"] <= 2, o
 assert o["median_abs_ms"] < 60 and o["within_50ms_pct"] > 50, o
+# No constant lag: a tempo that lags the positions used to leave every note ~29 ms late (issue
+# 14); now ~13 ms, most of it the first notes while the tracker locks on.
+assert abs(o["signed_median_ms"]) < 25, o
 assert p["violin_onsets"] >= 20 and p["median_abs_latency_ms"] < 80, p
 print("ok: violin onsets on time (note log and the paper's assessment of the recording)")
 PY
