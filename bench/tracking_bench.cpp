@@ -87,16 +87,24 @@ struct Piece {
   std::string name;
   midi::File score;
   std::vector<int> pianoTracks;
+  int violinTrack = -1;  // the score's violin part (program 40), -1 if none
   fs::path bundle;
   MonotoneMap rehearsalToRef;  // rehearsal seconds -> reference seconds (exact, from its render)
 };
 
 tracker::FeatureConfig g_features;
 
-Piece preparePiece(const std::string& name, const midi::File& score, const fs::path& work, const std::string& rehearsalCurve) {
+// How the bundle is made: from a rehearsal (dry, or in a small room), or from the score alone
+// (`duet prepare` without --rehearsal: the reference piano is the rehearsal).
+enum class Rehearsal { kDry, kSmallRoom, kNone };
+
+Piece preparePiece(const std::string& name, const midi::File& score, const fs::path& work, const std::string& rehearsalCurve,
+                   Rehearsal kind = Rehearsal::kDry) {
   Piece p;
   p.name = name;
   p.score = score;
+  for (std::size_t i = 0; i < score.tracks.size(); ++i)
+    if (score.tracks[i].program == 40 && !score.tracks[i].notes.empty()) p.violinTrack = static_cast<int>(i);
   std::vector<std::string> warnings;
   p.pianoTracks = [&] {
     for (std::size_t i = 0; i < score.tracks.size(); ++i)
@@ -111,19 +119,30 @@ Piece preparePiece(const std::string& name, const midi::File& score, const fs::p
       if (!score.tracks[k].notes.empty()) t.push_back(static_cast<int>(k));
     return t;
   }();
-  const fs::path dir = work / name;
+  const fs::path dir = work / (name + (kind == Rehearsal::kSmallRoom ? "-room" : kind == Rehearsal::kNone ? "-score" : ""));
   fs::create_directories(dir);
   midi::write(dir / "score.mid", score);
   tools::RenderOptions ro;
   ro.tracks = p.pianoTracks;
   ro.soundfont = animator::synth::resolveSoundfont("fluid");
-  ro.curve = TempoCurve::parse(rehearsalCurve, "rehearsal");
-  const auto reh = tools::renderMidi(score, ro);
-  audio::write(dir / "rehearsal.wav", reh.audio);
-  p.rehearsalToRef = reh.liveToReference;
   tools::PrepareOptions po;
+  if (kind == Rehearsal::kNone) {
+    p.rehearsalToRef = MonotoneMap({{0.0, 0.0}, {1e6, 1e6}});
+  } else {
+    ro.curve = TempoCurve::parse(rehearsalCurve, "rehearsal");
+    auto reh = tools::renderMidi(score, ro);
+    if (kind == Rehearsal::kSmallRoom) {
+      tools::RoomOptions room;
+      room.rt60Seconds = 0.4;
+      room.noiseDb = -60;
+      room.seed = 5;
+      tools::applyRoom(reh.audio, room);
+    }
+    audio::write(dir / "rehearsal.wav", reh.audio);
+    p.rehearsalToRef = reh.liveToReference;
+    po.rehearsal = dir / "rehearsal.wav";
+  }
   po.midi = dir / "score.mid";
-  po.rehearsal = dir / "rehearsal.wav";
   po.out = dir / "bundle";
   po.soundfont = ro.soundfont;
   po.roles.pianoTracks = p.pianoTracks;
@@ -139,6 +158,10 @@ struct LiveSpec {
   std::string soundfont = "timgm";
   double rt60 = 0.6, noiseDb = -60, leadIn = 2.0;
   bool tuningLeadIn = false;             // noise and an A4 tuning tone during the lead-in
+  // The virtual violin from the loudspeakers into the tracker's microphone: the score's violin
+  // part at the live timing (what the animator plays when it follows well), this many dB under
+  // the piano's RMS, before the room. NaN: none.
+  double violinLeakDb = std::nan("");
   std::vector<std::pair<double, double>> barSegments;  // bar ranges played in order; empty: all
 };
 
@@ -155,12 +178,21 @@ Case renderScoreCase(const std::string& name, const Piece& p, const LiveSpec& s)
   if (segs.empty()) segs.push_back({1.0, p.score.barAtBeats(p.score.tempo.secondsToBeats(p.score.durationSeconds)) + 1});
   audio::Buffer all{44100, 2, {}};
   all.samples.assign(static_cast<std::size_t>(s.leadIn * 44100) * 2, 0.0f);
+  std::vector<float> violin;  // the leak, interleaved like `all`
   std::vector<std::tuple<double, double, MonotoneMap, double>> pieces;  // live0, live1, live->ref, beat0
   for (const auto& [b0, b1] : segs) {
     const double beat0 = p.score.beatsAtBar(b0), beat1 = p.score.beatsAtBar(b1);
     const auto ex = midi::excerpt(p.score, beat0, std::min(beat1, p.score.tempo.secondsToBeats(p.score.durationSeconds) + 1));
     // The curve is in the full piece's beats: shift it by beat0 via a ratio table of the excerpt.
     auto r = tools::renderMidi(ex, ro);
+    if (!std::isnan(s.violinLeakDb) && p.violinTrack >= 0) {
+      tools::RenderOptions vo = ro;
+      vo.tracks = {p.violinTrack};
+      vo.soundfont = animator::synth::resolveSoundfont("fluid");
+      const auto v = tools::renderMidi(ex, vo);
+      violin.resize(all.samples.size(), 0.f);
+      violin.insert(violin.end(), v.audio.samples.begin(), v.audio.samples.end());
+    }
     const double live0 = double(all.frames()) / 44100;
     const double refOffset = p.score.tempo.beatsToSeconds(beat0);
     std::vector<std::pair<double, double>> pts;
@@ -183,6 +215,16 @@ Case renderScoreCase(const std::string& name, const Piece& p, const LiveSpec& s)
       all.samples[2 * i] += a4 + g(rng);
       all.samples[2 * i + 1] += a4 + g(rng);
     }
+  }
+  if (!violin.empty()) {
+    violin.resize(all.samples.size(), 0.f);
+    double pe = 0, ve = 0;
+    for (std::size_t i = 0; i < all.samples.size(); ++i) {
+      pe += double(all.samples[i]) * all.samples[i];
+      ve += double(violin[i]) * violin[i];
+    }
+    const double gain = ve > 0 ? std::sqrt(pe / ve) * std::pow(10.0, -s.violinLeakDb / 20.0) : 0.0;
+    for (std::size_t i = 0; i < all.samples.size(); ++i) all.samples[i] += static_cast<float>(gain * violin[i]);
   }
   tools::RoomOptions room;
   room.rt60Seconds = s.rt60;
@@ -578,7 +620,8 @@ int main(int argc, char** argv) {
     const std::string rehearsalCurve = "beat,ratio\n0,0.95\n32,1.0\n64,0.92\n96,1.0\n";
     for (const auto& [name, score] : scores) {
       bool any = false;
-      for (const char* c : {"self", "normal", "slow", "fast", "accel", "sf-musescore", "sf-timgm", "room-noise", "leadin-tuning", "restart", "skip"})
+      for (const char* c : {"self", "normal", "slow", "fast", "accel", "sf-musescore", "sf-timgm", "room-noise", "leadin-tuning",
+                            "restart", "skip", "concert", "concert-noleak", "concert-accel", "concert-score", "concert-score-noleak"})
         any |= want(name + "/" + c);
       if (!any) continue;
       std::cerr << "bench: preparing " << name << "\n";
@@ -638,6 +681,45 @@ int main(int argc, char** argv) {
         auto c = renderScoreCase(full, p, spec);
         std::replace(c.name.begin(), c.name.end(), '/', '_');
         report(runCase(c, p.bundle, cfg, plots));
+        results.back().name = full;
+      }
+      // A concert (issue 14): the live piano is a soundfont used nowhere else in the project
+      // (csound's GM bank, held out of every tuning step; MuseScore's if it is missing), in a
+      // hall (RT60 1.8 s, noise -45 dBFS), with the virtual violin leaking in at -6 dB; the
+      // bundle from a rehearsal in a small room, or from the score alone.
+      std::vector<std::tuple<std::string, LiveSpec, Rehearsal>> concert;
+      LiveSpec cs;
+      cs.soundfont = "csound";
+      try {
+        animator::synth::resolveSoundfont(cs.soundfont);
+      } catch (const duet::Error&) {
+        cs.soundfont = "musescore";
+      }
+      cs.curve = "beat,ratio\n0,1.0\n16,1.04\n32,0.97\n48,1.02\n";
+      cs.rt60 = 1.8;
+      cs.noiseDb = -45;
+      cs.violinLeakDb = 6;
+      concert.emplace_back("concert", cs, Rehearsal::kSmallRoom);
+      concert.emplace_back("concert-score", cs, Rehearsal::kNone);
+      {
+        LiveSpec accel = cs;
+        std::ostringstream os;
+        os << "beat,bpm\n0," << bpm0 * 0.6 << "\n" << endBeat << "," << bpm0 * 1.2 << "\n";
+        accel.curve = os.str();
+        concert.emplace_back("concert-accel", accel, Rehearsal::kSmallRoom);
+      }
+      cs.violinLeakDb = std::nan("");
+      concert.emplace_back("concert-noleak", cs, Rehearsal::kSmallRoom);
+      concert.emplace_back("concert-score-noleak", cs, Rehearsal::kNone);
+      std::map<Rehearsal, Piece> made;
+      for (const auto& [cname, spec, kind] : concert) {
+        const std::string full = name + "/" + cname;
+        if (!want(full)) continue;
+        if (!made.count(kind)) made.emplace(kind, preparePiece(name, score, work, rehearsalCurve, kind));
+        const Piece& cp = made.at(kind);
+        auto c = renderScoreCase(full, cp, spec);
+        std::replace(c.name.begin(), c.name.end(), '/', '_');
+        report(runCase(c, cp.bundle, cfg, plots));
         results.back().name = full;
       }
     }

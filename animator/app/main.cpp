@@ -69,7 +69,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--bone-map", "JSON", "for an avatar not named as VRM's humanoid: {\"hips\": \"NodeName\", ...}"},
     {"--window", "", "show the violinist in a window (the stage), following the sound"},
     {"--window-size", "WxH", "window size (default 1280x720)"},
-    {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore"},
+    {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore / csound"},
     {"--port-file", "FILE", "write the bound UDP port here once listening (for --listen ...:0)"},
     {"--idle-exit", "SECONDS", "stop when no packet came for this long after the first one"},
     {"--config", "FILE", "animator config JSON (see configs/animator.json)"},

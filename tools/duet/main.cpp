@@ -84,7 +84,7 @@ int cmdRender(int argc, char** argv) {
       {"--midi", "FILE", "MIDI file to render (required)"},
       {"--out", "FILE", "output audio file, WAV or FLAC (required)"},
       {"--tracks", "LIST", "all (default), piano, violin, or track numbers like 2,3"},
-      {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore (default: fluid)"},
+      {"--soundfont", "FILE|NAME", "soundfont file, or fluid / timgm / musescore / csound (default: fluid)"},
       {"--tempo-curve", "FILE", "performance tempo: 'beat,bpm' or 'beat,ratio' CSV"},
       {"--lead-in", "SECONDS", "silence before the music (default 0)"},
       {"--sample-rate", "HZ", "output rate (default 44100)"},

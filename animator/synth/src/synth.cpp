@@ -30,7 +30,8 @@ fs::path resolveSoundfont(const std::string& choice) {
   const std::pair<const char*, std::vector<const char*>> names[] = {
       {"fluid", {"/usr/share/sounds/sf2/FluidR3_GM.sf2"}},
       {"timgm", {"/usr/share/sounds/sf2/TimGM6mb.sf2"}},
-      {"musescore", {"/usr/share/sounds/sf3/MuseScore_General.sf3", "/usr/share/sounds/sf3/MuseScore_General_Lite.sf3"}}};
+      {"musescore", {"/usr/share/sounds/sf3/MuseScore_General.sf3", "/usr/share/sounds/sf3/MuseScore_General_Lite.sf3"}},
+      {"csound", {"/usr/share/sounds/sf2/sf_GMbank.sf2"}}};
   for (const auto& [name, paths] : names)
     if (choice == name) {
       std::string tried;
