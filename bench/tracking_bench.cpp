@@ -146,7 +146,7 @@ Piece preparePiece(const std::string& name, const midi::File& score, const fs::p
   po.out = dir / "bundle";
   po.soundfont = ro.soundfont;
   po.roles.pianoTracks = p.pianoTracks;
-  po.roles.violinTrack = -1;
+  po.roles.violinTrack = p.violinTrack;  // as a user's bundle: the tracker knows the violin part
   po.features = g_features;
   tools::prepare(po, {});
   p.bundle = po.out;
@@ -689,7 +689,9 @@ int main(int argc, char** argv) {
       // bundle from a rehearsal in a small room, or from the score alone.
       std::vector<std::tuple<std::string, LiveSpec, Rehearsal>> concert;
       LiveSpec cs;
-      cs.soundfont = "csound";
+      // DUET_BENCH_CONCERT_SOUNDFONT: another live piano, to check a choice made on csound's.
+      const char* concertSf = std::getenv("DUET_BENCH_CONCERT_SOUNDFONT");
+      cs.soundfont = concertSf && *concertSf ? concertSf : "csound";
       try {
         animator::synth::resolveSoundfont(cs.soundfont);
       } catch (const duet::Error&) {

@@ -1,6 +1,6 @@
 add_library(tracker_core STATIC
   core/src/features.cpp core/src/dtw.cpp core/src/odtw.cpp core/src/detector.cpp
-  core/src/estimator.cpp core/src/tempo_model.cpp core/src/tracker.cpp)
+  core/src/estimator.cpp core/src/tempo_model.cpp core/src/tracker.cpp core/src/violin_mask.cpp)
 target_include_directories(tracker_core PUBLIC core/include)
 target_link_libraries(tracker_core PUBLIC common common_fft)
 

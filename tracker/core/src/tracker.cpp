@@ -17,6 +17,8 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   readConfig(e, c.estimator);
   auto t = r.child("tempo");
   readConfig(t, c.tempo);
+  auto vm = r.child("violin");
+  readConfig(vm, c.violin);
   auto dm = r.child("decision");
   dm.number("switchMargin", c.decision.switchMargin, 0, 1);
   dm.number("switchHoldSeconds", c.decision.switchHoldSeconds, 0, 10);
@@ -46,6 +48,12 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
 
 nlohmann::json toJson(const TrackerConfig& c) {
   return {{"trackers", c.trackers},
+          {"violin",
+           {{"mask", c.violin.enabled},
+            {"harmonics", c.violin.harmonics},
+            {"beforeSeconds", c.violin.beforeSeconds},
+            {"afterSeconds", c.violin.afterSeconds},
+            {"onsetsOnly", c.violin.onsetsOnly}}},
           {"odtw",
            {{"backSeconds", c.odtw.backSeconds},
             {"aheadSeconds", c.odtw.aheadSeconds},
@@ -127,7 +135,10 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
                       " dimensions but the manifest's feature config gives " + std::to_string(probe.dimensions()));
   if (p.rehearsal.rows < 50) throw duet::Error(b.file(m.features).string() + ": rehearsal is too short to track (< 1 s)");
   p.rehearsalToReference = b.rehearsalToReference();
-  p.tempo = duet::midi::read(b.file(m.midi)).tempo;
+  const auto midi = duet::midi::read(b.file(m.midi));
+  p.tempo = midi.tempo;
+  const int v = m.roles.violinTrack;
+  if (v >= 0 && v < static_cast<int>(midi.tracks.size())) p.violin = midi.tracks[static_cast<std::size_t>(v)].notes;
   return p;
 }
 
@@ -140,6 +151,12 @@ std::size_t firstSoundingFrame(const Piece& piece, int bins) {
   return 0;
 }
 std::size_t frames(double seconds, double hop) { return static_cast<std::size_t>(std::lround(seconds / hop)); }
+std::vector<float> maskedCopy(const ViolinMask& mask, const Piece& piece) {
+  if (mask.empty()) return {};
+  std::vector<float> m = piece.rehearsal.data;
+  mask.applyAll(m.data(), piece.rehearsal.rows);
+  return m;
+}
 }  // namespace
 
 Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* executor)
@@ -148,14 +165,17 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
       m_exec(executor ? executor : &m_sequential),
       m_features(piece.features),
       m_startFrame(firstSoundingFrame(piece, m_features.bins())),
+      m_mask(cfg.violin, piece.features, piece.violin, piece.rehearsalToReference, piece.rehearsal.rows),
+      m_masked(maskedCopy(m_mask, piece)),
+      m_ref(m_masked.empty() ? piece.rehearsal.data.data() : m_masked.data()),
       m_detector(cfg.detector, piece.rehearsal.data.data(), piece.rehearsal.rows,
                  static_cast<int>(piece.rehearsal.cols), m_startFrame, piece.features.hopSeconds()),
-      m_estimator(cfg.estimator, m_features, piece.rehearsal.data.data(), piece.rehearsal.rows,
+      m_estimator(cfg.estimator, m_features, m_ref, piece.rehearsal.rows,
                   static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
       m_model(cfg.tempo, piece.features.hopSeconds()) {
   m_frame.resize(static_cast<std::size_t>(m_features.dimensions()));
   for (int i = 0; i < cfg.trackers; ++i)
-    m_odtw.push_back(std::make_unique<OnlineDtw>(cfg.odtw, piece.rehearsal.data.data(), piece.rehearsal.rows,
+    m_odtw.push_back(std::make_unique<OnlineDtw>(cfg.odtw, m_ref, piece.rehearsal.rows,
                                                  static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()));
   m_startedAt.assign(m_odtw.size(), 0);
   const double hop = piece.features.hopSeconds();
@@ -323,6 +343,12 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     m_features.setTempo(settled ? m_model.tempo() : 1.0);
   }
   m_est.levelDb = m_features.process(hop, m_frame.data());
+  // The violin sounds where the last packet put it (the animator follows the packets); while
+  // waiting it is silent.
+  if (!m_mask.empty() && m_est.state != State::kWaiting) {
+    const double frame = std::floor(m_est.rehearsalS / hopS) - 1;
+    m_mask.apply(static_cast<std::size_t>(std::clamp(frame, 0.0, double(m_piece.rehearsal.rows - 1))), m_frame.data());
+  }
   ++m_est.frame;
   m_est.liveS = m_est.frame * hopS;
   const bool scanDone = m_estimator.process(m_frame.data());
@@ -352,7 +378,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   const auto rows = m_piece.rehearsal.rows;
   const auto predicted = static_cast<std::size_t>(std::clamp(std::lround(m_model.predicted()), 0L, long(rows) - 1));
   const int dims = static_cast<int>(m_piece.rehearsal.cols);
-  const double modelCost = frameCost(m_frame.data(), m_piece.rehearsal.row(predicted), dims);
+  const double modelCost = frameCost(m_frame.data(), m_ref + predicted * static_cast<std::size_t>(dims), dims);
   m_model.update(double(chosen.position()), onsetStrength(), chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   m_est.rehearsalS = std::min((m_model.position() + 1) * hopS, m_piece.rehearsal.rows * hopS);

@@ -31,6 +31,7 @@
 #include "tracker/features.hpp"
 #include "tracker/odtw.hpp"
 #include "tracker/tempo_model.hpp"
+#include "tracker/violin_mask.hpp"
 
 namespace tracker {
 
@@ -77,6 +78,7 @@ struct TrackerConfig {
   // model has run this long since its last reset or jump and the chosen tracker is not in
   // trouble; 0: never.
   double tempoScaledOnsetsAfter = 5.0;
+  ViolinMaskConfig violin;  // the violin part's bins masked out (its sound leaks into the microphone)
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
 void readConfig(duet::config::Reader& r, TrackerConfig& c);
@@ -107,6 +109,7 @@ struct Piece {
   FeatureConfig features;
   duet::MonotoneMap rehearsalToReference;
   duet::midi::TempoMap tempo;
+  std::vector<duet::midi::Note> violin;  // the violin part, reference seconds (empty: none)
   static Piece load(const duet::bundle::Bundle& b);  // throws on mismatch
 };
 
@@ -151,7 +154,10 @@ class Tracker {
   FeatureExtractor m_features;
   std::vector<float> m_frame;
   std::size_t m_startFrame = 0;  // first sounding rehearsal frame
-  MusicDetector m_detector;
+  ViolinMask m_mask;
+  std::vector<float> m_masked;  // the rehearsal's features with the violin masked out (empty: none)
+  const float* m_ref;           // what the trackers, the estimator and the model compare with
+  MusicDetector m_detector;     // compares with the unmasked rehearsal: the violin waits too
   RoughEstimator m_estimator;
   std::vector<std::unique_ptr<OnlineDtw>> m_odtw;
   std::vector<std::uint64_t> m_startedAt;  // live frame a tracker started

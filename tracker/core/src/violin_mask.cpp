@@ -1,0 +1,116 @@
+#include "tracker/violin_mask.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tracker {
+
+void readConfig(duet::config::Reader& r, ViolinMaskConfig& c) {
+  r.boolean("mask", c.enabled);
+  r.integer("harmonics", c.harmonics, 1, 32);
+  r.number("beforeSeconds", c.beforeSeconds, 0, 2);
+  r.number("afterSeconds", c.afterSeconds, 0, 2);
+  r.boolean("onsetsOnly", c.onsetsOnly);
+  r.finish();
+}
+
+ViolinMask::ViolinMask(const ViolinMaskConfig& cfg, const FeatureConfig& features,
+                       const std::vector<duet::midi::Note>& violinNotes, const duet::MonotoneMap& rehearsalToReference,
+                       std::size_t rehearsalFrames)
+    : m_fc(features), m_onsetsOnly(cfg.onsetsOnly) {
+  if (!cfg.enabled || violinNotes.empty()) return;
+  const FeatureExtractor fx(features);
+  m_bins = fx.bins();
+  m_dims = fx.dimensions();
+  m_chromaOf.resize(static_cast<std::size_t>(m_bins));
+  for (int b = 0; b < m_bins; ++b) {
+    const double midi = 69.0 + 12.0 * std::log2(fx.binHz(b) / 440.0);
+    m_chromaOf[static_cast<std::size_t>(b)] = ((static_cast<int>(std::lround(midi)) % 12) + 12) % 12;
+  }
+  // Each bin's band: half-way to its neighbours' centres.
+  std::vector<double> lo(static_cast<std::size_t>(m_bins)), hi(static_cast<std::size_t>(m_bins));
+  for (int b = 0; b < m_bins; ++b) {
+    const double c = fx.binHz(b);
+    lo[static_cast<std::size_t>(b)] = b > 0 ? 0.5 * (c + fx.binHz(b - 1)) : 0.0;
+    hi[static_cast<std::size_t>(b)] = b + 1 < m_bins ? 0.5 * (c + fx.binHz(b + 1)) : 1e9;
+  }
+  auto binOf = [&](double hz) -> int {
+    for (int b = 0; b < m_bins; ++b)
+      if (hz >= lo[static_cast<std::size_t>(b)] && hz < hi[static_cast<std::size_t>(b)]) return b;
+    return -1;
+  };
+  // The bins of each MIDI pitch's first partials.
+  std::vector<std::vector<std::uint16_t>> pitchBins(128);
+  for (int p = 0; p < 128; ++p) {
+    const double f0 = 440.0 * std::pow(2.0, (p - 69) / 12.0);
+    for (int h = 1; h <= cfg.harmonics; ++h) {
+      const int b = binOf(f0 * h);
+      if (b < 0) continue;
+      auto& v = pitchBins[static_cast<std::size_t>(p)];
+      if (std::find(v.begin(), v.end(), b) == v.end()) v.push_back(static_cast<std::uint16_t>(b));
+    }
+  }
+  std::vector<duet::midi::Note> notes = violinNotes;
+  std::sort(notes.begin(), notes.end(), [](const auto& a, const auto& b) { return a.onSeconds < b.onSeconds; });
+  const double hop = features.hopSeconds();
+  m_start.assign(rehearsalFrames + 1, 0);
+  std::vector<char> on(static_cast<std::size_t>(m_bins));
+  std::size_t first = 0;  // notes before it have ended long ago
+  for (std::size_t j = 0; j < rehearsalFrames; ++j) {
+    m_start[j] = static_cast<std::uint32_t>(m_list.size());
+    const double t = rehearsalToReference((double(j) + 1) * hop);  // the frame's end, on the reference
+    std::fill(on.begin(), on.end(), 0);
+    while (first < notes.size() && notes[first].offSeconds + cfg.afterSeconds + 30.0 < t) ++first;
+    for (std::size_t k = first; k < notes.size() && notes[k].onSeconds - cfg.beforeSeconds <= t; ++k)
+      if (t <= notes[k].offSeconds + cfg.afterSeconds)
+        for (auto b : pitchBins[notes[k].pitch]) on[b] = 1;
+    for (int b = 0; b < m_bins; ++b)
+      if (on[static_cast<std::size_t>(b)]) m_list.push_back(static_cast<std::uint16_t>(b));
+  }
+  m_start[rehearsalFrames] = static_cast<std::uint32_t>(m_list.size());
+  if (m_list.empty()) m_start.clear();
+}
+
+namespace {
+void rescale(float* v, int n, double norm) noexcept {
+  double s = 0;
+  for (int i = 0; i < n; ++i) s += double(v[i]) * v[i];
+  if (s <= 0) return;
+  const float k = static_cast<float>(norm / std::sqrt(s));
+  for (int i = 0; i < n; ++i) v[i] *= k;
+}
+}  // namespace
+
+void ViolinMask::apply(std::size_t frame, float* f) const noexcept {
+  if (frame + 1 >= m_start.size()) return;
+  const std::uint32_t a = m_start[frame], e = m_start[frame + 1];
+  if (a == e) return;
+  float* spec = f;
+  float* onset = f + m_bins + 1;
+  if (m_onsetsOnly) {
+    for (std::uint32_t i = a; i < e; ++i) onset[m_list[i]] = 0.f;
+    rescale(onset, m_bins + 1, std::sqrt(m_fc.onsetWeight));
+    return;
+  }
+  for (std::uint32_t i = a; i < e; ++i) {
+    spec[m_list[i]] = 0.f;
+    onset[m_list[i]] = 0.f;
+  }
+  // Each part back to its weight, as FeatureExtractor::process made it (its "nothing here"
+  // dimension included, so a frame with nothing left reads as empty).
+  if (m_fc.chromaWeight > 0) {
+    float* chroma = f + 2 * (m_bins + 1);
+    std::fill(chroma, chroma + 13, 0.f);
+    for (int b = 0; b < m_bins; ++b) chroma[m_chromaOf[static_cast<std::size_t>(b)]] += spec[b];
+    chroma[12] = spec[m_bins];  // the floor, on the spectrum part's scale
+    rescale(chroma, 13, std::sqrt(m_fc.chromaWeight));
+  }
+  rescale(spec, m_bins + 1, std::sqrt(std::max(0.0, 1.0 - m_fc.onsetWeight - m_fc.chromaWeight)));
+  rescale(onset, m_bins + 1, std::sqrt(m_fc.onsetWeight));
+}
+
+void ViolinMask::applyAll(float* rows, std::size_t count) const noexcept {
+  for (std::size_t j = 0; j < count; ++j) apply(j, rows + j * static_cast<std::size_t>(m_dims));
+}
+
+}  // namespace tracker
