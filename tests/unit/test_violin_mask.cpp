@@ -30,15 +30,19 @@ duet::midi::Note violinNote(int pitch, double on, double off) {
   return n;
 }
 const duet::MonotoneMap kIdentity({{0.0, 0.0}, {100.0, 100.0}});
+ViolinMaskConfig on() {
+  ViolinMaskConfig c;  // opt-in (tracker.violin.mask): off by default
+  c.enabled = true;
+  return c;
+}
 }  // namespace
 
 TEST(ViolinMask, NoViolinOrDisabledChangesNothing) {
   FeatureConfig fc;
-  EXPECT_TRUE(ViolinMask(ViolinMaskConfig{}, fc, {}, kIdentity, 100).empty());
-  ViolinMaskConfig off;
-  off.enabled = false;
-  EXPECT_TRUE(ViolinMask(off, fc, {violinNote(69, 0.5, 1.0)}, kIdentity, 100).empty());
-  const ViolinMask m(ViolinMaskConfig{}, fc, {violinNote(69, 0.5, 1.0)}, kIdentity, 100);
+  EXPECT_FALSE(ViolinMaskConfig{}.enabled);
+  EXPECT_TRUE(ViolinMask(ViolinMaskConfig{}, fc, {violinNote(69, 0.5, 1.0)}, kIdentity, 100).empty());
+  EXPECT_TRUE(ViolinMask(on(), fc, {}, kIdentity, 100).empty());
+  const ViolinMask m(on(), fc, {violinNote(69, 0.5, 1.0)}, kIdentity, 100);
   EXPECT_FALSE(m.empty());
   EXPECT_EQ(m.maskedBins(5), 0u);   // 0.12 s: before the note (and its 0.15 s lead)
   EXPECT_GT(m.maskedBins(30), 3u);  // 0.62 s: A4 and its partials
@@ -61,7 +65,7 @@ TEST(ViolinMask, TheLeakingViolinsOnsetsAreMaskedOut) {
   const auto a = fx.computeAll(piano, &frames);
   const auto b = fx.computeAll(mix, &frames);
   const int dims = fx.dimensions();
-  ViolinMaskConfig cfg;  // onsets only, the default
+  const ViolinMaskConfig cfg = on();  // onsets only, the default
   const ViolinMask mask(cfg, fc, {violinNote(76, 1.0, 1.8)}, kIdentity, frames);
   const std::size_t j = static_cast<std::size_t>(std::lround(1.05 / fc.hopSeconds()));  // just after the violin's onset
   std::vector<float> pa(a.begin() + long(j * dims), a.begin() + long((j + 1) * dims));
@@ -93,4 +97,21 @@ TEST(ViolinMask, TheLeakingViolinsOnsetsAreMaskedOut) {
   // The piano's onset (0.2 s) is not in the violin's mask and survives.
   const std::size_t k = static_cast<std::size_t>(std::lround(0.25 / fc.hopSeconds()));
   EXPECT_EQ(mask.maskedBins(k), 0u);
+}
+
+// Where the piano part sounds the same partials at the same time, the bins stay: they carry the
+// piano's own onsets (masking them cost the duet's loopback test its timing: 13 -> 26 ms).
+// The default when the mask is on.
+TEST(ViolinMask, BinsThePianoSoundsTooStay) {
+  FeatureConfig fc;
+  const std::vector<duet::midi::Note> violin = {violinNote(76, 1.0, 1.8)};  // E5
+  const ViolinMask alone(on(), fc, violin, kIdentity, 100);
+  const ViolinMask withPiano(on(), fc, violin, kIdentity, 100, {violinNote(64, 0.9, 1.5)});  // E4 below
+  const std::size_t j = 60;  // 1.22 s
+  EXPECT_GT(alone.maskedBins(j), 0u);
+  // E4's partials include E5, B5, E6...: those bins are the piano's too.
+  EXPECT_LT(withPiano.maskedBins(j), alone.maskedBins(j));
+  ViolinMaskConfig all = on();
+  all.keepPianoBins = false;
+  EXPECT_EQ(ViolinMask(all, fc, violin, kIdentity, 100, {violinNote(64, 0.9, 1.5)}).maskedBins(j), alone.maskedBins(j));
 }

@@ -53,7 +53,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"harmonics", c.violin.harmonics},
             {"beforeSeconds", c.violin.beforeSeconds},
             {"afterSeconds", c.violin.afterSeconds},
-            {"onsetsOnly", c.violin.onsetsOnly}}},
+            {"onsetsOnly", c.violin.onsetsOnly},
+            {"keepPianoBins", c.violin.keepPianoBins}}},
           {"odtw",
            {{"backSeconds", c.odtw.backSeconds},
             {"aheadSeconds", c.odtw.aheadSeconds},
@@ -139,6 +140,11 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
   p.tempo = midi.tempo;
   const int v = m.roles.violinTrack;
   if (v >= 0 && v < static_cast<int>(midi.tracks.size())) p.violin = midi.tracks[static_cast<std::size_t>(v)].notes;
+  for (int t : m.roles.pianoTracks)
+    if (t >= 0 && t < static_cast<int>(midi.tracks.size()) && t != v) {
+      const auto& n = midi.tracks[static_cast<std::size_t>(t)].notes;
+      p.piano.insert(p.piano.end(), n.begin(), n.end());
+    }
   return p;
 }
 
@@ -165,7 +171,7 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
       m_exec(executor ? executor : &m_sequential),
       m_features(piece.features),
       m_startFrame(firstSoundingFrame(piece, m_features.bins())),
-      m_mask(cfg.violin, piece.features, piece.violin, piece.rehearsalToReference, piece.rehearsal.rows),
+      m_mask(cfg.violin, piece.features, piece.violin, piece.rehearsalToReference, piece.rehearsal.rows, piece.piano),
       m_masked(maskedCopy(m_mask, piece)),
       m_ref(m_masked.empty() ? piece.rehearsal.data.data() : m_masked.data()),
       m_detector(cfg.detector, piece.rehearsal.data.data(), piece.rehearsal.rows,

@@ -11,12 +11,13 @@ void readConfig(duet::config::Reader& r, ViolinMaskConfig& c) {
   r.number("beforeSeconds", c.beforeSeconds, 0, 2);
   r.number("afterSeconds", c.afterSeconds, 0, 2);
   r.boolean("onsetsOnly", c.onsetsOnly);
+  r.boolean("keepPianoBins", c.keepPianoBins);
   r.finish();
 }
 
 ViolinMask::ViolinMask(const ViolinMaskConfig& cfg, const FeatureConfig& features,
                        const std::vector<duet::midi::Note>& violinNotes, const duet::MonotoneMap& rehearsalToReference,
-                       std::size_t rehearsalFrames)
+                       std::size_t rehearsalFrames, const std::vector<duet::midi::Note>& pianoNotes)
     : m_fc(features), m_onsetsOnly(cfg.onsetsOnly) {
   if (!cfg.enabled || violinNotes.empty()) return;
   const FeatureExtractor fx(features);
@@ -50,22 +51,33 @@ ViolinMask::ViolinMask(const ViolinMaskConfig& cfg, const FeatureConfig& feature
       if (std::find(v.begin(), v.end(), b) == v.end()) v.push_back(static_cast<std::uint16_t>(b));
     }
   }
-  std::vector<duet::midi::Note> notes = violinNotes;
-  std::sort(notes.begin(), notes.end(), [](const auto& a, const auto& b) { return a.onSeconds < b.onSeconds; });
+  auto sorted = [](std::vector<duet::midi::Note> v) {
+    std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.onSeconds < b.onSeconds; });
+    return v;
+  };
+  const auto notes = sorted(violinNotes);
+  const auto piano = cfg.keepPianoBins ? sorted(pianoNotes) : std::vector<duet::midi::Note>{};
   const double hop = features.hopSeconds();
   m_start.assign(rehearsalFrames + 1, 0);
-  std::vector<char> on(static_cast<std::size_t>(m_bins));
-  std::size_t first = 0;  // notes before it have ended long ago
+  std::vector<char> on(static_cast<std::size_t>(m_bins)), keep(static_cast<std::size_t>(m_bins));
+  // Marks the bins of the notes sounding around reference time t (from beforeSeconds before
+  // their onset to afterSeconds after their end); `first` skips notes long over.
+  auto mark = [&](const std::vector<duet::midi::Note>& v, std::size_t& first, double t, std::vector<char>& out) {
+    while (first < v.size() && v[first].offSeconds + cfg.afterSeconds + 30.0 < t) ++first;
+    for (std::size_t k = first; k < v.size() && v[k].onSeconds - cfg.beforeSeconds <= t; ++k)
+      if (t <= v[k].offSeconds + cfg.afterSeconds)
+        for (auto b : pitchBins[v[k].pitch]) out[b] = 1;
+  };
+  std::size_t firstViolin = 0, firstPiano = 0;
   for (std::size_t j = 0; j < rehearsalFrames; ++j) {
     m_start[j] = static_cast<std::uint32_t>(m_list.size());
     const double t = rehearsalToReference((double(j) + 1) * hop);  // the frame's end, on the reference
     std::fill(on.begin(), on.end(), 0);
-    while (first < notes.size() && notes[first].offSeconds + cfg.afterSeconds + 30.0 < t) ++first;
-    for (std::size_t k = first; k < notes.size() && notes[k].onSeconds - cfg.beforeSeconds <= t; ++k)
-      if (t <= notes[k].offSeconds + cfg.afterSeconds)
-        for (auto b : pitchBins[notes[k].pitch]) on[b] = 1;
+    std::fill(keep.begin(), keep.end(), 0);
+    mark(notes, firstViolin, t, on);
+    mark(piano, firstPiano, t, keep);
     for (int b = 0; b < m_bins; ++b)
-      if (on[static_cast<std::size_t>(b)]) m_list.push_back(static_cast<std::uint16_t>(b));
+      if (on[static_cast<std::size_t>(b)] && !keep[static_cast<std::size_t>(b)]) m_list.push_back(static_cast<std::uint16_t>(b));
   }
   m_start[rehearsalFrames] = static_cast<std::uint32_t>(m_list.size());
   if (m_list.empty()) m_start.clear();

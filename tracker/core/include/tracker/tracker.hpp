@@ -110,6 +110,7 @@ struct Piece {
   duet::MonotoneMap rehearsalToReference;
   duet::midi::TempoMap tempo;
   std::vector<duet::midi::Note> violin;  // the violin part, reference seconds (empty: none)
+  std::vector<duet::midi::Note> piano;   // the piano part, reference seconds
   static Piece load(const duet::bundle::Bundle& b);  // throws on mismatch
 };
 

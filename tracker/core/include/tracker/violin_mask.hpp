@@ -20,11 +20,12 @@
 namespace tracker {
 
 struct ViolinMaskConfig {
-  bool enabled = true;
+  bool enabled = false;  // opt-in: measured no gain on real music yet (tracker/README.md)
   int harmonics = 8;            // partials masked per violin note (1 = the fundamental only)
   double beforeSeconds = 0.15;  // a note counts from this long before its onset (the animator may lead)
   double afterSeconds = 0.15;   // and this long after its end (release, and the analysis window)
   bool onsetsOnly = true;       // mask the onset part only (the spectrum and chroma keep the violin)
+  bool keepPianoBins = true;    // bins the piano part sounds in at the same time stay
 };
 void readConfig(duet::config::Reader& r, ViolinMaskConfig& c);
 
@@ -33,8 +34,12 @@ class ViolinMask {
   // violinNotes: the violin part on the reference timeline (seconds); the rehearsal frames are
   // mapped there by rehearsalToReference. No notes (a tracking-only bundle) or a disabled
   // config: an empty mask that changes nothing.
+  // pianoNotes (optional): the piano part on the same timeline; bins a piano note sounds in at
+  // the same time are not masked (they carry the piano's own onsets, and a leak there adds to
+  // onsets that are really there), unless keepPianoBins is off.
   ViolinMask(const ViolinMaskConfig& cfg, const FeatureConfig& features, const std::vector<duet::midi::Note>& violinNotes,
-             const duet::MonotoneMap& rehearsalToReference, std::size_t rehearsalFrames);
+             const duet::MonotoneMap& rehearsalToReference, std::size_t rehearsalFrames,
+             const std::vector<duet::midi::Note>& pianoNotes = {});
   bool empty() const { return m_list.empty(); }
   std::size_t maskedBins(std::size_t frame) const {
     return frame + 1 < m_start.size() ? m_start[frame + 1] - m_start[frame] : 0;
