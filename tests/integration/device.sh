@@ -86,7 +86,10 @@ print("ok: the violin played through JACK, ahead by", round(a["lead_ms"], 1), "m
 PY
 # The device vanishes mid-piece (its JACK server dies): the violin goes on for the recording and
 # the note log on a paced thread, the animator says so, and exits 1 when the music is over.
-VANISH="duet-vanish-$$"
+# One fixed name: JACK reclaims a dead server's registry slot only when a server of the same name
+# registers, and this one is killed (SIGKILL) by design; unique names filled JACK's 8 slots
+# after a few runs ("Too many servers already active").
+VANISH="duet-vanish"
 JACK_DEFAULT_SERVER="$VANISH" jackd -n "$VANISH" -r -d dummy -r 48000 -p 256 > "$WORK/jackd2.log" 2>&1 &
 JPID2=$!
 PIDS+=($JPID2)
