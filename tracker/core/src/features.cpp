@@ -194,10 +194,7 @@ double FeatureExtractor::binHz(int bin) const {
 
 ChromaProjector::ChromaProjector(const FeatureExtractor& fx) : m_bins(fx.bins()) {
   m_class.resize(static_cast<std::size_t>(m_bins));
-  for (int b = 0; b < m_bins; ++b) {
-    const double midi = 69.0 + 12.0 * std::log2(fx.binHz(b) / 440.0);
-    m_class[static_cast<std::size_t>(b)] = ((static_cast<int>(std::lround(midi)) % 12) + 12) % 12;
-  }
+  for (int b = 0; b < m_bins; ++b) m_class[static_cast<std::size_t>(b)] = fx.pitchClass(b);
 }
 
 void ChromaProjector::accumulate(const float* full, float* out) const noexcept {

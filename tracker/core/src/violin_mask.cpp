@@ -24,10 +24,7 @@ ViolinMask::ViolinMask(const ViolinMaskConfig& cfg, const FeatureConfig& feature
   m_bins = fx.bins();
   m_dims = fx.dimensions();
   m_chromaOf.resize(static_cast<std::size_t>(m_bins));
-  for (int b = 0; b < m_bins; ++b) {
-    const double midi = 69.0 + 12.0 * std::log2(fx.binHz(b) / 440.0);
-    m_chromaOf[static_cast<std::size_t>(b)] = ((static_cast<int>(std::lround(midi)) % 12) + 12) % 12;
-  }
+  for (int b = 0; b < m_bins; ++b) m_chromaOf[static_cast<std::size_t>(b)] = fx.pitchClass(b);
   // Each bin's band: half-way to its neighbours' centres.
   std::vector<double> lo(static_cast<std::size_t>(m_bins)), hi(static_cast<std::size_t>(m_bins));
   for (int b = 0; b < m_bins; ++b) {

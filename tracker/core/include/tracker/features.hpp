@@ -69,6 +69,8 @@ class FeatureExtractor {
   int bins() const { return m_bins; }
   // Centre frequency of a spectrum bin (for chroma folding).
   double binHz(int bin) const;
+  // The pitch class (0 = C) a spectrum bin folds into in the chroma part.
+  int pitchClass(int bin) const { return m_chromaOf[static_cast<std::size_t>(bin)]; }
   // Consumes exactly hopSamples new samples and writes one feature vector (dimensions() floats).
   // Returns the frame's RMS level in dBFS.
   double process(const float* hop, float* featureOut) noexcept;
