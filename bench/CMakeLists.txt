@@ -20,3 +20,6 @@ target_compile_definitions(duet-bench-generator PRIVATE DUET_SOURCE_DIR="${PROJE
 add_executable(duet-bench-audio-model audio_model_bench.cpp)
 target_link_libraries(duet-bench-audio-model PRIVATE duet_tools animator_audio_model)
 target_compile_definitions(duet-bench-audio-model PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(duet-train-embedding train_embedding.cpp)
+target_link_libraries(duet-train-embedding PRIVATE duet_tools)

@@ -1,8 +1,10 @@
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 add_library(tracker_core STATIC
   core/src/features.cpp core/src/dtw.cpp core/src/odtw.cpp core/src/detector.cpp
-  core/src/estimator.cpp core/src/tempo_model.cpp core/src/tracker.cpp core/src/violin_mask.cpp)
+  core/src/estimator.cpp core/src/tempo_model.cpp core/src/tracker.cpp core/src/violin_mask.cpp
+  core/src/embedding.cpp)
 target_include_directories(tracker_core PUBLIC core/include)
-target_link_libraries(tracker_core PUBLIC common common_fft)
+target_link_libraries(tracker_core PUBLIC common common_fft PRIVATE Eigen3::Eigen)
 
 add_library(tracker_io STATIC io/src/runner.cpp io/src/thread_pool.cpp)
 target_include_directories(tracker_io PUBLIC io/include)

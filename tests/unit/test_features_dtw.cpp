@@ -68,7 +68,9 @@ TEST(Features, SilenceIsTheSilenceVector) {
 TEST(Features, ToneLandsInItsSemitoneBinAndOnsetsFade) {
   FeatureConfig cfg;
   FeatureExtractor fx(cfg);
-  EXPECT_EQ(fx.dimensions(), 2 * (fx.bins() + 1) + 13);  // spectrum, onsets, chroma (each + 1)
+  // spectrum, onsets, chroma (each + 1), then the embedding
+  EXPECT_EQ(fx.embeddingOffset(), 2 * (fx.bins() + 1) + 13);
+  EXPECT_GT(fx.dimensions(), fx.embeddingOffset());
   const auto x = tone(880.0, 1.0);
   std::vector<float> f(fx.dimensions());
   std::vector<std::vector<float>> frames;

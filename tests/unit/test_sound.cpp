@@ -15,6 +15,7 @@
 #include "duet/relay.hpp"
 #include "duet/render.hpp"
 #include "duet/roles.hpp"
+#include "duet/room.hpp"
 #include "common/tempo_curve.hpp"
 #include "midi_builder.hpp"
 #include "packets.hpp"
@@ -246,4 +247,50 @@ TEST(EvalTracking, RecoversAKnownViolinLatencyFromTheRecordingAlone) {
   EXPECT_NEAR(bpms[bpms.size() * 9 / 10], 90, 12);
   EXPECT_GE(a.bars.size(), 12u);
   fs::remove(mid);
+}
+
+// The assessment after a concert: the piano microphone hears the piano in a hall, with noise and
+// the virtual violin from the loudspeakers at -6 dB under it; the reference piano is another
+// soundfont, dry. The latency at the violin's onsets must still come out as the truth's (60 ms).
+TEST(EvalTracking, RecoversTheLatencyFromAHallRecordingWithTheViolinLeakingIntoThePianoMicrophone) {
+  ASSERT_FALSE(defaultSoundfont().empty());
+  const auto bytes = duet::test::smallDuet(16, 100);
+  const auto score = duet::midi::parse(bytes, "small duet");
+  const auto roles = duet::tools::detectRoles(score, {}, nullptr);
+  tracker::FeatureConfig fc;  // the defaults a bundle gets from `duet prepare`
+  auto render = [&](std::vector<int> tracks, const std::string& sf, double ratio, double leadIn) {
+    duet::tools::RenderOptions ro;
+    ro.tracks = std::move(tracks);
+    ro.soundfont = resolveSoundfont(sf);
+    ro.leadInSeconds = leadIn;
+    ro.tailSeconds = 1.0;
+    if (ratio != 1.0) ro.curve = duet::TempoCurve::parse("beat,ratio\n0," + std::to_string(ratio) + "\n", "test");
+    return duet::tools::renderMidi(score, ro).audio;
+  };
+  auto mono = [&](const duet::audio::Buffer& b) { return duet::audio::resample(duet::audio::mixToMono(b), b.sampleRate, fc.sampleRate); };
+  // The pianist at 1.1x on TimGM6mb after 1 s, the violin 60 ms late on FluidR3.
+  auto piano = render(roles.pianoTracks, "timgm", 1.1, 1.0);
+  const auto violin = render({roles.violinTrack}, "fluid", 1.1, 1.06);
+  double pe = 0, ve = 0;
+  const std::size_t n = std::min(piano.samples.size(), violin.samples.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    pe += double(piano.samples[i]) * piano.samples[i];
+    ve += double(violin.samples[i]) * violin.samples[i];
+  }
+  const double g = std::sqrt(pe / ve) * std::pow(10.0, -6.0 / 20);
+  for (std::size_t i = 0; i < n; ++i) piano.samples[i] += static_cast<float>(g * violin.samples[i]);
+  duet::tools::RoomOptions hall;
+  hall.rt60Seconds = 1.6;
+  hall.noiseDb = -50;
+  duet::tools::applyRoom(piano, hall);
+  duet::tools::DuetRecording rec;
+  rec.livePiano = mono(piano);
+  rec.liveViolin = mono(violin);
+  rec.refPiano = mono(render(roles.pianoTracks, "fluid", 1.0, 0.0));
+  rec.refViolin = mono(render({roles.violinTrack}, "fluid", 1.0, 0.0));
+  const auto a = duet::tools::assessDuet(rec, score, roles.violinTrack, fc);
+  ASSERT_GT(a.onsets.size(), 20u);
+  EXPECT_NEAR(a.medianAbsMs, 60, 10);
+  EXPECT_NEAR(a.signedMeanMs, 60, 15);
+  EXPECT_LT(a.p95AbsMs, 120);
 }

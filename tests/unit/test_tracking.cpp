@@ -13,6 +13,7 @@
 #include "animator/synth/synth.hpp"
 #include "common/audio_file.hpp"
 #include "common/config.hpp"
+#include "common/error.hpp"
 #include "duet/eval.hpp"
 #include "duet/prepare.hpp"
 #include "duet/render.hpp"
@@ -129,6 +130,20 @@ TEST_F(Tracking, OlderBundleKeepsTheFeaturesItWasMadeWith) {
   std::ofstream(old / "manifest.json") << j.dump(2);
   EXPECT_EQ(tracker::Piece::load(bundle::Bundle::open(old)).features.onsetDecaySeconds, 0.0);
   EXPECT_GT(tracker::Piece::load(bundle::Bundle::open(dir / "bundle")).features.onsetDecaySeconds, 0.0);
+
+  // Before the embedding, a manifest had no embeddingWeight: it reads as 0 (not today's 0.5), and
+  // features made with an embedding under such a manifest are refused by their size.
+  auto k = config::loadJsonFile(dir / "bundle" / "manifest.json");
+  ASSERT_GT(k.at("features").at("config").at("embeddingWeight").get<double>(), 0.0);
+  k["features"]["config"].erase("embeddingWeight");
+  k["features"]["config"].erase("embedding");
+  std::ofstream(old / "manifest.json") << k.dump(2);
+  try {
+    tracker::Piece::load(bundle::Bundle::open(old));
+    ADD_FAILURE() << "features with an embedding were accepted under a manifest without one";
+  } catch (const duet::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("dimensions but the manifest's feature config gives"), std::string::npos) << e.what();
+  }
 }
 
 TEST(TrackingScore, MeasuresErrorInLiveTime) {

@@ -53,7 +53,12 @@ TEST(ViolinMask, NoViolinOrDisabledChangesNothing) {
 // the features, so the mix matches the piano alone much better than unmasked; the piano's own
 // onset at another pitch stays. apply() does not allocate.
 TEST(ViolinMask, TheLeakingViolinsOnsetsAreMaskedOut) {
+  // The mask works on the spectrum, onset and chroma parts; the embedding part is left as it is
+  // (it is trained to ignore the leak), so the total cost below is measured without it.
   FeatureConfig fc;
+  fc.embeddingWeight = 0;
+  fc.onsetWeight = 0.6;
+  fc.chromaWeight = 0.3;
   const int rate = fc.sampleRate;
   std::vector<float> piano(static_cast<std::size_t>(2.0 * rate), 0.f);
   addNote(piano, 48, 0.2, 0.2);  // C3

@@ -74,6 +74,7 @@ class OnsetRefiner {
   static tracker::FeatureConfig fine(tracker::FeatureConfig c) {
     c.hopSamples = std::max(1, c.hopSamples / 4);
     c.onsetWeight = 0;
+    c.embeddingWeight = 0;  // the model's context is in frames of the tracking hop
     return c;
   }
   tracker::FeatureConfig m_cfg;

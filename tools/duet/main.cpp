@@ -578,7 +578,7 @@ int cmdEvalTracking(int argc, char** argv) {
   {
     duet::config::Errors errors;
     duet::config::Reader r(&m.featureConfig, "features", errors.sink());
-    tracker::readConfig(r, fc);
+    tracker::readBundleConfig(m.featureConfig, r, fc);
     errors.throwIfErrors(bundle.file("manifest.json").string());
   }
   const int rate = fc.sampleRate;

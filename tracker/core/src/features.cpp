@@ -21,10 +21,22 @@ void readConfig(duet::config::Reader& r, FeatureConfig& c) {
   r.number("noiseSubtract", c.noiseSubtract, 0, 100);
   r.number("noiseWindowSeconds", c.noiseWindowSeconds, 0.5, 120);
   r.number("onsetDecaySeconds", c.onsetDecaySeconds, 0, 5);
+  r.number("embeddingWeight", c.embeddingWeight, 0, 1);
+  r.string("embedding", c.embedding);
   r.finish();
+  if (c.embeddingWeight > 0 && c.embedding.empty()) r.error(r.path() + ".embedding must name a model when embeddingWeight > 0");
   if (c.windowSamples < c.hopSamples) r.error(r.path() + ".windowSamples must be >= hopSamples");
   if (c.maxHz > c.sampleRate / 2.0) r.error(r.path() + ".maxHz must be <= sampleRate / 2");
-  if (c.onsetWeight + c.chromaWeight > 1.0) r.error(r.path() + ".onsetWeight + chromaWeight must be <= 1");
+  if (c.onsetWeight + c.chromaWeight + c.embeddingWeight > 1.0)
+    r.error(r.path() + ".onsetWeight + chromaWeight + embeddingWeight must be <= 1");
+}
+
+void readBundleConfig(const nlohmann::json& featureConfig, duet::config::Reader& r, FeatureConfig& c) {
+  if (featureConfig.is_object()) {
+    if (!featureConfig.contains("onsetDecaySeconds")) c.onsetDecaySeconds = 0.0;
+    if (!featureConfig.contains("embeddingWeight")) c.embeddingWeight = 0.0;
+  }
+  readConfig(r, c);
 }
 
 nlohmann::json toJson(const FeatureConfig& c) {
@@ -34,7 +46,8 @@ nlohmann::json toJson(const FeatureConfig& c) {
           {"onsetWeight", c.onsetWeight}, {"chromaWeight", c.chromaWeight},     {"silenceDb", c.silenceDb},
           {"spectrumFloor", c.spectrumFloor}, {"onsetFloor", c.onsetFloor},
           {"noiseSubtract", c.noiseSubtract}, {"noiseWindowSeconds", c.noiseWindowSeconds},
-          {"onsetDecaySeconds", c.onsetDecaySeconds}};
+          {"onsetDecaySeconds", c.onsetDecaySeconds}, {"embeddingWeight", c.embeddingWeight},
+          {"embedding", c.embedding}};
 }
 
 FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
@@ -77,6 +90,27 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
   m_blockMin.assign(m_bins, 1e30f);
   m_blockMins.assign(static_cast<std::size_t>(m_blocks) * m_bins, 1e30f);
   m_fft = std::make_unique<duet::fft::RealFft>(n);
+  if (cfg.spectrumWeight() < -1e-9) throw duet::Error("features: onsetWeight + chromaWeight + embeddingWeight must be <= 1");
+  if (cfg.embeddingWeight > 0) {
+    m_model = EmbeddingModel::shared(EmbeddingModel::resolve(cfg.embedding));
+    if (m_model->bins != m_bins || m_model->sampleRate != cfg.sampleRate || m_model->hopSamples != cfg.hopSamples ||
+        m_model->windowSamples != cfg.windowSamples)
+      throw duet::Error("features: the frame-embedding model '" + cfg.embedding + "' was trained on " +
+                        std::to_string(m_model->bins) + " spectrum bins at " + std::to_string(m_model->sampleRate) + " Hz, hop " +
+                        std::to_string(m_model->hopSamples) + ", window " + std::to_string(m_model->windowSamples) +
+                        "; these settings give " + std::to_string(m_bins) + " bins at " + std::to_string(cfg.sampleRate) +
+                        " Hz, hop " + std::to_string(cfg.hopSamples) + ", window " + std::to_string(cfg.windowSamples));
+    m_embIn = std::make_unique<EmbeddingInput>(m_bins + 1, m_model->specLags, m_model->onsets);
+    m_embX.assign(static_cast<std::size_t>(m_model->inDims()), 0.f);
+    m_embBias.resize(static_cast<std::size_t>(m_model->outDims));
+    for (int k = 0; k < m_model->outDims; ++k)
+      m_embBias[static_cast<std::size_t>(k)] =
+          duet::dot(m_model->w.data() + static_cast<std::size_t>(k) * m_embX.size(), m_model->mean.data(), m_model->inDims());
+    m_unitSpec.assign(static_cast<std::size_t>(m_bins + 1), 0.f);
+    m_unitOnset.assign(static_cast<std::size_t>(m_bins + 1), 0.f);
+    m_embOffset = m_dims;
+    m_dims += m_model->outDims + 1;
+  }
 }
 
 FeatureExtractor::~FeatureExtractor() = default;
@@ -89,6 +123,7 @@ void FeatureExtractor::reset() noexcept {
   std::fill(m_blockMins.begin(), m_blockMins.end(), 1e30f);
   m_blockPos = m_blocksFilled = m_blockHead = 0;
   m_ringPos = 0;
+  if (m_embIn) m_embIn->reset();
 }
 
 double FeatureExtractor::process(const float* hop, float* out) noexcept {
@@ -169,7 +204,29 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
     const float kc = static_cast<float>(std::sqrt(m_cfg.chromaWeight) / std::sqrt(cs));
     for (int c = 0; c < 13; ++c) chroma[c] *= kc;
   }
-  const float ks = static_cast<float>(std::sqrt(1.0 - m_cfg.onsetWeight - m_cfg.chromaWeight) / std::sqrt(ss));
+  if (m_model) {
+    // The embedding sees the unit parts, whatever their weights.
+    const float us = static_cast<float>(1.0 / std::sqrt(ss)), uo = static_cast<float>(1.0 / std::sqrt(os));
+    for (int b = 0; b <= m_bins; ++b) {
+      m_unitSpec[static_cast<std::size_t>(b)] = spec[b] * us;
+      m_unitOnset[static_cast<std::size_t>(b)] = onset[b] * uo;
+    }
+    m_embIn->push(m_unitSpec.data(), m_unitOnset.data(), m_embX.data());
+    float* e = out + m_embOffset;
+    const int outDims = m_model->outDims, inDims = m_model->inDims();
+    double es = 0;
+    for (int j = 0; j < outDims; ++j) {
+      e[j] = duet::dot(m_model->w.data() + static_cast<std::size_t>(j) * static_cast<std::size_t>(inDims), m_embX.data(), inDims) -
+             m_embBias[static_cast<std::size_t>(j)];
+      es += double(e[j]) * e[j];
+    }
+    // A small constant: a frame at the mean (rare) is still a unit vector.
+    e[outDims] = 1e-3f;
+    es += 1e-6;
+    const float ke = static_cast<float>(std::sqrt(m_cfg.embeddingWeight) / std::sqrt(es));
+    for (int j = 0; j <= outDims; ++j) e[j] *= ke;
+  }
+  const float ks = static_cast<float>(std::sqrt(std::max(0.0, m_cfg.spectrumWeight())) / std::sqrt(ss));
   const float ko = static_cast<float>(std::sqrt(m_cfg.onsetWeight) / std::sqrt(os));
   for (int b = 0; b <= m_bins; ++b) {
     spec[b] *= ks;
@@ -180,6 +237,7 @@ double FeatureExtractor::process(const float* hop, float* out) noexcept {
 }
 
 void FeatureExtractor::setTempo(double ratio) noexcept {
+  if (m_embIn) m_embIn->setTempo(ratio);
   if (m_cfg.onsetDecaySeconds <= 0) return;
   const double r = std::clamp(ratio, 0.5, 2.0);
   m_onsetKeep = static_cast<float>(std::exp(-m_cfg.hopSeconds() * r / m_cfg.onsetDecaySeconds));

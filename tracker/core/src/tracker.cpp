@@ -38,6 +38,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("jumpHoldSeconds", c.decision.jumpHoldSeconds, 0, 30);
   dm.number("jumpHoldPerSecond", c.decision.jumpHoldPerSecond, 0, 1);
   dm.number("jumpHoldMax", c.decision.jumpHoldMax, 0, 60);
+  dm.number("openingSeconds", c.decision.openingSeconds, 0, 600);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
@@ -93,7 +94,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"jumpMarginMax", c.decision.jumpMarginMax},
             {"jumpHoldSeconds", c.decision.jumpHoldSeconds},
             {"jumpHoldPerSecond", c.decision.jumpHoldPerSecond},
-            {"jumpHoldMax", c.decision.jumpHoldMax}}},
+            {"jumpHoldMax", c.decision.jumpHoldMax},
+            {"openingSeconds", c.decision.openingSeconds}}},
           {"tempo",
            {{"gain", c.tempo.gain},
             {"baseWeight", c.tempo.baseWeight},
@@ -123,11 +125,8 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
   Piece p;
   const auto& m = b.manifest();
   duet::config::Errors errors;
-  // A manifest holds the complete feature config of its time; a key it lacks is newer than the
-  // bundle, so it takes the value that reproduces how the bundle's features were made.
-  if (m.featureConfig.is_object() && !m.featureConfig.contains("onsetDecaySeconds")) p.features.onsetDecaySeconds = 0.0;
   duet::config::Reader r(&m.featureConfig, "features", errors.sink());
-  readConfig(r, p.features);
+  readBundleConfig(m.featureConfig, r, p.features);
   errors.throwIfErrors(b.file("manifest.json").string());
   p.rehearsal = duet::bundle::readFeatures(b.file(m.features));
   FeatureExtractor probe(p.features);
@@ -151,7 +150,7 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
 namespace {
 std::size_t firstSoundingFrame(const Piece& piece, int bins) {
   const float silent =
-      0.99f * std::sqrt(1.0f - static_cast<float>(piece.features.onsetWeight + piece.features.chromaWeight));
+      0.99f * std::sqrt(static_cast<float>(std::max(0.0, piece.features.spectrumWeight())));
   for (std::size_t j = 0; j < piece.rehearsal.rows; ++j)
     if (piece.rehearsal.row(j)[bins] < silent) return j;
   return 0;
@@ -312,14 +311,15 @@ void Tracker::decide() noexcept {
                                                 double(cur.position()))
                                      : 0.0;
   const bool far = distance > double(m_jumpFrames);
-  const double jumpMargin = std::min(m_cfg.decision.jumpMarginMax,
-                                     m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond *
-                                                                     distance * m_piece.features.hopSeconds());
+  const double hop = m_piece.features.hopSeconds();
+  const bool opening = double(m_est.frame - m_trackingSince) * hop < m_cfg.decision.openingSeconds;
+  const double growth = opening ? 0.0 : distance * hop;  // seconds of distance the rules grow with
+  const double jumpMargin =
+      std::min(m_cfg.decision.jumpMarginMax, m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond * growth);
   const double margin = far ? jumpMargin : m_cfg.decision.switchMargin;
   const bool strong = best >= 0 && bestCost < current - 2 * margin;
-  const double hop = m_piece.features.hopSeconds();
-  const double jumpHold = std::min(m_cfg.decision.jumpHoldMax, m_cfg.decision.jumpHoldSeconds +
-                                                                   m_cfg.decision.jumpHoldPerSecond * distance * hop);
+  const double jumpHold =
+      std::min(m_cfg.decision.jumpHoldMax, m_cfg.decision.jumpHoldSeconds + m_cfg.decision.jumpHoldPerSecond * growth);
   std::size_t hold = far ? std::max(m_jumpHoldFrames, frames(jumpHold, hop)) : m_holdFrames;
   if (strong || bestYoung) hold /= 2;
   const bool clearlyBetter = best >= 0 && best != m_chosen && m_cfg.decision.clearMargin > 0 &&
@@ -365,6 +365,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
       m_chosen = 0;
       m_model.reset(double(m_detector.templateEnd()), 1.0);
       m_est.state = State::kTracking;
+      m_trackingSince = m_est.frame;
     } else if (scanDone && !m_estimator.candidates().empty() &&
                m_estimator.candidates().front().cost < m_cfg.decision.startCost) {
       const auto& c = m_estimator.candidates().front();
@@ -372,6 +373,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
       m_chosen = 0;
       m_model.reset(c.rehearsalFrame, c.tempo);
       m_est.state = State::kTracking;
+      m_trackingSince = m_est.frame;
     } else {
       return m_est;
     }

@@ -114,7 +114,7 @@ void ViolinMask::apply(std::size_t frame, float* f) const noexcept {
     chroma[12] = spec[m_bins];  // the floor, on the spectrum part's scale
     rescale(chroma, 13, std::sqrt(m_fc.chromaWeight));
   }
-  rescale(spec, m_bins + 1, std::sqrt(std::max(0.0, 1.0 - m_fc.onsetWeight - m_fc.chromaWeight)));
+  rescale(spec, m_bins + 1, std::sqrt(std::max(0.0, m_fc.spectrumWeight())));
   rescale(onset, m_bins + 1, std::sqrt(m_fc.onsetWeight));
 }
 

@@ -16,7 +16,8 @@
 //
 // Example (defaults): 22050 Hz, 2048-sample Hann window (93 ms), 441-sample hop (20 ms):
 // 34 linear bins up to 370 Hz plus 58 semitone bins up to 10.5 kHz = 92 bins; the feature vector
-// has 2 * (92 + 1) + 13 = 199 dimensions. Frame t covers the samples ending at t * hop (causal).
+// has 2 * (92 + 1) + 13 = 199 dimensions, and the embedding's 48 outputs + 1 make 248.
+// Frame t covers the samples ending at t * hop (causal).
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -26,6 +27,7 @@
 #include "common/config.hpp"
 #include "common/dot.hpp"
 #include "common/fft.hpp"
+#include "tracker/embedding.hpp"
 
 namespace tracker {
 
@@ -36,8 +38,8 @@ struct FeatureConfig {
   double linearBelowHz = 370.0;
   double maxHz = 10500.0;
   double compression = 1.0;      // s = log(1 + compression * power)
-  double onsetWeight = 0.6;      // share of the onset part in the dot product, 0..1
-  double chromaWeight = 0.3;     // share of a 12-bin chroma part (timbre- and octave-robust)
+  double onsetWeight = 0.3;      // share of the onset part in the dot product, 0..1
+  double chromaWeight = 0.15;    // share of a 12-bin chroma part (timbre- and octave-robust)
   double silenceDb = -55.0;      // frames with RMS below this (dBFS) count as silent
   double spectrumFloor = 0.5;    // the "nothing here" value in the spectrum part
   double onsetFloor = 1.0;       // the "nothing here" value in the onset part
@@ -50,11 +52,21 @@ struct FeatureConfig {
   // the next frame (after DLNCO features), so the frames after an onset still say which notes
   // began and how long ago; 0 disables it.
   double onsetDecaySeconds = 0.1;
+  // A learned frame embedding (tracker/embedding.hpp) as a fourth part, after the chroma: its
+  // share of the dot product (0: none, the model is not even loaded) and the model, a name under
+  // models/ in the data folder or a path. The spectrum part gets what the other parts leave.
+  double embeddingWeight = 0.5;
+  std::string embedding = "frame-embedding-v1";
 
   double hopSeconds() const { return double(hopSamples) / sampleRate; }
+  double spectrumWeight() const { return 1.0 - onsetWeight - chromaWeight - embeddingWeight; }
 };
 void readConfig(duet::config::Reader& r, FeatureConfig& c);
 nlohmann::json toJson(const FeatureConfig& c);
+// A bundle manifest's feature config: it holds the complete config of its time, so a key it lacks
+// is newer than the bundle and takes the value that reproduces how its features were made
+// (onsetDecaySeconds 0, embeddingWeight 0), not today's default.
+void readBundleConfig(const nlohmann::json& featureConfig, duet::config::Reader& r, FeatureConfig& c);
 
 // Streaming extractor. Not thread-safe; process() is realtime-safe (no allocation after
 // construction, no locks, no syscalls).
@@ -67,6 +79,8 @@ class FeatureExtractor {
 
   int dimensions() const { return m_dims; }
   int bins() const { return m_bins; }
+  // Where the embedding part starts in a feature vector (its size: dimensions() - offset); -1: none.
+  int embeddingOffset() const { return m_model ? m_embOffset : -1; }
   // Centre frequency of a spectrum bin (for chroma folding).
   double binHz(int bin) const;
   // The pitch class (0 = C) a spectrum bin folds into in the chroma part.
@@ -78,7 +92,8 @@ class FeatureExtractor {
   // The live side's onset memory decays in the rehearsal's time: at a tempo ratio r (rehearsal
   // seconds per live second) its time constant is onsetDecaySeconds / r, so a slow take's tails
   // cover the same music as the rehearsal's and do not pull the alignment toward 1:1 after each
-  // onset. Realtime-safe; 1 = the rehearsal's own tempo.
+  // onset. The embedding's context lags follow the same ratio. Realtime-safe; 1 = the rehearsal's
+  // own tempo.
   void setTempo(double ratio) noexcept;
 
   // Whole-signal convenience (offline): frames = floor(len / hop).
@@ -96,6 +111,10 @@ class FeatureExtractor {
   std::size_t m_ringPos = 0;
   float m_onsetKeep = 0.f;
   std::unique_ptr<duet::fft::RealFft> m_fft;
+  std::shared_ptr<const EmbeddingModel> m_model;
+  std::unique_ptr<EmbeddingInput> m_embIn;
+  std::vector<float> m_embX, m_embBias, m_unitSpec, m_unitOnset;  // bias = W * mean
+  int m_embOffset = 0;
 };
 
 // Low-resolution features for the rough position estimator: the spectrum part and the onset

@@ -62,6 +62,11 @@ struct DecisionConfig {
   double jumpHoldSeconds = 1.0;
   double jumpHoldPerSecond = 0.02;  // ... plus this per second of distance (a look-alike passage
   double jumpHoldMax = 3.0;         // far away must win for longer), up to this in all
+  // The first lock has no history to defend: for this long after tracking starts, a far switch
+  // needs only jumpMargin for jumpHoldSeconds, without the growth with distance (a quiet opening
+  // that matched the quiet end of the piece is left as soon as the opening's tracker is clearly
+  // better). 0: the growth applies from the start.
+  double openingSeconds = 10.0;
 };
 
 struct TrackerConfig {
@@ -166,6 +171,7 @@ class Tracker {
   int m_chosen = -1, m_challenger = -1;
   double m_reference = -1, m_referenceAlpha = 0;
   std::size_t m_challengeFrames = 0, m_lostFrames = 0;
+  std::uint64_t m_trackingSince = 0;  // live frame tracking started (left waiting)
   std::size_t m_holdFrames, m_jumpHoldFrames, m_jumpFrames, m_minAgeFrames, m_lostHoldFrames, m_mergeFrames, m_sepFrames;
   Estimate m_est;
 };
