@@ -27,6 +27,7 @@
 #include "duet/prepare.hpp"
 #include "duet/render.hpp"
 #include "duet/room.hpp"
+#include "duet_midi.hpp"
 #include "plot/plot.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/tracker.hpp"
@@ -393,26 +394,10 @@ Case renderAsapCase(const std::string& name, const fs::path& dir, const std::str
 // benchmark does not only measure the demo piece.
 midi::File generatedPiece(unsigned seed, int bars, double bpm) {
   std::mt19937 rng(seed);
-  midi::File f;
-  f.ticksPerQuarter = 480;
-  auto ev = [](std::uint32_t tick, midi::EventKind k, int ch, int a, int b) {
-    midi::Event e;
-    e.tick = tick;
-    e.kind = k;
-    e.channel = static_cast<std::uint8_t>(ch);
-    e.a = static_cast<std::uint8_t>(a);
-    e.b = static_cast<std::uint8_t>(b);
-    return e;
-  };
-  midi::Track conductor, violin, piano;
-  midi::Event tempo;
-  tempo.kind = midi::EventKind::kTempo;
-  tempo.value = static_cast<std::int32_t>(60e6 / bpm);
-  conductor.events.push_back(tempo);
-  violin.name = "Violin";
-  piano.name = "Piano";
-  violin.events.push_back(ev(0, midi::EventKind::kProgramChange, 0, 40, 0));
-  piano.events.push_back(ev(0, midi::EventKind::kProgramChange, 1, 0, 0));
+  bench::DuetTracks d(bpm);
+  auto& violin = d.violin;
+  auto& piano = d.piano;
+  const auto ev = bench::event;
   const int scale[] = {0, 2, 4, 5, 7, 9, 11};
   const int key = 55 + static_cast<int>(rng() % 7);
   std::uniform_int_distribution<int> degree(0, 6), pattern(0, 5);
@@ -438,12 +423,7 @@ midi::File generatedPiece(unsigned seed, int bars, double bpm) {
       violin.events.push_back(ev(t0 + k * 480 + 460, midi::EventKind::kNoteOff, 0, pitch, 0));
     }
   }
-  for (auto* t : {&violin, &piano})
-    std::stable_sort(t->events.begin(), t->events.end(), [](auto& a, auto& b) { return a.tick < b.tick; });
-  f.tracks = {conductor, violin, piano};
-  midi::finalize(f);
-  f = midi::parse(midi::serialize(f));  // through the file format, as a user's file would be
-  return f;
+  return d.finish();
 }
 
 // ---- running and scoring --------------------------------------------------------------------

@@ -31,6 +31,7 @@
 #include "common/midi.hpp"
 #include "duet/render.hpp"
 #include "duet/room.hpp"
+#include "duet_midi.hpp"
 #include "tracker/embedding.hpp"
 #include "tracker/features.hpp"
 
@@ -42,15 +43,7 @@ namespace {
 
 constexpr int kRate = 22050;
 
-midi::Event ev(std::uint32_t tick, midi::EventKind k, int ch, int a, int b) {
-  midi::Event e;
-  e.tick = tick;
-  e.kind = k;
-  e.channel = static_cast<std::uint8_t>(ch);
-  e.a = static_cast<std::uint8_t>(a);
-  e.b = static_cast<std::uint8_t>(b);
-  return e;
-}
+using bench::event;
 
 // A random piano texture with a violin line over it.
 midi::File randomTexture(unsigned seed, double seconds) {
@@ -66,21 +59,13 @@ midi::File randomTexture(unsigned seed, double seconds) {
     const int o = degree >= 0 ? degree / 7 : (degree - 6) / 7;
     return 12 * (octave + 1 + o) + key + scale[((degree % 7) + 7) % 7];
   };
-  midi::File f;
-  f.ticksPerQuarter = 480;
-  midi::Track conductor, violin, piano;
-  midi::Event tempo;
-  tempo.kind = midi::EventKind::kTempo;
-  tempo.value = static_cast<std::int32_t>(60e6 / bpm);
-  conductor.events.push_back(tempo);
-  violin.name = "Violin";
-  piano.name = "Piano";
-  violin.events.push_back(ev(0, midi::EventKind::kProgramChange, 0, 40, 0));
-  piano.events.push_back(ev(0, midi::EventKind::kProgramChange, 1, 0, 0));
+  bench::DuetTracks d(bpm);
+  auto& violin = d.violin;
+  auto& piano = d.piano;
   auto note = [&](midi::Track& t, int ch, std::uint32_t on, std::uint32_t len, int pitch, int vel) {
     if (pitch < 21 || pitch > 108) return;
-    t.events.push_back(ev(on, midi::EventKind::kNoteOn, ch, pitch, std::clamp(vel, 1, 127)));
-    t.events.push_back(ev(on + std::max<std::uint32_t>(len, 30), midi::EventKind::kNoteOff, ch, pitch, 0));
+    t.events.push_back(event(on, midi::EventKind::kNoteOn, ch, pitch, std::clamp(vel, 1, 127)));
+    t.events.push_back(event(on + std::max<std::uint32_t>(len, 30), midi::EventKind::kNoteOff, ch, pitch, 0));
   };
   const std::uint32_t q = 480, bar = 4 * q;
   int dyn = uni(55, 95);
@@ -94,8 +79,8 @@ midi::File randomTexture(unsigned seed, double seconds) {
     const int texture = uni(0, 6);
     const bool pedal = texture == 4 || uni(0, 3) == 0;
     if (pedal) {
-      piano.events.push_back(ev(t0 + 10, midi::EventKind::kControlChange, 1, 64, 127));
-      piano.events.push_back(ev(t0 + bar - 20, midi::EventKind::kControlChange, 1, 64, 0));
+      piano.events.push_back(event(t0 + 10, midi::EventKind::kControlChange, 1, 64, 127));
+      piano.events.push_back(event(t0 + bar - 20, midi::EventKind::kControlChange, 1, 64, 0));
     }
     auto v = [&] { return dyn + uni(-12, 12); };
     switch (texture) {
@@ -152,11 +137,7 @@ midi::File randomTexture(unsigned seed, double seconds) {
       beat += len;
     }
   }
-  for (auto* t : {&violin, &piano})
-    std::stable_sort(t->events.begin(), t->events.end(), [](auto& a, auto& b) { return a.tick < b.tick; });
-  f.tracks = {conductor, violin, piano};
-  midi::finalize(f);
-  return midi::parse(midi::serialize(f));
+  return d.finish();
 }
 
 struct Condition {
@@ -267,7 +248,12 @@ int main(int argc, char** argv) try {
     else throw Error("unknown option " + a + " (see the comment at the top of bench/train_embedding.cpp)");
   }
   const auto lags = parseLags(lagList);
-  const tracker::FeatureConfig fc;  // the defaults, without an embedding
+  // The features without an embedding (the weights of the parts it replaces a share of; the
+  // unit parts it is trained on do not depend on them).
+  tracker::FeatureConfig fc;
+  fc.embeddingWeight = 0;
+  fc.onsetWeight = 0.6;
+  fc.chromaWeight = 0.3;
   const std::vector<std::string> pianos = {"fluid", "timgm", "musescore", "/usr/share/sounds/sf3/FluidR3Mono_GM.sf3"};
   std::mt19937 rng(2026);
   auto randomCondition = [&](unsigned seed) {

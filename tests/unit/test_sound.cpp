@@ -202,6 +202,23 @@ TEST(EvalOnsets, LagIsMeasuredAgainstThePianistsTiming) {
   EXPECT_NEAR(s.meanAbsMs, 29, 1e-6);
 }
 
+namespace {
+// Some tracks of a score through a soundfont at a constant tempo ratio after a lead-in.
+duet::audio::Buffer renderPart(const duet::midi::File& score, std::vector<int> tracks, const std::string& soundfont,
+                               double ratio, double leadIn) {
+  duet::tools::RenderOptions ro;
+  ro.tracks = std::move(tracks);
+  ro.soundfont = resolveSoundfont(soundfont);
+  ro.leadInSeconds = leadIn;
+  ro.tailSeconds = 1.0;
+  if (ratio != 1.0) ro.curve = duet::TempoCurve::parse("beat,ratio\n0," + std::to_string(ratio) + "\n", "test");
+  return duet::tools::renderMidi(score, ro).audio;
+}
+std::vector<float> toMono(const duet::audio::Buffer& b, int rate) {
+  return duet::audio::resample(duet::audio::mixToMono(b), b.sampleRate, rate);
+}
+}  // namespace
+
 TEST(EvalTracking, RecoversAKnownViolinLatencyFromTheRecordingAlone) {
   ASSERT_FALSE(defaultSoundfont().empty());
   namespace fs = std::filesystem;
@@ -212,15 +229,7 @@ TEST(EvalTracking, RecoversAKnownViolinLatencyFromTheRecordingAlone) {
   const auto roles = duet::tools::detectRoles(score, {}, nullptr);
   tracker::FeatureConfig fc;
   auto render = [&](std::vector<int> tracks, const std::string& sf, double ratio, double leadIn) {
-    duet::tools::RenderOptions ro;
-    ro.tracks = std::move(tracks);
-    ro.soundfont = resolveSoundfont(sf);
-    ro.leadInSeconds = leadIn;
-    ro.tailSeconds = 1.0;
-    if (ratio != 1.0) ro.curve = duet::TempoCurve::parse("beat,ratio\n0," + std::to_string(ratio) + "\n", "test");
-    const auto r = duet::tools::renderMidi(score, ro);
-    auto mono = duet::audio::resample(duet::audio::mixToMono(r.audio), r.audio.sampleRate, fc.sampleRate);
-    return mono;
+    return toMono(renderPart(score, std::move(tracks), sf, ratio, leadIn), fc.sampleRate);
   };
   // The concert: the pianist at 0.9x on another piano after 1 s; the violin at the same tempo,
   // 60 ms late (its lead-in is 60 ms longer).
@@ -259,15 +268,9 @@ TEST(EvalTracking, RecoversTheLatencyFromAHallRecordingWithTheViolinLeakingIntoT
   const auto roles = duet::tools::detectRoles(score, {}, nullptr);
   tracker::FeatureConfig fc;  // the defaults a bundle gets from `duet prepare`
   auto render = [&](std::vector<int> tracks, const std::string& sf, double ratio, double leadIn) {
-    duet::tools::RenderOptions ro;
-    ro.tracks = std::move(tracks);
-    ro.soundfont = resolveSoundfont(sf);
-    ro.leadInSeconds = leadIn;
-    ro.tailSeconds = 1.0;
-    if (ratio != 1.0) ro.curve = duet::TempoCurve::parse("beat,ratio\n0," + std::to_string(ratio) + "\n", "test");
-    return duet::tools::renderMidi(score, ro).audio;
+    return renderPart(score, std::move(tracks), sf, ratio, leadIn);
   };
-  auto mono = [&](const duet::audio::Buffer& b) { return duet::audio::resample(duet::audio::mixToMono(b), b.sampleRate, fc.sampleRate); };
+  auto mono = [&](const duet::audio::Buffer& b) { return toMono(b, fc.sampleRate); };
   // The pianist at 1.1x on TimGM6mb after 1 s, the violin 60 ms late on FluidR3.
   auto piano = render(roles.pianoTracks, "timgm", 1.1, 1.0);
   const auto violin = render({roles.violinTrack}, "fluid", 1.1, 1.06);

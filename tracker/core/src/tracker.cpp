@@ -38,7 +38,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("jumpHoldSeconds", c.decision.jumpHoldSeconds, 0, 30);
   dm.number("jumpHoldPerSecond", c.decision.jumpHoldPerSecond, 0, 1);
   dm.number("jumpHoldMax", c.decision.jumpHoldMax, 0, 60);
-  dm.number("openingSeconds", c.decision.openingSeconds, 0, 600);
+  dm.number("protectAfterSeconds", c.decision.protectAfterSeconds, 0, 600);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
@@ -95,7 +95,7 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"jumpHoldSeconds", c.decision.jumpHoldSeconds},
             {"jumpHoldPerSecond", c.decision.jumpHoldPerSecond},
             {"jumpHoldMax", c.decision.jumpHoldMax},
-            {"openingSeconds", c.decision.openingSeconds}}},
+            {"protectAfterSeconds", c.decision.protectAfterSeconds}}},
           {"tempo",
            {{"gain", c.tempo.gain},
             {"baseWeight", c.tempo.baseWeight},
@@ -297,6 +297,7 @@ void Tracker::decide() noexcept {
         if (m_odtw[static_cast<std::size_t>(i)]->started()) best = i;
     if (best >= 0) {
       m_chosen = best;
+      m_creditFrames = 0;
       m_model.reset(double(m_odtw[static_cast<std::size_t>(best)]->position()), m_model.tempo());
     }
     m_challengeFrames = 0;
@@ -306,14 +307,17 @@ void Tracker::decide() noexcept {
   const double current = cur.recentCost();
   if (m_reference < 0) m_reference = current;
   const bool inTrouble = current > m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset;
-  if (!inTrouble) m_reference += m_referenceAlpha * (cur.localCost() - m_reference);
+  if (!inTrouble) {
+    m_reference += m_referenceAlpha * (cur.localCost() - m_reference);
+    ++m_creditFrames;
+  }
   const double distance = best >= 0 ? std::abs(double(m_odtw[static_cast<std::size_t>(best)]->position()) -
                                                 double(cur.position()))
                                      : 0.0;
   const bool far = distance > double(m_jumpFrames);
   const double hop = m_piece.features.hopSeconds();
-  const bool opening = double(m_est.frame - m_trackingSince) * hop < m_cfg.decision.openingSeconds;
-  const double growth = opening ? 0.0 : distance * hop;  // seconds of distance the rules grow with
+  const bool earned = double(m_creditFrames) * hop >= m_cfg.decision.protectAfterSeconds;
+  const double growth = earned ? distance * hop : 0.0;  // seconds of distance the rules grow with
   const double jumpMargin =
       std::min(m_cfg.decision.jumpMarginMax, m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond * growth);
   const double margin = far ? jumpMargin : m_cfg.decision.switchMargin;
@@ -332,6 +336,7 @@ void Tracker::decide() noexcept {
     if (++m_challengeFrames >= hold) {
       m_chosen = best;
       m_challengeFrames = 0;
+      m_creditFrames = 0;
       m_model.reset(double(m_odtw[static_cast<std::size_t>(best)]->position()), m_model.tempo());
     }
   } else {
@@ -363,17 +368,17 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     if (m_detector.process(m_frame.data(), m_est.levelDb)) {
       startTracker(0, double(m_detector.templateEnd()), m_detector.cost());
       m_chosen = 0;
+      m_creditFrames = 0;
       m_model.reset(double(m_detector.templateEnd()), 1.0);
       m_est.state = State::kTracking;
-      m_trackingSince = m_est.frame;
     } else if (scanDone && !m_estimator.candidates().empty() &&
                m_estimator.candidates().front().cost < m_cfg.decision.startCost) {
       const auto& c = m_estimator.candidates().front();
       startTracker(0, c.rehearsalFrame, c.cost);
       m_chosen = 0;
+      m_creditFrames = 0;
       m_model.reset(c.rehearsalFrame, c.tempo);
       m_est.state = State::kTracking;
-      m_trackingSince = m_est.frame;
     } else {
       return m_est;
     }

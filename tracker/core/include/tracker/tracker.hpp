@@ -62,11 +62,12 @@ struct DecisionConfig {
   double jumpHoldSeconds = 1.0;
   double jumpHoldPerSecond = 0.02;  // ... plus this per second of distance (a look-alike passage
   double jumpHoldMax = 3.0;         // far away must win for longer), up to this in all
-  // The first lock has no history to defend: for this long after tracking starts, a far switch
-  // needs only jumpMargin for jumpHoldSeconds, without the growth with distance (a quiet opening
-  // that matched the quiet end of the piece is left as soon as the opening's tracker is clearly
-  // better). 0: the growth applies from the start.
-  double openingSeconds = 10.0;
+  // A lock may earn the growth with distance: until the chosen tracker has been out of trouble
+  // for this long since it was chosen, a far switch needs only jumpMargin for jumpHoldSeconds.
+  // Off by default (0: the growth applies at once): 10 s left a quiet opening matched to the
+  // quiet end of Chopin's Berceuse 10 s sooner, but let the generated gen2 piece's accelerando
+  // jump between look-alike chords (537 ms -> 8-9 s mean; tracker/README.md).
+  double protectAfterSeconds = 0.0;
 };
 
 struct TrackerConfig {
@@ -171,7 +172,7 @@ class Tracker {
   int m_chosen = -1, m_challenger = -1;
   double m_reference = -1, m_referenceAlpha = 0;
   std::size_t m_challengeFrames = 0, m_lostFrames = 0;
-  std::uint64_t m_trackingSince = 0;  // live frame tracking started (left waiting)
+  std::size_t m_creditFrames = 0;  // frames the chosen tracker was out of trouble since it was chosen
   std::size_t m_holdFrames, m_jumpHoldFrames, m_jumpFrames, m_minAgeFrames, m_lostHoldFrames, m_mergeFrames, m_sepFrames;
   Estimate m_est;
 };
