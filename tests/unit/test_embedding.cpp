@@ -73,6 +73,11 @@ TEST(Embedding, AModelFileRoundTripsAndBadFilesAreNamed) {
   std::string v2 = good;
   v2[8] = 2;
   expectError(v2, "version 2");
+  std::string huge = good;  // 4000 bins, 1024 outputs: 12M weights promised
+  const std::uint32_t bins = 4000, outs = 1024;
+  std::memcpy(&huge[12], &bins, 4);
+  std::memcpy(&huge[24], &outs, 4);
+  expectError(huge, "at most 4M");
   std::string nan = good;
   const float q = std::nanf("");
   std::memcpy(&nan[nan.size() - 4], &q, 4);

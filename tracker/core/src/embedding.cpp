@@ -85,6 +85,10 @@ EmbeddingModel EmbeddingModel::read(const std::filesystem::path& path) {
   }
   if (m.outDims > m.inDims())
     throw duet::Error(path.string() + ": " + std::to_string(out) + " outputs from " + std::to_string(m.inDims()) + " inputs");
+  // A file named by a bundle's manifest may be anything: bound what it can make us allocate.
+  if (static_cast<std::size_t>(m.inDims()) * static_cast<std::size_t>(m.outDims) > (std::size_t{1} << 22))
+    throw duet::Error(path.string() + ": " + std::to_string(m.inDims()) + " x " + std::to_string(out) +
+                      " weights (at most 4M)");
   const auto n = static_cast<std::size_t>(m.inDims());
   m.eigenvalues = r.floats(static_cast<std::size_t>(m.outDims), "eigenvalues");
   m.mean = r.floats(n, "mean");
