@@ -73,11 +73,10 @@ class EmbeddingInput {
 class EmbeddingTrainer {
  public:
   explicit EmbeddingTrainer(int inDims);
-  // The same moment in two renderings.
+  // The same moment in two renderings (both also count toward the mean the model subtracts).
   void addSame(const float* xa, const float* xb);
   // Two different moments (near in time; of the same or two renderings).
   void addDifferent(const float* xa, const float* xb);
-  // Also accumulates the mean of every x passed to addSame.
   std::size_t samePairs() const { return m_nSame; }
   std::size_t differentPairs() const { return m_nDiff; }
   // The leading outDims directions; regularisation = eps as a share of Sw's mean diagonal.
