@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <string>
 
@@ -15,12 +17,17 @@ namespace duet::audio {
 namespace {
 // Reads every frame of an open file in blocks, so a header that claims more frames than the
 // data holds cannot make us allocate them. Closes the file.
-Buffer readAll(SNDFILE* f, const SF_INFO& info, const std::string& name) {
+// Refuses (and closes) a file whose header is out of range.
+void checkInfo(SNDFILE* f, const SF_INFO& info, const std::string& name) {
   if (info.channels <= 0 || info.channels > 256 || info.samplerate <= 0 || info.samplerate > 1'000'000) {
     sf_close(f);
     throw Error(name + ": audio file has " + std::to_string(info.channels) + " channels at " +
                 std::to_string(info.samplerate) + " Hz (need 1-256 channels, 1 Hz-1 MHz)");
   }
+}
+
+Buffer readAll(SNDFILE* f, const SF_INFO& info, const std::string& name) {
+  checkInfo(f, info, name);
   Buffer b;
   b.sampleRate = info.samplerate;
   b.channels = info.channels;
@@ -114,8 +121,53 @@ std::vector<float> resample(const std::vector<float>& mono, int fromRate, int to
 }
 
 std::vector<float> readMono(const std::filesystem::path& path, int rate) {
-  const Buffer b = read(path);
-  return resample(mixToMono(b), b.sampleRate, rate);
+  if (!std::filesystem::exists(path)) throw Error(path.string() + ": audio file not found");
+  SF_INFO info{};
+  SNDFILE* f = sf_open(path.c_str(), SFM_READ, &info);
+  if (!f) throw Error(path.string() + ": cannot read audio: " + sf_strerror(nullptr));
+  if (info.samplerate == rate || info.samplerate <= 0 || info.channels <= 0 || !Resampler::supports(info.samplerate, rate)) {
+    const Buffer b = readAll(f, info, path.string());
+    return resample(mixToMono(b), b.sampleRate, rate);
+  }
+  checkInfo(f, info, path.string());
+  // Streamed: decode a block, mix it, resample it, keep only the result. The same samples as
+  // resample(mixToMono(read(path))), without the whole file in memory three times over.
+  Resampler r(info.samplerate, rate);
+  const auto skip = static_cast<std::size_t>(std::llround(r.delayOutputSamples()));
+  constexpr sf_count_t kBlock = 1 << 14;
+  const auto ch = static_cast<std::size_t>(info.channels);
+  std::vector<float> block(static_cast<std::size_t>(kBlock) * ch), mono(static_cast<std::size_t>(kBlock)),
+      part(r.maxOutput(static_cast<std::size_t>(std::max<sf_count_t>(kBlock, r.tapsPerPhase()))));
+  std::vector<float> out;
+  if (info.frames > 0)
+    out.reserve(static_cast<std::size_t>(std::min<double>(double(info.frames) * rate / info.samplerate + 16, 1 << 23)));
+  std::size_t produced = 0;  // resampler outputs so far, the filter's delay included
+  std::uint64_t frames = 0;
+  auto keep = [&](std::size_t n) {
+    const std::size_t from = produced >= skip ? 0 : std::min(n, skip - produced);
+    out.insert(out.end(), part.begin() + static_cast<std::ptrdiff_t>(from), part.begin() + static_cast<std::ptrdiff_t>(n));
+    produced += n;
+  };
+  for (;;) {
+    const sf_count_t got = sf_readf_float(f, block.data(), kBlock);
+    if (got <= 0) break;
+    frames += static_cast<std::uint64_t>(got);
+    for (std::size_t i = 0; i < static_cast<std::size_t>(got); ++i) {
+      float s = 0;
+      for (std::size_t c = 0; c < ch; ++c) s += block[i * ch + c];
+      mono[i] = ch == 1 ? block[i] : s / static_cast<float>(ch);
+    }
+    keep(r.process(mono.data(), static_cast<std::size_t>(got), part.data()));
+  }
+  const int err = sf_error(f);
+  const std::string msg = err ? sf_strerror(f) : "";
+  sf_close(f);
+  if (err) throw Error(path.string() + ": error while decoding audio: " + msg);
+  if (frames == 0) return {};
+  const std::vector<float> zeros(static_cast<std::size_t>(r.tapsPerPhase()), 0.f);  // flush the filter
+  keep(r.process(zeros.data(), zeros.size(), part.data()));
+  out.resize(static_cast<std::size_t>(std::llround(double(frames) * rate / info.samplerate)), 0.f);
+  return out;
 }
 
 struct StreamWriter::Impl {

@@ -92,7 +92,7 @@ void Resampler::reset() noexcept {
   m_in = m_idx = m_phase = 0;
 }
 
-std::size_t Resampler::process(const float* in, std::size_t n, float* out) noexcept {
+DUET_SIMD_CLONES std::size_t Resampler::process(const float* in, std::size_t n, float* out) noexcept {
   const std::size_t hist = static_cast<std::size_t>(m_K - 1);
   std::size_t written = 0;
   while (n > 0) {

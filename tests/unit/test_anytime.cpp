@@ -8,28 +8,32 @@
 #include "tracker/detector.hpp"
 #include "tracker/estimator.hpp"
 #include "tracker/tempo_model.hpp"
+#include "tracker/tracker.hpp"
 
 using namespace tracker;
 
 namespace {
-// Real feature vectors of a random "piece": a sequence of tones, so chroma folding has content.
+// A random "piece" at 22.05 kHz: a tone every 250 ms, so chroma folding has content.
+std::vector<float> tones(unsigned seed, double seconds) {
+  constexpr int rate = 22050;
+  std::mt19937 rng(seed);
+  std::vector<float> x(static_cast<std::size_t>(seconds * rate));
+  double f = 220;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (i % (rate / 4) == 0) f = 110.0 * std::pow(2.0, (rng() % 36) / 12.0);
+    const double env = std::exp(-double(i % (rate / 4)) / rate * 6);
+    x[i] = static_cast<float>(0.3 * env * (std::sin(2 * M_PI * f * i / rate) + 0.5 * std::sin(4 * M_PI * f * i / rate)));
+  }
+  return x;
+}
+
+// Its real feature vectors.
 struct Synthetic {
   FeatureConfig cfg;
   FeatureExtractor fx{cfg};
   std::vector<float> feats;
   std::size_t frames = 0;
-  explicit Synthetic(unsigned seed, double seconds) {
-    std::mt19937 rng(seed);
-    std::vector<float> x(static_cast<std::size_t>(seconds * cfg.sampleRate));
-    double f = 220;
-    for (std::size_t i = 0; i < x.size(); ++i) {
-      if (i % (cfg.sampleRate / 4) == 0) f = 110.0 * std::pow(2.0, (rng() % 36) / 12.0);  // a note every 250 ms
-      const double env = std::exp(-double(i % (cfg.sampleRate / 4)) / cfg.sampleRate * 6);
-      x[i] = static_cast<float>(0.3 * env * (std::sin(2 * M_PI * f * i / cfg.sampleRate) +
-                                             0.5 * std::sin(4 * M_PI * f * i / cfg.sampleRate)));
-    }
-    feats = fx.computeAll(x, &frames);
-  }
+  explicit Synthetic(unsigned seed, double seconds) { feats = fx.computeAll(tones(seed, seconds), &frames); }
   const float* row(std::size_t i) const { return &feats[i * fx.dimensions()]; }
 };
 
@@ -118,4 +122,91 @@ TEST(TempoModel, JumpsWhenTheEvidenceBacksALargeDisagreement) {
   n.reset(1000, 1.0);
   for (int i = 0; i < 30; ++i) n.update(500 + i, 1.0, 0.3, 0.3);
   EXPECT_GT(n.position(), 1000);
+}
+
+namespace {
+// A tracker on a synthetic piece whose ending repeats its opening: rehearsal = A' B A, where A'
+// is the opening A played softer over a little noise, so the live opening A matches the
+// rehearsal's ending better than its own opening (as a quiet opening matched the quiet end of
+// Chopin's Berceuse). The music detector is off, so tracking starts from the rough estimator.
+struct RepeatedOpening {
+  std::vector<float> a = tones(11, 10.0), b = tones(12, 40.0);
+  Piece piece;
+  RepeatedOpening() {
+    std::mt19937 rng(7);
+    std::normal_distribution<float> noise(0.f, 0.003f);
+    std::vector<float> reh;
+    for (float x : a) reh.push_back(0.6f * x + noise(rng));
+    reh.insert(reh.end(), b.begin(), b.end());
+    reh.insert(reh.end(), a.begin(), a.end());
+    reh.insert(reh.end(), 22050, 0.f);
+    FeatureExtractor fx(piece.features);
+    piece.rehearsal.cols = static_cast<std::size_t>(fx.dimensions());
+    piece.rehearsal.data = fx.computeAll(reh, &piece.rehearsal.rows);
+    piece.rehearsalToReference = duet::MonotoneMap({{0.0, 0.0}, {1000.0, 1000.0}});
+  }
+  // Where the tracker is 3 s after it started (rehearsal seconds), the live being `live`.
+  double positionAfterStart(const std::vector<float>& live, double startPriorSeconds) const {
+    TrackerConfig cfg;
+    cfg.detector.threshold = 0;  // never: the estimator starts tracking
+    cfg.decision.startPriorSeconds = startPriorSeconds;
+    Tracker trk(cfg, piece);
+    double startedAt = -1;
+    for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
+      const auto& e = trk.process(&live[pos]);
+      if (e.state == State::kWaiting) continue;
+      if (startedAt < 0) startedAt = e.liveS;
+      if (e.liveS >= startedAt + 3.0) return e.rehearsalS;
+    }
+    return -1;
+  }
+};
+}  // namespace
+
+TEST(Tracker, StartsAtTheOpeningUnlessTheMusicSaysOtherwise) {
+  const RepeatedOpening p;
+  // Live: 1 s of silence, then the opening A and on into B.
+  std::vector<float> live(22050, 0.f);
+  live.insert(live.end(), p.a.begin(), p.a.end());
+  live.insert(live.end(), p.b.begin(), p.b.begin() + 10 * 22050);
+  const double truthOffset = -1.0;  // rehearsal second = live second - 1 while in A
+  // Without the prior the better match at the end wins (so this case tests something) ...
+  const double noPrior = p.positionAfterStart(live, 0.0);
+  std::cout << "start prior: without it the tracker is at " << noPrior << " s\n";
+  EXPECT_GT(noPrior, 50.0);
+  // ... with it, tracking starts at the opening and stays there.
+  double live3 = -1;
+  {
+    TrackerConfig cfg;
+    cfg.detector.threshold = 0;
+    Tracker trk(cfg, p.piece);
+    double startedAt = -1;
+    for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
+      const auto& e = trk.process(&live[pos]);
+      if (e.state == State::kWaiting) continue;
+      if (startedAt < 0) startedAt = e.liveS;
+      if (e.liveS >= startedAt + 3.0 && live3 < 0) {
+        live3 = e.liveS;
+        std::cout << "start prior: with it the tracker is at " << e.rehearsalS << " s, truth " << e.liveS + truthOffset << " s\n";
+        EXPECT_NEAR(e.rehearsalS, e.liveS + truthOffset, 0.3);
+      }
+      if (e.liveS > 11.0 && e.liveS < 20.0) {
+        EXPECT_NEAR(e.rehearsalS, e.liveS + truthOffset, 0.5) << "live " << e.liveS;
+      }
+    }
+  }
+  EXPECT_GT(live3, 0.0);
+}
+
+TEST(Tracker, StillStartsWhereThePianistBeginsInTheMiddle) {
+  const RepeatedOpening p;
+  // Live: 1 s of silence, then B from its 20th second: rehearsal 30 s on, far from the opening.
+  std::vector<float> live(22050, 0.f);
+  live.insert(live.end(), p.b.begin() + 20 * 22050, p.b.begin() + 36 * 22050);
+  const double at = p.positionAfterStart(live, 8.0);
+  std::cout << "start prior: a start in the middle is at " << at << " s 3 s after tracking began\n";
+  ASSERT_GT(at, 0.0);
+  // 3 s after the start; the start needs the estimator's 4 s window: truth = 30 + (live - 1).
+  EXPECT_GT(at, 33.0);
+  EXPECT_LT(at, 40.0);
 }

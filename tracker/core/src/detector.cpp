@@ -39,7 +39,7 @@ void MusicDetector::reset() noexcept {
   std::fill(m_d1.begin(), m_d1.end(), 1.0);
 }
 
-bool MusicDetector::process(const float* live, double levelDb) noexcept {
+DUET_SIMD_CLONES bool MusicDetector::process(const float* live, double levelDb) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const bool quiet = levelDb < m_cfg.minLevelDb;
   for (std::size_t i = 0; i < m_len; ++i) m_d[i] = quiet ? 1.0 : frameCost(live, m_tpl + i * m_dims, m_dims);

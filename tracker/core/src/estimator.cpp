@@ -49,7 +49,7 @@ RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtracto
   m_result.reserve(static_cast<std::size_t>(cfg.candidates));
 }
 
-bool RoughEstimator::process(const float* live) noexcept {
+DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
   constexpr int K = ChromaProjector::kDims;
   ++m_frame;
   m_proj.accumulate(live, m_acc.data());
@@ -143,18 +143,36 @@ void RoughEstimator::finishScan() noexcept {
       }
     }
     if (at == n) break;
-    // Slope of the match: rehearsal span over live span (both in low frames), clamped.
-    const double span = double(at) - m_endStart[at] + 1;
-    const double tempo = std::clamp(span / double(m_q), 0.33, 3.0);
-    Candidate cand;
-    cand.cost = best;
-    cand.tempo = tempo;
-    cand.rehearsalFrame = (double(at) + 1) * pool;  // end of the low frame, full-resolution frames
-    m_result.push_back(cand);
+    m_result.push_back(candidateAt(at));
   }
   // Extrapolate: the match ended at the scan's start; the scan took (m_frame - start) frames.
-  const double elapsed = double(m_frame - m_scanStartFrame);
-  for (auto& c : m_result) c.rehearsalFrame += elapsed * c.tempo;
+  m_elapsed = double(m_frame - m_scanStartFrame);
+  for (auto& c : m_result) c.rehearsalFrame += m_elapsed * c.tempo;
+}
+
+Candidate RoughEstimator::candidateAt(std::size_t at) const noexcept {
+  // Slope of the match: rehearsal span over live span (both in low frames), clamped.
+  const double span = double(at) - m_endStart[at] + 1;
+  Candidate cand;
+  cand.cost = m_endCost[at];
+  cand.tempo = std::clamp(span / double(m_q), 0.33, 3.0);
+  cand.rehearsalFrame = (double(at) + 1) * m_cfg.poolFrames;  // end of the low frame, full-resolution frames
+  return cand;
+}
+
+Candidate RoughEstimator::bestUpTo(double rehearsalFrame) const noexcept {
+  const std::size_t n = m_endCost.size();
+  std::size_t at = n;
+  double best = 2.0;
+  for (std::size_t j = 0; j < n && (double(j) + 1) * m_cfg.poolFrames <= rehearsalFrame; ++j)
+    if (m_endCost[j] < best) {
+      best = m_endCost[j];
+      at = j;
+    }
+  if (at == n) return Candidate{0, 2.0, 1.0};
+  Candidate c = candidateAt(at);
+  c.rehearsalFrame += m_elapsed * c.tempo;
+  return c;
 }
 
 }  // namespace tracker

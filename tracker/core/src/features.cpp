@@ -126,7 +126,7 @@ void FeatureExtractor::reset() noexcept {
   if (m_embIn) m_embIn->reset();
 }
 
-double FeatureExtractor::process(const float* hop, float* out) noexcept {
+DUET_SIMD_CLONES double FeatureExtractor::process(const float* hop, float* out) noexcept {
   const int n = m_cfg.windowSamples;
   const int h = m_cfg.hopSamples;
   // The ring in two straight runs (a modulo per sample was a fifth of the extractor's time).

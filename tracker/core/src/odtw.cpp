@@ -35,7 +35,7 @@ OnlineDtw::OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t 
   m_curRun.assign(m_n, 0);
 }
 
-void OnlineDtw::computeRow(const float* live, bool first, double predicted) noexcept {
+DUET_SIMD_CLONES void OnlineDtw::computeRow(const float* live, bool first, double predicted) noexcept {
   const double pull = m_cfg.tempoPull * m_hop;  // per frame of distance
   constexpr double kInf = std::numeric_limits<double>::infinity();
   double bestNorm = kInf, bestLocal = 1.0;
@@ -81,7 +81,7 @@ void OnlineDtw::computeRow(const float* live, bool first, double predicted) noex
   m_local = bestLocal;
 }
 
-void OnlineDtw::computeLiveRow(const float* live, bool first, double predicted) noexcept {
+DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, double predicted) noexcept {
   const double pull = m_cfg.tempoPull * m_hop;
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const int maxStep = std::min(m_cfg.maxRun + 1, kMaxStep);

@@ -39,6 +39,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("jumpHoldPerSecond", c.decision.jumpHoldPerSecond, 0, 1);
   dm.number("jumpHoldMax", c.decision.jumpHoldMax, 0, 60);
   dm.number("protectAfterSeconds", c.decision.protectAfterSeconds, 0, 600);
+  dm.number("startPriorSeconds", c.decision.startPriorSeconds, 0, 600);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
@@ -95,7 +96,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"jumpHoldSeconds", c.decision.jumpHoldSeconds},
             {"jumpHoldPerSecond", c.decision.jumpHoldPerSecond},
             {"jumpHoldMax", c.decision.jumpHoldMax},
-            {"protectAfterSeconds", c.decision.protectAfterSeconds}}},
+            {"protectAfterSeconds", c.decision.protectAfterSeconds},
+            {"startPriorSeconds", c.decision.startPriorSeconds}}},
           {"tempo",
            {{"gain", c.tempo.gain},
             {"baseWeight", c.tempo.baseWeight},
@@ -373,8 +375,22 @@ const Estimate& Tracker::process(const float* hop) noexcept {
       m_est.state = State::kTracking;
     } else if (scanDone && !m_estimator.candidates().empty() &&
                m_estimator.candidates().front().cost < m_cfg.decision.startCost) {
-      const auto& c = m_estimator.candidates().front();
+      Candidate c = m_estimator.candidates().front();
+      Candidate far{0, 2.0, 1.0};
+      if (m_cfg.decision.startPriorSeconds > 0) {
+        const double openingEnd =
+            double(m_detector.templateEnd()) + m_cfg.decision.startPriorSeconds / m_piece.features.hopSeconds();
+        if (c.rehearsalFrame > openingEnd) {
+          const Candidate opening = m_estimator.bestUpTo(openingEnd);
+          if (opening.cost < 2.0 && opening.cost <= c.cost + m_cfg.decision.jumpMargin) {
+            far = c;
+            c = opening;
+          }
+        }
+      }
       startTracker(0, c.rehearsalFrame, c.cost);
+      if (far.cost <= m_cfg.decision.spawnCost && m_odtw.size() > 1)
+        startTracker(1, far.rehearsalFrame, far.cost + m_cfg.decision.spawnPenalty);
       m_chosen = 0;
       m_creditFrames = 0;
       m_model.reset(c.rehearsalFrame, c.tempo);

@@ -44,9 +44,14 @@ class RoughEstimator {
   // then holds its result.
   bool process(const float* live) noexcept;
   const std::vector<Candidate>& candidates() const { return m_result; }
+  // The best match of the scan that has just finished whose end lies at or before
+  // `rehearsalFrame` (full-resolution, before extrapolation), extrapolated as candidates() are;
+  // cost 2 if none. Valid only right after process() returned true.
+  Candidate bestUpTo(double rehearsalFrame) const noexcept;
 
  private:
   void finishScan() noexcept;
+  Candidate candidateAt(std::size_t lowFrame) const noexcept;  // not extrapolated
   EstimatorConfig m_cfg;
   ChromaProjector m_proj;
   double m_lowSeconds = 0.1;
@@ -67,6 +72,7 @@ class RoughEstimator {
   std::size_t m_framesSinceScan = 0, m_scanStartFrame = 0, m_frame = 0;
   std::size_t m_intervalFrames;
   std::vector<Candidate> m_result;
+  double m_elapsed = 0;  // live frames the last scan took
 };
 
 }  // namespace tracker

@@ -68,6 +68,13 @@ struct DecisionConfig {
   // quiet end of Chopin's Berceuse 10 s sooner, but let the generated gen2 piece's accelerando
   // jump between look-alike chords (537 ms -> 8-9 s mean; tracker/README.md).
   double protectAfterSeconds = 0.0;
+  // The pianist starts at the beginning unless the music says otherwise: while waiting, a rough
+  // estimate that would start tracking more than this past the rehearsal's opening (the music
+  // detector's template) is taken only if it beats the best match within that opening by
+  // jumpMargin; otherwise tracking starts at the opening, and a second tracker at the far
+  // estimate lets the decision maker switch later by the jump rules. (A quiet opening matched
+  // the quiet end of Chopin's Berceuse better than its own opening: 26 s mean.) 0: no prior.
+  double startPriorSeconds = 8.0;
 };
 
 struct TrackerConfig {
