@@ -1,8 +1,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <random>
+#include <unistd.h>
 #include <vector>
 
+#include "common/audio_file.hpp"
 #include "common/error.hpp"
 #include "common/resampler.hpp"
 
@@ -79,4 +83,32 @@ TEST(Resampler, AClickKeepsItsTime) {
   for (std::size_t i = 1; i < out.size(); ++i)
     if (std::abs(out[i]) > std::abs(out[peak])) peak = i;
   EXPECT_NEAR(double(peak), 11025.0, 1.0);
+}
+
+TEST(Resampler, StreamedFileReadingEqualsTheWholeFilePath) {
+  // readMono decodes, mixes and resamples block by block; it must give exactly what reading the
+  // whole file and converting it at once gives, for a supported ratio, an unsupported one
+  // (libsamplerate) and the analysis rate itself.
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("duet-readmono-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  for (int rate : {48000, 44100, 32000, 22050}) {
+    duet::audio::Buffer b;
+    b.sampleRate = rate;
+    b.channels = 2;
+    b.samples.resize(static_cast<std::size_t>(rate) * 2 * 3 + 2 * 777);  // 3 s and a bit: not a whole block
+    for (auto& x : b.samples) x = u(rng);
+    const auto path = dir / ("in-" + std::to_string(rate) + ".wav");
+    duet::audio::write(path, b, duet::audio::SampleFormat::kFloat);
+    const auto streamed = duet::audio::readMono(path, 22050);
+    const auto whole = duet::audio::read(path);
+    const auto expected = duet::audio::resample(duet::audio::mixToMono(whole), whole.sampleRate, 22050);
+    ASSERT_EQ(streamed.size(), expected.size()) << rate;
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < expected.size(); ++i) differ += streamed[i] != expected[i];
+    EXPECT_EQ(differ, 0u) << rate << " Hz: " << differ << " samples differ";
+  }
+  fs::remove_all(dir);
 }
