@@ -43,6 +43,10 @@ RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtracto
   m_prevL = m_L;
   m_prevS = m_S;
   m_endCost.assign(n, 1.0);
+  m_cost.assign(m_q * n, 0.0);
+  m_cacheLow.assign(m_q, std::numeric_limits<std::uint64_t>::max());
+  m_rowSlot.assign(m_q, 0);
+  m_rowCached.assign(m_q, 0);
   m_endStart.assign(n, 0);
   m_intervalFrames = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(cfg.intervalSeconds / hopSeconds)));
   m_colsPerFrame = std::max<std::size_t>(1, (n + m_intervalFrames - 1) / m_intervalFrames);
@@ -58,6 +62,7 @@ DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
     std::copy(m_acc.begin(), m_acc.end(), &m_liveRing[m_liveHead * K]);
     m_liveHead = (m_liveHead + 1) % m_q;
     m_liveCount = std::min(m_liveCount + 1, m_q);
+    ++m_liveTotal;
     m_acc.fill(0.f);
     m_poolCount = 0;
   }
@@ -66,6 +71,15 @@ DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
     // Snapshot the live window, oldest first, and start a scan.
     for (std::size_t i = 0; i < m_q; ++i)
       std::copy(&m_liveRing[((m_liveHead + i) % m_q) * K], &m_liveRing[((m_liveHead + i) % m_q) * K] + K, &m_query[i * K]);
+    // Rows this window shares with the last scan's have their local costs in the cache
+    // (low frame L lives in slot L mod Q); the new rows are computed during this scan.
+    for (std::size_t i = 0; i < m_q; ++i) {
+      const std::uint64_t low = m_liveTotal - m_q + i;
+      const std::size_t slot = static_cast<std::size_t>(low % m_q);
+      m_rowSlot[i] = slot;
+      m_rowCached[i] = m_cacheLow[slot] == low;
+      m_cacheLow[slot] = low;
+    }
     m_scanning = true;
     m_col = 0;
     m_framesSinceScan = 0;
@@ -81,7 +95,11 @@ DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
     // The column's local costs first (independent dot products), then the recursion, whose
     // choices are selects rather than branches (they are unpredictable); ties keep the order
     // diagonal, vertical, horizontal.
-    for (std::size_t i = 0; i < m_q; ++i) m_d[i] = std::clamp(1.0 - double(dot26(&m_query[i * K], r)), 0.0, 1.0);
+    for (std::size_t i = 0; i < m_q; ++i) {
+      double& c = m_cost[m_rowSlot[i] * n + m_col];
+      if (!m_rowCached[i]) c = std::clamp(1.0 - double(dot26(&m_query[i * K], r)), 0.0, 1.0);
+      m_d[i] = c;
+    }
     m_D[0] = m_d[0];
     m_L[0] = 1;
     m_S[0] = static_cast<int>(m_col);

@@ -281,4 +281,9 @@ std::vector<float> FeatureExtractor::computeAll(const std::vector<float>& signal
   return out;
 }
 
+DUET_SIMD_CLONES void frameCosts(const float* live, const float* rows, int dims, std::size_t lo, std::size_t hi,
+                                 float* out) noexcept {
+  for (std::size_t j = lo; j < hi; ++j) out[j] = frameCost(live, rows + j * static_cast<std::size_t>(dims), dims);
+}
+
 }  // namespace tracker

@@ -35,14 +35,14 @@ OnlineDtw::OnlineDtw(const OdtwConfig& cfg, const float* rehearsal, std::size_t 
   m_curRun.assign(m_n, 0);
 }
 
-DUET_SIMD_CLONES void OnlineDtw::computeRow(const float* live, bool first, double predicted) noexcept {
+DUET_SIMD_CLONES void OnlineDtw::computeRow(const float* live, bool first, double predicted, const float* costs) noexcept {
   const double pull = m_cfg.tempoPull * m_hop;  // per frame of distance
   constexpr double kInf = std::numeric_limits<double>::infinity();
   double bestNorm = kInf, bestLocal = 1.0;
   std::size_t best = m_pos;
   const int maxRun = m_cfg.maxRun;
   for (std::size_t j = m_lo; j <= m_hi; ++j) {
-    const double d = frameCost(live, m_ref + j * m_dims, m_dims);
+    const double d = costs ? costs[j] : frameCost(live, m_ref + j * m_dims, m_dims);
     double D = kInf, L = 1.0;
     int run = 0;
     if (first) {
@@ -81,7 +81,7 @@ DUET_SIMD_CLONES void OnlineDtw::computeRow(const float* live, bool first, doubl
   m_local = bestLocal;
 }
 
-DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, double predicted) noexcept {
+DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, double predicted, const float* costs) noexcept {
   const double pull = m_cfg.tempoPull * m_hop;
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const int maxStep = std::min(m_cfg.maxRun + 1, kMaxStep);
@@ -89,7 +89,7 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
   for (int k = 0; k <= maxStep; ++k)
     pen[k] = k < m_freeLo ? m_cfg.stallPenalty * (m_freeLo - k) : k > m_freeHi ? m_cfg.skipPenalty * (k - m_freeHi) : 0.0;
   double bestScore = kInf, bestD = kInf, bestLocal = 1.0;
-  std::size_t best = m_pos;
+  std::size_t best = m_pos, reachLo = m_hi, reachHi = m_lo;
   for (std::size_t j = m_lo; j <= m_hi; ++j) {
     double from = kInf;
     if (first) {
@@ -106,9 +106,11 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
       m_curD[j] = kInf;
       continue;
     }
-    const double d = frameCost(live, m_ref + j * m_dims, m_dims);
+    const double d = costs ? costs[j] : frameCost(live, m_ref + j * m_dims, m_dims);
     const double D = from + d;
     m_curD[j] = D;
+    reachLo = std::min(reachLo, j);
+    reachHi = j;
     const double score = D + pull * std::abs(double(j) - predicted);
     if (score < bestScore) {
       bestScore = score;
@@ -123,6 +125,8 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
   m_pos = best;
   m_expected = double(best);
   m_local = bestLocal;
+  m_reachLo = reachLo;
+  m_reachHi = reachHi;
 }
 
 void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexcept {
@@ -133,8 +137,8 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
   m_pos = std::min(j0, m_n - 1);
   m_lo = m_pos;
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
-  if (m_cfg.liveSteps) computeLiveRow(live, true, double(m_pos));
-  else computeRow(live, true, double(m_pos));
+  if (m_cfg.liveSteps) computeLiveRow(live, true, double(m_pos), nullptr);
+  else computeRow(live, true, double(m_pos), nullptr);
   m_pos = m_lo;  // a single frame says little: stay at the start
   m_recent = priorCost;
   std::swap(m_prevD, m_curD);
@@ -144,7 +148,25 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
   m_prevHi = m_hi;
 }
 
-std::size_t OnlineDtw::step(const float* live, double advance) noexcept {
+std::pair<std::size_t, std::size_t> OnlineDtw::nextWindow() const noexcept {
+  // The window follows the position but never moves back past the previous window's start
+  // (paths cannot go backwards).
+  const std::size_t lo = std::max(m_prevLo, m_pos > m_back ? m_pos - m_back : 0);
+  std::size_t hi = std::min(m_n - 1, m_pos + m_ahead);
+  if (hi < lo) hi = lo;
+  // With live steps only cells within maxRun + 1 of the last row's reached cells (finite D) are
+  // costed: after a start the reached span grows by maxRun frames a row.
+  if (m_cfg.liveSteps) {
+    const std::size_t reachLo = std::max(lo, m_reachLo);
+    const std::size_t reachHi = std::min(hi, m_reachHi + static_cast<std::size_t>(std::min(m_cfg.maxRun + 1, kMaxStep)));
+    return {reachLo, std::max(reachLo, reachHi)};
+  }
+  return {lo, hi};
+}
+
+std::size_t OnlineDtw::step(const float* live, double advance) noexcept { return step(live, advance, nullptr); }
+
+std::size_t OnlineDtw::step(const float* live, double advance, const float* costs) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   // The window follows the position but never moves back past the previous window's start
   // (paths cannot go backwards).
@@ -163,8 +185,8 @@ std::size_t OnlineDtw::step(const float* live, double advance) noexcept {
     m_freeLo = static_cast<int>(std::floor(advance));
     m_freeHi = static_cast<int>(std::ceil(advance));
   }
-  if (m_cfg.liveSteps) computeLiveRow(live, false, predicted);
-  else computeRow(live, false, predicted);
+  if (m_cfg.liveSteps) computeLiveRow(live, false, predicted, costs);
+  else computeRow(live, false, predicted, costs);
   m_expected = predicted + 0.5 * (double(m_pos) - predicted);
   m_recent += m_recentAlpha * (m_local - m_recent);
   for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;

@@ -185,6 +185,9 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
     m_odtw.push_back(std::make_unique<OnlineDtw>(cfg.odtw, m_ref, piece.rehearsal.rows,
                                                  static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()));
   m_startedAt.assign(m_odtw.size(), 0);
+  m_costs.assign(piece.rehearsal.rows, 1.f);
+  m_windows.resize(m_odtw.size());
+  m_costChunks.resize(2 * m_odtw.size());
   const double hop = piece.features.hopSeconds();
   m_holdFrames = frames(cfg.decision.switchHoldSeconds, hop);
   m_jumpHoldFrames = frames(cfg.decision.jumpHoldSeconds, hop);
@@ -215,7 +218,44 @@ double Tracker::chosenCost() const noexcept {
 void Tracker::stepTask(void* self, int i) {
   auto* t = static_cast<Tracker*>(self);
   auto& o = *t->m_odtw[static_cast<std::size_t>(i)];
-  if (o.started()) o.step(t->m_frame.data(), t->m_model.tempo());
+  if (o.started()) o.step(t->m_frame.data(), t->m_model.tempo(), t->m_costs.data());
+}
+
+void Tracker::costTask(void* self, int i) {
+  auto* t = static_cast<Tracker*>(self);
+  const auto [lo, hi] = t->m_costChunks[static_cast<std::size_t>(i)];
+  frameCosts(t->m_frame.data(), t->m_ref, static_cast<int>(t->m_piece.rehearsal.cols), lo, hi, t->m_costs.data());
+}
+
+void Tracker::computeCosts() noexcept {
+  // The union of the running trackers' windows: each rehearsal frame is costed once a frame,
+  // however many windows hold it. Then cut into one chunk per tracker for the executor.
+  std::size_t n = 0;
+  for (const auto& o : m_odtw)
+    if (o->started()) m_windows[n++] = o->nextWindow();
+  std::sort(m_windows.begin(), m_windows.begin() + static_cast<std::ptrdiff_t>(n));
+  std::size_t merged = 0, total = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto [lo, hi] = m_windows[k];  // inclusive
+    if (merged > 0 && lo <= m_windows[merged - 1].second + 1) {
+      m_windows[merged - 1].second = std::max(m_windows[merged - 1].second, hi);
+    } else {
+      m_windows[merged++] = {lo, hi};
+    }
+  }
+  for (std::size_t k = 0; k < merged; ++k) total += m_windows[k].second - m_windows[k].first + 1;
+  if (total == 0) return;
+  const std::size_t chunks = std::min(m_odtw.size(), total);
+  const std::size_t per = (total + chunks - 1) / chunks;
+  std::size_t count = 0, k = 0, at = merged > 0 ? m_windows[0].first : 0;
+  while (k < merged && count < m_costChunks.size()) {
+    // Up to `per` cells from `at` on, staying within window k.
+    const std::size_t end = std::min(m_windows[k].second + 1, at + per);
+    m_costChunks[count++] = {at, end};
+    at = end;
+    if (at > m_windows[k].second && ++k < merged) at = m_windows[k].first;
+  }
+  m_exec->run(static_cast<int>(count), &Tracker::costTask, this);
 }
 
 void Tracker::startTracker(int slot, double frame, double priorCost) noexcept {
@@ -399,6 +439,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
       return m_est;
     }
   } else {
+    computeCosts();
     m_exec->run(static_cast<int>(m_odtw.size()), &Tracker::stepTask, this);
     if (scanDone) considerCandidates();
     decide();

@@ -10,9 +10,13 @@
 // Candidates are extrapolated to the live frame at which the scan finished.
 //
 // Example: a 10-minute rehearsal is 6000 low-resolution frames; a 6 s window is 60 rows; a scan
-// over 50 frames evaluates 6000 * 60 / 50 = 7200 cells of 26 dimensions per 20 ms frame.
+// over 50 frames runs the recursion on 6000 * 60 / 50 = 7200 cells per 20 ms frame. Consecutive
+// windows share all but their newest intervalSeconds, so only those rows' local costs (26
+// dimensions each) are computed: 6000 * 10 / 50 = 1200 a frame. The cache holds Q rows of
+// local costs: 60 * 6000 doubles (2.9 MB) for this example.
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "common/config.hpp"
@@ -68,6 +72,13 @@ class RoughEstimator {
   std::vector<double> m_d;                // the column's local costs
   std::vector<int> m_S, m_prevS;          // start column of the path
   std::vector<double> m_endCost;          // per column: normalised end cost
+  // Local costs of the live low frames against every column, Q rows (ring by low frame): a scan
+  // shares all but the newest intervalSeconds of its window with the last one.
+  std::vector<double> m_cost;
+  std::vector<std::uint64_t> m_cacheLow;  // per ring slot: the low frame whose costs it holds
+  std::vector<std::size_t> m_rowSlot;     // per query row of this scan: its ring slot
+  std::vector<unsigned char> m_rowCached; // ... and whether its costs are there already
+  std::uint64_t m_liveTotal = 0;          // low frames completed
   std::vector<int> m_endStart;
   std::size_t m_framesSinceScan = 0, m_scanStartFrame = 0, m_frame = 0;
   std::size_t m_intervalFrames;

@@ -141,4 +141,7 @@ inline float frameCost(const float* a, const float* b, int dims) noexcept {
   return c < 0.f ? 0.f : (c > 1.f ? 1.f : c);
 }
 
+// out[j] = frameCost(live, rows + j * dims, dims) for j in [lo, hi). Realtime-safe.
+void frameCosts(const float* live, const float* rows, int dims, std::size_t lo, std::size_t hi, float* out) noexcept;
+
 }  // namespace tracker

@@ -22,6 +22,7 @@
 // Example: hop 20 ms, back 0.2 s and ahead 5 s: each live frame evaluates 261 cells of 199-dim
 // dot products (~52 k multiply-adds, a few microseconds).
 #include <cstddef>
+#include <utility>
 #include <vector>
 
 #include "common/config.hpp"
@@ -67,6 +68,11 @@ class OnlineDtw {
   // Adds one live frame; returns the new position (rehearsal frame index). `advance` is the
   // expected move in rehearsal frames since the last frame (the tempo).
   std::size_t step(const float* live, double advance = 1.0) noexcept;
+  // The same, with this frame's local costs already computed: costs[j] = frameCost(live, row j)
+  // for every j in nextWindow() (trackers whose windows overlap share one computation).
+  std::size_t step(const float* live, double advance, const float* costs) noexcept;
+  // The rehearsal frames whose local costs the next step() reads: [first, second].
+  std::pair<std::size_t, std::size_t> nextWindow() const noexcept;
   void stop() noexcept { m_started = false; }
 
   bool started() const { return m_started; }
@@ -76,8 +82,8 @@ class OnlineDtw {
 
  private:
   static constexpr int kMaxStep = 101;  // maxRun + 1 at the config's upper bound
-  void computeRow(const float* live, bool first, double predicted) noexcept;
-  void computeLiveRow(const float* live, bool first, double predicted) noexcept;
+  void computeRow(const float* live, bool first, double predicted, const float* costs) noexcept;
+  void computeLiveRow(const float* live, bool first, double predicted, const float* costs) noexcept;
   OdtwConfig m_cfg;
   const float* m_ref;
   std::size_t m_n;
@@ -89,6 +95,7 @@ class OnlineDtw {
   std::vector<double> m_prevD, m_curD, m_prevL, m_curL;
   std::vector<int> m_curRun;  // horizontal steps taken in this row to reach the cell
   std::size_t m_prevLo = 0, m_prevHi = 0, m_lo = 0, m_hi = 0;
+  std::size_t m_reachLo = 0, m_reachHi = 0;  // live steps: the last row's cells with finite D
   std::size_t m_pos = 0;
   int m_freeLo = 1, m_freeHi = 1;  // step sizes without penalty
   double m_recent = 0.5, m_local = 1.0;

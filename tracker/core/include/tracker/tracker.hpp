@@ -156,6 +156,8 @@ class Tracker {
 
  private:
   static void stepTask(void* self, int i);
+  static void costTask(void* self, int i);
+  void computeCosts() noexcept;  // this frame's local costs over the trackers' windows
   void startTracker(int slot, double frame, double priorCost) noexcept;
   void considerCandidates() noexcept;
   void decide() noexcept;
@@ -175,6 +177,9 @@ class Tracker {
   RoughEstimator m_estimator;
   std::vector<std::unique_ptr<OnlineDtw>> m_odtw;
   std::vector<std::uint64_t> m_startedAt;  // live frame a tracker started
+  std::vector<float> m_costs;              // this frame's local cost per rehearsal frame (where needed)
+  std::vector<std::pair<std::size_t, std::size_t>> m_windows;     // the trackers' windows, merged
+  std::vector<std::pair<std::size_t, std::size_t>> m_costChunks;  // [lo, hi) pieces for the executor
   TempoModel m_model;
   int m_chosen = -1, m_challenger = -1;
   double m_reference = -1, m_referenceAlpha = 0;
