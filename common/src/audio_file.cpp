@@ -120,53 +120,134 @@ std::vector<float> resample(const std::vector<float>& mono, int fromRate, int to
   return resampleAligned(mono, fromRate, toRate);
 }
 
-std::vector<float> readMono(const std::filesystem::path& path, int rate) {
-  if (!std::filesystem::exists(path)) throw Error(path.string() + ": audio file not found");
+// The streamed path: decode a block, mix it, resample it, hand it out. For a rate the
+// polyphase resampler does not take (or no conversion), the whole file goes the usual way at
+// the first read and is handed out from memory.
+struct MonoReader::Impl {
+  std::string name;
+  SNDFILE* file = nullptr;
+  std::size_t channels = 1;
+  int fromRate = 0, toRate = 0;
+  std::unique_ptr<Resampler> resampler;
+  std::vector<float> block, mono, part;  // decoded, mixed, resampled (part[partPos, partEnd) unread)
+  std::size_t partPos = 0, partEnd = 0;
+  std::size_t skip = 0, produced = 0;  // the filter's delay in outputs; outputs so far
+  std::uint64_t framesIn = 0, handedOut = 0, want = 0;
+  bool decoded = false, flushed = false;
+  std::vector<float> whole;  // the fallback path
+  bool fallback = false;
+
+  ~Impl() {
+    if (file) sf_close(file);
+  }
+  // Refills part; false at the end of the resampled stream.
+  bool refill() {
+    partPos = partEnd = 0;
+    while (partEnd == 0) {
+      std::size_t n = 0;
+      if (!decoded) {
+        constexpr sf_count_t kBlock = 1 << 14;
+        const sf_count_t got = sf_readf_float(file, block.data(), kBlock);
+        if (got <= 0) {
+          const int err = sf_error(file);
+          const std::string msg = err ? sf_strerror(file) : "";
+          sf_close(file);
+          file = nullptr;
+          if (err) throw Error(name + ": error while decoding audio: " + msg);
+          decoded = true;
+          want = static_cast<std::uint64_t>(std::llround(double(framesIn) * toRate / fromRate));
+          continue;
+        }
+        framesIn += static_cast<std::uint64_t>(got);
+        for (std::size_t i = 0; i < static_cast<std::size_t>(got); ++i) {
+          float x = 0;
+          for (std::size_t c = 0; c < channels; ++c) x += block[i * channels + c];
+          mono[i] = channels == 1 ? block[i] : x / static_cast<float>(channels);
+        }
+        n = resampler->process(mono.data(), static_cast<std::size_t>(got), part.data());
+      } else if (!flushed && framesIn > 0) {
+        flushed = true;
+        std::fill(mono.begin(), mono.begin() + resampler->tapsPerPhase(), 0.f);
+        n = resampler->process(mono.data(), static_cast<std::size_t>(resampler->tapsPerPhase()), part.data());
+      } else {
+        return false;
+      }
+      // Drop the filter's delay from the front.
+      const std::size_t from = produced >= skip ? 0 : std::min(n, skip - produced);
+      produced += n;
+      partPos = from;
+      partEnd = n;
+      if (partPos == partEnd) partPos = partEnd = 0;
+    }
+    return true;
+  }
+};
+
+MonoReader::MonoReader(const std::filesystem::path& path, int rate) : m_impl(std::make_unique<Impl>()) {
+  auto& m = *m_impl;
+  m.name = path.string();
+  if (!std::filesystem::exists(path)) throw Error(m.name + ": audio file not found");
   SF_INFO info{};
   SNDFILE* f = sf_open(path.c_str(), SFM_READ, &info);
-  if (!f) throw Error(path.string() + ": cannot read audio: " + sf_strerror(nullptr));
+  if (!f) throw Error(m.name + ": cannot read audio: " + sf_strerror(nullptr));
+  m_fileRate = info.samplerate;
+  if (info.samplerate > 0 && info.frames > 0) m_headerSeconds = double(info.frames) / info.samplerate;
   if (info.samplerate == rate || info.samplerate <= 0 || info.channels <= 0 || !Resampler::supports(info.samplerate, rate)) {
-    const Buffer b = readAll(f, info, path.string());
-    return resample(mixToMono(b), b.sampleRate, rate);
+    const Buffer b = readAll(f, info, m.name);
+    m.whole = resample(mixToMono(b), b.sampleRate, rate);
+    m.fallback = true;
+    return;
   }
-  checkInfo(f, info, path.string());
-  // Streamed: decode a block, mix it, resample it, keep only the result. The same samples as
-  // resample(mixToMono(read(path))), without the whole file in memory three times over.
-  Resampler r(info.samplerate, rate);
-  const auto skip = static_cast<std::size_t>(std::llround(r.delayOutputSamples()));
-  constexpr sf_count_t kBlock = 1 << 14;
-  const auto ch = static_cast<std::size_t>(info.channels);
-  std::vector<float> block(static_cast<std::size_t>(kBlock) * ch), mono(static_cast<std::size_t>(kBlock)),
-      part(r.maxOutput(static_cast<std::size_t>(std::max<sf_count_t>(kBlock, r.tapsPerPhase()))));
-  std::vector<float> out;
-  if (info.frames > 0)
-    out.reserve(static_cast<std::size_t>(std::min<double>(double(info.frames) * rate / info.samplerate + 16, 1 << 23)));
-  std::size_t produced = 0;  // resampler outputs so far, the filter's delay included
-  std::uint64_t frames = 0;
-  auto keep = [&](std::size_t n) {
-    const std::size_t from = produced >= skip ? 0 : std::min(n, skip - produced);
-    out.insert(out.end(), part.begin() + static_cast<std::ptrdiff_t>(from), part.begin() + static_cast<std::ptrdiff_t>(n));
-    produced += n;
-  };
-  for (;;) {
-    const sf_count_t got = sf_readf_float(f, block.data(), kBlock);
-    if (got <= 0) break;
-    frames += static_cast<std::uint64_t>(got);
-    for (std::size_t i = 0; i < static_cast<std::size_t>(got); ++i) {
-      float s = 0;
-      for (std::size_t c = 0; c < ch; ++c) s += block[i * ch + c];
-      mono[i] = ch == 1 ? block[i] : s / static_cast<float>(ch);
+  checkInfo(f, info, m.name);
+  m.file = f;
+  m.channels = static_cast<std::size_t>(info.channels);
+  m.fromRate = info.samplerate;
+  m.toRate = rate;
+  m.resampler = std::make_unique<Resampler>(info.samplerate, rate);
+  m.skip = static_cast<std::size_t>(std::llround(m.resampler->delayOutputSamples()));
+  constexpr std::size_t kBlock = 1 << 14;
+  m.block.resize(kBlock * m.channels);
+  m.mono.resize(std::max<std::size_t>(kBlock, static_cast<std::size_t>(m.resampler->tapsPerPhase())));
+  m.part.resize(m.resampler->maxOutput(m.mono.size()));
+}
+
+MonoReader::~MonoReader() = default;
+
+std::size_t MonoReader::read(float* out, std::size_t max) {
+  auto& m = *m_impl;
+  if (m.fallback) {
+    const std::size_t n = std::min<std::size_t>(max, m.whole.size() - m.handedOut);
+    std::copy_n(m.whole.begin() + static_cast<std::ptrdiff_t>(m.handedOut), n, out);
+    m.handedOut += n;
+    return n;
+  }
+  std::size_t written = 0;
+  while (written < max) {
+    if (m.decoded && m.handedOut >= m.want) break;  // the length readMono gives
+    if (m.partPos == m.partEnd && !m.refill()) {
+      // The filter's tail ran short of the length: pad with silence, as resize does.
+      const std::size_t pad = std::min<std::size_t>(max - written, m.want - m.handedOut);
+      std::fill_n(out + written, pad, 0.f);
+      written += pad;
+      m.handedOut += pad;
+      break;
     }
-    keep(r.process(mono.data(), static_cast<std::size_t>(got), part.data()));
+    std::size_t n = std::min(max - written, m.partEnd - m.partPos);
+    if (m.decoded) n = std::min<std::size_t>(n, m.want - m.handedOut);
+    std::copy_n(m.part.begin() + static_cast<std::ptrdiff_t>(m.partPos), n, out + written);
+    m.partPos += n;
+    written += n;
+    m.handedOut += n;
   }
-  const int err = sf_error(f);
-  const std::string msg = err ? sf_strerror(f) : "";
-  sf_close(f);
-  if (err) throw Error(path.string() + ": error while decoding audio: " + msg);
-  if (frames == 0) return {};
-  const std::vector<float> zeros(static_cast<std::size_t>(r.tapsPerPhase()), 0.f);  // flush the filter
-  keep(r.process(zeros.data(), zeros.size(), part.data()));
-  out.resize(static_cast<std::size_t>(std::llround(double(frames) * rate / info.samplerate)), 0.f);
+  return written;
+}
+
+std::vector<float> readMono(const std::filesystem::path& path, int rate) {
+  MonoReader r(path, rate);
+  std::vector<float> out;
+  if (r.headerSeconds() > 0) out.reserve(static_cast<std::size_t>(std::min(r.headerSeconds() * rate + 16, double(1 << 23))));
+  std::vector<float> buf(1 << 14);
+  while (const std::size_t n = r.read(buf.data(), buf.size())) out.insert(out.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
   return out;
 }
 

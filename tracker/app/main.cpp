@@ -148,15 +148,23 @@ int run(int argc, char** argv) {
     stats = runner.runDevice(input, g_stop, duration);
   } else {
     const std::string input = args.require("--input");
-    auto samples = duet::audio::readMono(input, piece.features.sampleRate);
-    samples.insert(samples.begin(), static_cast<std::size_t>(leadIn * piece.features.sampleRate), 0.0f);
-    if (samples.size() < static_cast<std::size_t>(piece.features.hopSamples))
-      throw duet::Error(input + ": audio is shorter than one frame");
-    const bool offline = args.has("--offline");
-    duet::log::info(std::string(offline ? "offline" : "real-time") + " tracking of " + input + " (" +
-                    std::to_string(samples.size() / piece.features.sampleRate) + " s) against " +
-                    bundle.dir().string());
-    stats = offline ? runner.runOffline(samples, g_stop) : runner.runRealtime(samples, g_stop);
+    const auto leadInSamples = static_cast<std::size_t>(leadIn * piece.features.sampleRate);
+    if (args.has("--offline")) {
+      // Decoded on a second thread while it is tracked.
+      duet::audio::MonoReader reader(input, piece.features.sampleRate);
+      duet::log::info("offline tracking of " + input + " (" + std::to_string(static_cast<long>(reader.headerSeconds())) +
+                      " s) against " + bundle.dir().string());
+      stats = runner.runOffline(reader, leadInSamples, g_stop);
+      if (stats.frames == 0 && !g_stop) throw duet::Error(input + ": audio is shorter than one frame");
+    } else {
+      auto samples = duet::audio::readMono(input, piece.features.sampleRate);
+      samples.insert(samples.begin(), leadInSamples, 0.0f);
+      if (samples.size() < static_cast<std::size_t>(piece.features.hopSamples))
+        throw duet::Error(input + ": audio is shorter than one frame");
+      duet::log::info("real-time tracking of " + input + " (" + std::to_string(samples.size() / piece.features.sampleRate) +
+                      " s) against " + bundle.dir().string());
+      stats = runner.runRealtime(samples, g_stop);
+    }
   }
   const auto& last = trk.last();
   nlohmann::json summary = {

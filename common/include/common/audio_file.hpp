@@ -37,6 +37,29 @@ std::vector<float> resample(const std::vector<float>& mono, int fromRate, int to
 // Reads any file and returns mono samples at `rate`.
 std::vector<float> readMono(const std::filesystem::path& path, int rate);
 
+// The same, as a stream: decodes, mixes and resamples one block at a time, so a long file is
+// never in memory whole and a consumer can start on its first seconds (the tracker's offline
+// run decodes on one core while it tracks on the other). The samples equal readMono's exactly.
+// Not thread-safe; errors throw duet::Error naming the file.
+class MonoReader {
+ public:
+  MonoReader(const std::filesystem::path& path, int rate);
+  ~MonoReader();
+  MonoReader(const MonoReader&) = delete;
+  MonoReader& operator=(const MonoReader&) = delete;
+  // Up to `max` next samples into out; 0 at the end.
+  std::size_t read(float* out, std::size_t max);
+  // The file's length at `rate` as its header states it (0 if unknown): for messages only.
+  double headerSeconds() const { return m_headerSeconds; }
+  int fileRate() const { return m_fileRate; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+  double m_headerSeconds = 0;
+  int m_fileRate = 0;
+};
+
 // Streams frames to a WAV file as they come (for recordings made live). Not realtime-safe:
 // call it from a non-audio thread. Closing happens in the destructor or in close().
 class StreamWriter {

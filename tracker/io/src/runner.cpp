@@ -2,6 +2,7 @@
 #include <algorithm>
 
 #include <chrono>
+#include <exception>
 #include <thread>
 
 #include "common/error.hpp"
@@ -70,6 +71,62 @@ RunStats Runner::runOffline(const std::vector<float>& samples, const std::atomic
   for (std::size_t pos = 0; pos + hop <= samples.size() && !stop; pos += hop) handleHop(&samples[pos], stats, -1);
   stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
   stats.audioSeconds = double(stats.frames * hop) / m_tracker.sampleRate();
+  return stats;
+}
+
+RunStats Runner::runOffline(duet::audio::MonoReader& reader, std::size_t leadInSamples, const std::atomic<bool>& stop) {
+  RunStats stats;
+  const std::size_t hop = static_cast<std::size_t>(m_tracker.hopSamples());
+  const double rate = m_tracker.sampleRate();
+  stats.computeMicros.reserve(static_cast<std::size_t>((reader.headerSeconds() * rate + double(leadInSamples)) / double(hop)) + 1);
+  duet::SpscRing<float> ring(std::size_t(1) << 20);  // 47 s at 22.05 kHz
+  std::atomic<bool> done{false}, quit{false};
+  std::exception_ptr error;
+  const auto start = Clock::now();
+  std::thread producer([&] {
+    try {
+      std::vector<float> buf(std::size_t(1) << 14);
+      auto pushAll = [&](std::size_t n) {
+        std::size_t at = 0;
+        while (at < n && !quit.load(std::memory_order_relaxed)) {
+          at += ring.push(buf.data() + at, n - at);
+          if (at < n) std::this_thread::sleep_for(std::chrono::microseconds(200));
+        }
+      };
+      for (std::size_t zeros = leadInSamples; zeros > 0 && !quit;) {
+        const std::size_t n = std::min(zeros, buf.size());
+        std::fill_n(buf.begin(), n, 0.f);
+        pushAll(n);
+        zeros -= n;
+      }
+      while (!quit) {
+        const std::size_t n = reader.read(buf.data(), buf.size());
+        if (n == 0) break;
+        pushAll(n);
+      }
+    } catch (...) {
+      error = std::current_exception();
+    }
+    done.store(true, std::memory_order_release);
+  });
+  std::vector<float> buf(hop);
+  std::size_t have = 0;
+  while (!stop) {
+    have += ring.pop(buf.data() + have, hop - have);
+    if (have == hop) {
+      handleHop(buf.data(), stats, -1);
+      have = 0;
+      continue;
+    }
+    // Every push happened before `done`: an empty ring after it is the end.
+    if (done.load(std::memory_order_acquire) && ring.available() == 0) break;
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  quit = true;
+  producer.join();
+  if (error) std::rethrow_exception(error);
+  stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  stats.audioSeconds = double(stats.frames * hop) / rate;
   return stats;
 }
 

@@ -2,7 +2,8 @@
 // Drives a Tracker from a sample source and delivers its estimates: a trace CSV (DESIGN.md's
 // `live_s,rehearsal_s,reference_s,tempo,state` then extra columns) and duet/1 packets over UDP.
 //
-// Offline: the whole file is fed as fast as the CPU allows. Real time: a player thread releases
+// Offline: the whole file is fed as fast as the CPU allows (or decoded on another thread as it
+// is tracked). Real time: a player thread releases
 // the file in hop-sized blocks at the live pace into a lock-free SPSC ring, exactly as a device
 // callback would, and the worker thread drains the ring. Both modes run Tracker::process on the
 // same samples in the same order, so they produce the same estimates.
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "protocol/udp/udp.hpp"
+#include "common/audio_file.hpp"
 #include "common/device/device.hpp"
 #include "tracker/tracker.hpp"
 
@@ -49,6 +51,11 @@ class Runner {
   Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender);
   // Offline: as fast as possible.
   RunStats runOffline(const std::vector<float>& samples, const std::atomic<bool>& stop);
+  // The same from a file as it decodes: a reader thread decodes and resamples (after
+  // `leadInSamples` of silence) into a ring while this thread tracks, so on two cores the
+  // decoding costs no time. The same samples in the same order: the same estimates. A decoding
+  // error is rethrown here.
+  RunStats runOffline(duet::audio::MonoReader& reader, std::size_t leadInSamples, const std::atomic<bool>& stop);
   // Real time: paced by the steady clock; `leadInSeconds` of silence before the file.
   RunStats runRealtime(const std::vector<float>& samples, const std::atomic<bool>& stop);
   // Live: from a started device until `stop` (or `maxSeconds` of audio, if > 0).
