@@ -210,3 +210,54 @@ TEST(Tracker, StillStartsWhereThePianistBeginsInTheMiddle) {
   EXPECT_GT(at, 33.0);
   EXPECT_LT(at, 40.0);
 }
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <unistd.h>
+
+#include "common/audio_file.hpp"
+#include "tracker/io/runner.hpp"
+
+TEST(Runner, OfflineFromTheDecodingThreadEqualsOfflineFromMemory) {
+  // duet-tracker --offline decodes on a second thread while it tracks: its trace must be the
+  // one of the same samples read whole first, lead-in included.
+  namespace fs = std::filesystem;
+  const RepeatedOpening p;
+  const fs::path dir = fs::temp_directory_path() / ("duet-runner-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  duet::audio::Buffer b;
+  b.sampleRate = 48000;
+  b.channels = 2;
+  const auto a48 = duet::audio::resample(p.a, 22050, 48000);
+  for (float x : a48) {
+    b.samples.push_back(x);
+    b.samples.push_back(0.5f * x);
+  }
+  duet::audio::write(dir / "live.wav", b, duet::audio::SampleFormat::kFloat);
+  const std::size_t leadIn = 22050 / 2;
+  std::atomic<bool> stop{false};
+  auto trace = [&](bool streamed) {
+    const fs::path out = dir / (streamed ? "streamed.csv" : "memory.csv");
+    {
+      Tracker trk(TrackerConfig{}, p.piece);
+      tracker::io::TraceWriter w(out);
+      tracker::io::Runner runner(trk, &w, nullptr);
+      if (streamed) {
+        duet::audio::MonoReader reader(dir / "live.wav", 22050);
+        const auto stats = runner.runOffline(reader, leadIn, stop);
+        EXPECT_GT(stats.frames, 400u);
+      } else {
+        auto samples = duet::audio::readMono(dir / "live.wav", 22050);
+        samples.insert(samples.begin(), leadIn, 0.f);
+        runner.runOffline(samples, stop);
+      }
+    }
+    std::ifstream in(out);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string memory = trace(false), streamed = trace(true);
+  EXPECT_GT(memory.size(), 10000u);
+  EXPECT_EQ(memory, streamed);
+  fs::remove_all(dir);
+}

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <random>
 
@@ -281,4 +282,82 @@ TEST(ThreadPool, RunsEveryTaskOnceAndWaits) {
   for (int round = 0; round < 2000; ++round)
     pool.run(7, [](void* c, int i) { (*static_cast<Ctx*>(c)->hits)[static_cast<std::size_t>(i)]++; }, &ctx);
   for (auto& h : hits) EXPECT_EQ(h.load(), 2000);
+}
+
+TEST(OnlineDtw, SharedLocalCostsGiveTheSameAlignment) {
+  // The Tracker costs each rehearsal frame once a frame over the union of its trackers' windows
+  // (nextWindow()) and hands the row to step(): positions and costs must equal a tracker that
+  // costs its own cells, through a start, a tempo change and a restart.
+  const int dims = 16;
+  const std::size_t n = 2000;
+  const auto ref = randomWalk(n, dims, 9);
+  std::vector<double> truth;
+  const auto live = noisyTake(ref, dims, 1.3, 1500, 0.3f, 10, &truth);
+  OdtwConfig cfg;
+  OnlineDtw own(cfg, ref.data(), n, dims, 0.02), shared(cfg, ref.data(), n, dims, 0.02);
+  std::vector<float> costs(n, -1.f);
+  const std::size_t frames = live.size() / dims;
+  std::size_t sharedCells = 0;
+  for (std::size_t t = 0; t < frames; ++t) {
+    const float* x = &live[t * dims];
+    if (t == 0 || t == frames / 2) {
+      own.start(x, t == 0 ? 0 : 300);
+      shared.start(x, t == 0 ? 0 : 300);
+      continue;
+    }
+    const double advance = t < frames / 4 ? 1.0 : 1.3;
+    const auto [lo, hi] = shared.nextWindow();
+    ASSERT_LE(lo, hi);
+    ASSERT_LT(hi, n);
+    std::fill(costs.begin(), costs.end(), -1.f);  // a cell read outside the window would show
+    frameCosts(x, ref.data(), dims, lo, hi + 1, costs.data());
+    sharedCells += hi - lo + 1;
+    own.step(x, advance);
+    shared.step(x, advance, costs.data());
+    ASSERT_EQ(own.position(), shared.position()) << "frame " << t;
+    ASSERT_EQ(own.recentCost(), shared.recentCost()) << "frame " << t;
+  }
+  // Right after each start the reached span is a few cells and grows: the window is not the
+  // whole band from the first row on.
+  EXPECT_LT(double(sharedCells) / double(frames), 0.98 * double(std::lround(5.2 / 0.02) + 1));
+}
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "tracker/io/runner.hpp"
+
+TEST(TraceWriter, WritesWhatPrintfWritesEvenForAbsurdValues) {
+  const auto path = std::filesystem::temp_directory_path() / ("duet-trace-" + std::to_string(::getpid()) + ".csv");
+  std::vector<Estimate> es(4);
+  es[0].liveS = 0.02;
+  es[0].rehearsalS = 1.23456789;
+  es[0].tempoBpm = 119.995;
+  es[1].state = State::kTracking;
+  es[1].liveS = 12345.6785;
+  es[1].refS = -0.0;
+  es[1].cost = 0.00005;
+  es[2].state = State::kLost;
+  es[2].refBeats = 1e300;  // too long for the fast path's line
+  es[3].tempoRatio = std::nan("");
+  es[3].confidence = -std::numeric_limits<double>::infinity();
+  {
+    tracker::io::TraceWriter w(path);
+    for (const auto& e : es) w.write(e);
+  }
+  std::ifstream in(path);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header, "live_s,rehearsal_s,reference_s,tempo,state,reference_beats,tempo_bpm,confidence,cost");
+  for (const auto& e : es) {
+    ASSERT_TRUE(std::getline(in, line));
+    char want[1024];
+    std::snprintf(want, sizeof want, "%.3f,%.4f,%.4f,%.4f,%s,%.4f,%.2f,%.3f,%.4f", e.liveS, e.rehearsalS, e.refS,
+                  e.tempoRatio, toString(e.state), e.refBeats, e.tempoBpm, e.confidence, e.cost);
+    EXPECT_EQ(line, want);
+  }
+  EXPECT_FALSE(std::getline(in, line));
+  std::filesystem::remove(path);
 }

@@ -1,7 +1,9 @@
 #include "tracker/io/runner.hpp"
 #include <algorithm>
 
+#include <charconv>
 #include <chrono>
+#include <string_view>
 #include <exception>
 #include <thread>
 
@@ -22,8 +24,42 @@ TraceWriter::~TraceWriter() {
 }
 
 void TraceWriter::write(const Estimate& e) {
-  std::fprintf(m_file, "%.3f,%.4f,%.4f,%.4f,%s,%.4f,%.2f,%.3f,%.4f\n", e.liveS, e.rehearsalS, e.refS,
-               e.tempoRatio, toString(e.state), e.refBeats, e.tempoBpm, e.confidence, e.cost);
+  // std::to_chars writes what printf's %.Nf does, several times faster (the trace was 4% of an
+  // offline run); a value too long for the line (never in practice) takes the printf path.
+  char line[320];
+  char* p = line;
+  char* const end = line + sizeof line;
+  bool ok = true;
+  auto num = [&](double v, int precision) {
+    const auto r = std::to_chars(p, end - 1, v, std::chars_format::fixed, precision);
+    ok = ok && r.ec == std::errc{};
+    if (ok) {
+      p = r.ptr;
+      *p++ = ',';
+    }
+  };
+  num(e.liveS, 3);
+  num(e.rehearsalS, 4);
+  num(e.refS, 4);
+  num(e.tempoRatio, 4);
+  const std::string_view state = toString(e.state);
+  if (ok && end - p > static_cast<std::ptrdiff_t>(state.size() + 1)) {
+    p = std::copy(state.begin(), state.end(), p);
+    *p++ = ',';
+  } else {
+    ok = false;
+  }
+  num(e.refBeats, 4);
+  num(e.tempoBpm, 2);
+  num(e.confidence, 3);
+  num(e.cost, 4);
+  if (ok) {
+    p[-1] = '\n';
+    std::fwrite(line, 1, static_cast<std::size_t>(p - line), m_file);
+  } else {
+    std::fprintf(m_file, "%.3f,%.4f,%.4f,%.4f,%s,%.4f,%.2f,%.3f,%.4f\n", e.liveS, e.rehearsalS, e.refS, e.tempoRatio,
+                 toString(e.state), e.refBeats, e.tempoBpm, e.confidence, e.cost);
+  }
 }
 
 protocol::v1::Position toPacket(const Estimate& e, const std::array<char, 17>& session, std::uint64_t seq) {
