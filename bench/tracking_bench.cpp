@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -71,6 +72,9 @@ struct Case {
 struct Result {
   std::string name;
   double mean = 0, median = 0, p95 = 0, w50 = 0, w100 = 0, lockBars = -1, rtf = 0, p50us = 0, p99us = 0;
+  // Jumps (a restart, a skip): seconds from the first notes of each later segment until the error
+  // stays within 100 ms for 2 s, the worst over segments; -1: never; NaN: the take has no jump.
+  double backS = std::numeric_limits<double>::quiet_NaN();
   std::size_t scored = 0;
 };
 
@@ -520,6 +524,25 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       }
     }
   }
+  for (std::size_t k = 1; k < c.truth.segments.size(); ++k) {
+    const auto& seg = c.truth.segments[k];
+    double runStart = -1, back = -1;
+    for (std::size_t i = 0; i < tt.size() && tt[i] < seg.liveEnd - 0.5; ++i) {
+      if (tt[i] < seg.liveStart) continue;
+      if (std::abs(lagAt[i]) > 100) {
+        runStart = -1;
+        continue;
+      }
+      if (runStart < 0) runStart = tt[i];
+      if (tt[i] - runStart >= 2.0) {
+        back = runStart - seg.liveStart;
+        break;
+      }
+    }
+    if (back < 0) res.backS = -1;  // one jump never recovered: the case's figure is "never"
+    else if (std::isnan(res.backS)) res.backS = back;
+    else if (res.backS >= 0) res.backS = std::max(res.backS, back);
+  }
   res.rtf = (double(c.live.size()) / kRate) / wall;
   res.p50us = pct(us, 0.5);
   res.p99us = pct(us, 0.99);
@@ -574,14 +597,16 @@ int main(int argc, char** argv) {
 
     std::vector<Result> results;
     auto report = [&](const Result& r) {
-      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %7.0f %7.1f %7.1f\n", r.name.c_str(), r.mean, r.median, r.p95,
-                  r.w50, r.w100, r.lockBars, r.rtf, r.p50us, r.p99us);
+      char back[16] = "     -";
+      if (!std::isnan(r.backS)) std::snprintf(back, sizeof back, "%6.1f", r.backS);
+      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %s %7.0f %7.1f %7.1f\n", r.name.c_str(), r.mean, r.median, r.p95,
+                  r.w50, r.w100, r.lockBars, back, r.rtf, r.p50us, r.p99us);
       std::fflush(stdout);
       results.push_back(r);
     };
-    std::printf("%-34s %7s %7s %7s %6s %6s %6s %7s %7s %7s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
-                "lock", "rtf", "p50us", "p99us");
-    std::printf("%-34s %7s %7s %7s %6s %6s %6s %7s %7s %7s\n", "", "ms", "ms", "ms", "%", "%", "bars", "x", "", "");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
+                "lock", "back", "rtf", "p50us", "p99us");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s\n", "", "ms", "ms", "ms", "%", "%", "bars", "s", "x", "", "");
 
     // Score-based pieces: the demo excerpt, generated pieces, and (shared) other sonata excerpts.
     std::vector<Piece> pieces;
@@ -744,7 +769,8 @@ int main(int argc, char** argv) {
       for (const auto& r : results)
         out.push_back({{"case", r.name}, {"mean_ms", r.mean}, {"median_ms", r.median}, {"p95_ms", r.p95},
                        {"within_50_pct", r.w50}, {"within_100_pct", r.w100}, {"lock_bars", r.lockBars},
-                       {"rtf", r.rtf}, {"compute_us_p50", r.p50us}, {"compute_us_p99", r.p99us}});
+                       {"rtf", r.rtf}, {"compute_us_p50", r.p50us}, {"compute_us_p99", r.p99us},
+                       {"back_s", std::isnan(r.backS) ? nlohmann::json(nullptr) : nlohmann::json(r.backS)}});
       std::ofstream(*j) << out.dump(2) << "\n";
     }
     return 0;

@@ -40,6 +40,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("jumpHoldMax", c.decision.jumpHoldMax, 0, 60);
   dm.number("protectAfterSeconds", c.decision.protectAfterSeconds, 0, 600);
   dm.number("startPriorSeconds", c.decision.startPriorSeconds, 0, 600);
+  dm.number("deepTroubleRatio", c.decision.deepTroubleRatio, 0, 100);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
@@ -97,7 +98,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"jumpHoldPerSecond", c.decision.jumpHoldPerSecond},
             {"jumpHoldMax", c.decision.jumpHoldMax},
             {"protectAfterSeconds", c.decision.protectAfterSeconds},
-            {"startPriorSeconds", c.decision.startPriorSeconds}}},
+            {"startPriorSeconds", c.decision.startPriorSeconds},
+            {"deepTroubleRatio", c.decision.deepTroubleRatio}}},
           {"tempo",
            {{"gain", c.tempo.gain},
             {"baseWeight", c.tempo.baseWeight},
@@ -359,14 +361,16 @@ void Tracker::decide() noexcept {
   const bool far = distance > double(m_jumpFrames);
   const double hop = m_piece.features.hopSeconds();
   const bool earned = double(m_creditFrames) * hop >= m_cfg.decision.protectAfterSeconds;
-  const double growth = earned ? distance * hop : 0.0;  // seconds of distance the rules grow with
+  const bool deep = m_cfg.decision.deepTroubleRatio > 0 && current > m_cfg.decision.deepTroubleRatio * m_reference &&
+                    best >= 0 && bestCost < current - 2 * m_cfg.decision.jumpMargin;
+  const double growth = earned && !deep ? distance * hop : 0.0;  // seconds of distance the rules grow with
   const double jumpMargin =
       std::min(m_cfg.decision.jumpMarginMax, m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond * growth);
   const double margin = far ? jumpMargin : m_cfg.decision.switchMargin;
   const bool strong = best >= 0 && bestCost < current - 2 * margin;
   const double jumpHold =
       std::min(m_cfg.decision.jumpHoldMax, m_cfg.decision.jumpHoldSeconds + m_cfg.decision.jumpHoldPerSecond * growth);
-  std::size_t hold = far ? std::max(m_jumpHoldFrames, frames(jumpHold, hop)) : m_holdFrames;
+  std::size_t hold = far && !deep ? std::max(m_jumpHoldFrames, frames(jumpHold, hop)) : m_holdFrames;
   if (strong || bestYoung) hold /= 2;
   const bool clearlyBetter = best >= 0 && best != m_chosen && m_cfg.decision.clearMargin > 0 &&
                              bestCost < current - std::max(margin, m_cfg.decision.clearMargin);

@@ -75,6 +75,11 @@ struct DecisionConfig {
   // estimate lets the decision maker switch later by the jump rules. (A quiet opening matched
   // the quiet end of Chopin's Berceuse better than its own opening: 26 s mean.) 0: no prior.
   double startPriorSeconds = 8.0;
+  // Deep trouble: while the chosen tracker's recent cost is above deepTroubleRatio times the
+  // performance's reference level, it has evidently lost the music (a restart or a skip a
+  // moment ago); a far challenger cheaper by twice jumpMargin then needs no more than a near
+  // one (no growth with distance, switchHoldSeconds halved). 0: off.
+  double deepTroubleRatio = 0.0;
 };
 
 struct TrackerConfig {
