@@ -114,7 +114,9 @@ RunStats Runner::runOffline(duet::audio::MonoReader& reader, std::size_t leadInS
   RunStats stats;
   const std::size_t hop = static_cast<std::size_t>(m_tracker.hopSamples());
   const double rate = m_tracker.sampleRate();
-  stats.computeMicros.reserve(static_cast<std::size_t>((reader.headerSeconds() * rate + double(leadInSamples)) / double(hop)) + 1);
+  // The header's length is a hint (a forged one may claim anything): at most 6 hours reserved.
+  stats.computeMicros.reserve(static_cast<std::size_t>(
+      std::min((reader.headerSeconds() * rate + double(leadInSamples)) / double(hop), 6 * 3600.0 * rate / double(hop))) + 1);
   duet::SpscRing<float> ring(std::size_t(1) << 20);  // 47 s at 22.05 kHz
   std::atomic<bool> done{false}, quit{false};
   std::exception_ptr error;
