@@ -7,12 +7,14 @@
 // without reordering (that was most of the tracker's and the resampler's time).
 //
 // DUET_SIMD_CLONES on a hot function compiles it twice on x86-64, for AVX2 and for the
-// baseline, and picks one when the program loads (GCC / Clang function multiversioning). The
+// baseline, and picks one when the program loads (GCC function multiversioning). The
 // dot products inlined into it then use 8-lane registers where the CPU has them. No FMA: the
 // AVX2 clone multiplies and adds separately, so both clones give bit-identical results.
 #include <cstring>
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(DUET_NO_SIMD_CLONES)
+// GCC only: Clang (14, Debian 12) emits no ifunc under the plain name for a clone called from
+// another translation unit, so its builds (the fuzzers) link the baseline code.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(DUET_NO_SIMD_CLONES)
 #define DUET_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define DUET_SIMD_CLONES
