@@ -105,14 +105,25 @@ void write(const std::filesystem::path& path, const Buffer& b, SampleFormat form
   w.close();
 }
 
+namespace {
+// The mean of each frame's channels; one channel is copied as it is.
+void mixFrames(const float* interleaved, std::size_t frames, std::size_t channels, float* mono) {
+  if (channels == 1) {
+    std::copy_n(interleaved, frames, mono);
+    return;
+  }
+  for (std::size_t i = 0; i < frames; ++i) {
+    float s = 0;
+    for (std::size_t c = 0; c < channels; ++c) s += interleaved[i * channels + c];
+    mono[i] = s / static_cast<float>(channels);
+  }
+}
+}  // namespace
+
 std::vector<float> mixToMono(const Buffer& b) {
   if (b.channels == 1) return b.samples;
   std::vector<float> mono(b.frames());
-  for (std::size_t i = 0; i < mono.size(); ++i) {
-    float s = 0;
-    for (int c = 0; c < b.channels; ++c) s += b.samples[i * b.channels + c];
-    mono[i] = s / b.channels;
-  }
+  mixFrames(b.samples.data(), mono.size(), static_cast<std::size_t>(b.channels), mono.data());
   return mono;
 }
 
@@ -159,11 +170,7 @@ struct MonoReader::Impl {
           continue;
         }
         framesIn += static_cast<std::uint64_t>(got);
-        for (std::size_t i = 0; i < static_cast<std::size_t>(got); ++i) {
-          float x = 0;
-          for (std::size_t c = 0; c < channels; ++c) x += block[i * channels + c];
-          mono[i] = channels == 1 ? block[i] : x / static_cast<float>(channels);
-        }
+        mixFrames(block.data(), static_cast<std::size_t>(got), channels, mono.data());
         n = resampler->process(mono.data(), static_cast<std::size_t>(got), part.data());
       } else if (!flushed && framesIn > 0) {
         flushed = true;
@@ -190,7 +197,6 @@ MonoReader::MonoReader(const std::filesystem::path& path, int rate) : m_impl(std
   SF_INFO info{};
   SNDFILE* f = sf_open(path.c_str(), SFM_READ, &info);
   if (!f) throw Error(m.name + ": cannot read audio: " + sf_strerror(nullptr));
-  m_fileRate = info.samplerate;
   if (info.samplerate > 0 && info.frames > 0) m_headerSeconds = double(info.frames) / info.samplerate;
   if (info.samplerate == rate || info.samplerate <= 0 || info.channels <= 0 || !Resampler::supports(info.samplerate, rate)) {
     const Buffer b = readAll(f, info, m.name);

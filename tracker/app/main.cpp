@@ -27,7 +27,7 @@ const std::vector<duet::cli::Option> kOptions = {
     {"--device", "NAME", "live audio from a PortAudio input device: 'default' or part of its name"},
     {"--list-devices", "", "list the audio devices PortAudio sees and exit"},
     {"--duration", "SECONDS", "with --device: stop after this much audio (default: until SIGINT)"},
-    {"--offline", "", "process the input as fast as the CPU allows"},
+    {"--offline", "", "process the input as fast as the CPU allows (decoded on a second thread as it is tracked)"},
     {"--realtime", "", "process the input at the live pace (default with --input)"},
     {"--lead-in", "SECONDS", "silence before the input starts (default 0)"},
     {"--trace", "FILE", "write one CSV row per frame (live_s,rehearsal_s,reference_s,tempo,state,...)"},

@@ -51,13 +51,11 @@ class MonoReader {
   std::size_t read(float* out, std::size_t max);
   // The file's length at `rate` as its header states it (0 if unknown): for messages only.
   double headerSeconds() const { return m_headerSeconds; }
-  int fileRate() const { return m_fileRate; }
 
  private:
   struct Impl;
   std::unique_ptr<Impl> m_impl;
   double m_headerSeconds = 0;
-  int m_fileRate = 0;
 };
 
 // Streams frames to a WAV file as they come (for recordings made live). Not realtime-safe:

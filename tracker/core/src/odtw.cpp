@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "tracker/features.hpp"
 
@@ -148,12 +149,15 @@ void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexc
   m_prevHi = m_hi;
 }
 
-std::pair<std::size_t, std::size_t> OnlineDtw::nextWindow() const noexcept {
+std::pair<std::size_t, std::size_t> OnlineDtw::window() const noexcept {
   // The window follows the position but never moves back past the previous window's start
   // (paths cannot go backwards).
   const std::size_t lo = std::max(m_prevLo, m_pos > m_back ? m_pos - m_back : 0);
-  std::size_t hi = std::min(m_n - 1, m_pos + m_ahead);
-  if (hi < lo) hi = lo;
+  return {lo, std::max(lo, std::min(m_n - 1, m_pos + m_ahead))};
+}
+
+std::pair<std::size_t, std::size_t> OnlineDtw::nextWindow() const noexcept {
+  const auto [lo, hi] = window();
   // With live steps only cells within maxRun + 1 of the last row's reached cells (finite D) are
   // costed: after a start the reached span grows by maxRun frames a row.
   if (m_cfg.liveSteps) {
@@ -168,11 +172,7 @@ std::size_t OnlineDtw::step(const float* live, double advance) noexcept { return
 
 std::size_t OnlineDtw::step(const float* live, double advance, const float* costs) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  // The window follows the position but never moves back past the previous window's start
-  // (paths cannot go backwards).
-  m_lo = std::max(m_prevLo, m_pos > m_back ? m_pos - m_back : 0);
-  m_hi = std::min(m_n - 1, m_pos + m_ahead);
-  if (m_hi < m_lo) m_hi = m_lo;
+  std::tie(m_lo, m_hi) = window();
   for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] = kInf;
   // The prediction runs on from the last prediction (not the last argmin), so a tie-broken
   // position keeps the tempo through a long held chord.

@@ -82,6 +82,7 @@ class OnlineDtw {
 
  private:
   static constexpr int kMaxStep = 101;  // maxRun + 1 at the config's upper bound
+  std::pair<std::size_t, std::size_t> window() const noexcept;  // the next row's [lo, hi]
   void computeRow(const float* live, bool first, double predicted, const float* costs) noexcept;
   void computeLiveRow(const float* live, bool first, double predicted, const float* costs) noexcept;
   OdtwConfig m_cfg;
