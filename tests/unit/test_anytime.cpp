@@ -91,6 +91,70 @@ TEST(RoughEstimator, FindsWhereAPassageFromTheMiddleIs) {
   EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
 }
 
+TEST(RoughEstimator, ItsScanIsTheTextbookSubsequenceDtw) {
+  // The scan runs its columns as wavefronts of four (and the rest one by one) and caches local
+  // costs between scans. Its best end must be the one a plain column-by-column subsequence DTW
+  // over the same low-resolution frames finds, with the very same cost (the same operations in
+  // the same order), for rehearsal lengths that leave a partial block in every frame's slice.
+  for (const double seconds : {60.0, 61.3}) {
+    Synthetic piece(4, seconds);
+    EstimatorConfig cfg;
+    RoughEstimator est(cfg, piece.fx, piece.feats.data(), piece.frames, piece.fx.dimensions(), 0.02);
+    ChromaProjector proj(piece.fx);
+    constexpr int K = ChromaProjector::kDims;
+    const std::size_t pool = static_cast<std::size_t>(cfg.poolFrames);
+    const std::size_t n = piece.frames / pool;
+    std::vector<float> ref(n * K, 0.f);
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t k = 0; k < pool; ++k) proj.accumulate(piece.row(i * pool + k), &ref[i * K]);
+      ChromaProjector::normalise(&ref[i * K]);
+    }
+    // Live: from 20 s on; two scans, so the second one reads the cache.
+    const std::size_t start = 1000;
+    std::size_t t = 0, scans = 0;
+    for (; t < 2000 && scans < 2; ++t) scans += est.process(piece.row(start + t)) ? 1 : 0;
+    ASSERT_EQ(scans, 2u);
+    // The second scan's window: the 40 low frames completed when it started. A scan runs in the
+    // 25 calls of an interval (the one that takes the snapshot and 24 more), so that was 24
+    // live frames ago, and its candidates are extrapolated by those 24 frames.
+    const std::size_t q = 40, scanFrames = 24;
+    const std::size_t lastLow = (t - scanFrames) / pool;  // low frames completed at the snapshot
+    std::vector<float> query(q * K, 0.f);
+    for (std::size_t i = 0; i < q; ++i) {
+      const std::size_t low = lastLow - q + i;
+      for (std::size_t k = 0; k < pool; ++k) proj.accumulate(piece.row(start + low * pool + k), &query[i * K]);
+      ChromaProjector::normalise(&query[i * K]);
+    }
+    std::vector<double> D(q), L(q), pD(q), pL(q);
+    std::vector<int> S(q), pS(q);
+    double best = 2.0;
+    std::size_t at = 0;
+    int bestStart = 0;
+    for (std::size_t j = 0; j < n; ++j) {
+      for (std::size_t i = 0; i < q; ++i) {
+        const double d = std::clamp(1.0 - double(dot(&query[i * K], &ref[j * K], K)), 0.0, 1.0);
+        if (i == 0) {
+          D[0] = d, L[0] = 1, S[0] = int(j);
+          continue;
+        }
+        double bd = j > 0 ? pD[i - 1] + 2 * d : 1e300, bl = j > 0 ? pL[i - 1] + 2 : 0;
+        int bs = j > 0 ? pS[i - 1] : 0;
+        if (D[i - 1] + d < bd) bd = D[i - 1] + d, bl = L[i - 1] + 1, bs = S[i - 1];
+        if (j > 0 && pD[i] + d < bd) bd = pD[i] + d, bl = pL[i] + 1, bs = pS[i];
+        D[i] = bd, L[i] = bl, S[i] = bs;
+      }
+      if (D[q - 1] / L[q - 1] < best) best = D[q - 1] / L[q - 1], at = j, bestStart = S[q - 1];
+      std::swap(D, pD), std::swap(L, pL), std::swap(S, pS);
+    }
+    ASSERT_FALSE(est.candidates().empty());
+    const auto& c = est.candidates().front();
+    EXPECT_EQ(c.cost, best) << seconds << " s";
+    const double tempo = std::clamp((double(at) - bestStart + 1) / double(q), 0.33, 3.0);
+    EXPECT_EQ(c.tempo, tempo);
+    EXPECT_DOUBLE_EQ(c.rehearsalFrame, double((at + 1) * pool) + double(scanFrames) * tempo);
+  }
+}
+
 TEST(TempoModel, KeepsTheTempoThroughAHeldChord) {
   TempoModel m(TempoModelConfig{}, 0.02);
   m.reset(0, 1.0);
@@ -209,6 +273,50 @@ TEST(Tracker, StillStartsWhereThePianistBeginsInTheMiddle) {
   // 3 s after the start; the start needs the estimator's 4 s window: truth = 30 + (live - 1).
   EXPECT_GT(at, 33.0);
   EXPECT_LT(at, 40.0);
+}
+
+namespace {
+// Seconds from a restart until the tracker stays within 100 ms of the truth for 2 s (-1: never).
+// Rehearsal: 60 s of tones. Live: its first 30 s, then from its 10th second on again.
+double recoveryAfterRestart(const TrackerConfig& cfg) {
+  const std::vector<float> reh = tones(21, 60.0);
+  Piece piece;
+  FeatureExtractor fx(piece.features);
+  piece.rehearsal.cols = static_cast<std::size_t>(fx.dimensions());
+  piece.rehearsal.data = fx.computeAll(reh, &piece.rehearsal.rows);
+  piece.rehearsalToReference = duet::MonotoneMap({{0.0, 0.0}, {1000.0, 1000.0}});
+  std::vector<float> live(reh.begin(), reh.begin() + 30 * 22050);
+  live.insert(live.end(), reh.begin() + 10 * 22050, reh.begin() + 50 * 22050);
+  Tracker trk(cfg, piece);
+  double goodSince = -1;
+  for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
+    const auto& e = trk.process(&live[pos]);
+    if (e.liveS <= 30.0) continue;
+    const double truth = e.liveS - 20.0;
+    if (std::abs(e.rehearsalS - truth) > 0.1) {
+      goodSince = -1;
+      continue;
+    }
+    if (goodSince < 0) goodSince = e.liveS;
+    if (e.liveS - goodSince >= 2.0) return goodSince - 30.0;
+  }
+  return -1;
+}
+}  // namespace
+
+TEST(Tracker, SameFramesEvidenceFollowsARestartSooner) {
+  // After a restart the lost tracker's recent cost is a slow average that still remembers the
+  // music before it; over the frames since the right tracker started, the two differ at once.
+  TrackerConfig off;
+  off.decision.directMargin = 0.0;
+  TrackerConfig on = off;
+  on.decision.directMargin = 0.1;
+  const double slow = recoveryAfterRestart(off), fast = recoveryAfterRestart(on);
+  std::cout << "restart: back after " << slow << " s by the recent costs, " << fast << " s with same-frames evidence\n";
+  ASSERT_GT(slow, 0.0);
+  ASSERT_GT(fast, 0.0);
+  EXPECT_LT(fast, slow);
+  EXPECT_LT(fast, 4.0);
 }
 
 #include <filesystem>

@@ -1,14 +1,17 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <thread>
 
 #include "common/audio_file.hpp"
 #include "common/bundle.hpp"
 #include "common/config.hpp"
 #include "common/csv.hpp"
+#include "common/dot.hpp"
 #include "common/error.hpp"
 #include "common/monotone_map.hpp"
 #include "common/spsc_ring.hpp"
@@ -285,4 +288,58 @@ TEST(Manifest, TrackNumbersMustBeIntegersInRange) {
   EXPECT_EQ(bundle::manifestFromJson(j, "m.json").roles.violinTrack, -1);
   j["roles"]["violin_track"] = -2;
   EXPECT_NE(errorOf([&] { bundle::manifestFromJson(j, "m.json"); }), "");
+}
+
+TEST(Dot, QuantisedCostsAreExactOnEveryPathAndCloseToTheFloatCosts) {
+  // The tracker's local costs from Q15 rows: the dispatched path (AVX2 or SSE2 here) must equal
+  // the plain loop to the bit, at any dimension, and stay within quantisation error of 1 - dot.
+  std::mt19937 rng(11);
+  std::normal_distribution<float> g(0.f, 1.f);
+  for (const int dims : {1, 13, 16, 17, 248, 300}) {
+    const int stride = duet::quantStride(dims);
+    ASSERT_EQ(stride % 16, 0);
+    ASSERT_GE(stride, dims);
+    const std::size_t rows = 64;
+    std::vector<float> f((rows + 1) * static_cast<std::size_t>(dims));
+    for (std::size_t r = 0; r <= rows; ++r) {
+      double s = 0;
+      float* v = &f[r * dims];
+      // Some rows sparse (one strong component), most dense; all unit length.
+      for (int i = 0; i < dims; ++i) v[i] = (r % 7 == 0 && i != int(r) % dims) ? 0.f : g(rng);
+      for (int i = 0; i < dims; ++i) s += double(v[i]) * v[i];
+      for (int i = 0; i < dims; ++i) v[i] = static_cast<float>(v[i] / std::sqrt(s));
+    }
+    std::vector<std::int16_t> q((rows + 1) * static_cast<std::size_t>(stride), 7);
+    for (std::size_t r = 0; r <= rows; ++r) duet::quantize(&f[r * dims], dims, &q[r * stride]);
+    for (std::size_t r = 0; r <= rows; ++r)
+      for (int i = dims; i < stride; ++i) ASSERT_EQ(q[r * stride + i], 0) << "padding of row " << r;
+    const std::int16_t* live = &q[rows * stride];
+    std::vector<float> fast(rows, -1.f), plain(rows, -1.f);
+    duet::quantCosts(live, q.data(), stride, 3, rows, fast.data());
+    duet::quantCostsPlain(live, q.data(), stride, 3, rows, plain.data());
+    for (std::size_t j = 0; j < rows; ++j) {
+      EXPECT_EQ(fast[j], plain[j]) << "dims " << dims << " row " << j;
+      if (j < 3) {
+        EXPECT_EQ(fast[j], -1.f) << "written outside [lo, hi)";
+        continue;
+      }
+      double d = 0;
+      for (int i = 0; i < dims; ++i) d += double(f[rows * dims + i]) * f[j * dims + i];
+      EXPECT_NEAR(fast[j], std::clamp(1.0 - d, 0.0, 1.0), 2e-4) << "dims " << dims << " row " << j;
+    }
+  }
+  // The extremes: the same axis costs 0, the opposite one 1 (clamped), and components beyond
+  // [-1, 1] (a vector not quite normalised) are clamped, not wrapped.
+  const float a[3] = {1.f, 0.f, 0.f}, b[3] = {-1.f, 0.f, 0.f}, c[3] = {1.5f, -3.f, 0.f};
+  std::int16_t qa[16], qb[16], qc[16];
+  duet::quantize(a, 3, qa);
+  duet::quantize(b, 3, qb);
+  duet::quantize(c, 3, qc);
+  EXPECT_EQ(qc[0], 32767);
+  EXPECT_EQ(qc[1], -32767);
+  float out[1];
+  duet::quantCosts(qa, qa, 16, 0, 1, out);
+  EXPECT_EQ(out[0], 0.f);
+  duet::quantCosts(qa, qb, 16, 0, 1, out);
+  EXPECT_EQ(out[0], 1.f);
 }

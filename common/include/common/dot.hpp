@@ -39,3 +39,28 @@ inline float dot(const float* a, const float* b, int n) noexcept {
 }
 
 }  // namespace duet
+
+#include <cstddef>
+#include <cstdint>
+
+namespace duet {
+
+// Unit vectors quantised to 16-bit fixed point (Q15: a component x is round(x * 32767)), rows
+// padded with zeros to a multiple of 16 components. Their dot products are integer sums, exact
+// in any order, so the AVX2, SSE2 and plain paths below give identical results on every CPU,
+// and a row takes half the memory of floats: the tracker's windows (three trackers, 5 s ahead,
+// 248 dimensions: 0.8 MB of floats a frame) then fit in a core's L2 cache.
+// No overflow: for unit vectors the sum of |a_i b_i| is at most 1 (Cauchy-Schwarz), 32767^2 < 2^31.
+constexpr float kQ15 = 32767.f;
+constexpr int quantStride(int dims) { return (dims + 15) / 16 * 16; }
+// Writes quantStride(dims) values: the components (clamped to [-1, 1]), then zeros.
+void quantize(const float* v, int dims, std::int16_t* out) noexcept;
+// out[j] = clamp(1 - dot(live, row j) / 32767^2, 0, 1) for j in [lo, hi); rows `stride` apart
+// (stride = quantStride(dims)).
+void quantCosts(const std::int16_t* live, const std::int16_t* rows, int stride, std::size_t lo, std::size_t hi,
+                float* out) noexcept;
+// The same in plain C++ (what the vector paths are tested against).
+void quantCostsPlain(const std::int16_t* live, const std::int16_t* rows, int stride, std::size_t lo, std::size_t hi,
+                     float* out) noexcept;
+
+}  // namespace duet

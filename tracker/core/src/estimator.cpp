@@ -35,13 +35,10 @@ RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtracto
   m_q = std::max<std::size_t>(4, static_cast<std::size_t>(std::lround(cfg.windowSeconds / m_lowSeconds)));
   m_liveRing.assign(m_q * K, 0.f);
   m_query.assign(m_q * K, 0.f);
-  m_D.assign(m_q, 0);
-  m_d.assign(m_q, 0);
-  m_L.assign(m_q, 1);
-  m_S.assign(m_q, 0);
-  m_prevD = m_D;
-  m_prevL = m_L;
-  m_prevS = m_S;
+  m_colD.assign((kBlock + 1) * m_q, 0.0);
+  m_colL.assign((kBlock + 1) * m_q, 1.0);
+  m_colS.assign((kBlock + 1) * m_q, 0);
+  m_colCost.assign(kBlock * m_q, 0.0);
   m_endCost.assign(n, 1.0);
   m_cost.assign(m_q * n, 0.0);
   m_cacheLow.assign(m_q, std::numeric_limits<std::uint64_t>::max());
@@ -51,6 +48,86 @@ RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtracto
   m_intervalFrames = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(cfg.intervalSeconds / hopSeconds)));
   m_colsPerFrame = std::max<std::size_t>(1, (n + m_intervalFrames - 1) / m_intervalFrames);
   m_result.reserve(static_cast<std::size_t>(cfg.candidates));
+}
+
+// Column j of a subsequence DTW, query (live) on the vertical axis, free start in rehearsal:
+// D(0, j) = d; D(i, j) = min(D(i-1, j-1) + 2d, D(i-1, j) + d, D(i, j-1) + d); ties keep the
+// order diagonal, vertical, horizontal. Each cell needs its left, lower and lower-left
+// neighbours, so K neighbouring columns run as a wavefront: at step t, column c of the block
+// computes row t - c. The K cells of a step are independent (the recursion is one long chain of
+// dependent adds and selects per column; K of them interleave), and every cell sees the same
+// operands as in a column-by-column scan, so the result is the same to the bit.
+DUET_SIMD_CLONES void RoughEstimator::costColumn(std::size_t col, std::size_t c) noexcept {
+  constexpr int K = ChromaProjector::kDims;
+  const float* r = &m_refLow[col * K];
+  double* d = colCost(c);
+  for (std::size_t i = 0; i < m_q; ++i) {
+    double& cost = m_cost[m_rowSlot[i] * m_endCost.size() + col];
+    if (!m_rowCached[i]) cost = std::clamp(1.0 - double(dot26(&m_query[i * K], r)), 0.0, 1.0);
+    d[i] = cost;
+  }
+}
+
+void RoughEstimator::finishColumn(std::size_t col, std::size_t slot) noexcept {
+  m_endCost[col] = colD(slot)[m_q - 1] / colL(slot)[m_q - 1];
+  m_endStart[col] = colS(slot)[m_q - 1];
+}
+
+inline void RoughEstimator::cell(std::size_t i, std::size_t slot, double d) noexcept {
+  // slot - 1 holds the previous column (the left neighbour), slot this one.
+  const double* pD = colD(slot - 1);
+  const double* pL = colL(slot - 1);
+  const int* pS = colS(slot - 1);
+  double* D = colD(slot);
+  double* L = colL(slot);
+  int* S = colS(slot);
+  double Dv = pD[i - 1] + 2 * d, Lv = pL[i - 1] + 2;
+  int Sv = pS[i - 1];
+  const double v = D[i - 1] + d;
+  const bool tv = v < Dv;
+  Dv = tv ? v : Dv;
+  Lv = tv ? L[i - 1] + 1 : Lv;
+  Sv = tv ? S[i - 1] : Sv;
+  const double hz = pD[i] + d;
+  const bool th = hz < Dv;
+  Dv = th ? hz : Dv;
+  Lv = th ? pL[i] + 1 : Lv;
+  Sv = th ? pS[i] : Sv;
+  D[i] = Dv;
+  L[i] = Lv;
+  S[i] = Sv;
+}
+
+template <std::size_t KB>
+void RoughEstimator::recurseBlock(std::size_t k) noexcept {
+  // Columns m_col .. m_col + k - 1 in slots 1 .. k; slot 0 holds the column before them.
+  if (KB != 1) k = KB;
+  for (std::size_t c = 0; c < k; ++c) {
+    colD(c + 1)[0] = colCost(c)[0];
+    colL(c + 1)[0] = 1;
+    colS(c + 1)[0] = static_cast<int>(m_col + c);
+  }
+  if (KB == 1) {
+    for (std::size_t c = 0; c < k; ++c) {
+      const double* d = colCost(c);
+      for (std::size_t i = 1; i < m_q; ++i) cell(i, c + 1, d[i]);
+    }
+  } else {
+    // Ramp up (rows 1 .. KB-1 of the first columns), the steady part, ramp down.
+    for (std::size_t t = 1; t < m_q + KB - 1; ++t) {
+      if (t >= KB && t < m_q) {
+        for (std::size_t c = 0; c < KB; ++c) cell(t - c, c + 1, colCost(c)[t - c]);
+      } else {
+        for (std::size_t c = 0; c < KB; ++c)
+          if (t >= c + 1 && t - c < m_q) cell(t - c, c + 1, colCost(c)[t - c]);
+      }
+    }
+  }
+  for (std::size_t c = 0; c < k; ++c) finishColumn(m_col + c, c + 1);
+  // The block's last column is the next block's left neighbour.
+  std::copy_n(colD(k), m_q, colD(0));
+  std::copy_n(colL(k), m_q, colL(0));
+  std::copy_n(colS(k), m_q, colS(0));
 }
 
 DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
@@ -88,52 +165,30 @@ DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
   if (!m_scanning) return false;
   const std::size_t n = m_endCost.size();
   const std::size_t end = std::min(n, m_col + m_colsPerFrame);
-  for (; m_col < end; ++m_col) {
-    const float* r = &m_refLow[m_col * K];
-    // Column j = m_col of a subsequence DTW, query (live) on the vertical axis, free start in
-    // rehearsal: D(0, j) = d; D(i, j) = min(D(i-1, j-1) + 2d, D(i-1, j) + d, D(i, j-1) + d).
-    // The column's local costs first (independent dot products), then the recursion, whose
-    // choices are selects rather than branches (they are unpredictable); ties keep the order
-    // diagonal, vertical, horizontal.
-    for (std::size_t i = 0; i < m_q; ++i) {
-      double& c = m_cost[m_rowSlot[i] * n + m_col];
-      if (!m_rowCached[i]) c = std::clamp(1.0 - double(dot26(&m_query[i * K], r)), 0.0, 1.0);
-      m_d[i] = c;
+  if (m_col == 0 && m_col < end) {
+    // Column 0: the path can only come from below.
+    costColumn(0, 0);
+    double* D = colD(0);  // the next block's left neighbour
+    double* L = colL(0);
+    int* S = colS(0);
+    const double* d = colCost(0);
+    D[0] = d[0];
+    L[0] = 1;
+    S[0] = 0;
+    for (std::size_t i = 1; i < m_q; ++i) {
+      D[i] = D[i - 1] + d[i];
+      L[i] = L[i - 1] + 1;
+      S[i] = S[i - 1];
     }
-    m_D[0] = m_d[0];
-    m_L[0] = 1;
-    m_S[0] = static_cast<int>(m_col);
-    if (m_col == 0) {
-      for (std::size_t i = 1; i < m_q; ++i) {
-        m_D[i] = m_D[i - 1] + m_d[i];
-        m_L[i] = m_L[i - 1] + 1;
-        m_S[i] = m_S[i - 1];
-      }
-    } else {
-      for (std::size_t i = 1; i < m_q; ++i) {
-        const double d = m_d[i];
-        double D = m_prevD[i - 1] + 2 * d, L = m_prevL[i - 1] + 2;
-        int S = m_prevS[i - 1];
-        const double v = m_D[i - 1] + d;
-        const bool tv = v < D;
-        D = tv ? v : D;
-        L = tv ? m_L[i - 1] + 1 : L;
-        S = tv ? m_S[i - 1] : S;
-        const double hz = m_prevD[i] + d;
-        const bool th = hz < D;
-        D = th ? hz : D;
-        L = th ? m_prevL[i] + 1 : L;
-        S = th ? m_prevS[i] : S;
-        m_D[i] = D;
-        m_L[i] = L;
-        m_S[i] = S;
-      }
-    }
-    m_endCost[m_col] = m_D[m_q - 1] / m_L[m_q - 1];
-    m_endStart[m_col] = m_S[m_q - 1];
-    std::swap(m_D, m_prevD);
-    std::swap(m_L, m_prevL);
-    std::swap(m_S, m_prevS);
+    finishColumn(0, 0);
+    ++m_col;
+  }
+  while (m_col < end) {
+    const std::size_t k = std::min<std::size_t>(kBlock, end - m_col);
+    for (std::size_t c = 0; c < k; ++c) costColumn(m_col + c, c);
+    if (k == kBlock) recurseBlock<kBlock>();
+    else recurseBlock<1>(k);
+    m_col += k;
   }
   if (m_col < n) return false;
   finishScan();

@@ -89,27 +89,50 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
   double pen[kMaxStep + 1];  // the penalty of a step of k rehearsal frames, this row
   for (int k = 0; k <= maxStep; ++k)
     pen[k] = k < m_freeLo ? m_cfg.stallPenalty * (m_freeLo - k) : k > m_freeHi ? m_cfg.skipPenalty * (k - m_freeHi) : 0.0;
+  // First each cell's D (infinite where no step reaches it), then one pass for the best cell and
+  // the reached span.
+  if (!first && costs) {
+    // Shared costs: every cell's cost is there to read (finite, stale where unreachable), and
+    // m_prevD is infinite outside the previous window, so each cell is a fixed min over the
+    // steps with no bounds tests (vectorisable). An unreachable cell comes out infinite, as in
+    // the general loop, and no cell differs.
+    std::size_t j = m_lo;
+    for (; j <= m_hi && j < static_cast<std::size_t>(maxStep); ++j) {
+      double from = kInf;
+      for (int k = 0; k <= maxStep && static_cast<std::size_t>(k) <= j; ++k)
+        from = std::min(from, m_prevD[j - static_cast<std::size_t>(k)] + pen[k]);
+      m_curD[j] = from + double(costs[j]);
+    }
+    for (; j <= m_hi; ++j) {
+      double from = m_prevD[j] + pen[0];
+      for (int k = 1; k <= maxStep; ++k) {
+        const double v = m_prevD[j - static_cast<std::size_t>(k)] + pen[k];
+        from = v < from ? v : from;
+      }
+      m_curD[j] = from + double(costs[j]);
+    }
+  } else {
+    for (std::size_t j = m_lo; j <= m_hi; ++j) {
+      double from = kInf;
+      if (first) {
+        from = j == m_lo ? 0.0 : kInf;
+      } else {
+        for (int k = 0; k <= maxStep; ++k) {
+          if (j < m_prevLo + static_cast<std::size_t>(k)) break;
+          const std::size_t i = j - static_cast<std::size_t>(k);
+          if (i > m_prevHi) continue;
+          from = std::min(from, m_prevD[i] + pen[k]);
+        }
+      }
+      // Only reachable cells are costed.
+      m_curD[j] = from == kInf ? kInf : from + (costs ? double(costs[j]) : double(frameCost(live, m_ref + j * m_dims, m_dims)));
+    }
+  }
   double bestScore = kInf, bestD = kInf, bestLocal = 1.0;
   std::size_t best = m_pos, reachLo = m_hi, reachHi = m_lo;
   for (std::size_t j = m_lo; j <= m_hi; ++j) {
-    double from = kInf;
-    if (first) {
-      from = j == m_lo ? 0.0 : kInf;
-    } else {
-      for (int k = 0; k <= maxStep; ++k) {
-        if (j < m_prevLo + static_cast<std::size_t>(k)) break;
-        const std::size_t i = j - static_cast<std::size_t>(k);
-        if (i > m_prevHi) continue;
-        from = std::min(from, m_prevD[i] + pen[k]);
-      }
-    }
-    if (from == kInf) {
-      m_curD[j] = kInf;
-      continue;
-    }
-    const double d = costs ? costs[j] : frameCost(live, m_ref + j * m_dims, m_dims);
-    const double D = from + d;
-    m_curD[j] = D;
+    const double D = m_curD[j];
+    if (D == kInf) continue;
     reachLo = std::min(reachLo, j);
     reachHi = j;
     const double score = D + pull * std::abs(double(j) - predicted);
@@ -117,9 +140,9 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
       bestScore = score;
       bestD = D;
       best = j;
-      bestLocal = d;
     }
   }
+  if (bestD < kInf) bestLocal = costs ? double(costs[best]) : double(frameCost(live, m_ref + best * m_dims, m_dims));
   // Keep the numbers small: only differences within a row matter.
   if (bestD < kInf)
     for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] -= bestD;

@@ -41,6 +41,10 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("protectAfterSeconds", c.decision.protectAfterSeconds, 0, 600);
   dm.number("startPriorSeconds", c.decision.startPriorSeconds, 0, 600);
   dm.number("deepTroubleRatio", c.decision.deepTroubleRatio, 0, 100);
+  dm.number("directMargin", c.decision.directMargin, 0, 1);
+  dm.number("directMaxRatio", c.decision.directMaxRatio, 0, 100);
+  dm.number("directAfterSeconds", c.decision.directAfterSeconds, 0, 600);
+  dm.boolean("farNeedsMotion", c.decision.farNeedsMotion);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
@@ -99,6 +103,10 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"jumpHoldMax", c.decision.jumpHoldMax},
             {"protectAfterSeconds", c.decision.protectAfterSeconds},
             {"startPriorSeconds", c.decision.startPriorSeconds},
+            {"directMargin", c.decision.directMargin},
+            {"directMaxRatio", c.decision.directMaxRatio},
+            {"directAfterSeconds", c.decision.directAfterSeconds},
+            {"farNeedsMotion", c.decision.farNeedsMotion},
             {"deepTroubleRatio", c.decision.deepTroubleRatio}}},
           {"tempo",
            {{"gain", c.tempo.gain},
@@ -187,6 +195,17 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
     m_odtw.push_back(std::make_unique<OnlineDtw>(cfg.odtw, m_ref, piece.rehearsal.rows,
                                                  static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()));
   m_startedAt.assign(m_odtw.size(), 0);
+  m_sum.assign(m_odtw.size(), 0.0);
+  m_startPos.assign(m_odtw.size(), 0);
+  m_soundingAtStart.assign(m_odtw.size(), 0);
+  m_confirmed.assign(m_odtw.size(), 0);
+  m_sumAtStart.assign(m_odtw.size() * m_odtw.size(), 0.0);
+  const int dims = static_cast<int>(piece.rehearsal.cols);
+  m_stride = duet::quantStride(dims);
+  m_frameQ.assign(static_cast<std::size_t>(m_stride), 0);
+  m_refQ.assign(piece.rehearsal.rows * static_cast<std::size_t>(m_stride), 0);
+  for (std::size_t j = 0; j < piece.rehearsal.rows; ++j)
+    duet::quantize(m_ref + j * static_cast<std::size_t>(dims), dims, &m_refQ[j * static_cast<std::size_t>(m_stride)]);
   m_costs.assign(piece.rehearsal.rows, 1.f);
   m_windows.resize(m_odtw.size());
   m_costChunks.resize(2 * m_odtw.size());
@@ -226,7 +245,7 @@ void Tracker::stepTask(void* self, int i) {
 void Tracker::costTask(void* self, int i) {
   auto* t = static_cast<Tracker*>(self);
   const auto [lo, hi] = t->m_costChunks[static_cast<std::size_t>(i)];
-  frameCosts(t->m_frame.data(), t->m_ref, static_cast<int>(t->m_piece.rehearsal.cols), lo, hi, t->m_costs.data());
+  duet::quantCosts(t->m_frameQ.data(), t->m_refQ.data(), t->m_stride, lo, hi, t->m_costs.data());
 }
 
 void Tracker::computeCosts() noexcept {
@@ -247,6 +266,7 @@ void Tracker::computeCosts() noexcept {
   }
   for (std::size_t k = 0; k < merged; ++k) total += m_windows[k].second - m_windows[k].first + 1;
   if (total == 0) return;
+  duet::quantize(m_frame.data(), static_cast<int>(m_piece.rehearsal.cols), m_frameQ.data());
   const std::size_t chunks = std::min(m_odtw.size(), total);
   const std::size_t per = (total + chunks - 1) / chunks;
   std::size_t count = 0, k = 0, at = merged > 0 ? m_windows[0].first : 0;
@@ -263,7 +283,40 @@ void Tracker::computeCosts() noexcept {
 void Tracker::startTracker(int slot, double frame, double priorCost) noexcept {
   const auto j = static_cast<std::size_t>(std::clamp(frame, 0.0, double(m_piece.rehearsal.rows - 1)));
   m_odtw[static_cast<std::size_t>(slot)]->start(m_frame.data(), j, priorCost);
-  m_startedAt[static_cast<std::size_t>(slot)] = m_est.frame;
+  const auto s = static_cast<std::size_t>(slot), n = m_odtw.size();
+  m_startedAt[s] = m_est.frame;
+  m_startPos[s] = m_odtw[s]->position();
+  m_soundingAtStart[s] = m_sounding;
+  m_confirmed[s] = 0;
+  m_sum[s] = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    m_sumAtStart[s * n + i] = m_sum[i];
+    m_sumAtStart[i * n + s] = 0.0;  // for a tracker started in this same frame (sameFrames' tie)
+  }
+}
+
+bool Tracker::moving(int i, bool sounding) const noexcept {
+  // Over its life a tracker that follows the music has moved on at about the tempo; one that
+  // sits still (at the rehearsal's final silence, on a held chord) proves little.
+  const auto u = static_cast<std::size_t>(i);
+  const double life = double(m_est.frame - m_startedAt[u]);
+  const double moved = double(m_odtw[u]->position()) - double(m_startPos[u]);
+  const double heard = double(m_sounding - m_soundingAtStart[u]);
+  return moved >= 0.5 * life * m_model.tempo() && (!sounding || heard >= 0.9 * life);
+}
+
+std::size_t Tracker::sameFrames(int a, int b, double& meanA, double& meanB) const noexcept {
+  const auto ua = static_cast<std::size_t>(a), ub = static_cast<std::size_t>(b), n = m_odtw.size();
+  // The younger tracker's life; the older one's sum since then.
+  const bool aYounger = m_startedAt[ua] >= m_startedAt[ub];
+  const std::size_t young = aYounger ? ua : ub, old = aYounger ? ub : ua;
+  const std::size_t frames = m_est.frame - m_startedAt[young];
+  if (frames == 0) return 0;
+  const double youngMean = m_sum[young] / double(frames);
+  const double oldMean = (m_sum[old] - m_sumAtStart[young * n + old]) / double(frames);
+  meanA = aYounger ? youngMean : oldMean;
+  meanB = aYounger ? oldMean : youngMean;
+  return frames;
 }
 
 void Tracker::considerCandidates() noexcept {
@@ -361,8 +414,15 @@ void Tracker::decide() noexcept {
   const bool far = distance > double(m_jumpFrames);
   const double hop = m_piece.features.hopSeconds();
   const bool earned = double(m_creditFrames) * hop >= m_cfg.decision.protectAfterSeconds;
-  const bool deep = m_cfg.decision.deepTroubleRatio > 0 && current > m_cfg.decision.deepTroubleRatio * m_reference &&
-                    best >= 0 && bestCost < current - 2 * m_cfg.decision.jumpMargin;
+  double bestMean = 0, chosenMean = 0;
+  const bool direct = m_cfg.decision.directMargin > 0 && inTrouble && best >= 0 && best != m_chosen &&
+                      double(m_est.frame - m_trackingSince) * hop >= m_cfg.decision.directAfterSeconds &&
+                      sameFrames(best, m_chosen, bestMean, chosenMean) >= m_minAgeFrames / 2 &&
+                      bestMean < chosenMean - m_cfg.decision.directMargin &&
+                      bestMean <= m_cfg.decision.directMaxRatio * m_reference &&
+                      moving(best, true) && m_confirmed[static_cast<std::size_t>(best)] >= 1;
+  const bool deep = direct || (m_cfg.decision.deepTroubleRatio > 0 && current > m_cfg.decision.deepTroubleRatio * m_reference &&
+                               best >= 0 && bestCost < current - 2 * m_cfg.decision.jumpMargin);
   const double growth = earned && !deep ? distance * hop : 0.0;  // seconds of distance the rules grow with
   const double jumpMargin =
       std::min(m_cfg.decision.jumpMarginMax, m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond * growth);
@@ -374,7 +434,8 @@ void Tracker::decide() noexcept {
   if (strong || bestYoung) hold /= 2;
   const bool clearlyBetter = best >= 0 && best != m_chosen && m_cfg.decision.clearMargin > 0 &&
                              bestCost < current - std::max(margin, m_cfg.decision.clearMargin);
-  if ((inTrouble || clearlyBetter) && best >= 0 && best != m_chosen && bestCost < current - margin) {
+  const bool plausible = !far || !m_cfg.decision.farNeedsMotion || moving(best, false);
+  if ((inTrouble || clearlyBetter) && best >= 0 && best != m_chosen && (bestCost < current - margin || direct) && plausible) {
     if (best != m_challenger) {
       m_challenger = best;
       m_challengeFrames = 0;
@@ -400,6 +461,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     m_features.setTempo(settled ? m_model.tempo() : 1.0);
   }
   m_est.levelDb = m_features.process(hop, m_frame.data());
+  if (m_est.levelDb >= m_piece.features.silenceDb + 10.0) ++m_sounding;
   // The violin sounds where the last packet put it (the animator follows the packets); while
   // waiting it is silent.
   if (!m_mask.empty() && m_est.state != State::kWaiting) {
@@ -417,6 +479,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
       m_creditFrames = 0;
       m_model.reset(double(m_detector.templateEnd()), 1.0);
       m_est.state = State::kTracking;
+      m_trackingSince = m_est.frame;
     } else if (scanDone && !m_estimator.candidates().empty() &&
                m_estimator.candidates().front().cost < m_cfg.decision.startCost) {
       Candidate c = m_estimator.candidates().front();
@@ -439,13 +502,24 @@ const Estimate& Tracker::process(const float* hop) noexcept {
       m_creditFrames = 0;
       m_model.reset(c.rehearsalFrame, c.tempo);
       m_est.state = State::kTracking;
+      m_trackingSince = m_est.frame;
     } else {
       return m_est;
     }
   } else {
     computeCosts();
     m_exec->run(static_cast<int>(m_odtw.size()), &Tracker::stepTask, this);
-    if (scanDone) considerCandidates();
+    for (std::size_t i = 0; i < m_odtw.size(); ++i)
+      if (m_odtw[i]->started()) m_sum[i] += m_odtw[i]->localCost();
+    if (scanDone) {
+      considerCandidates();
+      if (!m_estimator.candidates().empty()) {
+        const double front = m_estimator.candidates().front().rehearsalFrame;
+        for (std::size_t i = 0; i < m_odtw.size(); ++i)
+          if (m_odtw[i]->started() && std::abs(front - double(m_odtw[i]->position())) <= double(m_mergeFrames))
+            ++m_confirmed[i];
+      }
+    }
     decide();
   }
   const auto& chosen = *m_odtw[static_cast<std::size_t>(std::max(0, m_chosen))];

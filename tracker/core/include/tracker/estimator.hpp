@@ -54,6 +54,16 @@ class RoughEstimator {
   Candidate bestUpTo(double rehearsalFrame) const noexcept;
 
  private:
+  static constexpr std::size_t kBlock = 4;  // columns of the recursion run as one wavefront
+  void costColumn(std::size_t col, std::size_t c) noexcept;
+  void finishColumn(std::size_t col, std::size_t slot) noexcept;
+  void cell(std::size_t i, std::size_t slot, double d) noexcept;
+  template <std::size_t KB>
+  void recurseBlock(std::size_t k = KB) noexcept;
+  double* colD(std::size_t slot) noexcept { return &m_colD[slot * m_q]; }
+  double* colL(std::size_t slot) noexcept { return &m_colL[slot * m_q]; }
+  int* colS(std::size_t slot) noexcept { return &m_colS[slot * m_q]; }
+  double* colCost(std::size_t c) noexcept { return &m_colCost[c * m_q]; }
   void finishScan() noexcept;
   Candidate candidateAt(std::size_t lowFrame) const noexcept;  // not extrapolated
   EstimatorConfig m_cfg;
@@ -68,9 +78,11 @@ class RoughEstimator {
   bool m_scanning = false;
   std::vector<float> m_query;             // Q x kDims snapshot
   std::size_t m_col = 0, m_colsPerFrame = 1;
-  std::vector<double> m_D, m_L, m_prevD, m_prevL;
-  std::vector<double> m_d;                // the column's local costs
-  std::vector<int> m_S, m_prevS;          // start column of the path
+  // The recursion's columns: slot 0 the last finished column, slots 1 .. kBlock the block being
+  // computed (D, L = accumulated step weight, S = start column of the path), and the block's
+  // local costs.
+  std::vector<double> m_colD, m_colL, m_colCost;
+  std::vector<int> m_colS;
   std::vector<double> m_endCost;          // per column: normalised end cost
   // Local costs of the live low frames against every column, Q rows (ring by low frame): a scan
   // shares all but the newest intervalSeconds of its window with the last one.

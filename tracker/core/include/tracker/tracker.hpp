@@ -80,6 +80,23 @@ struct DecisionConfig {
   // moment ago); a far challenger cheaper by twice jumpMargin then needs no more than a near
   // one (no growth with distance, switchHoldSeconds halved). 0: off.
   double deepTroubleRatio = 0.0;
+  // Same-frames evidence (a restart or a skip): a challenger whose mean local cost over the same
+  // live frames as the chosen tracker's (the younger one's whole life, at least half of
+  // minAgeSeconds) is lower by directMargin switches as a near one would, whatever the distance,
+  // while the chosen tracker is in trouble. The recent costs are slow averages (recentSeconds):
+  // after a restart the lost tracker's still remembers the music before it. The challenger must
+  // also look like this performance (its mean at most directMaxRatio times the reference level),
+  // have moved on at half the tempo or more, over live audio clearly above the silence level for
+  // 90% of its life (a pp passage under the silence level matches the rehearsal's final
+  // silence), and have been named by a rough-estimator scan since it started. Not in the first
+  // directAfterSeconds of tracking: the rule is for a lock that lost the music, not for a start
+  // between look-alikes (the start prior's second tracker). 0: off.
+  double directMargin = 0.1;
+  double directMaxRatio = 2.0;
+  double directAfterSeconds = 4.0;
+  // Any far switch needs a challenger that moved on at half the tempo or more over its life: one
+  // that sat still on a held chord or a rest while the music went on proves little.
+  bool farNeedsMotion = true;
 };
 
 struct TrackerConfig {
@@ -182,6 +199,28 @@ class Tracker {
   RoughEstimator m_estimator;
   std::vector<std::unique_ptr<OnlineDtw>> m_odtw;
   std::vector<std::uint64_t> m_startedAt;  // live frame a tracker started
+  // Same-frames evidence: each tracker's local costs summed since it started, and at each
+  // start the others' sums (row = the tracker started, column = the other).
+  std::vector<double> m_sum, m_sumAtStart;
+  std::vector<std::size_t> m_startPos;  // rehearsal frame a tracker started at
+  // Live frames clearly above the silence level (10 dB), counted, and the count at each start:
+  // evidence from quiet frames is weak (a pp passage under the silence level matches the
+  // rehearsal's final silence).
+  std::uint64_t m_sounding = 0;
+  std::uint64_t m_trackingSince = 0;  // live frame tracking began
+  // Scans since a tracker started whose best candidate was where it is (within mergeSeconds).
+  std::vector<int> m_confirmed;
+  std::vector<std::uint64_t> m_soundingAtStart;
+  // The mean local costs of trackers a and b over the same live frames (the younger one's life);
+  // returns how many frames that is.
+  std::size_t sameFrames(int a, int b, double& meanA, double& meanB) const noexcept;
+  // Tracker i moved at least half the tempo over its life (and, if `sounding`, the live audio
+  // was clearly above silence for 90% of it).
+  bool moving(int i, bool sounding) const noexcept;
+  // The trackers' local costs come from Q15 copies of m_ref and of the live frame (duet::quantCosts:
+  // half the memory traffic, exact integer sums).
+  int m_stride = 0;
+  std::vector<std::int16_t> m_refQ, m_frameQ;
   std::vector<float> m_costs;              // this frame's local cost per rehearsal frame (where needed)
   std::vector<std::pair<std::size_t, std::size_t>> m_windows;     // the trackers' windows, merged
   std::vector<std::pair<std::size_t, std::size_t>> m_costChunks;  // [lo, hi) pieces for the executor
