@@ -165,24 +165,8 @@ DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
   if (!m_scanning) return false;
   const std::size_t n = m_endCost.size();
   const std::size_t end = std::min(n, m_col + m_colsPerFrame);
-  if (m_col == 0 && m_col < end) {
-    // Column 0: the path can only come from below.
-    costColumn(0, 0);
-    double* D = colD(0);  // the next block's left neighbour
-    double* L = colL(0);
-    int* S = colS(0);
-    const double* d = colCost(0);
-    D[0] = d[0];
-    L[0] = 1;
-    S[0] = 0;
-    for (std::size_t i = 1; i < m_q; ++i) {
-      D[i] = D[i - 1] + d[i];
-      L[i] = L[i - 1] + 1;
-      S[i] = S[i - 1];
-    }
-    finishColumn(0, 0);
-    ++m_col;
-  }
+  // Column 0 has no left neighbour: an infinite one leaves it the vertical steps only.
+  if (m_col == 0) std::fill_n(colD(0), m_q, std::numeric_limits<double>::infinity());
   while (m_col < end) {
     const std::size_t k = std::min<std::size_t>(kBlock, end - m_col);
     for (std::size_t c = 0; c < k; ++c) costColumn(m_col + c, c);

@@ -91,46 +91,40 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
     pen[k] = k < m_freeLo ? m_cfg.stallPenalty * (m_freeLo - k) : k > m_freeHi ? m_cfg.skipPenalty * (k - m_freeHi) : 0.0;
   // First each cell's D (infinite where no step reaches it), then one pass for the best cell and
   // the reached span.
+  auto from = [&](std::size_t j) {  // the best predecessor of cell j, with bounds tests
+    double f = kInf;
+    for (int k = 0; k <= maxStep; ++k) {
+      if (j < m_prevLo + static_cast<std::size_t>(k)) break;
+      const std::size_t i = j - static_cast<std::size_t>(k);
+      if (i > m_prevHi) continue;
+      f = std::min(f, m_prevD[i] + pen[k]);
+    }
+    return f;
+  };
+  std::size_t j = m_lo;
   if (!first && costs) {
     // Shared costs: every cell's cost is there to read (finite, stale where unreachable), and
-    // m_prevD is infinite outside the previous window, so each cell is a fixed min over the
-    // steps with no bounds tests (vectorisable). An unreachable cell comes out infinite, as in
-    // the general loop, and no cell differs.
-    std::size_t j = m_lo;
-    for (; j <= m_hi && j < static_cast<std::size_t>(maxStep); ++j) {
-      double from = kInf;
-      for (int k = 0; k <= maxStep && static_cast<std::size_t>(k) <= j; ++k)
-        from = std::min(from, m_prevD[j - static_cast<std::size_t>(k)] + pen[k]);
-      m_curD[j] = from + double(costs[j]);
-    }
+    // m_prevD is infinite outside the previous window, so from maxStep on each cell is a fixed
+    // min over the steps with no bounds tests (vectorisable). An unreachable cell comes out
+    // infinite, as below, and no cell differs.
+    for (; j <= m_hi && j < static_cast<std::size_t>(maxStep); ++j) m_curD[j] = from(j) + double(costs[j]);
     for (; j <= m_hi; ++j) {
-      double from = m_prevD[j] + pen[0];
+      double f = m_prevD[j] + pen[0];
       for (int k = 1; k <= maxStep; ++k) {
         const double v = m_prevD[j - static_cast<std::size_t>(k)] + pen[k];
-        from = v < from ? v : from;
+        f = v < f ? v : f;
       }
-      m_curD[j] = from + double(costs[j]);
+      m_curD[j] = f + double(costs[j]);
     }
-  } else {
-    for (std::size_t j = m_lo; j <= m_hi; ++j) {
-      double from = kInf;
-      if (first) {
-        from = j == m_lo ? 0.0 : kInf;
-      } else {
-        for (int k = 0; k <= maxStep; ++k) {
-          if (j < m_prevLo + static_cast<std::size_t>(k)) break;
-          const std::size_t i = j - static_cast<std::size_t>(k);
-          if (i > m_prevHi) continue;
-          from = std::min(from, m_prevD[i] + pen[k]);
-        }
-      }
-      // Only reachable cells are costed.
-      m_curD[j] = from == kInf ? kInf : from + (costs ? double(costs[j]) : double(frameCost(live, m_ref + j * m_dims, m_dims)));
-    }
+  }
+  for (; j <= m_hi; ++j) {
+    const double f = first ? (j == m_lo ? 0.0 : kInf) : from(j);
+    // Only reachable cells are costed.
+    m_curD[j] = f == kInf ? kInf : f + (costs ? double(costs[j]) : double(frameCost(live, m_ref + j * m_dims, m_dims)));
   }
   double bestScore = kInf, bestD = kInf, bestLocal = 1.0;
   std::size_t best = m_pos, reachLo = m_hi, reachHi = m_lo;
-  for (std::size_t j = m_lo; j <= m_hi; ++j) {
+  for (j = m_lo; j <= m_hi; ++j) {
     const double D = m_curD[j];
     if (D == kInf) continue;
     reachLo = std::min(reachLo, j);
@@ -145,7 +139,7 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
   if (bestD < kInf) bestLocal = costs ? double(costs[best]) : double(frameCost(live, m_ref + best * m_dims, m_dims));
   // Keep the numbers small: only differences within a row matter.
   if (bestD < kInf)
-    for (std::size_t j = m_lo; j <= m_hi; ++j) m_curD[j] -= bestD;
+    for (j = m_lo; j <= m_hi; ++j) m_curD[j] -= bestD;
   m_pos = best;
   m_expected = double(best);
   m_local = bestLocal;
