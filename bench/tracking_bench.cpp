@@ -30,6 +30,7 @@
 #include "duet/room.hpp"
 #include "duet_midi.hpp"
 #include "plot/plot.hpp"
+#include "recorded_piano.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/tracker.hpp"
 
@@ -98,6 +99,8 @@ struct Piece {
 };
 
 tracker::FeatureConfig g_features;
+fs::path g_work;
+
 
 // How the bundle is made: from a rehearsal (dry, or in a small room), or from the score alone
 // (`duet prepare` without --rehearsal: the reference piano is the rehearsal).
@@ -176,7 +179,7 @@ Case renderScoreCase(const std::string& name, const Piece& p, const LiveSpec& s)
   c.piece = p.name;
   tools::RenderOptions ro;
   ro.tracks = p.pianoTracks;
-  ro.soundfont = animator::synth::resolveSoundfont(s.soundfont);
+  ro.soundfont = bench::pianoSound(g_work, s.soundfont);
   ro.curve = TempoCurve::parse(s.curve, name);
   ro.tailSeconds = 0.5;
   std::vector<std::pair<double, double>> segs = s.barSegments;
@@ -364,7 +367,9 @@ Case renderAsapCase(const std::string& name, const fs::path& dir, const std::str
   c.name = name;
   c.piece = name;
   tools::RenderOptions lo;
-  lo.soundfont = animator::synth::resolveSoundfont("timgm");
+  // DUET_BENCH_ASAP_SOUNDFONT: another live piano for the pairs (a name, a file, recorded:NAME).
+  const char* asapSf = std::getenv("DUET_BENCH_ASAP_SOUNDFONT");
+  lo.soundfont = bench::pianoSound(g_work, asapSf && *asapSf ? asapSf : "timgm");
   lo.leadInSeconds = 2.0;
   auto live = tools::renderMidi(liveMidi, lo);
   tools::RoomOptions room;
@@ -573,6 +578,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     const fs::path work = a.value("--work", "build/bench-tracking");
+    g_work = work;
     fs::create_directories(work);
     fs::path shared = a.value("--shared", "");
     if (shared.empty())
@@ -626,7 +632,8 @@ int main(int argc, char** argv) {
     for (const auto& [name, score] : scores) {
       bool any = false;
       for (const char* c : {"self", "normal", "slow", "fast", "accel", "sf-musescore", "sf-timgm", "room-noise", "leadin-tuning",
-                            "restart", "skip", "concert", "concert-noleak", "concert-accel", "concert-score", "concert-score-noleak"})
+                            "restart", "skip", "concert", "concert-noleak", "concert-accel", "concert-score", "concert-score-noleak",
+                            "concert-salamander", "concert-salamander-score", "concert-tonejs", "concert-tonejs-score"})
         any |= want(name + "/" + c);
       if (!any) continue;
       std::cerr << "bench: preparing " << name << "\n";
@@ -698,7 +705,7 @@ int main(int argc, char** argv) {
       const char* concertSf = std::getenv("DUET_BENCH_CONCERT_SOUNDFONT");
       cs.soundfont = concertSf && *concertSf ? concertSf : "csound";
       try {
-        animator::synth::resolveSoundfont(cs.soundfont);
+        bench::pianoSound(g_work, cs.soundfont);
       } catch (const duet::Error&) {
         cs.soundfont = "musescore";
       }
@@ -714,6 +721,14 @@ int main(int argc, char** argv) {
         os << "beat,bpm\n0," << bpm0 * 0.6 << "\n" << endBeat << "," << bpm0 * 1.2 << "\n";
         accel.curve = os.str();
         concert.emplace_back("concert-accel", accel, Rehearsal::kSmallRoom);
+      }
+      // The same concert on pianos recorded note by note (bench/pianos: a Yamaha C5 grand and
+      // tonejs-instruments' piano), with and without a rehearsal; neither is in any training.
+      for (const char* recorded : {"salamander", "tonejs"}) {
+        LiveSpec r = cs;
+        r.soundfont = std::string("recorded:") + recorded;
+        concert.emplace_back(std::string("concert-") + recorded, r, Rehearsal::kSmallRoom);
+        concert.emplace_back(std::string("concert-") + recorded + "-score", r, Rehearsal::kNone);
       }
       cs.violinLeakDb = std::nan("");
       concert.emplace_back("concert-noleak", cs, Rehearsal::kSmallRoom);

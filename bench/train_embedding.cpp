@@ -16,6 +16,11 @@
 //
 //   duet-train-embedding --out models/frame-embedding-v1.bin [--textures 24] [--seconds 50]
 //       [--dims 48] [--lags 0,3,8] [--no-onsets] [--regularisation 0.001] [--eval-textures 4]
+//       [--pianos fluid,timgm,musescore,FILE,recorded:NAME] [--eval-piano csound] [--work DIR]
+//       [--evaluate MODEL]   (only the held-out check, of a weight file)
+//
+// --pianos: the training pianos (a soundfont's name or file, or recorded:NAME for a piano of
+// bench/pianos, built into --work); --eval-piano: the held-out check's live piano.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -32,6 +37,7 @@
 #include "duet/render.hpp"
 #include "duet/room.hpp"
 #include "duet_midi.hpp"
+#include "recorded_piano.hpp"
 #include "tracker/embedding.hpp"
 #include "tracker/features.hpp"
 
@@ -140,6 +146,8 @@ midi::File randomTexture(unsigned seed, double seconds) {
   return d.finish();
 }
 
+fs::path g_work;  // where recorded pianos are built
+
 struct Condition {
   std::string soundfont;     // piano
   double rt60 = 0, noiseDb = -200;
@@ -157,13 +165,13 @@ struct Condition {
 std::vector<float> renderCondition(const midi::File& f, const Condition& c) {
   tools::RenderOptions ro;
   ro.tracks = {2};
-  ro.soundfont = animator::synth::resolveSoundfont(c.soundfont);
+  ro.soundfont = bench::pianoSound(g_work, c.soundfont);
   ro.tailSeconds = 0.5;
   auto piano = tools::renderMidi(f, ro);
   if (!std::isnan(c.leakDb)) {
     tools::RenderOptions vo = ro;
     vo.tracks = {1};
-    vo.soundfont = animator::synth::resolveSoundfont(c.violinFont);
+    vo.soundfont = bench::pianoSound(g_work, c.violinFont);
     const auto v = tools::renderMidi(f, vo);
     double pe = 0, ve = 0;
     const std::size_t n = std::min(piano.audio.samples.size(), v.audio.samples.size());
@@ -230,6 +238,9 @@ int main(int argc, char** argv) try {
   int textures = 24, evalTextures = 4, dims = 48;
   double seconds = 50, reg = 1e-3;
   std::string lagList = "0,3,8";
+  std::string pianoList = "fluid,timgm,musescore,/usr/share/sounds/sf3/FluidR3Mono_GM.sf3", evalPiano = "csound";
+  fs::path work = fs::temp_directory_path() / "duet-train-embedding";
+  fs::path evaluate;  // a weight file to check on the held-out textures instead of training one
   bool onsets = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -244,6 +255,10 @@ int main(int argc, char** argv) try {
     else if (a == "--dims") dims = std::stoi(next());
     else if (a == "--lags") lagList = next();
     else if (a == "--no-onsets") onsets = false;
+    else if (a == "--pianos") pianoList = next();
+    else if (a == "--eval-piano") evalPiano = next();
+    else if (a == "--work") work = next();
+    else if (a == "--evaluate") evaluate = next();
     else if (a == "--regularisation") reg = std::stod(next());
     else throw Error("unknown option " + a + " (see the comment at the top of bench/train_embedding.cpp)");
   }
@@ -254,7 +269,19 @@ int main(int argc, char** argv) try {
   fc.embeddingWeight = 0;
   fc.onsetWeight = 0.6;
   fc.chromaWeight = 0.3;
-  const std::vector<std::string> pianos = {"fluid", "timgm", "musescore", "/usr/share/sounds/sf3/FluidR3Mono_GM.sf3"};
+  std::vector<std::string> pianos;
+  for (std::size_t at = 0; at <= pianoList.size();) {
+    const auto comma = std::min(pianoList.find(',', at), pianoList.size());
+    if (comma > at) pianos.push_back(pianoList.substr(at, comma - at));
+    at = comma + 1;
+  }
+  if (pianos.empty()) throw Error("--pianos names no piano");
+  // The violin leaks in through the GM soundfonts among them (a recorded piano has no violin).
+  std::vector<std::string> violins;
+  for (const auto& p : pianos)
+    if (p.rfind("recorded:", 0) != 0) violins.push_back(p);
+  if (violins.empty()) violins.push_back("fluid");
+  g_work = work;
   std::mt19937 rng(2026);
   auto randomCondition = [&](unsigned seed) {
     Condition c;
@@ -263,58 +290,64 @@ int main(int argc, char** argv) try {
     c.noiseDb = std::uniform_real_distribution<double>(0, 1)(rng) < 0.3 ? -200 : std::uniform_real_distribution<double>(-66, -42)(rng);
     if (std::uniform_real_distribution<double>(0, 1)(rng) < 0.5) {
       c.leakDb = std::uniform_real_distribution<double>(-2, 13)(rng);
-      c.violinFont = pianos[rng() % pianos.size()];
+      c.violinFont = violins[rng() % violins.size()];
     }
     c.seed = seed;
     return c;
   };
 
   tracker::EmbeddingModel model;
-  tracker::EmbeddingTrainer trainer(0);
-  bool trainerMade = false;
-  const int conditionsPerTexture = 6;
-  for (int t = 0; t < textures; ++t) {
-    const auto f = randomTexture(1000 + static_cast<unsigned>(t), seconds);
-    std::vector<Frames> r;
-    std::vector<Condition> conds;
-    conds.push_back({pianos[static_cast<std::size_t>(t) % pianos.size()], 0, -200, std::nan(""), "fluid", 1});
-    for (int k = 1; k < conditionsPerTexture; ++k) conds.push_back(randomCondition(static_cast<unsigned>(100 * t + k)));
-    for (const auto& c : conds) r.push_back(frames(renderCondition(f, c), fc, lags, onsets));
-    if (!trainerMade) {
-      model.bins = (r[0].dims - 13) / 2 - 1;
-      trainer = tracker::EmbeddingTrainer(r[0].inDims);
-      trainerMade = true;
-    }
-    std::size_t n = r[0].count;
-    for (const auto& x : r) n = std::min(n, x.count);
-    const auto in = static_cast<std::size_t>(r[0].inDims);
-    std::uniform_int_distribution<std::size_t> pick(0, r.size() - 1);
-    std::uniform_int_distribution<int> off(5, 100);
-    for (std::size_t i = 0; i < n; i += 2) {
-      for (int p = 0; p < 3; ++p) {
-        const std::size_t a = pick(rng);
-        std::size_t b = pick(rng);
-        if (b == a) b = (a + 1) % r.size();
-        trainer.addSame(r[a].x.data() + i * in, r[b].x.data() + i * in);
-        const int d = off(rng) * (rng() % 2 ? 1 : -1);
-        const auto j = static_cast<std::ptrdiff_t>(i) + d;
-        if (j >= 0 && static_cast<std::size_t>(j) < n) trainer.addDifferent(r[a].x.data() + i * in, r[b].x.data() + static_cast<std::size_t>(j) * in);
+  if (!evaluate.empty()) {
+    model = tracker::EmbeddingModel::read(tracker::EmbeddingModel::resolve(evaluate.string()));
+    onsets = model.onsets;
+    if (model.specLags != lags) throw Error(evaluate.string() + ": its lags differ from --lags");
+  } else {
+    tracker::EmbeddingTrainer trainer(0);
+    bool trainerMade = false;
+    const int conditionsPerTexture = 6;
+    for (int t = 0; t < textures; ++t) {
+      const auto f = randomTexture(1000 + static_cast<unsigned>(t), seconds);
+      std::vector<Frames> r;
+      std::vector<Condition> conds;
+      conds.push_back({pianos[static_cast<std::size_t>(t) % pianos.size()], 0, -200, std::nan(""), "fluid", 1});
+      for (int k = 1; k < conditionsPerTexture; ++k) conds.push_back(randomCondition(static_cast<unsigned>(100 * t + k)));
+      for (const auto& c : conds) r.push_back(frames(renderCondition(f, c), fc, lags, onsets));
+      if (!trainerMade) {
+        model.bins = (r[0].dims - 13) / 2 - 1;
+        trainer = tracker::EmbeddingTrainer(r[0].inDims);
+        trainerMade = true;
       }
+      std::size_t n = r[0].count;
+      for (const auto& x : r) n = std::min(n, x.count);
+      const auto in = static_cast<std::size_t>(r[0].inDims);
+      std::uniform_int_distribution<std::size_t> pick(0, r.size() - 1);
+      std::uniform_int_distribution<int> off(5, 100);
+      for (std::size_t i = 0; i < n; i += 2) {
+        for (int p = 0; p < 3; ++p) {
+          const std::size_t a = pick(rng);
+          std::size_t b = pick(rng);
+          if (b == a) b = (a + 1) % r.size();
+          trainer.addSame(r[a].x.data() + i * in, r[b].x.data() + i * in);
+          const int d = off(rng) * (rng() % 2 ? 1 : -1);
+          const auto j = static_cast<std::ptrdiff_t>(i) + d;
+          if (j >= 0 && static_cast<std::size_t>(j) < n) trainer.addDifferent(r[a].x.data() + i * in, r[b].x.data() + static_cast<std::size_t>(j) * in);
+        }
+      }
+      std::fprintf(stderr, "texture %d/%d: %zu frames, %zu same / %zu different pairs so far\n", t + 1, textures, n,
+                   trainer.samePairs(), trainer.differentPairs());
     }
-    std::fprintf(stderr, "texture %d/%d: %zu frames, %zu same / %zu different pairs so far\n", t + 1, textures, n,
-                 trainer.samePairs(), trainer.differentPairs());
-  }
-  model.specLags = lags;
-  model.sampleRate = fc.sampleRate;
-  model.hopSamples = fc.hopSamples;
-  model.windowSamples = fc.windowSamples;
-  model.onsets = onsets;
-  trainer.solve(dims, reg, model);
-  std::fprintf(stderr, "eigenvalues: first %.2f, 8th %.2f, last %.2f\n", model.eigenvalues.front(),
-               model.eigenvalues[std::min<std::size_t>(7, model.eigenvalues.size() - 1)], model.eigenvalues.back());
-  if (!out.empty()) {
-    model.write(out);
-    std::fprintf(stderr, "wrote %s\n", out.string().c_str());
+    model.specLags = lags;
+    model.sampleRate = fc.sampleRate;
+    model.hopSamples = fc.hopSamples;
+    model.windowSamples = fc.windowSamples;
+    model.onsets = onsets;
+    trainer.solve(dims, reg, model);
+    std::fprintf(stderr, "eigenvalues: first %.2f, 8th %.2f, last %.2f\n", model.eigenvalues.front(),
+                 model.eigenvalues[std::min<std::size_t>(7, model.eigenvalues.size() - 1)], model.eigenvalues.back());
+    if (!out.empty()) {
+      model.write(out);
+      std::fprintf(stderr, "wrote %s\n", out.string().c_str());
+    }
   }
 
   // Held out: other textures, the csound piano in a hall with the violin leaking, against a dry FluidR3.
@@ -326,7 +359,7 @@ int main(int argc, char** argv) try {
   for (int t = 0; t < evalTextures; ++t) {
     const auto f = randomTexture(900000 + static_cast<unsigned>(t), seconds);
     const Condition ref{"fluid", 0, -200, std::nan(""), "fluid", 1};
-    const Condition live{"csound", 1.8, -45, 6, "fluid", 7};
+    const Condition live{evalPiano, 1.8, -45, 6, "fluid", 7};
     const auto refAudio = renderCondition(f, ref), liveAudio = renderCondition(f, live);
     for (int m = 0; m < 5; ++m) {
       tracker::FeatureConfig c = fc;

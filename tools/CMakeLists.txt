@@ -4,7 +4,7 @@ find_library(OPENCV_IMGPROC_LIB opencv_imgproc REQUIRED)
 add_library(opencv_dnn INTERFACE)
 target_link_libraries(opencv_dnn INTERFACE ${OPENCV_DNN_LIB} ${OPENCV_IMGPROC_LIB} opencv_video)
 
-add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp duet/eval_motion.cpp duet/motion_data.cpp duet/pose_video.cpp)
+add_library(duet_tools STATIC duet/render.cpp duet/room.cpp duet/roles.cpp duet/prepare.cpp duet/eval.cpp duet/relay.cpp duet/eval_tracking.cpp duet/eval_motion.cpp duet/motion_data.cpp duet/pose_video.cpp duet/sampled_piano.cpp)
 target_include_directories(duet_tools PUBLIC .)
 target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion animator_audio_model protocol_udp common_fft
   PRIVATE opencv_dnn)

@@ -1,0 +1,28 @@
+#pragma once
+// The benchmarks' pianos: a soundfont's name or file, or a piano recorded note by note in
+// bench/pianos (bench/pianos/README.md).
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <string>
+
+#include "animator/synth/synth.hpp"
+#include "duet/sampled_piano.hpp"
+
+namespace duet::bench {
+
+// `choice`: fluid / timgm / musescore / csound or a soundfont file (animator::synth::
+// resolveSoundfont), or "recorded:NAME" for bench/pianos/NAME, built once per process into
+// `work`/pianos/NAME.sf2.
+inline std::filesystem::path pianoSound(const std::filesystem::path& work, const std::string& choice) {
+  static const std::string kRecorded = "recorded:";
+  if (choice.rfind(kRecorded, 0) != 0) return animator::synth::resolveSoundfont(choice);
+  const std::string name = choice.substr(kRecorded.size());
+  static std::map<std::string, std::filesystem::path> built;
+  if (auto it = built.find(name); it != built.end()) return it->second;
+  const auto out = work / "pianos" / (name + ".sf2");
+  std::cerr << "bench: building " << out.string() << " from bench/pianos/" << name << "\n";
+  return built[name] = tools::writeSampledSoundfont(std::filesystem::path(DUET_SOURCE_DIR) / "bench/pianos" / name, out, name);
+}
+
+}  // namespace duet::bench
