@@ -1,6 +1,6 @@
 # Benchmarks print figures; they are run by hand (scripts/bench-tracking), never as timed tests.
 add_executable(duet-bench-tracking tracking_bench.cpp)
-target_link_libraries(duet-bench-tracking PRIVATE duet_tools)
+target_link_libraries(duet-bench-tracking PRIVATE duet_tools tracker_io)
 target_compile_definitions(duet-bench-tracking PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(duet-bench-align align_bench.cpp)

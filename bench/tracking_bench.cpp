@@ -29,7 +29,10 @@
 #include "duet/render.hpp"
 #include "duet/room.hpp"
 #include "duet_midi.hpp"
+#include "animator/score_player.hpp"
+#include "animator/synth/performer.hpp"
 #include "plot/plot.hpp"
+#include "tracker/io/runner.hpp"
 #include "recorded_piano.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/tracker.hpp"
@@ -63,11 +66,21 @@ struct Truth {
   }
 };
 
+// The violin in a closed loop: the animator's performer plays the violin part where the
+// tracker's own packets put it, and its sound (dry, `gain` as the open-loop leak's) is added to
+// the microphone's next frame, so the leak carries the tracker's errors as it does on stage.
+struct LoopViolin {
+  std::vector<animator::ScoreEvent> events;
+  fs::path soundfont;
+  double gain = 0;
+};
+
 struct Case {
   std::string name;
   std::string piece;
   std::vector<float> live;  // mono at kRate
   Truth truth;
+  std::shared_ptr<LoopViolin> loop;  // null: none
 };
 
 struct Result {
@@ -171,6 +184,7 @@ struct LiveSpec {
   // the piano's RMS, before the room. NaN: none.
   double violinLeakDb = std::nan("");
   std::vector<std::pair<double, double>> barSegments;  // bar ranges played in order; empty: all
+  bool closedLoop = false;  // the leak follows the tracker's own packets (LoopViolin), not the truth
 };
 
 Case renderScoreCase(const std::string& name, const Piece& p, const LiveSpec& s) {
@@ -232,7 +246,14 @@ Case renderScoreCase(const std::string& name, const Piece& p, const LiveSpec& s)
       ve += double(violin[i]) * violin[i];
     }
     const double gain = ve > 0 ? std::sqrt(pe / ve) * std::pow(10.0, -s.violinLeakDb / 20.0) : 0.0;
-    for (std::size_t i = 0; i < all.samples.size(); ++i) all.samples[i] += static_cast<float>(gain * violin[i]);
+    if (s.closedLoop) {
+      c.loop = std::make_shared<LoopViolin>();
+      c.loop->events = animator::ScorePlayer::eventsOf(p.score, {p.violinTrack});
+      c.loop->soundfont = animator::synth::resolveSoundfont("fluid");
+      c.loop->gain = gain;
+    } else {
+      for (std::size_t i = 0; i < all.samples.size(); ++i) all.samples[i] += static_cast<float>(gain * violin[i]);
+    }
   }
   tools::RoomOptions room;
   room.rt60Seconds = s.rt60;
@@ -447,9 +468,28 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
   std::vector<double> lagAt;
   const auto wall0 = std::chrono::steady_clock::now();
   std::vector<double> tt, est, tru;
+  std::unique_ptr<animator::synth::Synth> loopSynth;
+  std::unique_ptr<animator::synth::Performer> performer;
+  std::vector<float> frame(hop), stereo(2 * hop);
+  const std::array<char, 17> session{"00000000000000b1"};
+  if (c.loop) {
+    animator::synth::SynthConfig sc;
+    sc.sampleRate = kRate;
+    loopSynth = std::make_unique<animator::synth::Synth>(sc, c.loop->soundfont);
+    performer = std::make_unique<animator::synth::Performer>(animator::FollowerConfig{}, animator::ScorePlayerConfig{},
+                                                             c.loop->events, *loopSynth);
+  }
   for (std::size_t pos = 0; pos + hop <= c.live.size(); pos += hop) {
+    const float* in = &c.live[pos];
+    if (performer) {
+      performer->renderBlock(double(pos) / kRate, stereo.data(), static_cast<int>(hop));
+      for (std::size_t i = 0; i < hop; ++i)
+        frame[i] = c.live[pos + i] + static_cast<float>(c.loop->gain * 0.5 * (stereo[2 * i] + stereo[2 * i + 1]));
+      in = frame.data();
+    }
     const auto t0 = std::chrono::steady_clock::now();
-    const auto& e = trk.process(&c.live[pos]);
+    const auto& e = trk.process(in);
+    if (performer) performer->onPacket(tracker::io::toPacket(e, session, static_cast<std::uint64_t>(e.frame) + 1));
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
     const Segment* s = c.truth.at(e.liveS);
     if (std::getenv("DUET_BENCH_DEBUG") && e.frame % std::atoi(std::getenv("DUET_BENCH_DEBUG")) == 0 && s) {
@@ -633,7 +673,8 @@ int main(int argc, char** argv) {
       bool any = false;
       for (const char* c : {"self", "normal", "slow", "fast", "accel", "sf-musescore", "sf-timgm", "room-noise", "leadin-tuning",
                             "restart", "skip", "concert", "concert-noleak", "concert-accel", "concert-score", "concert-score-noleak",
-                            "concert-salamander", "concert-salamander-score", "concert-tonejs", "concert-tonejs-score"})
+                            "concert-salamander", "concert-salamander-score", "concert-tonejs", "concert-tonejs-score",
+                            "concert-salamander-loop", "concert-tonejs-score-loop"})
         any |= want(name + "/" + c);
       if (!any) continue;
       std::cerr << "bench: preparing " << name << "\n";
@@ -729,6 +770,16 @@ int main(int argc, char** argv) {
         r.soundfont = std::string("recorded:") + recorded;
         concert.emplace_back(std::string("concert-") + recorded, r, Rehearsal::kSmallRoom);
         concert.emplace_back(std::string("concert-") + recorded + "-score", r, Rehearsal::kNone);
+      }
+      // The leak in a closed loop (LoopViolin): the violin is where the tracker says, errors and
+      // all, on both recorded pianos (a rehearsal for the one, the score alone for the other).
+      {
+        LiveSpec r = cs;
+        r.closedLoop = true;
+        r.soundfont = "recorded:salamander";
+        concert.emplace_back("concert-salamander-loop", r, Rehearsal::kSmallRoom);
+        r.soundfont = "recorded:tonejs";
+        concert.emplace_back("concert-tonejs-score-loop", r, Rehearsal::kNone);
       }
       cs.violinLeakDb = std::nan("");
       concert.emplace_back("concert-noleak", cs, Rehearsal::kSmallRoom);

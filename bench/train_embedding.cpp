@@ -18,10 +18,12 @@
 //       [--dims 48] [--lags 0,3,8] [--no-onsets] [--regularisation 0.001] [--eval-textures 4]
 //       [--pianos fluid,timgm,musescore,FILE,recorded:NAME] [--eval-piano csound] [--work DIR]
 //       [--evaluate MODEL]   (only the held-out check, of a weight file)
+//       [--eq]   (the random conditions also colour the piano: random shelves and a peak)
 //
 // --pianos: the training pianos (a soundfont's name or file, or recorded:NAME for a piano of
 // bench/pianos, built into --work); --eval-piano: the held-out check's live piano.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -154,13 +156,46 @@ struct Condition {
   double leakDb = std::nan("");  // violin under the piano's RMS; NaN: none
   std::string violinFont = "fluid";
   unsigned seed = 1;
+  // The piano's colour (its brightness, a microphone, a hall's walls): biquads in series on
+  // the piano, {kind 0 low shelf / 1 peak / 2 high shelf, Hz, dB}. Empty: none.
+  std::vector<std::array<double, 3>> eq;
   std::string describe() const {
     std::ostringstream o;
     o << soundfont << " rt60 " << rt60 << " noise " << noiseDb;
     if (!std::isnan(leakDb)) o << " leak " << leakDb << " dB (" << violinFont << ")";
+    for (const auto& [kind, hz, db] : eq) o << (kind == 0 ? " low" : kind == 1 ? " peak" : " high") << " " << hz << " Hz " << db << " dB";
     return o.str();
   }
 };
+
+// RBJ's cookbook biquads (shelves with slope 1, peaks with Q 1), on interleaved audio.
+void equalise(audio::Buffer& b, const std::vector<std::array<double, 3>>& eq) {
+  for (const auto& [kind, hz, db] : eq) {
+    const double A = std::pow(10.0, db / 40), w0 = 2 * M_PI * hz / b.sampleRate, cw = std::cos(w0), sw = std::sin(w0);
+    double b0, b1, b2, a0, a1, a2;
+    if (kind == 1) {
+      const double alpha = sw / 2;
+      b0 = 1 + alpha * A, b1 = -2 * cw, b2 = 1 - alpha * A, a0 = 1 + alpha / A, a1 = -2 * cw, a2 = 1 - alpha / A;
+    } else {
+      const double alpha = sw / 2 * std::sqrt(2.0), r = 2 * std::sqrt(A) * alpha, s = kind == 0 ? 1 : -1;
+      b0 = A * ((A + 1) - s * (A - 1) * cw + r);
+      b1 = s * 2 * A * ((A - 1) - s * (A + 1) * cw);
+      b2 = A * ((A + 1) - s * (A - 1) * cw - r);
+      a0 = (A + 1) + s * (A - 1) * cw + r;
+      a1 = -s * 2 * ((A - 1) + s * (A + 1) * cw);
+      a2 = (A + 1) + s * (A - 1) * cw - r;
+    }
+    for (int ch = 0; ch < b.channels; ++ch) {
+      double x1 = 0, x2 = 0, y1 = 0, y2 = 0;
+      for (std::size_t i = static_cast<std::size_t>(ch); i < b.samples.size(); i += static_cast<std::size_t>(b.channels)) {
+        const double x = b.samples[i];
+        const double y = (b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2) / a0;
+        x2 = x1, x1 = x, y2 = y1, y1 = y;
+        b.samples[i] = static_cast<float>(y);
+      }
+    }
+  }
+}
 
 std::vector<float> renderCondition(const midi::File& f, const Condition& c) {
   tools::RenderOptions ro;
@@ -168,6 +203,7 @@ std::vector<float> renderCondition(const midi::File& f, const Condition& c) {
   ro.soundfont = bench::pianoSound(g_work, c.soundfont);
   ro.tailSeconds = 0.5;
   auto piano = tools::renderMidi(f, ro);
+  equalise(piano.audio, c.eq);
   if (!std::isnan(c.leakDb)) {
     tools::RenderOptions vo = ro;
     vo.tracks = {1};
@@ -240,6 +276,7 @@ int main(int argc, char** argv) try {
   std::string lagList = "0,3,8";
   std::string pianoList = "fluid,timgm,musescore,/usr/share/sounds/sf3/FluidR3Mono_GM.sf3", evalPiano = "csound";
   fs::path work = fs::temp_directory_path() / "duet-train-embedding";
+  bool eq = false;  // the random conditions also colour the piano (Condition::eq)
   fs::path evaluate;  // a weight file to check on the held-out textures instead of training one
   bool onsets = true;
   for (int i = 1; i < argc; ++i) {
@@ -259,6 +296,7 @@ int main(int argc, char** argv) try {
     else if (a == "--eval-piano") evalPiano = next();
     else if (a == "--work") work = next();
     else if (a == "--evaluate") evaluate = next();
+    else if (a == "--eq") eq = true;
     else if (a == "--regularisation") reg = std::stod(next());
     else throw Error("unknown option " + a + " (see the comment at the top of bench/train_embedding.cpp)");
   }
@@ -291,6 +329,12 @@ int main(int argc, char** argv) try {
     if (std::uniform_real_distribution<double>(0, 1)(rng) < 0.5) {
       c.leakDb = std::uniform_real_distribution<double>(-2, 13)(rng);
       c.violinFont = violins[rng() % violins.size()];
+    }
+    if (eq) {
+      auto u = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+      c.eq.push_back({0, u(100, 400), u(-6, 6)});
+      c.eq.push_back({1, std::exp(u(std::log(200.0), std::log(4000.0))), u(-6, 6)});
+      c.eq.push_back({2, u(1500, 5000), u(-12, 6)});
     }
     c.seed = seed;
     return c;

@@ -62,6 +62,8 @@ nlohmann::json toJson(const Manifest& m) {
       {"duration_s", {{"reference", m.referenceSeconds}, {"rehearsal", m.rehearsalSeconds}}},
   };
   if (!m.motion.empty()) j["motion"] = {{"file", m.motion}, {"source", m.motionSource}};
+  if (!m.violinFeatures.empty())
+    j["features"]["with_violin"] = {{"file", m.violinFeatures}, {"violin_under_piano_db", m.violinLevelDb}};
   return j;
 }
 
@@ -98,6 +100,11 @@ Manifest manifestFromJson(const nlohmann::json& j, const std::string& source) {
     m.rehearsalSource = j.at("rehearsal").value("source", "");
     m.features = j.at("features").at("file").get<std::string>();
     m.featureConfig = j.at("features").at("config");
+    if (j.at("features").contains("with_violin")) {  // optional
+      const auto& w = j.at("features").at("with_violin");
+      m.violinFeatures = w.at("file").get<std::string>();
+      m.violinLevelDb = w.value("violin_under_piano_db", 6.0);
+    }
     m.alignment = j.at("alignment").at("file").get<std::string>();
     m.alignmentCost = j.at("alignment").value("mean_cost", 0.0);
     const auto& piano = j.at("roles").at("piano_tracks");
@@ -113,8 +120,8 @@ Manifest manifestFromJson(const nlohmann::json& j, const std::string& source) {
   } catch (const nlohmann::json::exception& e) {
     throw Error(source + ": manifest is missing a field or has a wrong type: " + e.what());
   }
-  for (const auto* name : {&m.midi, &m.referencePiano, &m.rehearsal, &m.features, &m.alignment, &m.motion})
-    if (name == &m.motion && name->empty()) continue;
+  for (const auto* name : {&m.midi, &m.referencePiano, &m.rehearsal, &m.features, &m.alignment, &m.motion, &m.violinFeatures})
+    if ((name == &m.motion || name == &m.violinFeatures) && name->empty()) continue;
     else if (name->empty() || name->find("..") != std::string::npos || (*name)[0] == '/')
       throw Error(source + ": manifest file name '" + *name + "' must be a plain name inside the bundle");
   return m;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -24,10 +25,11 @@ namespace fs = std::filesystem;
 using namespace duet;
 
 namespace {
-tools::TrackingScore trackAndScore(const fs::path& bundleDir, const std::vector<float>& live, const MonotoneMap& truth) {
+tools::TrackingScore trackAndScore(const fs::path& bundleDir, const std::vector<float>& live, const MonotoneMap& truth,
+                                   const tracker::TrackerConfig& cfg = {}) {
   const auto b = bundle::Bundle::open(bundleDir);
   const auto piece = tracker::Piece::load(b);
-  tracker::Tracker trk(tracker::TrackerConfig{}, piece);
+  tracker::Tracker trk(cfg, piece);
   std::vector<tools::TrackedFrame> frames;
   const auto hop = static_cast<std::size_t>(trk.hopSamples());
   for (std::size_t pos = 0; pos + hop <= live.size(); pos += hop) {
@@ -144,6 +146,93 @@ TEST_F(Tracking, OlderBundleKeepsTheFeaturesItWasMadeWith) {
   } catch (const duet::Error& e) {
     EXPECT_NE(std::string(e.what()).find("dimensions but the manifest's feature config gives"), std::string::npos) << e.what();
   }
+}
+
+// The violin in the room: the bundle also holds the rehearsal with the violin part mixed in at
+// the rehearsal's timing, and the tracker costs each cell by the cheaper of the two references.
+TEST_F(Tracking, TheBundleHoldsTheRehearsalWithTheViolinInIt) {
+  const auto b = bundle::Bundle::open(dir / "bundle");
+  ASSERT_EQ(b.manifest().violinFeatures, "rehearsal-violin.features");
+  EXPECT_EQ(b.manifest().violinLevelDb, 6.0);
+  const auto piece = tracker::Piece::load(b);
+  ASSERT_EQ(piece.withViolin.rows, piece.rehearsal.rows);
+  // Where the violin plays, the frames differ; before its first note (in rehearsal time) they
+  // are the same frames.
+  const double firstViolin = piece.violin.front().onSeconds;
+  const double firstViolinRehearsal = piece.rehearsalToReference.inverse(firstViolin);
+  double before = 0, during = 0;
+  std::size_t nBefore = 0, nDuring = 0;
+  for (std::size_t j = 0; j < piece.rehearsal.rows; ++j) {
+    const double t = (double(j) + 1) * piece.features.hopSeconds();
+    const double d = tracker::frameCost(piece.rehearsal.row(j), piece.withViolin.row(j), static_cast<int>(piece.rehearsal.cols));
+    if (t < firstViolinRehearsal - 0.2) before += d, ++nBefore;
+    else if (t > firstViolinRehearsal + 0.5) during += d, ++nDuring;
+  }
+  ASSERT_GT(nDuring, 100u);
+  if (nBefore > 0) EXPECT_LT(before / nBefore, 1e-4);
+  EXPECT_GT(during / nDuring, 0.02);
+
+  // `duet prepare --violin-reference off` makes none (and removes a stale one).
+  tools::PrepareOptions po;
+  po.midi = dir / "score.mid";
+  po.rehearsal = dir / "rehearsal.wav";
+  po.out = dir / "bundle-noviolin";
+  po.soundfont = animator::synth::resolveSoundfont("fluid");
+  tools::prepare(po, {});
+  ASSERT_TRUE(fs::exists(po.out / "rehearsal-violin.features"));
+  po.violinReferenceDb = std::nan("");
+  tools::prepare(po, {});
+  EXPECT_FALSE(fs::exists(po.out / "rehearsal-violin.features"));
+  EXPECT_TRUE(bundle::Bundle::open(po.out).manifest().violinFeatures.empty());
+  EXPECT_EQ(tracker::Piece::load(bundle::Bundle::open(po.out)).withViolin.rows, 0u);
+}
+
+TEST_F(Tracking, TheViolinFromTheLoudspeakersDoesNotLeadItAstray) {
+  // The live piano on another soundfont in a room, with the violin part at the live timing
+  // mixed in 6 dB under it (the animator following well), and without it.
+  tools::RenderOptions lo;
+  lo.tracks = {2, 3};
+  lo.soundfont = animator::synth::resolveSoundfont("timgm");
+  lo.curve = TempoCurve::parse("beat,ratio\n0,1.0\n48,1.1\n96,0.95\n", "live");
+  lo.leadInSeconds = 1.5;
+  auto piano = tools::renderMidi(score, lo);
+  tools::RenderOptions vo = lo;
+  vo.tracks = {1};
+  vo.soundfont = animator::synth::resolveSoundfont("fluid");
+  const auto violin = tools::renderMidi(score, vo);
+  auto leak = piano;
+  double pe = 0, ve = 0;
+  const std::size_t n = std::min(piano.audio.samples.size(), violin.audio.samples.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    pe += double(piano.audio.samples[i]) * piano.audio.samples[i];
+    ve += double(violin.audio.samples[i]) * violin.audio.samples[i];
+  }
+  const double g = std::sqrt(pe / ve) * std::pow(10.0, -6.0 / 20);
+  for (std::size_t i = 0; i < n; ++i) leak.audio.samples[i] += static_cast<float>(g * violin.audio.samples[i]);
+  auto mono = [](tools::RenderResult r) {
+    tools::RoomOptions room;
+    room.rt60Seconds = 0.8;
+    room.noiseDb = -55;
+    tools::applyRoom(r.audio, room);
+    return audio::resample(audio::mixToMono(r.audio), r.audio.sampleRate, 22050);
+  };
+  const auto withLeak = mono(leak), withoutLeak = mono(piano);
+  tracker::TrackerConfig on, off;
+  off.violinReference = false;
+  const auto leakOn = trackAndScore(dir / "bundle", withLeak, piano.liveToReference, on);
+  const auto leakOff = trackAndScore(dir / "bundle", withLeak, piano.liveToReference, off);
+  const auto cleanOn = trackAndScore(dir / "bundle", withoutLeak, piano.liveToReference, on);
+  const auto cleanOff = trackAndScore(dir / "bundle", withoutLeak, piano.liveToReference, off);
+  std::cout << "violin leak -6 dB: mean " << leakOff.meanMs << " -> " << leakOn.meanMs << " ms, within 100 ms "
+            << 100 * leakOff.within100 << " -> " << 100 * leakOn.within100 << "%; no leak: mean " << cleanOff.meanMs << " -> "
+            << cleanOn.meanMs << " ms, within 100 ms " << 100 * cleanOff.within100 << " -> " << 100 * cleanOn.within100 << "%\n";
+  // With the leak the two references track at least as well as the plain one, and within the
+  // bounds of a clean take; without it, the second reference costs nothing that matters.
+  EXPECT_GE(leakOn.within100, leakOff.within100 - 0.01);
+  EXPECT_LT(leakOn.medianMs, 35.0);
+  EXPECT_GT(leakOn.within100, 0.85);
+  EXPECT_GE(cleanOn.within100, cleanOff.within100 - 0.03);
+  EXPECT_LT(cleanOn.meanMs, cleanOff.meanMs + 15.0);
 }
 
 TEST(TrackingScore, MeasuresErrorInLiveTime) {

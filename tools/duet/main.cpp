@@ -140,6 +140,7 @@ int cmdPrepare(int argc, char** argv) {
       {"--violin-track", "N", "violin track, or -1 for none (default: from GM program / name)"},
       {"--soundfont", "FILE|NAME", "soundfont for the reference piano (default: fluid)"},
       {"--title", "TEXT", "piece title for the manifest"},
+      {"--violin-reference", "DB|off", "also the rehearsal with the violin part mixed in, DB under the piano (default 6): the tracker's microphone hears the loudspeakers"},
       {"--motion", "POSES.csv", "the performer's body motion (pose CSV, see animator/README.md)"},
       {"--motion-audio", "FILE", "the soundtrack of the video the poses came from: aligns them to the reference"},
       {"--config", "FILE", "JSON with a \"features\" and/or \"dtw\" section"},
@@ -156,6 +157,14 @@ int cmdPrepare(int argc, char** argv) {
   if (auto r = a.get("--rehearsal")) po.rehearsal = *r;
   po.soundfont = animator::synth::resolveSoundfont(a.value("--soundfont", ""));
   po.title = a.value("--title", "");
+  if (auto v = a.get("--violin-reference")) {
+    if (*v == "off") po.violinReferenceDb = std::nan("");
+    else {
+      po.violinReferenceDb = a.number("--violin-reference", 6);
+      if (po.violinReferenceDb < -20 || po.violinReferenceDb > 60)
+        throw duet::UsageError("--violin-reference must be off or a level in dB under the piano, -20 to 60");
+    }
+  }
   if (auto mo = a.get("--motion")) po.motion = *mo;
   if (auto ma = a.get("--motion-audio")) {
     if (!po.motion) throw duet::UsageError("--motion-audio needs --motion POSES.csv");
@@ -193,7 +202,9 @@ int cmdPrepare(int argc, char** argv) {
                             {"rehearsal_s", rep.rehearsalSeconds},
                             {"dtw_s", rep.alignSeconds},
                             {"dtw_cells", rep.dtwCells},
-                            {"dtw_mean_cost", rep.meanCost}};
+                            {"dtw_mean_cost", rep.meanCost},
+                            {"violin_reference_db", std::isfinite(po.violinReferenceDb) && rep.roles.violinTrack >= 0
+                                                        ? nlohmann::json(po.violinReferenceDb) : nlohmann::json(nullptr)}};
   if (rep.motionFrames > 0) {
     summary["motion_frames"] = rep.motionFrames;
     if (rep.motionAlignCost >= 0) summary["motion_dtw_mean_cost"] = rep.motionAlignCost;

@@ -83,6 +83,39 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
     points = {{0.0, 0.0}, {rep.rehearsalSeconds, rep.rehearsalSeconds}};
   }
   bundle::Bundle::writeAlignment(opt.out / "alignment.csv", points);
+  std::string violinFeatures;
+  if (rep.roles.violinTrack >= 0 && std::isfinite(opt.violinReferenceDb)) {
+    say("[violin] the rehearsal with the violin part at its timing, " + std::to_string(opt.violinReferenceDb) +
+        " dB under the piano");
+    const MonotoneMap rehToRef(points);
+    RenderOptions vo;
+    vo.tracks = {rep.roles.violinTrack};
+    vo.soundfont = opt.soundfont;
+    vo.sampleRate = 44100;
+    vo.tailSeconds = 1.0;
+    std::vector<std::pair<double, double>> beatToRehearsal;
+    const double endBeat = midiFile.tempo.secondsToBeats(midiFile.durationSeconds) + 2;
+    for (double b = 0; b <= endBeat; b += 1.0 / 32)
+      beatToRehearsal.emplace_back(b, rehToRef.inverse(midiFile.tempo.beatsToSeconds(b)));
+    vo.beatToSeconds = MonotoneMap(beatToRehearsal);
+    const auto violin = audio::resample(audio::mixToMono(renderMidi(midiFile, vo).audio), vo.sampleRate, rate);
+    double pe = 0, ve = 0;
+    for (float x : rehMono) pe += double(x) * x;
+    for (float x : violin) ve += double(x) * x;
+    if (ve > 0) {
+      const double g = std::sqrt(pe / ve) * std::pow(10.0, -opt.violinReferenceDb / 20.0);
+      std::vector<float> mixed = rehMono;
+      for (std::size_t i = 0; i < std::min(mixed.size(), violin.size()); ++i) mixed[i] += static_cast<float>(g * violin[i]);
+      tracker::FeatureExtractor fv(opt.features);
+      bundle::FeatureMatrix withViolin;
+      withViolin.cols = feats.cols;
+      withViolin.hopSeconds = feats.hopSeconds;
+      withViolin.data = fv.computeAll(mixed, &withViolin.rows);
+      violinFeatures = "rehearsal-violin.features";
+      bundle::writeFeatures(opt.out / violinFeatures, withViolin);
+    }
+  }
+  if (violinFeatures.empty()) fs::remove(opt.out / "rehearsal-violin.features");  // a stale one
   {
     std::vector<double> r, t, diag, slope, slopeAt;
     for (const auto& [x, y] : points) {
@@ -111,6 +144,8 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
   m.referenceSeconds = rep.referenceSeconds;
   m.rehearsalSeconds = rep.rehearsalSeconds;
   m.alignmentCost = rep.meanCost;
+  m.violinFeatures = violinFeatures;
+  m.violinLevelDb = opt.violinReferenceDb;
   if (opt.motion) {
     namespace mo = animator::motion;
     say("[motion] reading " + opt.motion->string() + ": normalise, 5-frame median");

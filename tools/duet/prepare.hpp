@@ -24,6 +24,12 @@ struct PrepareOptions {
   tracker::FeatureConfig features;
   tracker::DtwConfig dtw;
   std::string title;
+  // The violin in the room: the tracker's microphone hears the animator's violin from the
+  // loudspeakers. The bundle then also holds the rehearsal's features with the violin part
+  // mixed in at the rehearsal's timing, this many dB under the piano (through `soundfont`, the
+  // animator's default sound), and the tracker takes the cheaper of the two at every frame.
+  // NaN: none (a bundle without a violin part never has it).
+  double violinReferenceDb = 6.0;
   // Optional body motion: a pose CSV (normalised and median-filtered here). With motionAudio
   // (the soundtrack of the video the poses came from) its times are on that recording's
   // timeline and are put onto the reference's by DTW against the rendered reference (all parts).

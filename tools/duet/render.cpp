@@ -29,8 +29,9 @@ RenderResult renderMidi(const midi::File& file, const RenderOptions& opt,
   const auto table = opt.curve.table(file.tempo, endBeat + 1, 1.0 / 32);
   std::vector<std::pair<double, double>> beatToPerf, perfToRef;
   for (const auto& s : table) {
-    beatToPerf.emplace_back(s.beat, s.performanceSeconds + opt.leadInSeconds);
-    perfToRef.emplace_back(s.performanceSeconds + opt.leadInSeconds, s.referenceSeconds);
+    const double perf = opt.beatToSeconds.empty() ? s.performanceSeconds : opt.beatToSeconds(s.beat);
+    beatToPerf.emplace_back(s.beat, perf + opt.leadInSeconds);
+    perfToRef.emplace_back(perf + opt.leadInSeconds, s.referenceSeconds);
   }
   if (opt.leadInSeconds > 0) perfToRef.insert(perfToRef.begin(), {0.0, 0.0});
   const MonotoneMap perfAt(beatToPerf);

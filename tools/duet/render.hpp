@@ -21,6 +21,9 @@ struct RenderOptions {
   double tailSeconds = 2.0;
   double leadInSeconds = 0.0;  // silence before the music
   bool reverb = false;
+  // An explicit timing instead of the curve: performance seconds at each reference beat (a
+  // performance's alignment to the score); empty: the curve.
+  MonotoneMap beatToSeconds;
 };
 
 struct RenderResult {

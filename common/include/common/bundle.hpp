@@ -7,6 +7,9 @@
 //   BUNDLE/rehearsal.wav         the rehearsal (a copy of the given one, or the synthesized piano)
 //   BUNDLE/rehearsal.features    rehearsal features (binary, see FeatureMatrix)
 //   BUNDLE/alignment.csv         rehearsal_s,reference_s: the monotone map r -> tau
+//   BUNDLE/rehearsal-violin.features  optional: the features of the rehearsal with the violin
+//                                part mixed in at its timing (what the tracker's microphone hears
+//                                when the animator's violin leaks in from the loudspeakers)
 //
 // The manifest records the feature configuration so the tracker computes live features the same
 // way, and refuses a bundle whose major version it does not know.
@@ -47,6 +50,10 @@ struct Manifest {
   std::string rehearsal = "rehearsal.wav";
   std::string rehearsalSource;  // "synthesized" or the given file name
   std::string features = "rehearsal.features";
+  // Optional ("" = none): the same features with the violin part mixed into the rehearsal at its
+  // timing, violinLevelDb under the piano's RMS.
+  std::string violinFeatures;
+  double violinLevelDb = 6.0;
   std::string alignment = "alignment.csv";
   Roles roles;
   nlohmann::json featureConfig;  // the tracker's feature config used to compute `features`

@@ -50,6 +50,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
   r.number("mapSlopeSeconds", c.mapSlopeSeconds, 0.02, 30);
   r.number("tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter, 0, 600);
+  r.boolean("violinReference", c.violinReference);
   r.finish();
 }
 
@@ -121,7 +122,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
           {"lostCost", c.lostCost},
           {"lostHoldSeconds", c.lostHoldSeconds},
           {"mapSlopeSeconds", c.mapSlopeSeconds},
-          {"tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter}};
+          {"tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter},
+          {"violinReference", c.violinReference}};
 }
 
 const char* toString(State s) {
@@ -146,6 +148,13 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
     throw duet::Error(b.file(m.features).string() + ": has " + std::to_string(p.rehearsal.cols) +
                       " dimensions but the manifest's feature config gives " + std::to_string(probe.dimensions()));
   if (p.rehearsal.rows < 50) throw duet::Error(b.file(m.features).string() + ": rehearsal is too short to track (< 1 s)");
+  if (!m.violinFeatures.empty()) {
+    p.withViolin = duet::bundle::readFeatures(b.file(m.violinFeatures));
+    if (p.withViolin.cols != p.rehearsal.cols || p.withViolin.rows != p.rehearsal.rows)
+      throw duet::Error(b.file(m.violinFeatures).string() + ": " + std::to_string(p.withViolin.rows) + " x " +
+                        std::to_string(p.withViolin.cols) + " features, but the rehearsal's are " +
+                        std::to_string(p.rehearsal.rows) + " x " + std::to_string(p.rehearsal.cols));
+  }
   p.rehearsalToReference = b.rehearsalToReference();
   const auto midi = duet::midi::read(b.file(m.midi));
   p.tempo = midi.tempo;
@@ -206,6 +215,14 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   m_refQ.assign(piece.rehearsal.rows * static_cast<std::size_t>(m_stride), 0);
   for (std::size_t j = 0; j < piece.rehearsal.rows; ++j)
     duet::quantize(m_ref + j * static_cast<std::size_t>(dims), dims, &m_refQ[j * static_cast<std::size_t>(m_stride)]);
+  // The rehearsal with the violin in it: quantised alike; each cell then costs the cheaper of
+  // the two (not with the mask, which already takes the violin's onsets out).
+  if (cfg.violinReference && piece.withViolin.rows == piece.rehearsal.rows && m_masked.empty()) {
+    m_violinQ.assign(m_refQ.size(), 0);
+    for (std::size_t j = 0; j < piece.rehearsal.rows; ++j)
+      duet::quantize(piece.withViolin.row(j), dims, &m_violinQ[j * static_cast<std::size_t>(m_stride)]);
+    m_violinCosts.assign(piece.rehearsal.rows, 1.f);
+  }
   m_costs.assign(piece.rehearsal.rows, 1.f);
   m_windows.resize(m_odtw.size());
   m_costChunks.resize(2 * m_odtw.size());
@@ -246,6 +263,10 @@ void Tracker::costTask(void* self, int i) {
   auto* t = static_cast<Tracker*>(self);
   const auto [lo, hi] = t->m_costChunks[static_cast<std::size_t>(i)];
   duet::quantCosts(t->m_frameQ.data(), t->m_refQ.data(), t->m_stride, lo, hi, t->m_costs.data());
+  if (!t->m_violinQ.empty()) {
+    duet::quantCosts(t->m_frameQ.data(), t->m_violinQ.data(), t->m_stride, lo, hi, t->m_violinCosts.data());
+    for (std::size_t j = lo; j < hi; ++j) t->m_costs[j] = std::min(t->m_costs[j], t->m_violinCosts[j]);
+  }
 }
 
 void Tracker::computeCosts() noexcept {
@@ -526,7 +547,8 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   const auto rows = m_piece.rehearsal.rows;
   const auto predicted = static_cast<std::size_t>(std::clamp(std::lround(m_model.predicted()), 0L, long(rows) - 1));
   const int dims = static_cast<int>(m_piece.rehearsal.cols);
-  const double modelCost = frameCost(m_frame.data(), m_ref + predicted * static_cast<std::size_t>(dims), dims);
+  double modelCost = frameCost(m_frame.data(), m_ref + predicted * static_cast<std::size_t>(dims), dims);
+  if (!m_violinQ.empty()) modelCost = std::min(modelCost, double(frameCost(m_frame.data(), m_piece.withViolin.row(predicted), dims)));
   m_model.update(double(chosen.position()), onsetStrength(), chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   m_est.rehearsalS = std::min((m_model.position() + 1) * hopS, m_piece.rehearsal.rows * hopS);

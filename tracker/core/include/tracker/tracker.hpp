@@ -114,6 +114,10 @@ struct TrackerConfig {
   // trouble; 0: never.
   double tempoScaledOnsetsAfter = 5.0;
   ViolinMaskConfig violin;  // the violin part's bins masked out (its sound leaks into the microphone)
+  // When the bundle has the rehearsal's features with the violin mixed in (`duet prepare`), every
+  // cell costs the cheaper of the two: a microphone that hears the violin matches the one, a
+  // microphone that does not, the other.
+  bool violinReference = true;
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
 void readConfig(duet::config::Reader& r, TrackerConfig& c);
@@ -146,6 +150,8 @@ struct Piece {
   duet::midi::TempoMap tempo;
   std::vector<duet::midi::Note> violin;  // the violin part, reference seconds (empty: none)
   std::vector<duet::midi::Note> piano;   // the piano part, reference seconds
+  // The rehearsal's features with the violin part mixed in at its timing (rows 0: none).
+  duet::bundle::FeatureMatrix withViolin;
   static Piece load(const duet::bundle::Bundle& b);  // throws on mismatch
 };
 
@@ -221,6 +227,8 @@ class Tracker {
   // half the memory traffic, exact integer sums).
   int m_stride = 0;
   std::vector<std::int16_t> m_refQ, m_frameQ;
+  std::vector<std::int16_t> m_violinQ;     // Piece::withViolin quantised (empty: not used)
+  std::vector<float> m_violinCosts;        // its costs, before the minimum
   std::vector<float> m_costs;              // this frame's local cost per rehearsal frame (where needed)
   std::vector<std::pair<std::size_t, std::size_t>> m_windows;     // the trackers' windows, merged
   std::vector<std::pair<std::size_t, std::size_t>> m_costChunks;  // [lo, hi) pieces for the executor
