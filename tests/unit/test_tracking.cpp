@@ -20,6 +20,7 @@
 #include "duet/render.hpp"
 #include "duet/room.hpp"
 #include "tracker/tracker.hpp"
+#include "midi_builder.hpp"
 
 namespace fs = std::filesystem;
 using namespace duet;
@@ -233,6 +234,55 @@ TEST_F(Tracking, TheViolinFromTheLoudspeakersDoesNotLeadItAstray) {
   EXPECT_GT(leakOn.within100, 0.85);
   EXPECT_GE(cleanOn.within100, cleanOff.within100 - 0.03);
   EXPECT_LT(cleanOn.meanMs, cleanOff.meanMs + 15.0);
+}
+
+// A score-only bundle of a small duet, its violin line over piano chords, and a microphone near
+// the loudspeaker: the violin 6 dB louder than the piano, in a room. The plain reference is misled
+// by it; the one with the violin in it explains it.
+TEST(TrackingViolin, ALoudViolinInTheMicrophoneIsExplainedByTheSecondReference) {
+  const fs::path d = fs::temp_directory_path() / ("duet-violin-ref-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  const auto bytes = test::smallDuet(24, 96);
+  const auto score = midi::parse(bytes);
+  midi::write(d / "score.mid", score);
+  tools::PrepareOptions po;
+  po.midi = d / "score.mid";
+  po.out = d / "bundle";
+  po.soundfont = animator::synth::resolveSoundfont("fluid");
+  tools::prepare(po, {});
+  tools::RenderOptions lo;
+  lo.tracks = {2};
+  lo.soundfont = animator::synth::resolveSoundfont("timgm");
+  lo.curve = TempoCurve::parse("beat,ratio\n0,0.9\n48,1.1\n96,1.0\n", "live");
+  lo.leadInSeconds = 1.5;
+  auto live = tools::renderMidi(score, lo);
+  tools::RenderOptions vo = lo;
+  vo.tracks = {1};
+  vo.soundfont = animator::synth::resolveSoundfont("fluid");
+  const auto violin = tools::renderMidi(score, vo);
+  double pe = 0, ve = 0;
+  const std::size_t n = std::min(live.audio.samples.size(), violin.audio.samples.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    pe += double(live.audio.samples[i]) * live.audio.samples[i];
+    ve += double(violin.audio.samples[i]) * violin.audio.samples[i];
+  }
+  const double g = std::sqrt(pe / ve) * std::pow(10.0, 6.0 / 20);  // 6 dB over the piano
+  for (std::size_t i = 0; i < n; ++i) live.audio.samples[i] += static_cast<float>(g * violin.audio.samples[i]);
+  tools::RoomOptions room;
+  room.rt60Seconds = 1.2;
+  room.noiseDb = -50;
+  tools::applyRoom(live.audio, room);
+  const auto mono = audio::resample(audio::mixToMono(live.audio), live.audio.sampleRate, 22050);
+  tracker::TrackerConfig on, off;
+  off.violinReference = false;
+  const auto a = trackAndScore(d / "bundle", mono, live.liveToReference, off);
+  const auto b = trackAndScore(d / "bundle", mono, live.liveToReference, on);
+  std::cout << "small duet, the violin 6 dB over the piano: within 100 ms " << 100 * a.within100 << " -> " << 100 * b.within100
+            << "%, mean " << a.meanMs << " -> " << b.meanMs << " ms\n";
+  fs::remove_all(d);
+  EXPECT_GT(b.within100, 0.95);
+  EXPECT_LT(b.meanMs, 40.0);
+  EXPECT_GT(b.within100, a.within100 + 0.08);  // measured: 83% -> 99%
 }
 
 TEST(TrackingScore, MeasuresErrorInLiveTime) {

@@ -51,6 +51,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   r.number("mapSlopeSeconds", c.mapSlopeSeconds, 0.02, 30);
   r.number("tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter, 0, 600);
   r.boolean("violinReference", c.violinReference);
+  r.number("violinReferencePenalty", c.violinReferencePenalty, 0, 1);
   r.finish();
 }
 
@@ -123,7 +124,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
           {"lostHoldSeconds", c.lostHoldSeconds},
           {"mapSlopeSeconds", c.mapSlopeSeconds},
           {"tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter},
-          {"violinReference", c.violinReference}};
+          {"violinReference", c.violinReference},
+          {"violinReferencePenalty", c.violinReferencePenalty}};
 }
 
 const char* toString(State s) {
@@ -265,7 +267,8 @@ void Tracker::costTask(void* self, int i) {
   duet::quantCosts(t->m_frameQ.data(), t->m_refQ.data(), t->m_stride, lo, hi, t->m_costs.data());
   if (!t->m_violinQ.empty()) {
     duet::quantCosts(t->m_frameQ.data(), t->m_violinQ.data(), t->m_stride, lo, hi, t->m_violinCosts.data());
-    for (std::size_t j = lo; j < hi; ++j) t->m_costs[j] = std::min(t->m_costs[j], t->m_violinCosts[j]);
+    const auto penalty = static_cast<float>(t->m_cfg.violinReferencePenalty);
+    for (std::size_t j = lo; j < hi; ++j) t->m_costs[j] = std::min(t->m_costs[j], t->m_violinCosts[j] + penalty);
   }
 }
 
@@ -548,7 +551,8 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   const auto predicted = static_cast<std::size_t>(std::clamp(std::lround(m_model.predicted()), 0L, long(rows) - 1));
   const int dims = static_cast<int>(m_piece.rehearsal.cols);
   double modelCost = frameCost(m_frame.data(), m_ref + predicted * static_cast<std::size_t>(dims), dims);
-  if (!m_violinQ.empty()) modelCost = std::min(modelCost, double(frameCost(m_frame.data(), m_piece.withViolin.row(predicted), dims)));
+  if (!m_violinQ.empty())
+    modelCost = std::min(modelCost, frameCost(m_frame.data(), m_piece.withViolin.row(predicted), dims) + m_cfg.violinReferencePenalty);
   m_model.update(double(chosen.position()), onsetStrength(), chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   m_est.rehearsalS = std::min((m_model.position() + 1) * hopS, m_piece.rehearsal.rows * hopS);

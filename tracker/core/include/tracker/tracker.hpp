@@ -118,6 +118,9 @@ struct TrackerConfig {
   // cell costs the cheaper of the two: a microphone that hears the violin matches the one, a
   // microphone that does not, the other.
   bool violinReference = true;
+  // ... the reference with the violin costs this much more, so that it takes a cell only where
+  // it clearly explains the microphone better.
+  double violinReferencePenalty = 0.03;
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
 void readConfig(duet::config::Reader& r, TrackerConfig& c);
