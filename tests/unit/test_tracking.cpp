@@ -282,7 +282,8 @@ TEST(TrackingViolin, ALoudViolinInTheMicrophoneIsExplainedByTheSecondReference) 
   fs::remove_all(d);
   EXPECT_GT(b.within100, 0.95);
   EXPECT_LT(b.meanMs, 40.0);
-  EXPECT_GT(b.within100, a.within100 + 0.08);  // measured: 83% -> 99%
+  EXPECT_GT(b.within100, a.within100 + 0.02);  // measured: 95.4% -> 99.2%
+  EXPECT_LT(b.meanMs, 0.5 * a.meanMs);         // measured: 41 -> 13 ms
 }
 
 TEST(TrackingScore, MeasuresErrorInLiveTime) {

@@ -221,8 +221,14 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   // the two (not with the mask, which already takes the violin's onsets out).
   if (cfg.violinReference && piece.withViolin.rows == piece.rehearsal.rows && m_masked.empty()) {
     m_violinQ.assign(m_refQ.size(), 0);
-    for (std::size_t j = 0; j < piece.rehearsal.rows; ++j)
+    m_violinAt.assign(piece.rehearsal.rows + 1, 0);
+    for (std::size_t j = 0; j < piece.rehearsal.rows; ++j) {
       duet::quantize(piece.withViolin.row(j), dims, &m_violinQ[j * static_cast<std::size_t>(m_stride)]);
+      // Where the violin is silent the two rows are the same: nothing to compare there.
+      m_violinAt[j] = !std::equal(m_violinQ.begin() + static_cast<std::ptrdiff_t>(j * m_stride),
+                                  m_violinQ.begin() + static_cast<std::ptrdiff_t>((j + 1) * m_stride),
+                                  m_refQ.begin() + static_cast<std::ptrdiff_t>(j * m_stride));
+    }
     m_violinCosts.assign(piece.rehearsal.rows, 1.f);
   }
   m_costs.assign(piece.rehearsal.rows, 1.f);
@@ -266,9 +272,19 @@ void Tracker::costTask(void* self, int i) {
   const auto [lo, hi] = t->m_costChunks[static_cast<std::size_t>(i)];
   duet::quantCosts(t->m_frameQ.data(), t->m_refQ.data(), t->m_stride, lo, hi, t->m_costs.data());
   if (!t->m_violinQ.empty()) {
-    duet::quantCosts(t->m_frameQ.data(), t->m_violinQ.data(), t->m_stride, lo, hi, t->m_violinCosts.data());
     const auto penalty = static_cast<float>(t->m_cfg.violinReferencePenalty);
-    for (std::size_t j = lo; j < hi; ++j) t->m_costs[j] = std::min(t->m_costs[j], t->m_violinCosts[j] + penalty);
+    // Runs of rows where the violin sounds (m_violinAt ends with a 0, so every run ends).
+    for (std::size_t a = lo; a < hi;) {
+      if (!t->m_violinAt[a]) {
+        ++a;
+        continue;
+      }
+      std::size_t b = a;
+      while (b < hi && t->m_violinAt[b]) ++b;
+      duet::quantCosts(t->m_frameQ.data(), t->m_violinQ.data(), t->m_stride, a, b, t->m_violinCosts.data());
+      for (std::size_t j = a; j < b; ++j) t->m_costs[j] = std::min(t->m_costs[j], t->m_violinCosts[j] + penalty);
+      a = b;
+    }
   }
 }
 
