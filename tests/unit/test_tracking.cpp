@@ -39,6 +39,17 @@ tools::TrackingScore trackAndScore(const fs::path& bundleDir, const std::vector<
   }
   return tools::scoreTracking(frames, truth);
 }
+// Mixes `violin` into `piano`, `dbUnder` dB under the piano's RMS (negative: over it).
+void mixUnder(audio::Buffer& piano, const audio::Buffer& violin, double dbUnder) {
+  double pe = 0, ve = 0;
+  const std::size_t n = std::min(piano.samples.size(), violin.samples.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    pe += double(piano.samples[i]) * piano.samples[i];
+    ve += double(violin.samples[i]) * violin.samples[i];
+  }
+  const double g = std::sqrt(pe / ve) * std::pow(10.0, -dbUnder / 20);
+  for (std::size_t i = 0; i < n; ++i) piano.samples[i] += static_cast<float>(g * violin.samples[i]);
+}
 }  // namespace
 
 class Tracking : public ::testing::Test {
@@ -202,14 +213,7 @@ TEST_F(Tracking, TheViolinFromTheLoudspeakersDoesNotLeadItAstray) {
   vo.soundfont = animator::synth::resolveSoundfont("fluid");
   const auto violin = tools::renderMidi(score, vo);
   auto leak = piano;
-  double pe = 0, ve = 0;
-  const std::size_t n = std::min(piano.audio.samples.size(), violin.audio.samples.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    pe += double(piano.audio.samples[i]) * piano.audio.samples[i];
-    ve += double(violin.audio.samples[i]) * violin.audio.samples[i];
-  }
-  const double g = std::sqrt(pe / ve) * std::pow(10.0, -6.0 / 20);
-  for (std::size_t i = 0; i < n; ++i) leak.audio.samples[i] += static_cast<float>(g * violin.audio.samples[i]);
+  mixUnder(leak.audio, violin.audio, 6.0);
   auto mono = [](tools::RenderResult r) {
     tools::RoomOptions room;
     room.rt60Seconds = 0.8;
@@ -260,14 +264,7 @@ TEST(TrackingViolin, ALoudViolinInTheMicrophoneIsExplainedByTheSecondReference) 
   vo.tracks = {1};
   vo.soundfont = animator::synth::resolveSoundfont("fluid");
   const auto violin = tools::renderMidi(score, vo);
-  double pe = 0, ve = 0;
-  const std::size_t n = std::min(live.audio.samples.size(), violin.audio.samples.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    pe += double(live.audio.samples[i]) * live.audio.samples[i];
-    ve += double(violin.audio.samples[i]) * violin.audio.samples[i];
-  }
-  const double g = std::sqrt(pe / ve) * std::pow(10.0, 6.0 / 20);  // 6 dB over the piano
-  for (std::size_t i = 0; i < n; ++i) live.audio.samples[i] += static_cast<float>(g * violin.audio.samples[i]);
+  mixUnder(live.audio, violin.audio, -6.0);  // 6 dB over the piano
   tools::RoomOptions room;
   room.rt60Seconds = 1.2;
   room.noiseDb = -50;
