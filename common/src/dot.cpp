@@ -66,7 +66,32 @@ __attribute__((target("avx2"))) void costsAvx2(const std::int16_t* live, const s
     out[j] = costOf(_mm_cvtsi128_si32(s));
   }
 }
+
+__attribute__((target("avx2"))) void costsMinAvx2(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b,
+                                                   int stride, std::size_t lo, std::size_t hi, float penalty,
+                                                   float* out) noexcept {
+  for (std::size_t j = lo; j < hi; ++j) {
+    const std::int16_t* ra = a + j * static_cast<std::size_t>(stride);
+    const std::int16_t* rb = b + j * static_cast<std::size_t>(stride);
+    __m256i accA = _mm256_setzero_si256(), accB = _mm256_setzero_si256();
+    for (int i = 0; i < stride; i += 16) {
+      const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(live + i));
+      accA = _mm256_add_epi32(accA, _mm256_madd_epi16(x, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(ra + i))));
+      accB = _mm256_add_epi32(accB, _mm256_madd_epi16(x, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rb + i))));
+    }
+    __m128i sa = _mm_add_epi32(_mm256_castsi256_si128(accA), _mm256_extracti128_si256(accA, 1));
+    __m128i sb = _mm_add_epi32(_mm256_castsi256_si128(accB), _mm256_extracti128_si256(accB, 1));
+    sa = _mm_add_epi32(sa, _mm_shuffle_epi32(sa, 0x4E));
+    sb = _mm_add_epi32(sb, _mm_shuffle_epi32(sb, 0x4E));
+    sa = _mm_add_epi32(sa, _mm_shuffle_epi32(sa, 0xB1));
+    sb = _mm_add_epi32(sb, _mm_shuffle_epi32(sb, 0xB1));
+    out[j] = std::min(costOf(_mm_cvtsi128_si32(sa)), costOf(_mm_cvtsi128_si32(sb)) + penalty);
+  }
+}
 #endif
+
+using CostsMinFn = void (*)(const std::int16_t*, const std::int16_t*, const std::int16_t*, int, std::size_t, std::size_t,
+                            float, float*) noexcept;
 
 using CostsFn = void (*)(const std::int16_t*, const std::int16_t*, int, std::size_t, std::size_t, float*) noexcept;
 
@@ -81,6 +106,19 @@ CostsFn pickCosts() noexcept {
 }
 
 const CostsFn kCosts = pickCosts();
+
+void costsMinTwoPasses(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
+                       std::size_t hi, float penalty, float* out) noexcept;
+
+CostsMinFn pickCostsMin() noexcept {
+#if defined(__x86_64__)
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2")) return &costsMinAvx2;
+#endif
+  return &costsMinTwoPasses;
+}
+
+const CostsMinFn kCostsMin = pickCostsMin();
 
 }  // namespace
 
@@ -97,6 +135,34 @@ void quantCostsPlain(const std::int16_t* live, const std::int16_t* rows, int str
 void quantCosts(const std::int16_t* live, const std::int16_t* rows, int stride, std::size_t lo, std::size_t hi,
                 float* out) noexcept {
   kCosts(live, rows, stride, lo, hi, out);
+}
+
+void quantCostsMinPlain(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
+                        std::size_t hi, float penalty, float* out) noexcept {
+  for (std::size_t j = lo; j < hi; ++j) {
+    float ca = 0, cb = 0;
+    quantCostsPlain(live, a + j * static_cast<std::size_t>(stride), stride, 0, 1, &ca);
+    quantCostsPlain(live, b + j * static_cast<std::size_t>(stride), stride, 0, 1, &cb);
+    out[j] = std::min(ca, cb + penalty);
+  }
+}
+
+namespace {
+// Without AVX2: each row through the single-row path of this CPU.
+void costsMinTwoPasses(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
+                       std::size_t hi, float penalty, float* out) noexcept {
+  for (std::size_t j = lo; j < hi; ++j) {
+    float ca = 0, cb = 0;
+    kCosts(live, a + j * static_cast<std::size_t>(stride), stride, 0, 1, &ca);
+    kCosts(live, b + j * static_cast<std::size_t>(stride), stride, 0, 1, &cb);
+    out[j] = std::min(ca, cb + penalty);
+  }
+}
+}  // namespace
+
+void quantCostsMin(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
+                   std::size_t hi, float penalty, float* out) noexcept {
+  kCostsMin(live, a, b, stride, lo, hi, penalty, out);
 }
 
 }  // namespace duet

@@ -327,6 +327,24 @@ TEST(Dot, QuantisedCostsAreExactOnEveryPathAndCloseToTheFloatCosts) {
       for (int i = 0; i < dims; ++i) d += double(f[rows * dims + i]) * f[j * dims + i];
       EXPECT_NEAR(fast[j], std::clamp(1.0 - d, 0.0, 1.0), 2e-4) << "dims " << dims << " row " << j;
     }
+    // Two references in one pass (the tracker's rehearsal with and without the violin): rows b
+    // are the rows a read backwards; the fused path equals the plain one to the bit and the
+    // minimum of the single-reference costs (the second plus the penalty).
+    std::vector<std::int16_t> back(rows * static_cast<std::size_t>(stride));
+    for (std::size_t r = 0; r < rows; ++r)
+      std::copy_n(&q[(rows - 1 - r) * stride], stride, &back[r * stride]);
+    std::vector<float> fused(rows, -1.f), fusedPlain(rows, -1.f), second(rows, -1.f);
+    duet::quantCostsMin(live, q.data(), back.data(), stride, 3, rows, 0.03f, fused.data());
+    duet::quantCostsMinPlain(live, q.data(), back.data(), stride, 3, rows, 0.03f, fusedPlain.data());
+    duet::quantCostsPlain(live, back.data(), stride, 3, rows, second.data());
+    for (std::size_t j = 0; j < rows; ++j) {
+      EXPECT_EQ(fused[j], fusedPlain[j]) << "dims " << dims << " row " << j;
+      if (j < 3) {
+        EXPECT_EQ(fused[j], -1.f) << "written outside [lo, hi)";
+        continue;
+      }
+      EXPECT_EQ(fused[j], std::min(plain[j], second[j] + 0.03f)) << "dims " << dims << " row " << j;
+    }
   }
   // The extremes: the same axis costs 0, the opposite one 1 (clamped), and components beyond
   // [-1, 1] (a vector not quite normalised) are clamped, not wrapped.

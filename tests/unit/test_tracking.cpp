@@ -181,7 +181,9 @@ TEST_F(Tracking, TheBundleHoldsTheRehearsalWithTheViolinInIt) {
     else if (t > firstViolinRehearsal + 0.5) during += d, ++nDuring;
   }
   ASSERT_GT(nDuring, 100u);
-  if (nBefore > 0) EXPECT_LT(before / nBefore, 1e-4);
+  if (nBefore > 0) {
+    EXPECT_LT(before / nBefore, 1e-4);
+  }
   EXPECT_GT(during / nDuring, 0.02);
 
   // `duet prepare --violin-reference off` makes none (and removes a stale one).

@@ -62,5 +62,11 @@ void quantCosts(const std::int16_t* live, const std::int16_t* rows, int stride, 
 // The same in plain C++ (what the vector paths are tested against).
 void quantCostsPlain(const std::int16_t* live, const std::int16_t* rows, int stride, std::size_t lo, std::size_t hi,
                      float* out) noexcept;
+// Two references in one pass: out[j] = min(cost(live, a_j), cost(live, b_j) + penalty), each cost
+// as quantCosts gives it (the live row is read once for both).
+void quantCostsMin(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
+                   std::size_t hi, float penalty, float* out) noexcept;
+void quantCostsMinPlain(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
+                        std::size_t hi, float penalty, float* out) noexcept;
 
 }  // namespace duet

@@ -229,7 +229,6 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
                                   m_violinQ.begin() + static_cast<std::ptrdiff_t>((j + 1) * m_stride),
                                   m_refQ.begin() + static_cast<std::ptrdiff_t>(j * m_stride));
     }
-    m_violinCosts.assign(piece.rehearsal.rows, 1.f);
   }
   m_costs.assign(piece.rehearsal.rows, 1.f);
   m_windows.resize(m_odtw.size());
@@ -270,21 +269,23 @@ void Tracker::stepTask(void* self, int i) {
 void Tracker::costTask(void* self, int i) {
   auto* t = static_cast<Tracker*>(self);
   const auto [lo, hi] = t->m_costChunks[static_cast<std::size_t>(i)];
-  duet::quantCosts(t->m_frameQ.data(), t->m_refQ.data(), t->m_stride, lo, hi, t->m_costs.data());
-  if (!t->m_violinQ.empty()) {
-    const auto penalty = static_cast<float>(t->m_cfg.violinReferencePenalty);
-    // Runs of rows where the violin sounds (m_violinAt ends with a 0, so every run ends).
-    for (std::size_t a = lo; a < hi;) {
-      if (!t->m_violinAt[a]) {
-        ++a;
-        continue;
-      }
-      std::size_t b = a;
-      while (b < hi && t->m_violinAt[b]) ++b;
-      duet::quantCosts(t->m_frameQ.data(), t->m_violinQ.data(), t->m_stride, a, b, t->m_violinCosts.data());
-      for (std::size_t j = a; j < b; ++j) t->m_costs[j] = std::min(t->m_costs[j], t->m_violinCosts[j] + penalty);
-      a = b;
-    }
+  if (t->m_violinQ.empty()) {
+    duet::quantCosts(t->m_frameQ.data(), t->m_refQ.data(), t->m_stride, lo, hi, t->m_costs.data());
+    return;
+  }
+  // Runs of rows: where the violin sounds both references in one pass, elsewhere the plain one
+  // (the two rows are the same there).
+  const auto penalty = static_cast<float>(t->m_cfg.violinReferencePenalty);
+  for (std::size_t a = lo; a < hi;) {
+    const bool violin = t->m_violinAt[a] != 0;
+    std::size_t b = a + 1;
+    while (b < hi && (t->m_violinAt[b] != 0) == violin) ++b;
+    if (violin)
+      duet::quantCostsMin(t->m_frameQ.data(), t->m_refQ.data(), t->m_violinQ.data(), t->m_stride, a, b, penalty,
+                          t->m_costs.data());
+    else
+      duet::quantCosts(t->m_frameQ.data(), t->m_refQ.data(), t->m_stride, a, b, t->m_costs.data());
+    a = b;
   }
 }
 

@@ -231,7 +231,6 @@ class Tracker {
   int m_stride = 0;
   std::vector<std::int16_t> m_refQ, m_frameQ;
   std::vector<std::int16_t> m_violinQ;     // Piece::withViolin quantised (empty: not used)
-  std::vector<float> m_violinCosts;        // its costs, before the minimum
   std::vector<std::uint8_t> m_violinAt;    // per row: the two references differ there (+ a final 0)
   std::vector<float> m_costs;              // this frame's local cost per rehearsal frame (where needed)
   std::vector<std::pair<std::size_t, std::size_t>> m_windows;     // the trackers' windows, merged
