@@ -137,28 +137,28 @@ void quantCosts(const std::int16_t* live, const std::int16_t* rows, int stride, 
   kCosts(live, rows, stride, lo, hi, out);
 }
 
-void quantCostsMinPlain(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
-                        std::size_t hi, float penalty, float* out) noexcept {
+namespace {
+// Both references row by row through a single-reference path.
+void minOfSingleRows(CostsFn costs, const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride,
+                     std::size_t lo, std::size_t hi, float penalty, float* out) noexcept {
   for (std::size_t j = lo; j < hi; ++j) {
     float ca = 0, cb = 0;
-    quantCostsPlain(live, a + j * static_cast<std::size_t>(stride), stride, 0, 1, &ca);
-    quantCostsPlain(live, b + j * static_cast<std::size_t>(stride), stride, 0, 1, &cb);
+    costs(live, a + j * static_cast<std::size_t>(stride), stride, 0, 1, &ca);
+    costs(live, b + j * static_cast<std::size_t>(stride), stride, 0, 1, &cb);
     out[j] = std::min(ca, cb + penalty);
   }
 }
-
-namespace {
 // Without AVX2: each row through the single-row path of this CPU.
 void costsMinTwoPasses(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
                        std::size_t hi, float penalty, float* out) noexcept {
-  for (std::size_t j = lo; j < hi; ++j) {
-    float ca = 0, cb = 0;
-    kCosts(live, a + j * static_cast<std::size_t>(stride), stride, 0, 1, &ca);
-    kCosts(live, b + j * static_cast<std::size_t>(stride), stride, 0, 1, &cb);
-    out[j] = std::min(ca, cb + penalty);
-  }
+  minOfSingleRows(kCosts, live, a, b, stride, lo, hi, penalty, out);
 }
 }  // namespace
+
+void quantCostsMinPlain(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
+                        std::size_t hi, float penalty, float* out) noexcept {
+  minOfSingleRows(&quantCostsPlain, live, a, b, stride, lo, hi, penalty, out);
+}
 
 void quantCostsMin(const std::int16_t* live, const std::int16_t* a, const std::int16_t* b, int stride, std::size_t lo,
                    std::size_t hi, float penalty, float* out) noexcept {
