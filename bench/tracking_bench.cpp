@@ -36,6 +36,7 @@
 #include "recorded_piano.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/tracker.hpp"
+#include "tracker/transcriber.hpp"
 
 namespace fs = std::filesystem;
 using namespace duet;
@@ -519,23 +520,85 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     ev.push_back(std::min(err, 1000.0) * (e.rehearsalS < r ? 1 : -1));
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  if (std::getenv("DUET_BENCH_OFFLINE")) {  // diagnostic: the features' offline ceiling (full DTW)
-    tracker::FeatureExtractor fx(piece.features);
-    std::size_t n = 0;
-    const auto lf = fx.computeAll(c.live, &n);
-    const auto path = tracker::multiscaleDtw(lf.data(), n, piece.rehearsal.data.data(), piece.rehearsal.rows,
-                                             static_cast<int>(piece.rehearsal.cols));
+  // Diagnostics: offline ceilings (full DTW over the whole take) of the features, and of
+  // basic-pitch's note / onset activations side by side (DUET_BENCH_BASICPITCH).
+  const double hs = piece.features.hopSeconds();
+  auto ceiling = [&](const char* what, const std::vector<float>& live, std::size_t n, const float* ref, std::size_t m,
+                     int dims) {
+    const auto path = tracker::multiscaleDtw(live.data(), n, ref, m, dims);
     std::vector<double> sum(n, 0), cnt(n, 0), oe;
     for (auto [i, j] : path.points) { sum[std::size_t(i)] += j; cnt[std::size_t(i)] += 1; }
-    const double hs = piece.features.hopSeconds();
     for (std::size_t i = 0; i < n; ++i) {
       const double t = (i + 1) * hs;
       const Segment* s = c.truth.at(t);
       if (!s || cnt[i] == 0 || t > s->liveEnd - 0.5) continue;
       oe.push_back(s->errorMs(t, (sum[i] / cnt[i] + 1) * hs));
     }
-    std::fprintf(stderr, "offline DTW ceiling %s: median %.0f ms, within 100 ms %.1f%%\n", c.name.c_str(), pct(oe, 0.5),
+    std::fprintf(stderr, "offline DTW ceiling %-10s %s: median %.0f ms, within 100 ms %.1f%%\n", what, c.name.c_str(),
+                 pct(oe, 0.5),
                  100.0 * std::count_if(oe.begin(), oe.end(), [](double e) { return e <= 100; }) / std::max<std::size_t>(1, oe.size()));
+  };
+  if (std::getenv("DUET_BENCH_OFFLINE") || std::getenv("DUET_BENCH_BASICPITCH")) {
+    tracker::FeatureExtractor fx(piece.features);
+    std::size_t n = 0;
+    const auto lf = fx.computeAll(c.live, &n);
+    const int cols = static_cast<int>(piece.rehearsal.cols);
+    const std::size_t m = piece.rehearsal.rows;
+    ceiling("features", lf, n, piece.rehearsal.data.data(), m, cols);
+    if (std::getenv("DUET_BENCH_BASICPITCH")) {
+      static const auto model = tracker::TranscriberModel::shared(tracker::TranscriberModel::defaultDir());
+      tracker::NoteTranscriber tr(model);
+      const auto t0 = std::chrono::steady_clock::now();
+      // DUET_BENCH_BASICPITCH=L,H: the live side as a streaming front end would see it (L frames
+      // of look-ahead, blocks of H frames); the reference (prepared offline) stays whole.
+      int look = -1, block = 0;
+      std::sscanf(std::getenv("DUET_BENCH_BASICPITCH"), "%d,%d", &look, &block);
+      const auto la = look >= 0 ? tr.transcribeCausal(c.live.data(), c.live.size(), look, block)
+                                : tr.transcribe(c.live.data(), c.live.size());
+      const double liveSeconds = double(c.live.size()) / kRate;
+      const double tSec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const auto rehMono = toMono(audio::read(bundleDir / "rehearsal.wav"));
+      const auto ra = tr.transcribe(rehMono.data(), rehMono.size());
+      std::fprintf(stderr, "basic-pitch: %.1f s of live audio in %.2f s (%.1fx real time)\n", liveSeconds, tSec, liveSeconds / tSec);
+      // Rows on the features' frame grid (frame i: the analysis window ending at (i + 1) hops).
+      const double centre = (piece.features.windowSamples / 2.0) / piece.features.sampleRate;
+      auto rows = [&](const tracker::NoteActivations& a, std::size_t count, double wNote, double wOnset, double wFeat,
+                      const float* feat) {
+        const int dims = 2 * 89 + (wFeat > 0 ? cols : 0);
+        std::vector<float> out(count * std::size_t(dims), 0.f);
+        for (std::size_t i = 0; i < count; ++i) {
+          float* r = &out[i * std::size_t(dims)];
+          const double t = (double(i) + 1) * hs - centre;
+          const double x = std::clamp(t / tracker::NoteActivations::kHopSeconds, 0.0, double(a.frames - 1));
+          const auto k0 = static_cast<std::size_t>(x);
+          const std::size_t k1 = std::min(k0 + 1, a.frames - 1);
+          const float f = static_cast<float>(x - double(k0));
+          for (int part = 0; part < 2; ++part) {
+            const auto& v = part == 0 ? a.note : a.onset;
+            const double w = part == 0 ? wNote : wOnset;
+            float* p = r + part * 89;
+            double e = 0;
+            for (int k = 0; k < 88; ++k) {
+              p[k] = v[k0 * 88 + std::size_t(k)] * (1 - f) + v[k1 * 88 + std::size_t(k)] * f;
+              e += double(p[k]) * p[k];
+            }
+            p[88] = 0.05f;  // a floor: silence matches silence
+            e += 0.05 * 0.05;
+            const float g = static_cast<float>(std::sqrt(w / e));
+            for (int k = 0; k < 89; ++k) p[k] *= g;
+          }
+          if (wFeat > 0)
+            for (int k = 0; k < cols; ++k) r[2 * 89 + k] = static_cast<float>(std::sqrt(wFeat)) * feat[i * std::size_t(cols) + std::size_t(k)];
+        }
+        return std::make_pair(out, dims);
+      };
+      for (const auto& [what, wn, wo, wf] : std::vector<std::tuple<const char*, double, double, double>>{
+               {"bp-note", 1, 0, 0}, {"bp-onset", 0, 1, 0}, {"bp-both", 0.5, 0.5, 0}, {"bp+feat", 0.25, 0.25, 0.5}}) {
+        const auto [lr, dims] = rows(la, n, wn, wo, wf, lf.data());
+        const auto rr = rows(ra, m, wn, wo, wf, piece.rehearsal.data.data()).first;
+        ceiling(what, lr, n, rr.data(), m, dims);
+      }
+    }
   }
   Result res;
   res.name = c.name;
