@@ -551,14 +551,19 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       const auto t0 = std::chrono::steady_clock::now();
       // DUET_BENCH_BASICPITCH=L,H: the live side as a streaming front end would see it (L frames
       // of look-ahead, blocks of H frames); the reference (prepared offline) stays whole.
+      // DUET_BENCH_BASICPITCH=stream: both sides through the streaming form.
       int look = -1, block = 0;
-      std::sscanf(std::getenv("DUET_BENCH_BASICPITCH"), "%d,%d", &look, &block);
-      const auto la = look >= 0 ? tr.transcribeCausal(c.live.data(), c.live.size(), look, block)
-                                : tr.transcribe(c.live.data(), c.live.size());
+      const std::string mode = std::getenv("DUET_BENCH_BASICPITCH");
+      const bool stream = mode == "stream";
+      std::sscanf(mode.c_str(), "%d,%d", &look, &block);
+      tracker::StreamingTranscriber st(model);
+      const auto la = stream      ? st.transcribe(c.live.data(), c.live.size())
+                      : look >= 0 ? tr.transcribeCausal(c.live.data(), c.live.size(), look, block)
+                                  : tr.transcribe(c.live.data(), c.live.size());
       const double liveSeconds = double(c.live.size()) / kRate;
       const double tSec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const auto rehMono = toMono(audio::read(bundleDir / "rehearsal.wav"));
-      const auto ra = tr.transcribe(rehMono.data(), rehMono.size());
+      const auto ra = stream ? st.transcribe(rehMono.data(), rehMono.size()) : tr.transcribe(rehMono.data(), rehMono.size());
       std::fprintf(stderr, "basic-pitch: %.1f s of live audio in %.2f s (%.1fx real time)\n", liveSeconds, tSec, liveSeconds / tSec);
       // Rows on the features' frame grid (frame i: the analysis window ending at (i + 1) hops).
       const double centre = (piece.features.windowSamples / 2.0) / piece.features.sampleRate;

@@ -69,9 +69,10 @@ float meanNote(const NoteActivations& a, int key, double from, double to) {
   return n ? static_cast<float>(s / n) : 0.f;
 }
 
-void checkTranscription(const std::string& soundfont) {
-  SCOPED_TRACE(soundfont);
-  const auto a = transcribe(soundfont);
+// bassSlack: how late a bass key's (below C3) onset may peak. The stream takes a frame's CQT
+// with zeros for the audio not yet there, and a bass kernel reaches 0.2-1.5 s ahead, so its
+// onsets come up later than the window's.
+void checkActivations(const NoteActivations& a, double bassSlack = 0.035) {
   ASSERT_GT(a.frames, 8.5 / NoteActivations::kHopSeconds);
   for (const auto& p : kPlayed) {
     SCOPED_TRACE(p.keys.front());
@@ -85,7 +86,7 @@ void checkTranscription(const std::string& soundfont) {
       for (std::size_t i = lo; i <= hi; ++i)
         if (a.onset[i * 88 + std::size_t(k - 21)] > a.onset[best * 88 + std::size_t(k - 21)]) best = i;
       EXPECT_GT(a.onset[best * 88 + std::size_t(k - 21)], 0.5);
-      EXPECT_NEAR(double(best) * NoteActivations::kHopSeconds, p.on, 0.035);
+      EXPECT_NEAR(double(best) * NoteActivations::kHopSeconds, p.on, k < 48 ? bassSlack : 0.035);
     }
     // No key that is not played is as active as the quietest played one.
     float weakest = 1.f, strongestOther = 0.f;
@@ -114,8 +115,64 @@ struct TempDir {
 }  // namespace
 
 TEST(Transcriber, NamesTheKeysThatSoundAndWhenTheyStartOnTwoPianos) {
-  checkTranscription("fluid");
-  checkTranscription("timgm");
+  for (const char* sf : {"fluid", "timgm"}) {
+    SCOPED_TRACE(sf);
+    checkActivations(transcribe(sf));
+  }
+}
+
+// The streaming form (its own normalisation, zeros for the audio not yet there) finds the same
+// notes on both pianos (a G2's onset 52 ms late on FluidR3).
+TEST(Transcriber, TheStreamNamesTheSameKeys) {
+  tracker::StreamingTranscriber st(TranscriberModel::shared(TranscriberModel::defaultDir()));
+  for (const char* sf : {"fluid", "timgm"}) {
+    SCOPED_TRACE(sf);
+    const auto mono = render(sf);
+    checkActivations(st.transcribe(mono.data(), mono.size()), 0.07);
+  }
+}
+
+// Each frame once, as the input arrives: any chunking gives the same frames bit for bit, frame
+// k comes out when the input reaches 256 (k + latency) + 1 samples and depends on nothing later.
+TEST(Transcriber, TheStreamIsCausalAndIndependentOfHowTheInputIsCut) {
+  auto mono = render("fluid");
+  mono.resize(4 * TranscriberModel::kSampleRate);
+  const auto model = TranscriberModel::shared(TranscriberModel::defaultDir());
+  tracker::StreamingTranscriber whole(model), bits(model);
+  const auto a = whole.transcribe(mono.data(), mono.size());
+  const int latency = bits.latencyFrames();
+  EXPECT_EQ(latency, 12);
+  std::vector<float> note(88), onset(88);
+  long long frame = -1, expect = 0;
+  std::size_t at = 0;
+  for (std::size_t chunk : {1u, 7u, 256u, 300u, 5000u, 1u}) {
+    for (std::size_t i = 0; i < 3 && at < mono.size(); ++i) {
+      const std::size_t n = std::min(chunk, mono.size() - at);
+      bits.push(&mono[at], n);
+      at += n;
+      while (bits.pop(frame, note.data(), onset.data())) {
+        ASSERT_EQ(frame, expect++);
+        EXPECT_LE(256 * (frame + latency) + 1, static_cast<long long>(at)) << "frame " << frame << " came out early";
+        for (int k = 0; k < 88; ++k) {
+          ASSERT_EQ(note[std::size_t(k)], a.note[std::size_t(frame) * 88 + std::size_t(k)]) << frame;
+          ASSERT_EQ(onset[std::size_t(k)], a.onset[std::size_t(frame) * 88 + std::size_t(k)]) << frame;
+        }
+      }
+      // Every frame the input completes is out.
+      EXPECT_EQ(expect, std::max<long long>(0, (static_cast<long long>(at) - 1) / 256 - latency + 1));
+    }
+  }
+  ASSERT_GT(expect, 50);
+  // Noise from 2 s on changes nothing the stream had given out before it arrived.
+  auto changed = mono;
+  const std::size_t cut = 2 * TranscriberModel::kSampleRate;
+  for (std::size_t i = cut; i < changed.size(); ++i) changed[i] = 0.3f * std::sin(0.37f * float(i)) * std::sin(0.011f * float(i));
+  const auto b = whole.transcribe(changed.data(), changed.size());
+  const std::size_t safe = (cut - 1) / 256 - std::size_t(latency) + 1;
+  for (std::size_t i = 0; i < safe * 88; ++i) ASSERT_EQ(a.note[i], b.note[i]) << "frame " << i / 88;
+  bool differs = false;
+  for (std::size_t i = safe * 88; i < (safe + 30) * 88; ++i) differs |= a.onset[i] != b.onset[i];
+  EXPECT_TRUE(differs);
 }
 
 // As a streaming front end would see it: a frame depends on nothing later than its look-ahead

@@ -349,4 +349,245 @@ NoteActivations NoteTranscriber::transcribeCausal(const float* x, std::size_t n,
   return a;
 }
 
+
+// ---- the streaming form ----------------------------------------------------------------------
+
+StreamingTranscriber::Layer StreamingTranscriber::makeLayer(const TranscriberModel::Conv& c, int fin) {
+  Layer l;
+  l.conv = &c;
+  l.fin = fin;
+  l.fout = (fin + c.strideF - 1) / c.strideF;
+  l.padF = std::max((l.fout - 1) * c.strideF + c.kf - fin, 0);
+  l.pt = (c.kt - 1) / 2;
+  l.rowLen = (fin + l.padF) * c.cin;
+  l.ring.assign(static_cast<std::size_t>(c.kt) * l.rowLen, 0.f);
+  l.patch.assign(static_cast<std::size_t>(l.fout) * c.kt * c.kf * c.cin, 0.f);
+  l.out.assign(static_cast<std::size_t>(l.fout) * c.cout, 0.f);
+  return l;
+}
+
+void StreamingTranscriber::resetLayer(Layer& l) {
+  std::fill(l.ring.begin(), l.ring.end(), 0.f);
+  l.pushed = 0;
+}
+
+const float* StreamingTranscriber::pushRow(Layer& l, const float* row, bool relu) {
+  const M::Conv& c = *l.conv;
+  const long long r = l.pushed++;
+  float* slot = &l.ring[static_cast<std::size_t>(r % c.kt) * l.rowLen];
+  std::memcpy(slot + (l.padF / 2) * c.cin, row, sizeof(float) * static_cast<std::size_t>(l.fin) * c.cin);
+  const long long t = r - l.pt;  // the output row this input completes
+  if (t < 0) return nullptr;
+  const int run = c.kf * c.cin, k = c.kt * run;
+  for (int dt = 0; dt < c.kt; ++dt) {
+    const long long in = t - l.pt + dt;  // rows before the stream's start are zero slots
+    const float* src = &l.ring[static_cast<std::size_t>(((in % c.kt) + c.kt) % c.kt) * l.rowLen];
+    for (int f = 0; f < l.fout; ++f)
+      std::memcpy(&l.patch[static_cast<std::size_t>(f) * k + dt * run], src + f * c.strideF * c.cin, sizeof(float) * run);
+  }
+  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const Eigen::Map<const RowMat> p(l.patch.data(), l.fout, k), w(c.w.data(), k, c.cout);
+  Eigen::Map<RowMat> o(l.out.data(), l.fout, c.cout);
+  o.noalias() = p * w;
+  o.rowwise() += Eigen::Map<const Eigen::RowVectorXf>(c.b.data(), c.cout);
+  if (relu)
+    o = o.cwiseMax(0.f);
+  else
+    o = o.unaryExpr([](float v) { return sigmoid(v); });
+  return l.out.data();
+}
+
+StreamingTranscriber::StreamingTranscriber(std::shared_ptr<const TranscriberModel> model, const StreamingTranscriberConfig& cfg)
+    : m_model(std::move(model)), m_cfg(cfg) {
+  if (!m_model) throw duet::Error("StreamingTranscriber: no model");
+  if (cfg.cqtLookaheadFrames < 0 || cfg.cqtLookaheadFrames > 16)
+    throw duet::Error("StreamingTranscriber: cqtLookaheadFrames must be in [0, 16], not " + std::to_string(cfg.cqtLookaheadFrames));
+  const M& m = *m_model;
+  m_levels.assign(static_cast<std::size_t>(M::kOctaves) * kRing, 0.f);
+  m_prov.assign(m_levels.size(), 0.f);
+  m_logRows.assign(static_cast<std::size_t>(M::kFrames) * M::kBins, 0.f);
+  m_rowMin.assign(M::kFrames, 0.f);
+  m_rowMax.assign(M::kFrames, 0.f);
+  m_spec.assign(M::kBins, 0.f);
+  m_hs.assign(static_cast<std::size_t>(M::kContour) * kHarmonics, 0.f);
+  m_concat.assign(static_cast<std::size_t>(M::kNotes) * 33, 0.f);
+  m_re.assign(kAllBins, 0.0);
+  m_im.assign(kAllBins, 0.0);
+  m_stack1 = makeLayer(m.stack1, M::kContour);
+  m_contour = makeLayer(m.contour, M::kContour);
+  m_note1 = makeLayer(m.note1, M::kContour);
+  m_note2 = makeLayer(m.note2, M::kNotes);
+  m_onset1 = makeLayer(m.onset1, M::kContour);
+  m_onset2 = makeLayer(m.onset2, M::kNotes);
+  m_noteRing.assign(static_cast<std::size_t>(kRowRing) * M::kNotes, 0.f);
+  m_onset1Ring.assign(static_cast<std::size_t>(kRowRing) * M::kNotes * 32, 0.f);
+  m_outNote.assign(static_cast<std::size_t>(kOut) * M::kNotes, 0.f);
+  m_outOnset.assign(m_outNote.size(), 0.f);
+  m_outFrame.assign(kOut, 0);
+  reset();
+}
+
+void StreamingTranscriber::reset() {
+  std::fill(m_levels.begin(), m_levels.end(), 0.f);
+  std::fill(std::begin(m_final), std::end(m_final), 0);
+  std::fill(std::begin(m_avail), std::end(m_avail), 0);
+  m_input = m_rows = 0;
+  m_outHead = m_outTail = 0;
+  for (Layer* l : {&m_stack1, &m_contour, &m_note1, &m_note2, &m_onset1, &m_onset2}) resetLayer(*l);
+}
+
+float StreamingTranscriber::level(int o, long long i) const {
+  if (i < 0) return 0.f;
+  if (i < m_final[o]) return m_levels[static_cast<std::size_t>(o) * kRing + static_cast<std::size_t>(i % kRing)];
+  if (i < m_avail[o]) return m_prov[static_cast<std::size_t>(o) * kRing + static_cast<std::size_t>(i - m_final[o])];
+  return 0.f;
+}
+
+void StreamingTranscriber::push(const float* x, std::size_t n) {
+  while (n > 0) {
+    // Up to the sample the next row waits for, so the rings never hold more than a row ahead.
+    const long long need = static_cast<long long>(M::kHop) * (m_rows + m_cfg.cqtLookaheadFrames) + 1;
+    const std::size_t take = static_cast<std::size_t>(std::clamp<long long>(need - m_input, 1, static_cast<long long>(n)));
+    for (std::size_t i = 0; i < take; ++i, ++m_input) m_levels[static_cast<std::size_t>(m_input % kRing)] = x[i];
+    x += take;
+    n -= take;
+    if (m_input >= need) step();
+  }
+}
+
+void StreamingTranscriber::step() {
+  const M& m = *m_model;
+  const long long s = m_rows++;
+  // The decimation chain as far as the input reaches: final samples once, the tail (which
+  // would change with more input) afresh, zeros beyond, as a zero-padded window's end.
+  m_final[0] = m_avail[0] = static_cast<long long>(M::kHop) * (s + m_cfg.cqtLookaheadFrames) + 1;
+  constexpr int half = M::kTaps / 2;
+  auto decimate = [&](int o, long long n) {
+    double acc = 0;
+    const long long s0 = 2 * n - (half - 1);
+    for (int k = 0; k < M::kTaps; ++k) acc += double(m.lowpass[static_cast<std::size_t>(k)]) * level(o - 1, s0 + k);
+    return static_cast<float>(acc);
+  };
+  for (int o = 1; o < M::kOctaves; ++o) {
+    const long long fPrev = m_final[o - 1], aPrev = m_avail[o - 1];
+    const long long fNew = fPrev >= half + 1 ? (fPrev - half - 1) / 2 + 1 : 0;
+    for (long long n = m_final[o]; n < fNew; ++n)
+      m_levels[static_cast<std::size_t>(o) * kRing + static_cast<std::size_t>(n % kRing)] = decimate(o, n);
+    m_final[o] = fNew;
+    const long long aNew = aPrev >= 2 ? (aPrev - 2) / 2 + 1 : 0;
+    m_avail[o] = std::max(aNew, fNew);
+    for (long long n = fNew; n < m_avail[o]; ++n)
+      m_prov[static_cast<std::size_t>(o) * kRing + static_cast<std::size_t>(n - fNew)] = decimate(o, n);
+  }
+  // The CQT of frame s: each octave's kernels around its centre, sample s * (256 >> o).
+  for (int o = 0; o < M::kOctaves; ++o) {
+    const long long c0 = s * (M::kHop >> o) - half;
+    double re[M::kBinsPerOctave] = {}, im[M::kBinsPerOctave] = {};
+    for (int k = 0; k < M::kTaps; ++k) {
+      const double v = level(o, c0 + k);
+      if (v == 0.0) continue;
+      const float* kr = &m.cqtRe[static_cast<std::size_t>(k) * M::kBinsPerOctave];
+      const float* ki = &m.cqtIm[static_cast<std::size_t>(k) * M::kBinsPerOctave];
+      for (int b = 0; b < M::kBinsPerOctave; ++b) {
+        re[b] += kr[b] * v;
+        im[b] += ki[b] * v;
+      }
+    }
+    const int base = (M::kOctaves - 1 - o) * M::kBinsPerOctave;
+    for (int b = 0; b < M::kBinsPerOctave; ++b) {
+      m_re[static_cast<std::size_t>(base + b)] = re[b];
+      m_im[static_cast<std::size_t>(base + b)] = -im[b];
+    }
+  }
+  // 10 log10 |X|^2, normalised by the last 2 s; batch norm; harmonic stacking.
+  const std::size_t slot = static_cast<std::size_t>(s % M::kFrames);
+  float* lrow = &m_logRows[slot * M::kBins];
+  float rmin = INFINITY, rmax = -INFINITY;
+  for (int b = 0; b < M::kBins; ++b) {
+    const double sc = m.binScale[static_cast<std::size_t>(b)];
+    const double re = m_re[static_cast<std::size_t>(kFirstKept + b)] * sc, im = m_im[static_cast<std::size_t>(kFirstKept + b)] * sc;
+    const float mag = static_cast<float>(std::sqrt(re * re + im * im));
+    lrow[b] = std::log(mag * mag + m.logFloor) * m.logScale;
+    rmin = std::min(rmin, lrow[b]);
+    rmax = std::max(rmax, lrow[b]);
+  }
+  m_rowMin[slot] = rmin;
+  m_rowMax[slot] = rmax;
+  const long long rows = std::min<long long>(s + 1, M::kFrames);
+  float lo = INFINITY, hi = -INFINITY;
+  for (long long i = 0; i < rows; ++i) {
+    lo = std::min(lo, m_rowMin[static_cast<std::size_t>(i)]);
+    hi = std::max(hi, m_rowMax[static_cast<std::size_t>(i)]);
+  }
+  const float range = hi - lo;
+  for (int b = 0; b < M::kBins; ++b) m_spec[static_cast<std::size_t>(b)] = (range > 0 ? (lrow[b] - lo) / range : 0.f) * m.bnScale + m.bnOffset;
+  for (int f = 0; f < M::kContour; ++f)
+    for (int h = 0; h < kHarmonics; ++h) {
+      const int src = f + kShift[h];
+      m_hs[static_cast<std::size_t>(f) * kHarmonics + h] = src >= 0 && src < M::kBins ? m_spec[static_cast<std::size_t>(src)] : 0.f;
+    }
+  // The network, one row per layer as its inputs complete.
+  if (const float* o1 = pushRow(m_onset1, m_hs.data(), true)) {
+    const long long t = m_onset1.pushed - 1 - m_onset1.pt;
+    std::copy_n(o1, M::kNotes * 32, &m_onset1Ring[static_cast<std::size_t>(t % kRowRing) * M::kNotes * 32]);
+  }
+  const float* a = pushRow(m_stack1, m_hs.data(), true);
+  const float* c = a ? pushRow(m_contour, a, false) : nullptr;
+  const float* b = c ? pushRow(m_note1, c, true) : nullptr;
+  const float* note = b ? pushRow(m_note2, b, false) : nullptr;
+  if (!note) return;
+  const long long t = m_note2.pushed - 1 - m_note2.pt;  // the note row just made
+  std::copy_n(note, M::kNotes, &m_noteRing[static_cast<std::size_t>(t % kRowRing) * M::kNotes]);
+  const float* o1 = &m_onset1Ring[static_cast<std::size_t>(t % kRowRing) * M::kNotes * 32];
+  for (int k = 0; k < M::kNotes; ++k) {
+    m_concat[static_cast<std::size_t>(k) * 33] = note[k];
+    std::copy_n(o1 + k * 32, 32, &m_concat[static_cast<std::size_t>(k) * 33 + 1]);
+  }
+  const float* onset = pushRow(m_onset2, m_concat.data(), false);
+  if (!onset) return;
+  const long long f = m_onset2.pushed - 1 - m_onset2.pt;
+  if (m_outHead - m_outTail == kOut) ++m_outTail;  // nobody took them: the oldest goes
+  const std::size_t out = static_cast<std::size_t>(m_outHead % kOut) * M::kNotes;
+  std::copy_n(&m_noteRing[static_cast<std::size_t>(f % kRowRing) * M::kNotes], M::kNotes, &m_outNote[out]);
+  std::copy_n(onset, M::kNotes, &m_outOnset[out]);
+  m_outFrame[static_cast<std::size_t>(m_outHead % kOut)] = f;
+  ++m_outHead;
+}
+
+bool StreamingTranscriber::pop(long long& frame, float* note, float* onset) {
+  if (m_outTail == m_outHead) return false;
+  frame = m_outFrame[static_cast<std::size_t>(m_outTail % kOut)];
+  const std::size_t at = static_cast<std::size_t>(m_outTail % kOut) * M::kNotes;
+  std::copy_n(&m_outNote[at], M::kNotes, note);
+  std::copy_n(&m_outOnset[at], M::kNotes, onset);
+  ++m_outTail;
+  return true;
+}
+
+NoteActivations StreamingTranscriber::transcribe(const float* x, std::size_t n) {
+  reset();
+  NoteActivations a;
+  a.frames = (n + M::kHop - 1) / M::kHop;
+  a.note.assign(a.frames * M::kNotes, 0.f);
+  a.onset.assign(a.note.size(), 0.f);
+  float note[M::kNotes], onset[M::kNotes];
+  long long frame = 0;
+  auto drain = [&] {
+    while (pop(frame, note, onset))
+      if (frame >= 0 && static_cast<std::size_t>(frame) < a.frames) {
+        std::copy_n(note, M::kNotes, &a.note[static_cast<std::size_t>(frame) * M::kNotes]);
+        std::copy_n(onset, M::kNotes, &a.onset[static_cast<std::size_t>(frame) * M::kNotes]);
+      }
+  };
+  constexpr std::size_t kChunk = 64 * M::kHop;
+  for (std::size_t at = 0; at < n; at += kChunk) {
+    push(x + at, std::min(kChunk, n - at));
+    drain();
+  }
+  const std::vector<float> silence(static_cast<std::size_t>(latencyFrames() + 2) * M::kHop, 0.f);
+  push(silence.data(), silence.size());
+  drain();
+  return a;
+}
+
 }  // namespace tracker

@@ -94,4 +94,69 @@ class NoteTranscriber {
   std::vector<float> m_a, m_b, m_c, m_d, m_patch, m_padded;  // layer buffers
 };
 
+// The same network as a stream, each frame computed once, for a live input. Its semantics are
+// its own (not the windowed form's): a frame's CQT is taken when the input has reached
+// `cqtLookaheadFrames` hops past the frame's centre, with zeros for the audio not yet there
+// (the lower octaves' kernels reach up to 1.5 s ahead, so their recent frames are partial); the
+// log spectrum is normalised by the minimum and maximum of the last 2 s (172 frames) instead of a
+// window's; convolutions start from zeros at the stream's start. Frame k comes out when the input
+// reaches 256 (k + latencyFrames()) + 1 samples. Feed a rehearsal through the same class so that
+// both sides share these semantics.
+//
+// Allocation-free after construction; push() costs ~3 M multiply-adds per 256 samples.
+struct StreamingTranscriberConfig {
+  int cqtLookaheadFrames = 2;  // [0, 16]
+};
+
+class StreamingTranscriber {
+ public:
+  static constexpr int kNetworkLookahead = 10;  // onset head: 1 + note chain 1 + 2 + 3 + 3
+  StreamingTranscriber(std::shared_ptr<const TranscriberModel> model, const StreamingTranscriberConfig& cfg = {});
+  int latencyFrames() const { return m_cfg.cqtLookaheadFrames + kNetworkLookahead; }
+  void reset();
+  // Appends samples (22050 Hz mono) and computes every frame they complete.
+  void push(const float* x, std::size_t n);
+  // The completed frames not yet taken, oldest first: returns false when none is left; frame is
+  // its index (centred on input sample 256 frame); note and onset get 88 values each.
+  bool pop(long long& frame, float* note, float* onset);
+  // The whole signal followed by latencyFrames() hops of silence, as NoteActivations.
+  NoteActivations transcribe(const float* x, std::size_t n);
+
+ private:
+  struct Layer {  // one convolution over a ring of its input rows (each zero-padded in F)
+    const TranscriberModel::Conv* conv = nullptr;
+    int fin = 0, fout = 0, padF = 0, pt = 0, rowLen = 0;
+    long long pushed = 0;
+    std::vector<float> ring;  // kt rows of rowLen
+    std::vector<float> patch, out;
+  };
+  static Layer makeLayer(const TranscriberModel::Conv& c, int fin);
+  static void resetLayer(Layer& l);
+  // Pushes an input row; returns the output row (fout x cout) when one is complete, else null.
+  static const float* pushRow(Layer& l, const float* row, bool relu);
+  float level(int o, long long i) const;
+  void step();  // the next HS row, through the network
+
+  std::shared_ptr<const TranscriberModel> m_model;
+  StreamingTranscriberConfig m_cfg;
+  static constexpr int kRing = 8192;  // samples kept per decimation level
+  std::vector<float> m_levels;        // kOctaves x kRing, final samples by absolute index
+  std::vector<float> m_prov;          // kOctaves x kRing, the provisional tail
+  long long m_final[TranscriberModel::kOctaves] = {};
+  long long m_avail[TranscriberModel::kOctaves] = {};
+  long long m_input = 0;  // samples pushed
+  long long m_rows = 0;   // HS rows made
+  std::vector<float> m_logRows;        // 172 x kBins, the last 2 s of log spectra
+  std::vector<float> m_rowMin, m_rowMax;
+  std::vector<float> m_spec, m_hs, m_concat;
+  std::vector<double> m_re, m_im;
+  Layer m_stack1, m_contour, m_note1, m_note2, m_onset1, m_onset2;
+  std::vector<float> m_noteRing, m_onset1Ring;  // by row index, kRowRing rows
+  static constexpr int kRowRing = 32;
+  std::vector<float> m_outNote, m_outOnset;  // completed frames, kOut rows
+  std::vector<long long> m_outFrame;
+  static constexpr int kOut = 256;
+  long long m_outHead = 0, m_outTail = 0;  // frames [tail, head) are waiting
+};
+
 }  // namespace tracker
