@@ -556,7 +556,9 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       const std::string mode = std::getenv("DUET_BENCH_BASICPITCH");
       const bool stream = mode == "stream";
       std::sscanf(mode.c_str(), "%d,%d", &look, &block);
-      tracker::StreamingTranscriber st(model);
+      tracker::StreamingTranscriberConfig stc;
+      if (const char* la = std::getenv("DUET_BENCH_BP_LOOKAHEAD")) stc.cqtLookaheadFrames = std::atoi(la);
+      tracker::StreamingTranscriber st(model, stc);
       const auto la = stream      ? st.transcribe(c.live.data(), c.live.size())
                       : look >= 0 ? tr.transcribeCausal(c.live.data(), c.live.size(), look, block)
                                   : tr.transcribe(c.live.data(), c.live.size());

@@ -141,7 +141,7 @@ TEST(Transcriber, TheStreamIsCausalAndIndependentOfHowTheInputIsCut) {
   tracker::StreamingTranscriber whole(model), bits(model);
   const auto a = whole.transcribe(mono.data(), mono.size());
   const int latency = bits.latencyFrames();
-  EXPECT_EQ(latency, 12);
+  EXPECT_EQ(latency, tracker::StreamingTranscriberConfig{}.cqtLookaheadFrames + 10);
   std::vector<float> note(88), onset(88);
   long long frame = -1, expect = 0;
   std::size_t at = 0;
@@ -162,7 +162,7 @@ TEST(Transcriber, TheStreamIsCausalAndIndependentOfHowTheInputIsCut) {
       EXPECT_EQ(expect, std::max<long long>(0, (static_cast<long long>(at) - 1) / 256 - latency + 1));
     }
   }
-  ASSERT_GT(expect, 50);
+  ASSERT_GT(expect, 40);
   // Noise from 2 s on changes nothing the stream had given out before it arrived.
   auto changed = mono;
   const std::size_t cut = 2 * TranscriberModel::kSampleRate;

@@ -34,7 +34,7 @@ inline float dot(const float* a, const float* b, int n) noexcept {
   }
   float acc[8];
   std::memcpy(acc, &s, sizeof s);
-  for (int k = 0; i < n; ++i, ++k) acc[k] += a[i] * b[i];
+  for (int k = 0; i < n && k < 8; ++i, ++k) acc[k] += a[i] * b[i];  // k < 8 always (n - i < 8)
   return ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/data_dir.hpp"
 #include "common/error.hpp"
 
 namespace tracker {
@@ -23,18 +24,27 @@ void readConfig(duet::config::Reader& r, FeatureConfig& c) {
   r.number("onsetDecaySeconds", c.onsetDecaySeconds, 0, 5);
   r.number("embeddingWeight", c.embeddingWeight, 0, 1);
   r.string("embedding", c.embedding);
+  r.number("transcriptionWeight", c.transcriptionWeight, 0, 1);
+  r.string("transcription", c.transcription);
+  r.integer("transcriptionLookahead", c.transcriptionLookahead, 0, 16);
+  r.number("transcriptionFloor", c.transcriptionFloor, 1e-6, 10);
   r.finish();
+  if (c.transcriptionWeight > 0 && c.transcription.empty())
+    r.error(r.path() + ".transcription must name a model when transcriptionWeight > 0");
+  if (c.transcriptionWeight > 0 && c.sampleRate != TranscriberModel::kSampleRate)
+    r.error(r.path() + ".sampleRate must be 22050 when transcriptionWeight > 0 (the transcription model's rate)");
   if (c.embeddingWeight > 0 && c.embedding.empty()) r.error(r.path() + ".embedding must name a model when embeddingWeight > 0");
   if (c.windowSamples < c.hopSamples) r.error(r.path() + ".windowSamples must be >= hopSamples");
   if (c.maxHz > c.sampleRate / 2.0) r.error(r.path() + ".maxHz must be <= sampleRate / 2");
-  if (c.onsetWeight + c.chromaWeight + c.embeddingWeight > 1.0)
-    r.error(r.path() + ".onsetWeight + chromaWeight + embeddingWeight must be <= 1");
+  if (c.onsetWeight + c.chromaWeight + c.embeddingWeight + c.transcriptionWeight > 1.0)
+    r.error(r.path() + ".onsetWeight + chromaWeight + embeddingWeight + transcriptionWeight must be <= 1");
 }
 
 void readBundleConfig(const nlohmann::json& featureConfig, duet::config::Reader& r, FeatureConfig& c) {
   if (featureConfig.is_object()) {
     if (!featureConfig.contains("onsetDecaySeconds")) c.onsetDecaySeconds = 0.0;
     if (!featureConfig.contains("embeddingWeight")) c.embeddingWeight = 0.0;
+    if (!featureConfig.contains("transcriptionWeight")) c.transcriptionWeight = 0.0;
   }
   readConfig(r, c);
 }
@@ -47,7 +57,9 @@ nlohmann::json toJson(const FeatureConfig& c) {
           {"spectrumFloor", c.spectrumFloor}, {"onsetFloor", c.onsetFloor},
           {"noiseSubtract", c.noiseSubtract}, {"noiseWindowSeconds", c.noiseWindowSeconds},
           {"onsetDecaySeconds", c.onsetDecaySeconds}, {"embeddingWeight", c.embeddingWeight},
-          {"embedding", c.embedding}};
+          {"embedding", c.embedding}, {"transcriptionWeight", c.transcriptionWeight},
+          {"transcription", c.transcription}, {"transcriptionLookahead", c.transcriptionLookahead},
+          {"transcriptionFloor", c.transcriptionFloor}};
 }
 
 FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
@@ -90,7 +102,8 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
   m_blockMin.assign(m_bins, 1e30f);
   m_blockMins.assign(static_cast<std::size_t>(m_blocks) * m_bins, 1e30f);
   m_fft = std::make_unique<duet::fft::RealFft>(n);
-  if (cfg.spectrumWeight() < -1e-9) throw duet::Error("features: onsetWeight + chromaWeight + embeddingWeight must be <= 1");
+  if (cfg.spectrumWeight() < -1e-9)
+    throw duet::Error("features: onsetWeight + chromaWeight + embeddingWeight + transcriptionWeight must be <= 1");
   if (cfg.embeddingWeight > 0) {
     m_model = EmbeddingModel::shared(EmbeddingModel::resolve(cfg.embedding));
     if (m_model->bins != m_bins || m_model->sampleRate != cfg.sampleRate || m_model->hopSamples != cfg.hopSamples ||
@@ -111,6 +124,27 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
     m_embOffset = m_dims;
     m_dims += m_model->outDims + 1;
   }
+  if (cfg.transcriptionWeight > 0) {
+    if (cfg.sampleRate != TranscriberModel::kSampleRate)
+      throw duet::Error("features: the transcription part needs sampleRate 22050, not " + std::to_string(cfg.sampleRate));
+    const std::filesystem::path dir = cfg.transcription.find('/') != std::string::npos
+                                          ? std::filesystem::path(cfg.transcription)
+                                          : duet::dataFile("models/" + cfg.transcription + "/model.json").parent_path();
+    StreamingTranscriberConfig sc;
+    sc.cqtLookaheadFrames = cfg.transcriptionLookahead;
+    m_stream = std::make_unique<StreamingTranscriber>(TranscriberModel::shared(dir), sc);
+    // Frame q's transcription reads the activations around its window's centre, ((q + 1) hop -
+    // window / 2) / 256, and the one after: the delay makes sure the stream has given both.
+    const int needSamples = TranscriberModel::kHop * (m_stream->latencyFrames() + 2) + 1 - cfg.windowSamples / 2;
+    m_delay = std::max(0, (needSamples + cfg.hopSamples - 1) / cfg.hopSamples);
+    m_trOffset = m_dims;
+    m_dims += TranscriberModel::kNotes + 1;
+    m_act.assign(static_cast<std::size_t>(kActRing) * TranscriberModel::kNotes, 0.f);
+    m_popNote.assign(TranscriberModel::kNotes, 0.f);
+    m_popOnset.assign(TranscriberModel::kNotes, 0.f);
+    m_pending.assign(static_cast<std::size_t>(m_delay + 1) * static_cast<std::size_t>(m_dims), 0.f);
+    m_pendingDb.assign(static_cast<std::size_t>(m_delay + 1), -240.0);
+  }
 }
 
 FeatureExtractor::~FeatureExtractor() = default;
@@ -124,9 +158,51 @@ void FeatureExtractor::reset() noexcept {
   m_blockPos = m_blocksFilled = m_blockHead = 0;
   m_ringPos = 0;
   if (m_embIn) m_embIn->reset();
+  if (m_stream) {
+    m_stream->reset();
+    std::fill(m_act.begin(), m_act.end(), 0.f);
+    m_actNewest = -1;
+  }
+  m_calls = 0;
 }
 
-DUET_SIMD_CLONES double FeatureExtractor::process(const float* hop, float* out) noexcept {
+double FeatureExtractor::process(const float* hop, float* out) noexcept {
+  if (!m_stream) return computeFrame(hop, out);
+  constexpr int kNotes = TranscriberModel::kNotes;
+  m_stream->push(hop, static_cast<std::size_t>(m_cfg.hopSamples));
+  long long k = 0;
+  while (m_stream->pop(k, m_popNote.data(), m_popOnset.data())) {
+    std::copy_n(m_popOnset.data(), kNotes, &m_act[static_cast<std::size_t>(k % kActRing) * kNotes]);
+    m_actNewest = k;
+  }
+  const auto dims = static_cast<std::size_t>(m_dims);
+  const long long i = m_calls++;
+  const auto slots = static_cast<long long>(m_delay + 1);
+  m_pendingDb[static_cast<std::size_t>(i % slots)] = computeFrame(hop, &m_pending[static_cast<std::size_t>(i % slots) * dims]);
+  const long long q = std::max(0LL, i - m_delay);  // the frame that comes out
+  const auto slot = static_cast<std::size_t>(q % slots);
+  std::copy_n(&m_pending[slot * dims], m_trOffset, out);
+  // Its transcription: the onset activations at its window's centre, interpolated.
+  float* t = out + m_trOffset;
+  const double x = std::max(0.0, (double(q + 1) * m_cfg.hopSamples - m_cfg.windowSamples / 2.0) / TranscriberModel::kHop);
+  const auto k0 = std::min(static_cast<long long>(x), std::max(0LL, m_actNewest));
+  const long long k1 = std::min(k0 + 1, std::max(0LL, m_actNewest));
+  const float f = k1 > k0 ? static_cast<float>(x - double(k0)) : 0.f;
+  const bool any = m_actNewest >= 0;
+  const float* a0 = &m_act[static_cast<std::size_t>(k0 % kActRing) * kNotes];
+  const float* a1 = &m_act[static_cast<std::size_t>(k1 % kActRing) * kNotes];
+  double e = m_cfg.transcriptionFloor * m_cfg.transcriptionFloor;
+  for (int n = 0; n < kNotes; ++n) {
+    t[n] = any ? a0[n] * (1.f - f) + a1[n] * f : 0.f;
+    e += double(t[n]) * t[n];
+  }
+  t[kNotes] = static_cast<float>(m_cfg.transcriptionFloor);
+  const float g = static_cast<float>(std::sqrt(m_cfg.transcriptionWeight / e));
+  for (int n = 0; n <= kNotes; ++n) t[n] *= g;
+  return m_pendingDb[slot];
+}
+
+DUET_SIMD_CLONES double FeatureExtractor::computeFrame(const float* hop, float* out) noexcept {
   const int n = m_cfg.windowSamples;
   const int h = m_cfg.hopSamples;
   // The ring in two straight runs (a modulo per sample was a fifth of the extractor's time).

@@ -572,7 +572,12 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     modelCost = std::min(modelCost, frameCost(m_frame.data(), m_piece.withViolin.row(predicted), dims) + m_cfg.violinReferencePenalty);
   m_model.update(double(chosen.position()), onsetStrength(), chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
-  m_est.rehearsalS = std::min((m_model.position() + 1) * hopS, m_piece.rehearsal.rows * hopS);
+  // A front end that looks ahead delays every frame by delayFrames(): the position found is where
+  // the pianist was that long ago, so it is carried forward at the tempo (the rehearsal's
+  // frames were delayed alike, which cancels the delay at the rehearsal's own tempo).
+  const double ahead = (m_model.tempo() - 1.0) * m_features.delayFrames();
+  const double found = (m_model.position() + 1 + ahead) * hopS;
+  m_est.rehearsalS = std::min(ahead != 0.0 ? std::max(0.0, found) : found, m_piece.rehearsal.rows * hopS);
   m_est.cost = chosen.recentCost();
   const auto& map = m_piece.rehearsalToReference;
   m_est.refS = std::max(0.0, map(m_est.rehearsalS));

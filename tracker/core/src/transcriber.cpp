@@ -11,6 +11,7 @@
 #include <string>
 
 #include "common/data_dir.hpp"
+#include "common/dot.hpp"
 #include "common/error.hpp"
 
 namespace tracker {
@@ -352,7 +353,64 @@ NoteActivations NoteTranscriber::transcribeCausal(const float* x, std::size_t n,
 
 // ---- the streaming form ----------------------------------------------------------------------
 
+namespace {
+// One output row of a convolution: rows[dt] is input row t - pt + dt, zero-padded in F. The
+// output channels are the vector lanes (8 at a time), so there is no im2col and no GEMM call
+// per row; a fixed summation order (no FMA) gives the same bits on every CPU.
+DUET_SIMD_CLONES void convRow(const float* const* rows, const M::Conv& c, int fout, float* out) noexcept {
+  using v8 = float __attribute__((vector_size(32)));
+  const int cin = c.cin, cout = c.cout, run = c.kf * c.cin;
+  if (cout % 8 == 0) {
+    // Eight output positions at a time: eight independent sums share each weight vector (one
+    // sum alone waits on its own additions).
+    constexpr int kF = 8;
+    const int step = c.strideF * cin;
+    for (int f0 = 0; f0 < fout; f0 += kF) {
+      const int nf = std::min(kF, fout - f0);
+      for (int g = 0; g < cout; g += 8) {
+        v8 acc[kF];
+        for (int i = 0; i < kF; ++i) std::memcpy(&acc[i], &c.b[static_cast<std::size_t>(g)], sizeof(v8));
+        for (int dt = 0; dt < c.kt; ++dt) {
+          const float* x = rows[dt] + f0 * step;
+          const float* w = c.w.data() + static_cast<std::size_t>(dt) * run * cout + g;
+          if (nf == kF) {
+            for (int j = 0; j < run; ++j) {
+              v8 wv;
+              std::memcpy(&wv, w + static_cast<std::size_t>(j) * cout, sizeof wv);
+              for (int i = 0; i < kF; ++i) acc[i] += x[i * step + j] * wv;
+            }
+          } else {
+            for (int j = 0; j < run; ++j) {
+              v8 wv;
+              std::memcpy(&wv, w + static_cast<std::size_t>(j) * cout, sizeof wv);
+              for (int i = 0; i < nf; ++i) acc[i] += x[i * step + j] * wv;
+            }
+          }
+        }
+        for (int i = 0; i < nf; ++i) std::memcpy(out + static_cast<std::size_t>(f0 + i) * cout + g, &acc[i], sizeof(v8));
+      }
+    }
+  } else {
+    for (int f = 0; f < fout; ++f)
+      for (int co = 0; co < cout; ++co) {
+        float acc = c.b[static_cast<std::size_t>(co)];
+        for (int dt = 0; dt < c.kt; ++dt) {
+          const float* x = rows[dt] + f * c.strideF * cin;
+          const float* w = c.w.data() + static_cast<std::size_t>(dt) * run * cout + co;
+          if (cout == 1) {
+            acc += duet::dot(x, w, run);
+          } else {
+            for (int j = 0; j < run; ++j) acc += x[j] * w[static_cast<std::size_t>(j) * cout];
+          }
+        }
+        out[static_cast<std::size_t>(f) * cout + co] = acc;
+      }
+  }
+}
+}  // namespace
+
 StreamingTranscriber::Layer StreamingTranscriber::makeLayer(const TranscriberModel::Conv& c, int fin) {
+  if (c.kt > 8) throw duet::Error("StreamingTranscriber: a layer spans more than 8 frames");
   Layer l;
   l.conv = &c;
   l.fin = fin;
@@ -361,7 +419,6 @@ StreamingTranscriber::Layer StreamingTranscriber::makeLayer(const TranscriberMod
   l.pt = (c.kt - 1) / 2;
   l.rowLen = (fin + l.padF) * c.cin;
   l.ring.assign(static_cast<std::size_t>(c.kt) * l.rowLen, 0.f);
-  l.patch.assign(static_cast<std::size_t>(l.fout) * c.kt * c.kf * c.cin, 0.f);
   l.out.assign(static_cast<std::size_t>(l.fout) * c.cout, 0.f);
   return l;
 }
@@ -378,22 +435,13 @@ const float* StreamingTranscriber::pushRow(Layer& l, const float* row, bool relu
   std::memcpy(slot + (l.padF / 2) * c.cin, row, sizeof(float) * static_cast<std::size_t>(l.fin) * c.cin);
   const long long t = r - l.pt;  // the output row this input completes
   if (t < 0) return nullptr;
-  const int run = c.kf * c.cin, k = c.kt * run;
+  const float* rows[8];
   for (int dt = 0; dt < c.kt; ++dt) {
     const long long in = t - l.pt + dt;  // rows before the stream's start are zero slots
-    const float* src = &l.ring[static_cast<std::size_t>(((in % c.kt) + c.kt) % c.kt) * l.rowLen];
-    for (int f = 0; f < l.fout; ++f)
-      std::memcpy(&l.patch[static_cast<std::size_t>(f) * k + dt * run], src + f * c.strideF * c.cin, sizeof(float) * run);
+    rows[dt] = &l.ring[static_cast<std::size_t>(((in % c.kt) + c.kt) % c.kt) * l.rowLen];
   }
-  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  const Eigen::Map<const RowMat> p(l.patch.data(), l.fout, k), w(c.w.data(), k, c.cout);
-  Eigen::Map<RowMat> o(l.out.data(), l.fout, c.cout);
-  o.noalias() = p * w;
-  o.rowwise() += Eigen::Map<const Eigen::RowVectorXf>(c.b.data(), c.cout);
-  if (relu)
-    o = o.cwiseMax(0.f);
-  else
-    o = o.unaryExpr([](float v) { return sigmoid(v); });
+  convRow(rows, c, l.fout, l.out.data());
+  for (float& v : l.out) v = relu ? std::max(v, 0.f) : sigmoid(v);
   return l.out.data();
 }
 
@@ -413,6 +461,15 @@ StreamingTranscriber::StreamingTranscriber(std::shared_ptr<const TranscriberMode
   m_concat.assign(static_cast<std::size_t>(M::kNotes) * 33, 0.f);
   m_re.assign(kAllBins, 0.0);
   m_im.assign(kAllBins, 0.0);
+  m_buf.assign(2 * static_cast<std::size_t>(kRing) + 2 * M::kTaps, 0.f);
+  m_lowpass = m.lowpass;
+  m_kre.resize(static_cast<std::size_t>(M::kBinsPerOctave) * M::kTaps);
+  m_kim.resize(m_kre.size());
+  for (int k = 0; k < M::kTaps; ++k)
+    for (int b = 0; b < M::kBinsPerOctave; ++b) {
+      m_kre[static_cast<std::size_t>(b) * M::kTaps + k] = m.cqtRe[static_cast<std::size_t>(k) * M::kBinsPerOctave + b];
+      m_kim[static_cast<std::size_t>(b) * M::kTaps + k] = m.cqtIm[static_cast<std::size_t>(k) * M::kBinsPerOctave + b];
+    }
   m_stack1 = makeLayer(m.stack1, M::kContour);
   m_contour = makeLayer(m.contour, M::kContour);
   m_note1 = makeLayer(m.note1, M::kContour);
@@ -455,48 +512,50 @@ void StreamingTranscriber::push(const float* x, std::size_t n) {
   }
 }
 
-void StreamingTranscriber::step() {
+DUET_SIMD_CLONES void StreamingTranscriber::step() {
   const M& m = *m_model;
   const long long s = m_rows++;
   // The decimation chain as far as the input reaches: final samples once, the tail (which
   // would change with more input) afresh, zeros beyond, as a zero-padded window's end.
   m_final[0] = m_avail[0] = static_cast<long long>(M::kHop) * (s + m_cfg.cqtLookaheadFrames) + 1;
   constexpr int half = M::kTaps / 2;
-  auto decimate = [&](int o, long long n) {
-    double acc = 0;
-    const long long s0 = 2 * n - (half - 1);
-    for (int k = 0; k < M::kTaps; ++k) acc += double(m.lowpass[static_cast<std::size_t>(k)]) * level(o - 1, s0 + k);
-    return static_cast<float>(acc);
-  };
+  // Each level's new samples as 256-tap dot products over a contiguous copy of the level above.
+  float* buf = m_buf.data();
   for (int o = 1; o < M::kOctaves; ++o) {
     const long long fPrev = m_final[o - 1], aPrev = m_avail[o - 1];
     const long long fNew = fPrev >= half + 1 ? (fPrev - half - 1) / 2 + 1 : 0;
-    for (long long n = m_final[o]; n < fNew; ++n)
-      m_levels[static_cast<std::size_t>(o) * kRing + static_cast<std::size_t>(n % kRing)] = decimate(o, n);
-    m_final[o] = fNew;
-    const long long aNew = aPrev >= 2 ? (aPrev - 2) / 2 + 1 : 0;
-    m_avail[o] = std::max(aNew, fNew);
-    for (long long n = fNew; n < m_avail[o]; ++n)
-      m_prov[static_cast<std::size_t>(o) * kRing + static_cast<std::size_t>(n - fNew)] = decimate(o, n);
-  }
-  // The CQT of frame s: each octave's kernels around its centre, sample s * (256 >> o).
-  for (int o = 0; o < M::kOctaves; ++o) {
-    const long long c0 = s * (M::kHop >> o) - half;
-    double re[M::kBinsPerOctave] = {}, im[M::kBinsPerOctave] = {};
-    for (int k = 0; k < M::kTaps; ++k) {
-      const double v = level(o, c0 + k);
-      if (v == 0.0) continue;
-      const float* kr = &m.cqtRe[static_cast<std::size_t>(k) * M::kBinsPerOctave];
-      const float* ki = &m.cqtIm[static_cast<std::size_t>(k) * M::kBinsPerOctave];
-      for (int b = 0; b < M::kBinsPerOctave; ++b) {
-        re[b] += kr[b] * v;
-        im[b] += ki[b] * v;
+    const long long aNew = std::max(aPrev >= 2 ? (aPrev - 2) / 2 + 1 : 0, fNew);
+    const long long first = m_final[o];  // samples [first, aNew) are (re)computed
+    if (aNew > first) {
+      const long long lo = 2 * first - (half - 1), hi = 2 * (aNew - 1) - (half - 1) + M::kTaps;
+      for (long long i = lo; i < hi; ++i) buf[i - lo] = level(o - 1, i);
+      float* ring = &m_levels[static_cast<std::size_t>(o) * kRing];
+      float* prov = &m_prov[static_cast<std::size_t>(o) * kRing];
+      for (long long n = first; n < aNew; ++n) {
+        const float v = duet::dot(buf + (2 * (n - first)), m_lowpass.data(), M::kTaps);
+        if (n < fNew)
+          ring[static_cast<std::size_t>(n % kRing)] = v;
+        else
+          prov[static_cast<std::size_t>(n - fNew)] = v;
       }
+    }
+    m_final[o] = fNew;
+    m_avail[o] = aNew;
+  }
+  // The CQT of frame s: each octave's kernels around its centre, sample s * (256 >> o). As at a
+  // window's end, each octave is reflected at the last sample there is (the decimation, as in
+  // the window, padded with zeros).
+  for (int o = 0; o < M::kOctaves; ++o) {
+    const long long c0 = s * (M::kHop >> o) - half, end = m_avail[o];
+    for (int k = 0; k < M::kTaps; ++k) {
+      long long i = c0 + k;
+      if (i >= end) i = 2 * (end - 1) - i;
+      buf[k] = level(o, i);
     }
     const int base = (M::kOctaves - 1 - o) * M::kBinsPerOctave;
     for (int b = 0; b < M::kBinsPerOctave; ++b) {
-      m_re[static_cast<std::size_t>(base + b)] = re[b];
-      m_im[static_cast<std::size_t>(base + b)] = -im[b];
+      m_re[static_cast<std::size_t>(base + b)] = duet::dot(&m_kre[static_cast<std::size_t>(b) * M::kTaps], buf, M::kTaps);
+      m_im[static_cast<std::size_t>(base + b)] = -duet::dot(&m_kim[static_cast<std::size_t>(b) * M::kTaps], buf, M::kTaps);
     }
   }
   // 10 log10 |X|^2, normalised by the last 2 s; batch norm; harmonic stacking.

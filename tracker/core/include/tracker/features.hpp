@@ -28,6 +28,7 @@
 #include "common/dot.hpp"
 #include "common/fft.hpp"
 #include "tracker/embedding.hpp"
+#include "tracker/transcriber.hpp"
 
 namespace tracker {
 
@@ -57,9 +58,19 @@ struct FeatureConfig {
   // models/ in the data folder or a path. The spectrum part gets what the other parts leave.
   double embeddingWeight = 0.5;
   std::string embedding = "frame-embedding-v1";
+  // A transcription front end (tracker/transcriber.hpp: basic-pitch's network as a stream) as a
+  // fifth part, last: its onset activations for the 88 keys and a "nothing here" value, with this
+  // share of the dot product (0: none, the model is not loaded). The network looks ahead, so
+  // every part of a frame is delayed until its transcription is ready (delayFrames(), 10 frames
+  // = 200 ms at the defaults), on the rehearsal as on the live side, and the tracker carries the
+  // position it finds forward by the delay at the tempo. sampleRate must be 22050.
+  double transcriptionWeight = 0.0;
+  std::string transcription = "basic-pitch";  // a folder under models/ in the data folder, or a path
+  int transcriptionLookahead = 8;             // frames (11.6 ms) of audio its CQT waits for, [0, 16]
+  double transcriptionFloor = 0.05;
 
   double hopSeconds() const { return double(hopSamples) / sampleRate; }
-  double spectrumWeight() const { return 1.0 - onsetWeight - chromaWeight - embeddingWeight; }
+  double spectrumWeight() const { return 1.0 - onsetWeight - chromaWeight - embeddingWeight - transcriptionWeight; }
 };
 void readConfig(duet::config::Reader& r, FeatureConfig& c);
 nlohmann::json toJson(const FeatureConfig& c);
@@ -96,7 +107,13 @@ class FeatureExtractor {
   // own tempo.
   void setTempo(double ratio) noexcept;
 
-  // Whole-signal convenience (offline): frames = floor(len / hop).
+  // Frames a vector comes out after its audio (0 without the transcription part): process()
+  // call i returns frame i - delayFrames() (frame 0 while i is smaller).
+  int delayFrames() const { return m_delay; }
+  // Where the transcription part starts (its size: dimensions() - offset); -1: none.
+  int transcriptionOffset() const { return m_stream ? m_trOffset : -1; }
+
+  // Whole-signal convenience (offline): frames = floor(len / hop), delayed as process() is.
   std::vector<float> computeAll(const std::vector<float>& signal, std::size_t* frames);
 
  private:
@@ -115,6 +132,14 @@ class FeatureExtractor {
   std::unique_ptr<EmbeddingInput> m_embIn;
   std::vector<float> m_embX, m_embBias, m_unitSpec, m_unitOnset;  // bias = W * mean
   int m_embOffset = 0;
+  double computeFrame(const float* hop, float* out) noexcept;  // every part but the transcription
+  std::unique_ptr<StreamingTranscriber> m_stream;
+  int m_delay = 0, m_trOffset = 0;
+  static constexpr int kActRing = 64;
+  std::vector<float> m_act, m_popNote, m_popOnset;  // onset activations by transcriber frame
+  long long m_actNewest = -1, m_calls = 0;
+  std::vector<float> m_pending;  // (delay + 1) x dims: the frames waiting for their transcription
+  std::vector<double> m_pendingDb;
 };
 
 // Low-resolution features for the rough position estimator: the spectrum part and the onset

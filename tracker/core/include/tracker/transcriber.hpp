@@ -96,16 +96,19 @@ class NoteTranscriber {
 
 // The same network as a stream, each frame computed once, for a live input. Its semantics are
 // its own (not the windowed form's): a frame's CQT is taken when the input has reached
-// `cqtLookaheadFrames` hops past the frame's centre, with zeros for the audio not yet there
-// (the lower octaves' kernels reach up to 1.5 s ahead, so their recent frames are partial); the
+// `cqtLookaheadFrames` hops past the frame's centre, each octave reflected at the last sample
+// there is, as at a window's end (the lower octaves' kernels reach up to 1.5 s ahead); the
 // log spectrum is normalised by the minimum and maximum of the last 2 s (172 frames) instead of a
 // window's; convolutions start from zeros at the stream's start. Frame k comes out when the input
 // reaches 256 (k + latencyFrames()) + 1 samples. Feed a rehearsal through the same class so that
 // both sides share these semantics.
 //
-// Allocation-free after construction; push() costs ~3 M multiply-adds per 256 samples.
+// Allocation-free after construction; push() costs ~3 M multiply-adds per 256 samples. The
+// CQT's look-ahead matters: on a generated piece (gen1, tonejs' piano live, a hall, the violin
+// leaking) the onsets' offline DTW ceiling was 37.6% within 100 ms with 2 frames, 64.8% with 8
+// and 70.1% with 16, against 68.2% for the windowed form.
 struct StreamingTranscriberConfig {
-  int cqtLookaheadFrames = 2;  // [0, 16]
+  int cqtLookaheadFrames = 8;  // [0, 16]
 };
 
 class StreamingTranscriber {
@@ -128,9 +131,9 @@ class StreamingTranscriber {
     int fin = 0, fout = 0, padF = 0, pt = 0, rowLen = 0;
     long long pushed = 0;
     std::vector<float> ring;  // kt rows of rowLen
-    std::vector<float> patch, out;
+    std::vector<float> out;
   };
-  static Layer makeLayer(const TranscriberModel::Conv& c, int fin);
+  static Layer makeLayer(const TranscriberModel::Conv& c, int fin);  // kt <= 8
   static void resetLayer(Layer& l);
   // Pushes an input row; returns the output row (fout x cout) when one is complete, else null.
   static const float* pushRow(Layer& l, const float* row, bool relu);
@@ -150,6 +153,7 @@ class StreamingTranscriber {
   std::vector<float> m_rowMin, m_rowMax;
   std::vector<float> m_spec, m_hs, m_concat;
   std::vector<double> m_re, m_im;
+  std::vector<float> m_buf, m_lowpass, m_kre, m_kim;  // scratch; the CQT kernels as [bin][tap]
   Layer m_stack1, m_contour, m_note1, m_note2, m_onset1, m_onset2;
   std::vector<float> m_noteRing, m_onset1Ring;  // by row index, kRowRing rows
   static constexpr int kRowRing = 32;
