@@ -6,6 +6,7 @@
 #include <random>
 
 #include "alloc_counter.hpp"
+#include "common/error.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/features.hpp"
 #include "tracker/odtw.hpp"
@@ -134,6 +135,71 @@ TEST(Features, ProcessDoesNotAllocate) {
   const auto before = duet::test::allocationsOnThisThread();
   for (std::size_t pos = 0; pos + cfg.hopSamples <= x.size(); pos += cfg.hopSamples) fx.process(&x[pos], f.data());
   EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}
+
+// The transcription part (basic-pitch's onsets, streamed): every part of a frame comes out
+// delayFrames() later, the parts before it exactly as an extractor without it gives them (up to
+// their weights), the onset of a plucked A4 lands on its key at its time, and nothing allocates.
+TEST(Features, TheTranscriptionPartDelaysEveryPartAlike) {
+  FeatureConfig plain;
+  plain.embeddingWeight = 0.35;
+  plain.onsetWeight = 0.2;
+  plain.chromaWeight = 0.1;
+  FeatureConfig withT = plain;
+  withT.transcriptionWeight = 0.3;
+  FeatureExtractor a(plain), b(withT);
+  ASSERT_EQ(a.delayFrames(), 0);
+  ASSERT_EQ(b.delayFrames(), 10);  // 18 network frames of 256 samples + 2, less half a window
+  ASSERT_EQ(b.transcriptionOffset(), a.dimensions());
+  ASSERT_EQ(b.dimensions(), a.dimensions() + 89);
+  // Silence, then an A4 with six partials from 1.0 s, decaying, then silence.
+  std::vector<float> x(static_cast<std::size_t>(3.0 * 22050), 0.f);
+  for (std::size_t i = 22050; i < x.size(); ++i) {
+    const double t = double(i - 22050) / 22050;
+    double v = 0;
+    for (int h = 1; h <= 6; ++h) v += std::sin(2 * M_PI * 440 * h * t) / h;
+    x[i] = static_cast<float>(0.3 * std::exp(-t / 0.6) * v);
+  }
+  const int hop = plain.hopSamples, D = b.delayFrames();
+  std::vector<float> fa(static_cast<std::size_t>(a.dimensions())), fb(static_cast<std::size_t>(b.dimensions()));
+  const std::size_t frames = x.size() / static_cast<std::size_t>(hop), da = static_cast<std::size_t>(a.dimensions());
+  std::vector<float> pa(frames * da);  // the plain extractor's frames
+  int onsetFrame = -1;
+  float best = 0.f;
+  const auto before = duet::test::allocationsOnThisThread();
+  for (std::size_t i = 0; (i + 1) * hop <= x.size(); ++i) {
+    a.process(&x[i * hop], fa.data());
+    b.process(&x[i * hop], fb.data());
+    std::copy(fa.begin(), fa.end(), pa.begin() + static_cast<std::ptrdiff_t>(i * da));
+    double norm = 0, tnorm = 0;
+    for (int d = 0; d < b.dimensions(); ++d) norm += double(fb[d]) * fb[d];
+    for (int d = b.transcriptionOffset(); d < b.dimensions(); ++d) tnorm += double(fb[d]) * fb[d];
+    ASSERT_NEAR(norm, 1.0, 1e-4);
+    ASSERT_NEAR(tnorm, 0.3, 1e-4);
+    if (static_cast<int>(i) < D) continue;
+    // Each part before the transcription is frame i - D's, in direction.
+    const float* q = &pa[(i - static_cast<std::size_t>(D)) * da];
+    const int parts[][2] = {{0, a.bins() + 1}, {a.bins() + 1, 2 * (a.bins() + 1)}, {2 * (a.bins() + 1), a.embeddingOffset()},
+                            {a.embeddingOffset(), a.dimensions()}};
+    for (const auto& p : parts) {
+      double ab = 0, aa = 0, bb = 0;
+      for (int d = p[0]; d < p[1]; ++d) ab += double(q[d]) * fb[d], aa += double(q[d]) * q[d], bb += double(fb[d]) * fb[d];
+      ASSERT_NEAR(ab / std::sqrt(aa * bb), 1.0, 1e-5) << "frame " << i << ", dims " << p[0];
+    }
+    const float* t = &fb[static_cast<std::size_t>(b.transcriptionOffset())];
+    if (t[69 - 21] > best) best = t[69 - 21], onsetFrame = static_cast<int>(i) - D;
+  }
+  EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+  // The A4's onset: frame t covers samples up to (t + 1) hops, its window centred 1024 earlier.
+  ASSERT_GE(onsetFrame, 0);
+  const double at = ((onsetFrame + 1) * hop - plain.windowSamples / 2.0) / 22050;
+  EXPECT_NEAR(at, 1.0, 0.04);
+  EXPECT_GT(best / std::sqrt(0.3), 0.5);  // most of the part, at the onset
+  // Only at 22050 Hz, the model's rate.
+  FeatureConfig wrong = withT;
+  wrong.sampleRate = 44100;
+  wrong.maxHz = 10500;
+  EXPECT_THROW(FeatureExtractor{wrong}, duet::Error);
 }
 
 TEST(Dtw, SelfAlignmentIsTheDiagonal) {

@@ -13,20 +13,14 @@
 #include "duet/render.hpp"
 #include "duet/sampled_piano.hpp"
 #include "midi_builder.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace duet;
 
 namespace {
+using duet::test::TempDir;
 
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& name) : path(fs::temp_directory_path() / (name + "-" + std::to_string(::getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 // A struck-string-like note: `silence` s of nothing, then a decaying tone with two partials.
 void writeNote(const fs::path& file, double hz, double silence) {

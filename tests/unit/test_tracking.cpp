@@ -160,6 +160,71 @@ TEST_F(Tracking, OlderBundleKeepsTheFeaturesItWasMadeWith) {
   }
 }
 
+// With the transcription part the features come out 200 ms late (the network looks ahead): the
+// tracker carries what it finds forward by that delay at the tempo, so a take slower than the
+// rehearsal is not reported behind the pianist; the manifest records the part, and a live frame
+// still costs no allocation.
+TEST_F(Tracking, TheTranscriptionPartIsCarriedForwardByItsDelay) {
+  const fs::path withT = dir / "bundle-transcription";
+  tools::PrepareOptions po;
+  po.midi = dir / "score.mid";
+  po.rehearsal = dir / "rehearsal.wav";
+  po.out = withT;
+  po.soundfont = animator::synth::resolveSoundfont("fluid");
+  po.features.embeddingWeight = 0.35;
+  po.features.onsetWeight = 0.2;
+  po.features.chromaWeight = 0.1;
+  po.features.transcriptionWeight = 0.3;
+  tools::prepare(po, {});
+  const auto piece = tracker::Piece::load(bundle::Bundle::open(withT));
+  EXPECT_EQ(piece.features.transcriptionWeight, 0.3);
+  // The pianist at 0.7 of the score's tempo (the rehearsal was at 0.9), another piano, a room.
+  MonotoneMap truth;
+  const auto live = renderLive("beat,ratio\n0,0.7\n96,0.7\n", "timgm", 0.5, &truth);
+  // The same take through the bundle without the part: its signed error is the reference.
+  auto signedMedian = [&](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  std::vector<double> plainSigned;
+  {
+    tracker::Tracker t0(tracker::TrackerConfig{}, tracker::Piece::load(bundle::Bundle::open(dir / "bundle")));
+    for (std::size_t pos = 0; pos + t0.hopSamples() <= live.size(); pos += static_cast<std::size_t>(t0.hopSamples())) {
+      const auto& e = t0.process(&live[pos]);
+      if (e.state == tracker::State::kTracking && e.liveS > 4.0) plainSigned.push_back(e.refS - truth(e.liveS));
+    }
+  }
+  ASSERT_GT(plainSigned.size(), 200u);
+  tracker::Tracker trk(tracker::TrackerConfig{}, piece);
+  ASSERT_EQ(trk.features().delayFrames(), 10);
+  const auto hop = static_cast<std::size_t>(trk.hopSamples());
+  std::vector<tools::TrackedFrame> frames;
+  frames.reserve(live.size() / hop + 1);
+  std::vector<double> signedS;
+  signedS.reserve(live.size() / hop + 1);
+  trk.process(live.data());
+  const auto before = duet::test::allocationsOnThisThread();
+  for (std::size_t pos = hop; pos + hop <= live.size(); pos += hop) {
+    const auto& e = trk.process(&live[pos]);
+    frames.push_back({e.liveS, e.refS, e.state == tracker::State::kWaiting});
+    if (e.state == tracker::State::kTracking && e.liveS > 4.0) signedS.push_back(e.refS - truth(e.liveS));
+  }
+  EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+  const auto s = tools::scoreTracking(frames, truth);
+  std::cout << "transcription part, slow take: mean " << s.meanMs << " ms, median " << s.medianMs << " ms, within 100 ms "
+            << 100 * s.within100 << "%\n";
+  EXPECT_LT(s.meanMs, 90.0);
+  EXPECT_LT(s.medianMs, 70.0);
+  EXPECT_GT(s.within100, 0.9);
+  // Not carried forward, the 200 ms delay puts it (1 - 0.7 / 0.9) * 200 = 44 ms of the rehearsal
+  // (40 ms of the score) further ahead than the plain features are (measured: +21 ms of the
+  // score for those, +40 ms with the part and +75 ms without carrying it forward).
+  ASSERT_GT(signedS.size(), 200u);
+  const double plain = signedMedian(plainSigned), part = signedMedian(signedS);
+  std::cout << "signed median (score s): plain " << plain << ", with the transcription part " << part << "\n";
+  EXPECT_NEAR(part, plain, 0.03);
+}
+
 // The violin in the room: the bundle also holds the rehearsal with the violin part mixed in at
 // the rehearsal's timing, and the tracker costs each cell by the cheaper of the two references.
 TEST_F(Tracking, TheBundleHoldsTheRehearsalWithTheViolinInIt) {

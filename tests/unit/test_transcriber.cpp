@@ -14,6 +14,7 @@
 #include "common/midi.hpp"
 #include "duet/render.hpp"
 #include "midi_builder.hpp"
+#include "temp_dir.hpp"
 #include "tracker/transcriber.hpp"
 
 namespace fs = std::filesystem;
@@ -22,6 +23,7 @@ using tracker::NoteActivations;
 using tracker::TranscriberModel;
 
 namespace {
+using duet::test::TempDir;
 
 struct Played {
   std::vector<int> keys;  // MIDI pitches
@@ -103,14 +105,6 @@ void checkActivations(const NoteActivations& a, double bassSlack = 0.035) {
   EXPECT_LT(most, 0.2f);
 }
 
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& name) : path(fs::temp_directory_path() / (name + "-" + std::to_string(::getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 }  // namespace
 

@@ -183,6 +183,7 @@ class Tracker {
   int trackerCount() const { return static_cast<int>(m_odtw.size()); }
   const OnlineDtw& odtw(int i) const { return *m_odtw[static_cast<std::size_t>(i)]; }
   const float* lastFeatures() const { return m_frame.data(); }  // the last live frame's vector
+  const FeatureExtractor& features() const { return m_features; }  // delayFrames(): how late frames come
   const MusicDetector& detector() const { return m_detector; }
 
  private:
