@@ -16,8 +16,9 @@
 // each contributes (basic-pitch's own inference keeps the same 15-frame margins, but advances by
 // 141.27 frames, so its frames drift off the grid at every window boundary).
 //
-// Not real-time: each window is normalised as a whole, so a frame depends on audio up to 1.8 s
-// after it, and a window costs about 0.5 G multiply-adds. It is pure (no threads, no devices).
+// NoteTranscriber is not real-time: each window is normalised as a whole, so a frame depends on
+// audio up to 1.8 s after it, and a window costs about 0.5 G multiply-adds. StreamingTranscriber
+// (below) is the live form. Both are pure (no threads, no devices).
 #include <cstddef>
 #include <filesystem>
 #include <memory>
