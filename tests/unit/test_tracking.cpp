@@ -56,6 +56,7 @@ class Tracking : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir = fs::temp_directory_path() / ("duet-tracking-" + std::to_string(::getpid()));
+    fs::remove_all(dir);
     fs::create_directories(dir);
     // The first 24 bars of the demo piece (about 20 s).
     const auto full = midi::read(DUET_SOURCE_DIR "/pieces/kreutzer-presto/score.mid");
@@ -73,6 +74,10 @@ class Tracking : public ::testing::Test {
     po.out = dir / "bundle";
     po.soundfont = reh.soundfont;
     tools::prepare(po, {});
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);  // a later process with the same pid must not find this one's files
   }
   static std::vector<float> renderLive(const std::string& curve, const std::string& soundfont, double rt60,
                                        MonotoneMap* truth) {
@@ -181,20 +186,23 @@ TEST_F(Tracking, TheTranscriptionPartIsCarriedForwardByItsDelay) {
   // The pianist at 0.7 of the score's tempo (the rehearsal was at 0.9), another piano, a room.
   MonotoneMap truth;
   const auto live = renderLive("beat,ratio\n0,0.7\n96,0.7\n", "timgm", 0.5, &truth);
-  // The same take through the bundle without the part: its signed error is the reference.
-  auto signedMedian = [&](std::vector<double> v) {
+  auto signedMedian = [](std::vector<double> v) {
     std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
     return v[v.size() / 2];
   };
-  std::vector<double> plainSigned;
+  // The same bundle on a take at the rehearsal's own tempo, where carrying forward changes
+  // nothing: its signed error is the reference.
+  std::vector<double> sameTempo;
   {
-    tracker::Tracker t0(tracker::TrackerConfig{}, tracker::Piece::load(bundle::Bundle::open(dir / "bundle")));
-    for (std::size_t pos = 0; pos + t0.hopSamples() <= live.size(); pos += static_cast<std::size_t>(t0.hopSamples())) {
-      const auto& e = t0.process(&live[pos]);
-      if (e.state == tracker::State::kTracking && e.liveS > 4.0) plainSigned.push_back(e.refS - truth(e.liveS));
+    MonotoneMap t1;
+    const auto at1 = renderLive("beat,ratio\n0,0.9\n96,0.9\n", "timgm", 0.5, &t1);
+    tracker::Tracker t0(tracker::TrackerConfig{}, piece);
+    for (std::size_t pos = 0; pos + t0.hopSamples() <= at1.size(); pos += static_cast<std::size_t>(t0.hopSamples())) {
+      const auto& e = t0.process(&at1[pos]);
+      if (e.state == tracker::State::kTracking && e.liveS > 4.0) sameTempo.push_back(e.refS - t1(e.liveS));
     }
   }
-  ASSERT_GT(plainSigned.size(), 200u);
+  ASSERT_GT(sameTempo.size(), 200u);
   tracker::Tracker trk(tracker::TrackerConfig{}, piece);
   ASSERT_EQ(trk.features().delayFrames(), 10);
   const auto hop = static_cast<std::size_t>(trk.hopSamples());
@@ -216,13 +224,12 @@ TEST_F(Tracking, TheTranscriptionPartIsCarriedForwardByItsDelay) {
   EXPECT_LT(s.meanMs, 90.0);
   EXPECT_LT(s.medianMs, 70.0);
   EXPECT_GT(s.within100, 0.9);
-  // Not carried forward, the 200 ms delay puts it (1 - 0.7 / 0.9) * 200 = 44 ms of the rehearsal
-  // (40 ms of the score) further ahead than the plain features are (measured: +21 ms of the
-  // score for those, +40 ms with the part and +75 ms without carrying it forward).
+  // Not carried forward, the 200 ms delay would put the slow take (1 - 0.7 / 0.9) * 200 = 44 ms
+  // of the rehearsal (40 ms of the score) further ahead than the take at the rehearsal's tempo.
   ASSERT_GT(signedS.size(), 200u);
-  const double plain = signedMedian(plainSigned), part = signedMedian(signedS);
-  std::cout << "signed median (score s): plain " << plain << ", with the transcription part " << part << "\n";
-  EXPECT_NEAR(part, plain, 0.03);
+  const double same = signedMedian(sameTempo), slow = signedMedian(signedS);
+  std::cout << "signed median (score s): at the rehearsal's tempo " << same << ", slower " << slow << "\n";
+  EXPECT_NEAR(slow, same, 0.025);
 }
 
 // The violin in the room: the bundle also holds the rehearsal with the violin part mixed in at
