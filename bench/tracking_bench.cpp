@@ -555,7 +555,7 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       int look = -1, block = 0;
       const std::string mode = std::getenv("DUET_BENCH_BASICPITCH");
       const bool stream = mode == "stream";
-      std::sscanf(mode.c_str(), "%d,%d", &look, &block);
+      if (std::sscanf(mode.c_str(), "%d,%d", &look, &block) != 2) look = -1;  // "1": the windowed form
       tracker::StreamingTranscriberConfig stc;
       if (const char* la = std::getenv("DUET_BENCH_BP_LOOKAHEAD")) stc.cqtLookaheadFrames = std::atoi(la);
       tracker::StreamingTranscriber st(model, stc);
