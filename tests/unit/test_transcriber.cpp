@@ -72,8 +72,8 @@ float meanNote(const NoteActivations& a, int key, double from, double to) {
 }
 
 // bassSlack: how late a bass key's (below C3) onset may peak. The stream takes a frame's CQT
-// with zeros for the audio not yet there, and a bass kernel reaches 0.2-1.5 s ahead, so its
-// onsets come up later than the window's.
+// with only cqtLookaheadFrames of audio after it (reflected beyond), and a bass kernel reaches
+// 0.2-1.5 s ahead, so its onsets come up later than the window's.
 void checkActivations(const NoteActivations& a, double bassSlack = 0.035) {
   ASSERT_GT(a.frames, 8.5 / NoteActivations::kHopSeconds);
   for (const auto& p : kPlayed) {
@@ -115,8 +115,8 @@ TEST(Transcriber, NamesTheKeysThatSoundAndWhenTheyStartOnTwoPianos) {
   }
 }
 
-// The streaming form (its own normalisation, zeros for the audio not yet there) finds the same
-// notes on both pianos (a G2's onset 52 ms late on FluidR3).
+// The streaming form (its own normalisation, only a few frames of audio ahead) finds the same
+// notes on both pianos; a bass key's onset may come up to 70 ms late.
 TEST(Transcriber, TheStreamNamesTheSameKeys) {
   tracker::StreamingTranscriber st(TranscriberModel::shared(TranscriberModel::defaultDir()));
   for (const char* sf : {"fluid", "timgm"}) {
