@@ -108,6 +108,14 @@ M::Conv conv(const std::map<std::string, Tensor>& t, const std::filesystem::path
 
 float sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
 
+// A window of the signal from sample `start` (which may be negative), zeros outside it.
+void copyWindow(const float* x, std::size_t n, long long start, float* win) {
+  for (int i = 0; i < M::kWindow; ++i) {
+    const long long s = start + i;
+    win[i] = s >= 0 && s < static_cast<long long>(n) ? x[s] : 0.f;
+  }
+}
+
 enum class Act { kRelu, kSigmoid };
 
 // out[T][Fout][cout] = act(b + sum in[t + dt - pt][f * s + df - pf][ci] w[dt][df][ci][co]), zero
@@ -306,10 +314,7 @@ NoteActivations NoteTranscriber::transcribe(const float* x, std::size_t n) {
   for (std::size_t first = 0; first < a.frames; first += kKeptFrames) {
     // Frame j of this window is output frame first + j - kFirstKept.
     const long long start = static_cast<long long>(first) * M::kHop - static_cast<long long>(kFirstKept) * M::kHop;
-    for (int i = 0; i < M::kWindow; ++i) {
-      const long long s = start + i;
-      win[static_cast<std::size_t>(i)] = s >= 0 && s < static_cast<long long>(n) ? x[s] : 0.f;
-    }
+    copyWindow(x, n, start, win.data());
     window(win.data(), note.data(), onset.data());
     for (int j = kFirstKept; j < kFirstKept + kKeptFrames; ++j) {
       const std::size_t k = first + static_cast<std::size_t>(j - kFirstKept);
@@ -335,10 +340,7 @@ NoteActivations NoteTranscriber::transcribeCausal(const float* x, std::size_t n,
     // Window frame j is output frame first + blockFrames - 1 - last + j.
     const long long shift = static_cast<long long>(first) + blockFrames - 1 - last;
     const long long start = shift * M::kHop;
-    for (int i = 0; i < M::kWindow; ++i) {
-      const long long s = start + i;
-      win[static_cast<std::size_t>(i)] = s >= 0 && s < static_cast<long long>(n) ? x[s] : 0.f;
-    }
+    copyWindow(x, n, start, win.data());
     window(win.data(), note.data(), onset.data());
     for (int j = last - blockFrames + 1; j <= last; ++j) {
       const long long k = shift + j;
