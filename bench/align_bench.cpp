@@ -1,5 +1,6 @@
 // Offline alignment benchmark: a long rehearsal (10 minutes or more) aligned to the synthesized
-// reference by the multiscale DTW of `duet prepare`. Prints wall time, peak memory (RSS) and
+// reference as `duet prepare` does (tracker/alignment.hpp: features and onsets, multiscale DTW,
+// onset anchors). Prints wall time, peak memory (RSS) and
 // accuracy against the known warp of the rendered rehearsal (another soundfont, a tempo curve
 // with rubato, a room).
 #include <sys/resource.h>
@@ -16,6 +17,8 @@
 #include "common/cli.hpp"
 #include "duet/render.hpp"
 #include "duet/room.hpp"
+#include "common/error.hpp"
+#include "tracker/alignment.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/features.hpp"
 
@@ -34,6 +37,7 @@ int main(int argc, char** argv) {
   try {
     const std::vector<cli::Option> opts = {{"--midi", "FILE", "piece (default: the Kreutzer movement from ../shared, else the demo piece repeated)"},
                                            {"--minutes", "M", "repeat the piece up to at least this long (default 10)"},
+                                           {"--onsets", "W", "alignment.transcriptionWeight (default: duet prepare's; 0: the features alone)"},
                                            {"--help", "", "show this help"}};
     cli::Args a(argc, argv, opts);
     if (a.has("--help")) {
@@ -81,17 +85,22 @@ int main(int argc, char** argv) {
     refMono.clear();
     rehMono.clear();
     tracker::FeatureConfig fc;
-    tracker::FeatureExtractor fx(fc);
-    std::size_t nRef = 0, nReh = 0;
-    const auto fRef = fx.computeAll(refAll, &nRef);
-    const auto fReh = fx.computeAll(rehAll, &nReh);
+    tracker::AlignmentConfig ac;  // duet prepare's defaults
+    ac.transcriptionWeight = a.number("--onsets", ac.transcriptionWeight);
+    if (ac.transcriptionWeight < 0 || ac.transcriptionWeight > 1) throw UsageError("--onsets must be in [0, 1]");
+    if (ac.transcriptionWeight == 0) ac.anchorThreshold = 0;  // the anchors need the transcription
+    const auto tf = std::chrono::steady_clock::now();
+    auto fRef = tracker::alignmentFrames(refAll, fc, ac);
+    auto fReh = tracker::alignmentFrames(rehAll, fc, ac);
+    const double framesWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - tf).count();
+    const std::size_t nRef = fRef.rows, nReh = fReh.rows;
     refAll.clear();
     rehAll.clear();
     refAll.shrink_to_fit();
     rehAll.shrink_to_fit();
     const double rssBefore = peakRssMb();
     const auto t0 = std::chrono::steady_clock::now();
-    const auto path = tracker::multiscaleDtw(fReh.data(), nReh, fRef.data(), nRef, fx.dimensions());
+    const auto path = tracker::alignFrames(fReh, fRef, fc, ac);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // Accuracy: for each path point, the reference time the rehearsal frame truly corresponds to.
     const double hop = fc.hopSeconds();
@@ -113,7 +122,9 @@ int main(int argc, char** argv) {
     // Working memory of the finest level: one direction byte per band cell, a row offset per
     // rehearsal frame, two cost rows of reference length, the path; coarser levels are smaller.
     const double dtwMb = (path.cellsVisited + nReh * 8.0 + 2.0 * nRef * 8 + path.points.size() * 8.0) / 1e6;
-    std::printf("multiscale DTW: %.2f s, %zu band cells, working memory %.1f MB (finest level); process peak RSS\n"
+    std::printf("frames (features%s) of both: %.1f s, %.0fx real time over the two\n",
+                ac.transcriptionWeight > 0 ? " and basic-pitch's onsets" : "", framesWall, 2 * nReh * hop / framesWall);
+    std::printf("multiscale DTW (and the onset anchors): %.2f s, %zu band cells, working memory %.1f MB (finest level); process peak RSS\n"
                 "  %.0f MB before the DTW, %.0f MB after (the rendered audio dominates)\n",
                 wall, path.cellsVisited, dtwMb, rssBefore, peakRssMb());
     std::printf("accuracy on the known warp: mean %.1f ms, median %.1f ms, p95 %.1f ms, %.1f%% within 50 ms\n", mean,

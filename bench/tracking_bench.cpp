@@ -8,6 +8,7 @@
 // Error: how far the reported rehearsal position is from the truth, converted to live time by
 // the local slope of the truth (d rehearsal / d live), sampled causally (every frame's report).
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -34,6 +35,7 @@
 #include "plot/plot.hpp"
 #include "tracker/io/runner.hpp"
 #include "recorded_piano.hpp"
+#include "tracker/alignment.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/tracker.hpp"
 #include "tracker/transcriber.hpp"
@@ -241,19 +243,14 @@ Case renderScoreCase(const std::string& name, const Piece& p, const LiveSpec& s)
   }
   if (!violin.empty()) {
     violin.resize(all.samples.size(), 0.f);
-    double pe = 0, ve = 0;
-    for (std::size_t i = 0; i < all.samples.size(); ++i) {
-      pe += double(all.samples[i]) * all.samples[i];
-      ve += double(violin[i]) * violin[i];
-    }
-    const double gain = ve > 0 ? std::sqrt(pe / ve) * std::pow(10.0, -s.violinLeakDb / 20.0) : 0.0;
+    const double gain = tools::gainUnder(all.samples, violin, s.violinLeakDb);
     if (s.closedLoop) {
       c.loop = std::make_shared<LoopViolin>();
       c.loop->events = animator::ScorePlayer::eventsOf(p.score, {p.violinTrack});
       c.loop->soundfont = animator::synth::resolveSoundfont("fluid");
       c.loop->gain = gain;
     } else {
-      for (std::size_t i = 0; i < all.samples.size(); ++i) all.samples[i] += static_cast<float>(gain * violin[i]);
+      tools::mixUnder(all.samples, violin, s.violinLeakDb);
     }
   }
   tools::RoomOptions room;
@@ -670,6 +667,252 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
   return res;
 }
 
+// ---- offline alignment (--alignment) --------------------------------------------------------
+//
+// What `duet prepare` puts in a bundle and what `duet eval tracking` measures with: a recording
+// of a piece aligned to the piece's synthesized reference (FluidR3, dry, as prepare renders it),
+// scored against the exact timing (rendered pieces: every 20 ms of the music; ASAP: each
+// performance note paired with the score's, noteTruth). Error = |aligned - true reference time|
+// in ms of the reference. The recording's piano is the rehearsal a user records (another piano,
+// a room) or a concert's piano channel (a hall, noise, the violin leaking at -6 dB).
+// Variants: tracker::AlignmentConfig's transcriptionWeight, straightenSeconds and anchorThreshold,
+// as triples in DUET_BENCH_ALIGN (default "0:0:0,0.5:0:0,0.75:0:0,1:0:0"), each from the same
+// features and activations.
+struct AlignCase {
+  std::string name;
+  std::vector<float> rec, ref;                   // mono, kRate
+  std::vector<std::pair<double, double>> truth;  // (recording s, reference s) checkpoints
+};
+
+int runAlignment(const fs::path& work, const fs::path& shared, const std::function<bool(const std::string&)>& want,
+                 const fs::path& jsonOut, const fs::path& plotDir) {
+  // (transcriptionWeight, straightenSeconds, anchorThreshold), "W:S:A,W:S:A...".
+  std::vector<std::array<double, 3>> variants;
+  {
+    const char* w = std::getenv("DUET_BENCH_ALIGN");
+    std::istringstream is(w && *w ? w : "0:0:0,0.5:0:0,0.75:0:0,1:0:0");
+    for (std::string x; std::getline(is, x, ',');) {
+      std::array<double, 3> v{0, 0, 0};
+      std::istringstream vs(x);
+      std::string part;
+      for (std::size_t k = 0; k < 3 && std::getline(vs, part, ':'); ++k) v[k] = std::stod(part);
+      variants.push_back(v);
+    }
+  }
+  const auto fluid = animator::synth::resolveSoundfont("fluid");
+  auto render = [&](const midi::File& f, std::vector<int> tracks, const std::string& sound, const std::string& curve,
+                    const tools::RoomOptions& room, tools::RenderResult* out) {
+    tools::RenderOptions ro;
+    ro.tracks = std::move(tracks);
+    ro.soundfont = bench::pianoSound(work, sound);
+    if (!curve.empty()) ro.curve = TempoCurve::parse(curve, "alignment");
+    ro.tailSeconds = 1.0;
+    auto r = tools::renderMidi(f, ro);
+    if (room.rt60Seconds > 0 || room.noiseDb > -200) tools::applyRoom(r.audio, room);
+    if (out) *out = r;
+    return toMono(r.audio);
+  };
+  struct Sound {
+    std::string name, piano;
+    tools::RoomOptions room;
+    double leakDb;  // NaN: no violin
+  };
+  tools::RoomOptions dry, small, hall;
+  small.rt60Seconds = 0.4;
+  small.noiseDb = -60;
+  small.seed = 5;
+  hall.rt60Seconds = 1.8;
+  hall.noiseDb = -45;
+  hall.seed = 7;
+  const double none = std::nan("");
+  std::string concertSf = "csound";
+  try {
+    bench::pianoSound(work, concertSf);
+  } catch (const duet::Error&) {
+    concertSf = "musescore";
+  }
+  const std::vector<Sound> sounds = {{"fluid-dry", "fluid", dry, none},
+                                     {"salamander-room", "recorded:salamander", small, none},
+                                     {"tonejs-hall", "recorded:tonejs", hall, none},
+                                     {concertSf + "-hall-leak", concertSf, hall, 6.0},
+                                     {"salamander-hall-leak", "recorded:salamander", hall, 6.0}};
+  std::vector<AlignCase> cases;
+  // Rendered pieces, at the benchmark's rehearsal rubato.
+  std::vector<std::pair<std::string, midi::File>> scores = {{"demo", midi::read(DUET_SOURCE_DIR "/pieces/kreutzer-presto/score.mid")},
+                                                            {"gen1", generatedPiece(1, 40, 100)},
+                                                            {"gen2", generatedPiece(2, 32, 72)}};
+  if (!shared.empty()) {
+    const fs::path k = shared / "duet-scores/mutopia/generated-midi/BeethovenLv_O47_Violinsonata_No9_1.mid";
+    if (fs::exists(k)) {
+      const auto full = midi::read(k);
+      scores.push_back({"kreutzer-b200", midi::excerpt(full, full.beatsAtBar(200), full.beatsAtBar(260))});
+      scores.push_back({"kreutzer-adagio", midi::excerpt(full, full.beatsAtBar(5), full.beatsAtBar(19))});
+    }
+  }
+  const std::string curve = "beat,ratio\n0,0.95\n32,1.0\n64,0.92\n96,1.0\n";
+  auto add = [&](AlignCase c) {
+    std::cerr << "bench: alignment case " << c.name << " (" << c.rec.size() / kRate << " s)\n";
+    cases.push_back(std::move(c));
+  };
+  for (const auto& [name, score] : scores) {
+    std::vector<int> piano, violin;
+    for (std::size_t k = 0; k < score.tracks.size(); ++k)
+      if (!score.tracks[k].notes.empty()) (score.tracks[k].program == 40 ? violin : piano).push_back(static_cast<int>(k));
+    std::vector<float> ref;
+    for (const auto& snd : sounds) {
+      const std::string full = "align/" + name + "/" + snd.name;
+      if (!want(full) || (!std::isnan(snd.leakDb) && violin.empty())) continue;
+      if (ref.empty()) ref = render(score, piano, "fluid", "", dry, nullptr);
+      AlignCase c;
+      c.name = full;
+      tools::RenderResult r;
+      auto mono = render(score, piano, snd.piano, curve, tools::RoomOptions{}, &r);
+      if (!std::isnan(snd.leakDb)) {
+        tools::mixUnder(mono, render(score, violin, "fluid", curve, tools::RoomOptions{}, nullptr), snd.leakDb);
+      }
+      if (snd.room.rt60Seconds > 0 || snd.room.noiseDb > -200) {
+        audio::Buffer b{kRate, 1, mono};
+        tools::applyRoom(b, snd.room);
+        mono = std::move(b.samples);
+      }
+      c.rec = std::move(mono);
+      c.ref = ref;
+      // Every 20 ms from the first note to 0.5 s before the last onset's end.
+      const double endRec = r.liveToReference.inverse(score.durationSeconds) - 0.5;
+      for (double t = r.liveToReference.inverse(0.0); t < endRec; t += 0.02) c.truth.emplace_back(t, r.liveToReference(t));
+      add(std::move(c));
+    }
+  }
+  // Real pianists: each ASAP rehearsal performance aligned to its score's reference.
+  if (!shared.empty()) {
+    const fs::path asap = shared / "piano-performances/asap-dataset";
+    const std::vector<std::tuple<std::string, std::string, std::string>> perfs = {
+        {"bach-848", "Bach/Prelude/bwv_848", "Denisova06M"},
+        {"schubert-d899-3", "Schubert/Impromptu_op.90_D.899/3", "Hou06M"},
+        {"chopin-berceuse", "Chopin/Berceuse_op_57", "LeungM07M"},
+        {"beethoven-8-1", "Beethoven/Piano_Sonatas/8-1", "ChenS01"},
+        {"rachmaninoff-23-4", "Rachmaninoff/Preludes_op_23/4", "ChenGuang12M"},
+        {"debussy-reflets", "Debussy/Images_Book_1/1_Reflets_dans_lEau", "Kleisen11M"},
+        {"mozart-12-1", "Mozart/Piano_Sonatas/12-1", "ADIG01"},
+        {"beethoven-5-1", "Beethoven/Piano_Sonatas/5-1", "Colafelice02M"},
+    };
+    for (const auto& [name, dir, perf] : perfs) {
+      const fs::path d = asap / dir;
+      if (!fs::exists(d / (perf + ".mid"))) continue;
+      std::vector<float> ref;
+      for (const auto& snd : {sounds[0], sounds[1], sounds[2]}) {  // no violin: no leak
+        const std::string full = "align/asap-" + name + "/" + snd.name;
+        if (!want(full)) continue;
+        const auto scoreMidi = midi::read(d / "midi_score.mid");
+        const auto perfMidi = midi::read(d / (perf + ".mid"));
+        if (ref.empty()) ref = render(scoreMidi, {}, "fluid", "", dry, nullptr);
+        std::vector<double> sb, pb;
+        for (const auto& [t, l] : readAnnotations(d / "midi_score_annotations.txt")) sb.push_back(t);
+        for (const auto& [t, l] : readAnnotations(d / (perf + "_annotations.txt"))) pb.push_back(t);
+        AlignCase c;
+        c.name = full;
+        c.rec = render(perfMidi, {}, snd.piano, "", snd.room, nullptr);
+        c.ref = ref;
+        c.truth = noteTruth(scoreMidi, sb, perfMidi, pb);  // (performance s, score s)
+        if (c.truth.size() < 20) continue;
+        add(std::move(c));
+      }
+    }
+  }
+  // Features and activations once per recording; the representations from them.
+  tracker::FeatureConfig fc = g_features;
+  fc.transcriptionWeight = 0;
+  const auto model = tracker::TranscriberModel::shared(tracker::TranscriberModel::defaultDir());
+  nlohmann::json out = nlohmann::json::array();
+  std::printf("%-44s", "alignment case (median ms / % within 50 / % within 100)");
+  for (const auto& [w, st, an] : variants) std::printf(" on %.2f st %.1f an %.1f", w, st, an);
+  std::printf("\n");
+  std::map<std::array<double, 3>, std::vector<double>> w100ByWeight;
+  struct RefAnalysis {
+    std::vector<float> features;
+    tracker::NoteActivations act;
+    std::size_t rows;
+  };
+  std::map<std::string, RefAnalysis> refCache;
+  for (const auto& c : cases) {
+    auto analyse = [&](const std::vector<float>& x, std::size_t* rows, int* dims) {
+      tracker::FeatureExtractor fx(fc);
+      auto f = fx.computeAll(x, rows);
+      *dims = fx.dimensions();
+      tracker::NoteTranscriber tr(model);
+      return std::make_pair(std::move(f), tr.transcribe(x.data(), x.size()));
+    };
+    std::size_t nr = 0, mr = 0;
+    int dims = 0;
+    const auto a = analyse(c.rec, &nr, &dims);
+    // The reference is one per piece: analysed once.
+    const std::string piece = c.name.substr(0, c.name.rfind('/'));
+    if (refCache.count(piece) == 0) {
+      int d = 0;
+      auto r = analyse(c.ref, &mr, &d);
+      refCache.emplace(piece, RefAnalysis{std::move(r.first), std::move(r.second), mr});
+    }
+    const RefAnalysis& rc = refCache.at(piece);
+    mr = rc.rows;
+    const auto b = std::make_pair(std::cref(rc.features), std::cref(rc.act));
+    std::printf("%-44s", c.name.c_str());
+    nlohmann::json row = {{"case", c.name}};
+    std::unique_ptr<plot::Figure> fig;
+    plot::Panel* errPanel = nullptr;
+    if (!plotDir.empty()) {
+      fig = std::make_unique<plot::Figure>(1400, 700, c.name);
+      errPanel = &fig->panel("recording (s)", "aligned - true reference time (ms)");
+      errPanel->yRange(-1000, 1000).hline(100, plot::kLightGray).hline(-100, plot::kLightGray).hline(0, plot::kGray);
+    }
+    const std::array<plot::Color, 5> colours = {plot::kGray, plot::kBlue, plot::kOrange, plot::kGreen, plot::kRed};
+    std::size_t variant = 0;
+    for (const auto& [w, st, an] : variants) {
+      tracker::AlignmentConfig ac;
+      ac.transcriptionWeight = w;
+      ac.straightenSeconds = st;
+      ac.anchorThreshold = an;
+      const auto fa = tracker::alignmentFrames(a.first, nr, dims, &a.second, fc, ac);
+      const auto fb = tracker::alignmentFrames(b.first, mr, dims, &b.second, fc, ac);
+      const auto path = tracker::alignFrames(fa, fb, fc, ac);
+      const MonotoneMap map(tracker::pathToPoints(path, fc.hopSeconds()));
+      std::vector<double> e, xs, signedMs;
+      for (const auto& [t, r] : c.truth) {
+        e.push_back(std::abs(map(t) - r) * 1000);
+        xs.push_back(t);
+        signedMs.push_back(std::clamp((map(t) - r) * 1000, -1000.0, 1000.0));
+      }
+      if (errPanel) {
+        char label[64];
+        std::snprintf(label, sizeof label, "onsets %.2f, straighten %.1f s, anchors %.1f", w, st, an);
+        errPanel->line(xs, signedMs, colours[variant % colours.size()], label);
+      }
+      ++variant;
+      const double w50 = 100.0 * std::count_if(e.begin(), e.end(), [](double x) { return x <= 50; }) / std::max<std::size_t>(1, e.size());
+      const double w100 = 100.0 * std::count_if(e.begin(), e.end(), [](double x) { return x <= 100; }) / std::max<std::size_t>(1, e.size());
+      std::printf("  %5.0f %5.1f %5.1f", pct(e, 0.5), w50, w100);
+      w100ByWeight[{w, st, an}].push_back(w100);
+      row["w" + std::to_string(w) + "_s" + std::to_string(st) + "_a" + std::to_string(an)] = {{"median_ms", pct(e, 0.5)}, {"within_50_pct", w50}, {"within_100_pct", w100}};
+    }
+    std::printf("\n");
+    std::fflush(stdout);
+    if (fig) {
+      std::string file = c.name;
+      std::replace(file.begin(), file.end(), '/', '_');
+      fig->save(plotDir / (file + ".png"));
+    }
+    out.push_back(row);
+  }
+  std::printf("%-44s", "mean within 100 ms");
+  for (const auto& v : variants) {
+    double m = 0;
+    for (double x : w100ByWeight[v]) m += x / double(w100ByWeight[v].size());
+    std::printf("        %5.1f      ", m);
+  }
+  std::printf("\n");
+  if (!jsonOut.empty()) std::ofstream(jsonOut) << out.dump(1) << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -681,6 +924,7 @@ int main(int argc, char** argv) {
         {"--plots", "DIR", "write one PNG per case"},
         {"--json", "FILE", "write the results as JSON"},
         {"--config", "FILE", "tracker config JSON (as duet-tracker --config)"},
+        {"--alignment", "", "only the offline alignment cases (duet prepare / duet eval tracking's representation)"},
         {"--help", "", "show this help"}};
     cli::Args a(argc, argv, opts);
     if (a.has("--help")) {
@@ -710,6 +954,7 @@ int main(int argc, char** argv) {
       errors.throwIfErrors(*p);
     }
     auto want = [&](const std::string& n) { return filter.empty() || n.find(filter) != std::string::npos; };
+    if (a.has("--alignment")) return runAlignment(work, shared, want, a.value("--json", ""), plots);
 
     std::vector<Result> results;
     auto report = [&](const Result& r) {

@@ -208,15 +208,7 @@ std::vector<float> renderCondition(const midi::File& f, const Condition& c) {
     tools::RenderOptions vo = ro;
     vo.tracks = {1};
     vo.soundfont = bench::pianoSound(g_work, c.violinFont);
-    const auto v = tools::renderMidi(f, vo);
-    double pe = 0, ve = 0;
-    const std::size_t n = std::min(piano.audio.samples.size(), v.audio.samples.size());
-    for (std::size_t i = 0; i < n; ++i) {
-      pe += double(piano.audio.samples[i]) * piano.audio.samples[i];
-      ve += double(v.audio.samples[i]) * v.audio.samples[i];
-    }
-    const double g = ve > 0 ? std::sqrt(pe / ve) * std::pow(10.0, -c.leakDb / 20) : 0;
-    for (std::size_t i = 0; i < n; ++i) piano.audio.samples[i] += static_cast<float>(g * v.audio.samples[i]);
+    tools::mixUnder(piano.audio.samples, tools::renderMidi(f, vo).audio.samples, c.leakDb);
   }
   tools::RoomOptions room;
   room.rt60Seconds = c.rt60;

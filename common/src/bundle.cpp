@@ -61,6 +61,7 @@ nlohmann::json toJson(const Manifest& m) {
       {"roles", {{"piano_tracks", m.roles.pianoTracks}, {"violin_track", m.roles.violinTrack}}},
       {"duration_s", {{"reference", m.referenceSeconds}, {"rehearsal", m.rehearsalSeconds}}},
   };
+  if (!m.alignmentConfig.is_null()) j["alignment"]["config"] = m.alignmentConfig;
   if (!m.motion.empty()) j["motion"] = {{"file", m.motion}, {"source", m.motionSource}};
   if (!m.violinFeatures.empty())
     j["features"]["with_violin"] = {{"file", m.violinFeatures}, {"violin_under_piano_db", m.violinLevelDb}};
@@ -107,6 +108,7 @@ Manifest manifestFromJson(const nlohmann::json& j, const std::string& source) {
     }
     m.alignment = j.at("alignment").at("file").get<std::string>();
     m.alignmentCost = j.at("alignment").value("mean_cost", 0.0);
+    if (j.at("alignment").contains("config")) m.alignmentConfig = j.at("alignment").at("config");  // optional
     const auto& piano = j.at("roles").at("piano_tracks");
     if (!piano.is_array()) throw Error(source + ": roles.piano_tracks must be an array of track numbers");
     for (const auto& t : piano) m.roles.pianoTracks.push_back(trackNumber(t, source, "roles.piano_tracks", 0));

@@ -274,14 +274,7 @@ TEST(EvalTracking, RecoversTheLatencyFromAHallRecordingWithTheViolinLeakingIntoT
   // The pianist at 1.1x on TimGM6mb after 1 s, the violin 60 ms late on FluidR3.
   auto piano = render(roles.pianoTracks, "timgm", 1.1, 1.0);
   const auto violin = render({roles.violinTrack}, "fluid", 1.1, 1.06);
-  double pe = 0, ve = 0;
-  const std::size_t n = std::min(piano.samples.size(), violin.samples.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    pe += double(piano.samples[i]) * piano.samples[i];
-    ve += double(violin.samples[i]) * violin.samples[i];
-  }
-  const double g = std::sqrt(pe / ve) * std::pow(10.0, -6.0 / 20);
-  for (std::size_t i = 0; i < n; ++i) piano.samples[i] += static_cast<float>(g * violin.samples[i]);
+  duet::tools::mixUnder(piano.samples, violin.samples, 6.0);
   duet::tools::RoomOptions hall;
   hall.rt60Seconds = 1.6;
   hall.noiseDb = -50;

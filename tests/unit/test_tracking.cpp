@@ -39,17 +39,6 @@ tools::TrackingScore trackAndScore(const fs::path& bundleDir, const std::vector<
   }
   return tools::scoreTracking(frames, truth);
 }
-// Mixes `violin` into `piano`, `dbUnder` dB under the piano's RMS (negative: over it).
-void mixUnder(audio::Buffer& piano, const audio::Buffer& violin, double dbUnder) {
-  double pe = 0, ve = 0;
-  const std::size_t n = std::min(piano.samples.size(), violin.samples.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    pe += double(piano.samples[i]) * piano.samples[i];
-    ve += double(violin.samples[i]) * violin.samples[i];
-  }
-  const double g = std::sqrt(pe / ve) * std::pow(10.0, -dbUnder / 20);
-  for (std::size_t i = 0; i < n; ++i) piano.samples[i] += static_cast<float>(g * violin.samples[i]);
-}
 }  // namespace
 
 class Tracking : public ::testing::Test {
@@ -287,7 +276,7 @@ TEST_F(Tracking, TheViolinFromTheLoudspeakersDoesNotLeadItAstray) {
   vo.soundfont = animator::synth::resolveSoundfont("fluid");
   const auto violin = tools::renderMidi(score, vo);
   auto leak = piano;
-  mixUnder(leak.audio, violin.audio, 6.0);
+  tools::mixUnder(leak.audio.samples, violin.audio.samples, 6.0);
   auto mono = [](tools::RenderResult r) {
     tools::RoomOptions room;
     room.rt60Seconds = 0.8;
@@ -338,7 +327,7 @@ TEST(TrackingViolin, ALoudViolinInTheMicrophoneIsExplainedByTheSecondReference) 
   vo.tracks = {1};
   vo.soundfont = animator::synth::resolveSoundfont("fluid");
   const auto violin = tools::renderMidi(score, vo);
-  mixUnder(live.audio, violin.audio, -6.0);  // 6 dB over the piano
+  tools::mixUnder(live.audio.samples, violin.audio.samples, -6.0);  // 6 dB over the piano
   tools::RoomOptions room;
   room.rt60Seconds = 1.2;
   room.noiseDb = -50;

@@ -13,14 +13,10 @@ namespace {
 // slower), the path pairs one reference frame with a run of live frames, and an onset is at the
 // run's start, not its middle.
 MonotoneMap align(const std::vector<float>& live, const std::vector<float>& ref, const tracker::FeatureConfig& fc,
-                  const tracker::DtwConfig& dtw, double* cost) {
-  tracker::FeatureExtractor fx(fc);
-  std::size_t nl = 0, nr = 0;
-  const auto a = fx.computeAll(live, &nl);
-  tracker::FeatureExtractor fy(fc);
-  const auto b = fy.computeAll(ref, &nr);
-  if (nl < 2 || nr < 2) throw Error("eval tracking: a recording or a reference is too short to align");
-  const auto path = tracker::multiscaleDtw(a.data(), nl, b.data(), nr, fx.dimensions(), dtw);
+                  const tracker::AlignmentConfig& ac, const tracker::DtwConfig& dtw, double* cost) {
+  if (live.size() < 2 * std::size_t(fc.hopSamples) || ref.size() < 2 * std::size_t(fc.hopSamples))
+    throw Error("eval tracking: a recording or a reference is too short to align");
+  const auto path = tracker::alignRecordings(live, ref, fc, ac, dtw);
   *cost = path.meanCost;
   const double hop = fc.hopSeconds();
   std::vector<std::pair<double, double>> pts{{0.0, 0.0}};
@@ -75,6 +71,7 @@ class OnsetRefiner {
     c.hopSamples = std::max(1, c.hopSamples / 4);
     c.onsetWeight = 0;
     c.embeddingWeight = 0;  // the model's context is in frames of the tracking hop
+    c.transcriptionWeight = 0;  // and the online part's delay would shift every frame
     return c;
   }
   tracker::FeatureConfig m_cfg;
@@ -102,15 +99,15 @@ nlohmann::json DuetAssessment::toJson() const {
 }
 
 DuetAssessment assessDuet(const DuetRecording& rec, const midi::File& score, int violinTrack,
-                          const tracker::FeatureConfig& fc, const tracker::DtwConfig& dtw,
-                          const std::function<void(const std::string&)>& say) {
+                          const tracker::FeatureConfig& fc, const tracker::AlignmentConfig& ac,
+                          const tracker::DtwConfig& dtw, const std::function<void(const std::string&)>& say) {
   if (violinTrack < 0 || violinTrack >= static_cast<int>(score.tracks.size()))
     throw Error("eval tracking: the score has no violin part");
   DuetAssessment out;
   if (say) say("[1/3] aligning the live piano to the reference piano");
-  const MonotoneMap P = align(rec.livePiano, rec.refPiano, fc, dtw, &out.pianoCost);  // ref -> live
+  const MonotoneMap P = align(rec.livePiano, rec.refPiano, fc, ac, dtw, &out.pianoCost);  // ref -> live
   if (say) say("[2/3] aligning the live violin to the reference violin");
-  const MonotoneMap V = align(rec.liveViolin, rec.refViolin, fc, dtw, &out.violinCost);  // ref -> live
+  const MonotoneMap V = align(rec.liveViolin, rec.refViolin, fc, ac, dtw, &out.violinCost);  // ref -> live
   OnsetRefiner refineViolin(rec.liveViolin, rec.refViolin, fc), refinePiano(rec.livePiano, rec.refPiano, fc);
   if (say) say("[3/3] latency at every violin onset (refined on a 5 ms grid)");
 

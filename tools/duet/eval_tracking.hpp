@@ -2,7 +2,8 @@
 // The paper's assessment of a concert (its Section 7.1), from a duet recording alone: the live
 // piano and the virtual violin, on one timeline.
 //
-//  1. Align the recorded live piano to the reference piano (offline multiscale DTW): a map P
+//  1. Align the recorded live piano to the reference piano (tracker/alignment.hpp: the
+//     features and basic-pitch's onsets, offline multiscale DTW): a map P
 //     from the score's time to live time (where each score frame first sounded). It says where
 //     the violin *should* have sounded: a violin note at score time tau belongs at P(tau) (the
 //     paper's "estimated violin": the reference violin warped onto the pianist's timing).
@@ -21,6 +22,7 @@
 
 #include "common/midi.hpp"
 #include "common/monotone_map.hpp"
+#include "tracker/alignment.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/features.hpp"
 
@@ -50,7 +52,8 @@ struct DuetAssessment {
 };
 
 DuetAssessment assessDuet(const DuetRecording& rec, const midi::File& score, int violinTrack,
-                          const tracker::FeatureConfig& features, const tracker::DtwConfig& dtw = {},
+                          const tracker::FeatureConfig& features, const tracker::AlignmentConfig& alignment = {},
+                          const tracker::DtwConfig& dtw = {},
                           const std::function<void(const std::string&)>& say = {});
 
 void plotDuet(const DuetAssessment& a, const std::filesystem::path& png, const std::string& title);

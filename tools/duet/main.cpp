@@ -143,7 +143,7 @@ int cmdPrepare(int argc, char** argv) {
       {"--violin-reference", "DB|off", "also the rehearsal with the violin part mixed in, DB under the piano (default 6): the tracker's microphone hears the loudspeakers"},
       {"--motion", "POSES.csv", "the performer's body motion (pose CSV, see animator/README.md)"},
       {"--motion-audio", "FILE", "the soundtrack of the video the poses came from: aligns them to the reference"},
-      {"--config", "FILE", "JSON with a \"features\" and/or \"dtw\" section"},
+      {"--config", "FILE", "JSON with \"features\", \"alignment\", \"dtw\" and \"motion\" sections (configs/prepare.json)"},
       {"--help", "", "show this help"},
   };
   duet::cli::Args a(argc, argv, opts, 2);
@@ -185,11 +185,9 @@ int cmdPrepare(int argc, char** argv) {
     auto mg = root.child("motion");
     animator::motion::readConfig(mg, po.generator);
     auto d = root.child("dtw");
-    d.integer("radius", po.dtw.radius, 1, 1000);
-    int full = static_cast<int>(po.dtw.fullBelow);
-    d.integer("fullBelow", full, 4, 20000);
-    po.dtw.fullBelow = static_cast<std::size_t>(full);
-    d.finish();
+    tracker::readConfig(d, po.dtw);
+    auto al = root.child("alignment");
+    tracker::readConfig(al, po.alignment);
     root.finish();
     errors.throwIfErrors(*c);
   }
@@ -572,6 +570,7 @@ int cmdEvalTracking(int argc, char** argv) {
       {"--soundfont", "FILE|NAME", "soundfont to render the reference violin with (use the animator's)"},
       {"--plot", "PNG", "draw latency (16ths) and tempo (bpm) over time, bar lines marked"},
       {"--csv", "FILE", "write live_s,ref_s,latency_ms,latency_16ths,bpm per violin onset"},
+      {"--config", "FILE", "JSON with \"alignment\" and/or \"dtw\" sections (as configs/prepare.json)"},
       {"--help", "", "show this help"}};
   duet::cli::Args a(argc, argv, opts, 3);
   if (a.has("--help")) {
@@ -591,6 +590,21 @@ int cmdEvalTracking(int argc, char** argv) {
     duet::config::Reader r(&m.featureConfig, "features", errors.sink());
     tracker::readBundleConfig(m.featureConfig, r, fc);
     errors.throwIfErrors(bundle.file("manifest.json").string());
+  }
+  tracker::AlignmentConfig ac;
+  tracker::DtwConfig dtw;
+  if (auto c = a.get("--config")) {
+    const auto j = duet::config::loadJsonFile(*c);
+    duet::config::Errors errors;
+    duet::config::Reader root(&j, "", errors.sink());
+    auto al = root.child("alignment");
+    tracker::readConfig(al, ac);
+    auto d = root.child("dtw");
+    tracker::readConfig(d, dtw);
+    root.child("features");  // a prepare config is accepted as it is: its other sections are
+    root.child("motion");    // the bundle's business
+    root.finish();
+    errors.throwIfErrors(*c);
   }
   const int rate = fc.sampleRate;
   const auto rec = duet::audio::read(a.require("--record"));
@@ -613,7 +627,7 @@ int cmdEvalTracking(int argc, char** argv) {
   ro.tailSeconds = 1.0;
   const auto violin = duet::tools::renderMidi(score, ro);
   d.refViolin = duet::audio::resample(duet::audio::mixToMono(violin.audio), violin.audio.sampleRate, rate);
-  const auto result = duet::tools::assessDuet(d, score, m.roles.violinTrack, fc, {},
+  const auto result = duet::tools::assessDuet(d, score, m.roles.violinTrack, fc, ac, dtw,
                                               [](const std::string& s) { std::cerr << "eval tracking: " << s << "\n"; });
   if (auto p = a.get("--plot"))
     duet::tools::plotDuet(result, *p, "Violin latency and tempo: " + std::filesystem::path(a.require("--record")).filename().string());

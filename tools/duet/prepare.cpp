@@ -9,6 +9,7 @@
 #include "common/error.hpp"
 #include "common/version.hpp"
 #include "duet/render.hpp"
+#include "duet/room.hpp"
 #include "plot/plot.hpp"
 
 namespace duet::tools {
@@ -67,12 +68,10 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
   std::vector<std::pair<double, double>> points;
   if (opt.rehearsal) {
     say("[5/5] aligning rehearsal (" + std::to_string(int(rep.rehearsalSeconds)) + " s) to reference (" +
-        std::to_string(int(rep.referenceSeconds)) + " s) by multiscale DTW");
-    std::size_t refFrames = 0;
-    const auto refFeats = fx.computeAll(refMono, &refFrames);
+        std::to_string(int(rep.referenceSeconds)) + " s) by multiscale DTW" +
+        (opt.alignment.transcriptionWeight > 0 ? " over the features and " + opt.alignment.transcription + "'s onsets" : ""));
     const auto t0 = std::chrono::steady_clock::now();
-    const auto path = tracker::multiscaleDtw(feats.data.data(), feats.rows, refFeats.data(), refFrames,
-                                             fx.dimensions(), opt.dtw);
+    const auto path = tracker::alignRecordings(rehMono, refMono, opt.features, opt.alignment, opt.dtw);
     rep.alignSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     rep.dtwCells = path.cellsVisited;
     rep.meanCost = path.meanCost;
@@ -99,13 +98,9 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
       beatToRehearsal.emplace_back(b, rehToRef.inverse(midiFile.tempo.beatsToSeconds(b)));
     vo.beatToSeconds = MonotoneMap(beatToRehearsal);
     const auto violin = audio::resample(audio::mixToMono(renderMidi(midiFile, vo).audio), vo.sampleRate, rate);
-    double pe = 0, ve = 0;
-    for (float x : rehMono) pe += double(x) * x;
-    for (float x : violin) ve += double(x) * x;
-    if (ve > 0) {
-      const double g = std::sqrt(pe / ve) * std::pow(10.0, -opt.violinReferenceDb / 20.0);
+    if (gainUnder(rehMono, violin, opt.violinReferenceDb) > 0) {
       std::vector<float> mixed = rehMono;
-      for (std::size_t i = 0; i < std::min(mixed.size(), violin.size()); ++i) mixed[i] += static_cast<float>(g * violin[i]);
+      mixUnder(mixed, violin, opt.violinReferenceDb);
       tracker::FeatureExtractor fv(opt.features);
       bundle::FeatureMatrix withViolin;
       withViolin.cols = feats.cols;
@@ -144,6 +139,7 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
   m.referenceSeconds = rep.referenceSeconds;
   m.rehearsalSeconds = rep.rehearsalSeconds;
   m.alignmentCost = rep.meanCost;
+  if (opt.rehearsal) m.alignmentConfig = tracker::toJson(opt.alignment);
   m.violinFeatures = violinFeatures;
   m.violinLevelDb = opt.violinReferenceDb;
   if (opt.motion) {
@@ -162,12 +158,8 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
       const auto full = renderMidi(midiFile, all);
       const auto refAll = audio::resample(audio::mixToMono(full.audio), full.audio.sampleRate, rate);
       const auto take = audio::readMono(*opt.motionAudio, rate);
-      tracker::FeatureExtractor fa(opt.features), fb(opt.features);
-      std::size_t na = 0, nb = 0;
-      const auto fTake = fa.computeAll(take, &na);
-      const auto fRef = fb.computeAll(refAll, &nb);
-      if (na < 50) throw Error(opt.motionAudio->string() + ": the motion's audio is shorter than 1 s");
-      const auto path = tracker::multiscaleDtw(fTake.data(), na, fRef.data(), nb, fa.dimensions(), opt.dtw);
+      if (take.size() < static_cast<std::size_t>(rate)) throw Error(opt.motionAudio->string() + ": the motion's audio is shorter than 1 s");
+      const auto path = tracker::alignRecordings(take, refAll, opt.features, opt.alignment, opt.dtw);
       rep.motionAlignCost = path.meanCost;
       const MonotoneMap takeToRef(tracker::pathToPoints(path, hop));
       // Resample onto the reference timeline: the pose at reference time tau is the take's pose

@@ -10,6 +10,7 @@
 #include "animator/motion/generator.hpp"
 
 #include "duet/roles.hpp"
+#include "tracker/alignment.hpp"
 #include "tracker/dtw.hpp"
 #include "tracker/features.hpp"
 
@@ -22,6 +23,7 @@ struct PrepareOptions {
   std::filesystem::path soundfont;  // for the reference piano
   RoleChoice roles;
   tracker::FeatureConfig features;
+  tracker::AlignmentConfig alignment;  // the representation of the rehearsal's alignment to the reference
   tracker::DtwConfig dtw;
   std::string title;
   // The violin in the room: the tracker's microphone hears the animator's violin from the
@@ -44,7 +46,7 @@ struct PrepareReport {
   bundle::Roles roles;
   std::vector<std::string> warnings;
   double referenceSeconds = 0, rehearsalSeconds = 0;
-  double alignSeconds = 0;   // wall time of the DTW
+  double alignSeconds = 0;   // wall time of the alignment (its frames and the DTW)
   std::size_t dtwCells = 0;
   double meanCost = 0;
   std::size_t motionFrames = 0;

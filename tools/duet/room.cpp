@@ -69,4 +69,20 @@ void applyRoom(audio::Buffer& buf, const RoomOptions& opt) {
   }
 }
 
+double gainUnder(std::span<const float> piano, std::span<const float> violin, double dbUnder) {
+  double pe = 0, ve = 0;
+  const std::size_t n = std::min(piano.size(), violin.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    pe += double(piano[i]) * piano[i];
+    ve += double(violin[i]) * violin[i];
+  }
+  return ve > 0 ? std::sqrt(pe / ve) * std::pow(10.0, -dbUnder / 20.0) : 0.0;
+}
+
+void mixUnder(std::span<float> piano, std::span<const float> violin, double dbUnder) {
+  const double g = gainUnder(piano, violin, dbUnder);
+  const std::size_t n = std::min(piano.size(), violin.size());
+  for (std::size_t i = 0; i < n; ++i) piano[i] += static_cast<float>(g * violin[i]);
+}
+
 }  // namespace duet::tools

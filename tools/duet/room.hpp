@@ -6,6 +6,7 @@
 // Example: rt60 0.8 s, noise -50 dBFS: a clean piano gets a hall-like tail of ~0.8 s and a
 // noise floor 50 dB below a full-scale sine.
 #include <cstdint>
+#include <span>
 
 #include "common/audio_file.hpp"
 
@@ -19,5 +20,11 @@ struct RoomOptions {
 };
 
 void applyRoom(audio::Buffer& buffer, const RoomOptions& opt);
+
+// The loudspeakers in the room: the gain that puts `violin` dbUnder dB under `piano`'s RMS
+// (negative: over it), both measured over the samples they have in common; 0 for a silent violin.
+double gainUnder(std::span<const float> piano, std::span<const float> violin, double dbUnder);
+// piano += gainUnder(piano, violin, dbUnder) * violin, over the samples they have in common.
+void mixUnder(std::span<float> piano, std::span<const float> violin, double dbUnder);
 
 }  // namespace duet::tools

@@ -59,6 +59,7 @@ struct Manifest {
   nlohmann::json featureConfig;  // the tracker's feature config used to compute `features`
   double referenceSeconds = 0, rehearsalSeconds = 0;
   double alignmentCost = 0;  // mean local cost along the DTW path
+  nlohmann::json alignmentConfig;  // how the rehearsal was aligned (tracker::AlignmentConfig); null: older bundles
   // Optional: the performer's body motion, a pose CSV on the reference timeline (see
   // animator/motion/pose.hpp); "" = none (the motion is then generated from the score).
   std::string motion;

@@ -144,4 +144,40 @@ std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double 
   return points;
 }
 
+DtwPath straighten(const DtwPath& path, int minSteps) {
+  const auto& p = path.points;
+  if (minSteps <= 0 || p.size() < 2) return path;
+  DtwPath out;
+  out.meanCost = path.meanCost;
+  out.cellsVisited = path.cellsVisited;
+  out.points.reserve(p.size());
+  std::size_t k = 0;
+  while (k < p.size()) {
+    std::size_t e = k;  // the longest stretch from k without a diagonal step
+    while (e + 1 < p.size() && !(p[e + 1].first > p[e].first && p[e + 1].second > p[e].second)) ++e;
+    const int di = p[e].first - p[k].first, dj = p[e].second - p[k].second;
+    if (e - k >= static_cast<std::size_t>(minSteps) && di > 0 && dj > 0) {
+      // The straight line from p[k] to p[e], as unit steps: max(di, dj) of them, each moving
+      // i, j or both as the line's rounding says.
+      const int n = std::max(di, dj);
+      for (int s = 0; s < n; ++s)
+        out.points.emplace_back(p[k].first + static_cast<int>(std::lround(double(s) * di / n)),
+                                p[k].second + static_cast<int>(std::lround(double(s) * dj / n)));
+    } else {
+      for (std::size_t q = k; q < e; ++q) out.points.push_back(p[q]);
+    }
+    if (e == k) {
+      out.points.push_back(p[k]);
+      ++k;
+    } else {
+      k = e;  // p[e] starts the next stretch (or is the last point)
+      if (k + 1 == p.size()) {
+        out.points.push_back(p[k]);
+        ++k;
+      }
+    }
+  }
+  return out;
+}
+
 }  // namespace tracker

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "common/data_dir.hpp"
 #include "common/error.hpp"
 
 namespace tracker {
@@ -127,9 +126,7 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
   if (cfg.transcriptionWeight > 0) {
     if (cfg.sampleRate != TranscriberModel::kSampleRate)
       throw duet::Error("features: the transcription part needs sampleRate 22050, not " + std::to_string(cfg.sampleRate));
-    const std::filesystem::path dir = cfg.transcription.find('/') != std::string::npos
-                                          ? std::filesystem::path(cfg.transcription)
-                                          : duet::dataFile("models/" + cfg.transcription + "/model.json").parent_path();
+    const std::filesystem::path dir = TranscriberModel::dirFor(cfg.transcription);
     StreamingTranscriberConfig sc;
     sc.cqtLookaheadFrames = cfg.transcriptionLookahead;
     m_stream = std::make_unique<StreamingTranscriber>(TranscriberModel::shared(dir), sc);

@@ -188,7 +188,12 @@ std::shared_ptr<const TranscriberModel> TranscriberModel::shared(const std::file
   return slot;
 }
 
-std::filesystem::path TranscriberModel::defaultDir() { return duet::dataFile("models/basic-pitch/model.json").parent_path(); }
+std::filesystem::path TranscriberModel::defaultDir() { return dirFor("basic-pitch"); }
+
+std::filesystem::path TranscriberModel::dirFor(const std::string& nameOrFolder) {
+  if (nameOrFolder.find('/') != std::string::npos) return nameOrFolder;
+  return duet::dataFile("models/" + nameOrFolder + "/model.json").parent_path();
+}
 
 float NoteActivations::noteAt(int key, double seconds) const {
   if (frames == 0 || key < 0 || key >= M::kNotes) return 0.f;

@@ -36,6 +36,13 @@ DtwPath multiscaleDtw(const float* a, std::size_t n, const float* b, std::size_t
 // both in seconds of frame ends ((index + 1) * hop), starting at (0, 0).
 std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double hopSeconds);
 
+// The path with every stretch of at least minSteps steps without a diagonal one, that still
+// moves both ways (a staircase: one side lingers, then the other catches up), replaced by the
+// straight line from its start to its end. Within a held note, a rest or silence DTW's choice
+// of where to turn is arbitrary (every pairing there costs the same), and the music's steady
+// time between the anchors on either side is the better guess. minSteps <= 0: the path as is.
+DtwPath straighten(const DtwPath& path, int minSteps);
+
 // Banded DTW over per-row column ranges [lo[i], hi[i]] (inclusive, non-decreasing, lo[0] = 0,
 // hi[n-1] = m-1). Exposed for tests.
 DtwPath bandedDtw(const float* a, std::size_t n, const float* b, std::size_t m, int dims,

@@ -22,6 +22,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace tracker {
@@ -54,6 +55,8 @@ struct TranscriberModel {
   static std::shared_ptr<const TranscriberModel> shared(const std::filesystem::path& dir);
   // The shipped model: models/basic-pitch in the data folder (common/data_dir.hpp).
   static std::filesystem::path defaultDir();
+  // A config's model: a name under models/ in the data folder, or (with a '/') a folder.
+  static std::filesystem::path dirFor(const std::string& nameOrFolder);
 };
 
 struct NoteActivations {
