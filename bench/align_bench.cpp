@@ -122,8 +122,11 @@ int main(int argc, char** argv) {
     // Working memory of the finest level: one direction byte per band cell, a row offset per
     // rehearsal frame, two cost rows of reference length, the path; coarser levels are smaller.
     const double dtwMb = (path.cellsVisited + nReh * 8.0 + 2.0 * nRef * 8 + path.points.size() * 8.0) / 1e6;
-    std::printf("frames (features%s) of both: %.1f s, %.0fx real time over the two\n",
-                ac.transcriptionWeight > 0 ? " and basic-pitch's onsets" : "", framesWall, 2 * nReh * hop / framesWall);
+    std::printf("frames (%s) of both: %.1f s, %.0fx real time over the two\n",
+                ac.transcriptionWeight >= 1  ? "basic-pitch's onsets"
+                : ac.transcriptionWeight > 0 ? "features and basic-pitch's onsets"
+                                             : "features",
+                framesWall, 2 * nReh * hop / framesWall);
     std::printf("multiscale DTW (and the onset anchors): %.2f s, %zu band cells, working memory %.1f MB (finest level); process peak RSS\n"
                 "  %.0f MB before the DTW, %.0f MB after (the rendered audio dominates)\n",
                 wall, path.cellsVisited, dtwMb, rssBefore, peakRssMb());

@@ -89,6 +89,10 @@ struct Case {
 struct Result {
   std::string name;
   double mean = 0, median = 0, p95 = 0, w50 = 0, w100 = 0, lockBars = -1, rtf = 0, p50us = 0, p99us = 0;
+  // Within 100 ms in the score's time: the reported rehearsal position through the bundle's own
+  // alignment (duet prepare's) against the exact score time; what the violin plays to. NaN: the
+  // rehearsal's exact timing is not known at every frame (ASAP).
+  double w100score = std::numeric_limits<double>::quiet_NaN();
   // Jumps (a restart, a skip): seconds from the first notes of each later segment until the error
   // stays within 100 ms for 2 s, the worst over segments; -1: never; NaN: the take has no jump.
   double backS = std::numeric_limits<double>::quiet_NaN();
@@ -120,7 +124,9 @@ fs::path g_work;
 
 // How the bundle is made: from a rehearsal (dry, or in a small room), or from the score alone
 // (`duet prepare` without --rehearsal: the reference piano is the rehearsal).
-enum class Rehearsal { kDry, kSmallRoom, kNone };
+// kRecordedRoom: a piano recorded note by note (bench/pianos' Salamander grand), in a small room:
+// the bundle's alignment of the rehearsal to the FluidR3 reference is then a real alignment.
+enum class Rehearsal { kDry, kSmallRoom, kRecordedRoom, kNone };
 
 Piece preparePiece(const std::string& name, const midi::File& score, const fs::path& work, const std::string& rehearsalCurve,
                    Rehearsal kind = Rehearsal::kDry) {
@@ -143,7 +149,10 @@ Piece preparePiece(const std::string& name, const midi::File& score, const fs::p
       if (!score.tracks[k].notes.empty()) t.push_back(static_cast<int>(k));
     return t;
   }();
-  const fs::path dir = work / (name + (kind == Rehearsal::kSmallRoom ? "-room" : kind == Rehearsal::kNone ? "-score" : ""));
+  const fs::path dir = work / (name + (kind == Rehearsal::kSmallRoom      ? "-room"
+                                       : kind == Rehearsal::kRecordedRoom ? "-recorded"
+                                       : kind == Rehearsal::kNone         ? "-score"
+                                                                          : ""));
   fs::create_directories(dir);
   midi::write(dir / "score.mid", score);
   tools::RenderOptions ro;
@@ -154,8 +163,10 @@ Piece preparePiece(const std::string& name, const midi::File& score, const fs::p
     p.rehearsalToRef = MonotoneMap({{0.0, 0.0}, {1e6, 1e6}});
   } else {
     ro.curve = TempoCurve::parse(rehearsalCurve, "rehearsal");
-    auto reh = tools::renderMidi(score, ro);
-    if (kind == Rehearsal::kSmallRoom) {
+    tools::RenderOptions rro = ro;
+    if (kind == Rehearsal::kRecordedRoom) rro.soundfont = bench::pianoSound(work, "recorded:salamander");
+    auto reh = tools::renderMidi(score, rro);
+    if (kind == Rehearsal::kSmallRoom || kind == Rehearsal::kRecordedRoom) {
       tools::RoomOptions room;
       room.rt60Seconds = 0.4;
       room.noiseDb = -60;
@@ -456,12 +467,13 @@ midi::File generatedPiece(unsigned seed, int bars, double bpm) {
 
 // ---- running and scoring --------------------------------------------------------------------
 
-Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerConfig& cfg, const fs::path& plotDir) {
+Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerConfig& cfg, const fs::path& plotDir,
+               const MonotoneMap* exactRehearsalToRef = nullptr) {
   const auto b = bundle::Bundle::open(bundleDir);
   const auto piece = tracker::Piece::load(b);
   tracker::Tracker trk(cfg, piece);
   const auto hop = static_cast<std::size_t>(trk.hopSamples());
-  std::vector<double> us, errs, et, ev;
+  std::vector<double> us, errs, et, ev, scoreErrs;
   const double musicStart = c.truth.segments.front().liveStart;
   std::vector<double> lagAt;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -513,6 +525,12 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     lagAt.push_back(err);
     if (e.state == tracker::State::kWaiting) continue;
     errs.push_back(err);
+    if (exactRehearsalToRef) {
+      const double lo = std::max(s->liveStart, e.liveS - 0.5), hi = std::min(s->liveEnd, e.liveS + 0.5);
+      const auto& x = *exactRehearsalToRef;
+      const double slope = std::max(0.2, (x(s->map(hi)) - x(s->map(lo))) / std::max(1e-3, hi - lo));
+      scoreErrs.push_back(std::abs(piece.rehearsalToReference(e.rehearsalS) - x(r)) / slope * 1000.0);
+    }
     et.push_back(e.liveS);
     ev.push_back(std::min(err, 1000.0) * (e.rehearsalS < r ? 1 : -1));
   }
@@ -614,6 +632,8 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     res.p95 = pct(errs, 0.95);
     res.w50 = 100.0 * std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 50; }) / errs.size();
     res.w100 = 100.0 * std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 100; }) / errs.size();
+    if (!scoreErrs.empty())
+      res.w100score = 100.0 * std::count_if(scoreErrs.begin(), scoreErrs.end(), [](double e) { return e <= 100; }) / scoreErrs.size();
   }
   // Lock-on: bars from the first note to the first moment after which the error stays within
   // 100 ms for 3 s (in the first segment; -1: never).
@@ -960,14 +980,17 @@ int main(int argc, char** argv) {
     auto report = [&](const Result& r) {
       char back[16] = "     -";
       if (!std::isnan(r.backS)) std::snprintf(back, sizeof back, "%6.1f", r.backS);
-      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %s %7.0f %7.1f %7.1f\n", r.name.c_str(), r.mean, r.median, r.p95,
-                  r.w50, r.w100, r.lockBars, back, r.rtf, r.p50us, r.p99us);
+      char score[16] = "     -";
+      if (!std::isnan(r.w100score)) std::snprintf(score, sizeof score, "%6.1f", r.w100score);
+      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %s %7.0f %7.1f %7.1f %s\n", r.name.c_str(), r.mean, r.median, r.p95,
+                  r.w50, r.w100, r.lockBars, back, r.rtf, r.p50us, r.p99us, score);
       std::fflush(stdout);
       results.push_back(r);
     };
-    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
-                "lock", "back", "rtf", "p50us", "p99us");
-    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s\n", "", "ms", "ms", "ms", "%", "%", "bars", "s", "x", "", "");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
+                "lock", "back", "rtf", "p50us", "p99us", "score");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s\n", "", "ms", "ms", "ms", "%", "%", "bars", "s", "x", "", "",
+                "<100ms");
 
     // Score-based pieces: the demo excerpt, generated pieces, and (shared) other sonata excerpts.
     std::vector<Piece> pieces;
@@ -989,7 +1012,7 @@ int main(int argc, char** argv) {
       for (const char* c : {"self", "normal", "slow", "fast", "accel", "sf-musescore", "sf-timgm", "room-noise", "leadin-tuning",
                             "restart", "skip", "concert", "concert-noleak", "concert-accel", "concert-score", "concert-score-noleak",
                             "concert-salamander", "concert-salamander-score", "concert-tonejs", "concert-tonejs-score",
-                            "concert-salamander-loop", "concert-tonejs-score-loop"})
+                            "concert-salamander-loop", "concert-tonejs-score-loop", "concert-recreh", "concert-tonejs-recreh"})
         any |= want(name + "/" + c);
       if (!any) continue;
       std::cerr << "bench: preparing " << name << "\n";
@@ -1048,7 +1071,7 @@ int main(int argc, char** argv) {
         if (!want(full)) continue;
         auto c = renderScoreCase(full, p, spec);
         std::replace(c.name.begin(), c.name.end(), '/', '_');
-        report(runCase(c, p.bundle, cfg, plots));
+        report(runCase(c, p.bundle, cfg, plots, &p.rehearsalToRef));
         results.back().name = full;
       }
       // A concert (issue 14): the live piano is a soundfont used nowhere else in the project
@@ -1096,6 +1119,15 @@ int main(int argc, char** argv) {
         r.soundfont = "recorded:tonejs";
         concert.emplace_back("concert-tonejs-score-loop", r, Rehearsal::kNone);
       }
+      // The rehearsal recorded on another piano than the reference's (the Salamander grand in a
+      // small room): the bundle's alignment is a real one, and the "score" column says what it
+      // costs. Live: csound's piano, and tonejs' recorded one, in the hall with the leak.
+      concert.emplace_back("concert-recreh", cs, Rehearsal::kRecordedRoom);
+      {
+        LiveSpec r = cs;
+        r.soundfont = "recorded:tonejs";
+        concert.emplace_back("concert-tonejs-recreh", r, Rehearsal::kRecordedRoom);
+      }
       cs.violinLeakDb = std::nan("");
       concert.emplace_back("concert-noleak", cs, Rehearsal::kSmallRoom);
       concert.emplace_back("concert-score-noleak", cs, Rehearsal::kNone);
@@ -1107,7 +1139,7 @@ int main(int argc, char** argv) {
         const Piece& cp = made.at(kind);
         auto c = renderScoreCase(full, cp, spec);
         std::replace(c.name.begin(), c.name.end(), '/', '_');
-        report(runCase(c, cp.bundle, cfg, plots));
+        report(runCase(c, cp.bundle, cfg, plots, &cp.rehearsalToRef));
         results.back().name = full;
       }
     }
@@ -1151,7 +1183,8 @@ int main(int argc, char** argv) {
         out.push_back({{"case", r.name}, {"mean_ms", r.mean}, {"median_ms", r.median}, {"p95_ms", r.p95},
                        {"within_50_pct", r.w50}, {"within_100_pct", r.w100}, {"lock_bars", r.lockBars},
                        {"rtf", r.rtf}, {"compute_us_p50", r.p50us}, {"compute_us_p99", r.p99us},
-                       {"back_s", std::isnan(r.backS) ? nlohmann::json(nullptr) : nlohmann::json(r.backS)}});
+                       {"back_s", std::isnan(r.backS) ? nlohmann::json(nullptr) : nlohmann::json(r.backS)},
+                       {"within_100_score_pct", std::isnan(r.w100score) ? nlohmann::json(nullptr) : nlohmann::json(r.w100score)}});
       std::ofstream(*j) << out.dump(2) << "\n";
     }
     return 0;

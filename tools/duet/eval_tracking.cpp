@@ -86,6 +86,12 @@ double slope(const MonotoneMap& m, double x, double h) {
 }
 }  // namespace
 
+tracker::AlignmentConfig concertAlignment() {
+  tracker::AlignmentConfig c;
+  c.transcriptionWeight = 0.9;
+  return c;
+}
+
 nlohmann::json DuetAssessment::toJson() const {
   return {{"violin_onsets", onsets.size()},
           {"mean_abs_latency_ms", meanAbsMs},

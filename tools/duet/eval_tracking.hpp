@@ -51,8 +51,14 @@ struct DuetAssessment {
   nlohmann::json toJson() const;
 };
 
+// The alignment of a concert's recording: the piano microphone hears the violin from the
+// loudspeakers, and basic-pitch transcribes it too, so a tenth of each frame stays the features
+// (hall and leak cases: 92.0% within 100 ms with the onsets alone, 97.6-99.8% with 0.75-0.9;
+// tracker/README.md, "Offline alignment").
+tracker::AlignmentConfig concertAlignment();
+
 DuetAssessment assessDuet(const DuetRecording& rec, const midi::File& score, int violinTrack,
-                          const tracker::FeatureConfig& features, const tracker::AlignmentConfig& alignment = {},
+                          const tracker::FeatureConfig& features, const tracker::AlignmentConfig& alignment = concertAlignment(),
                           const tracker::DtwConfig& dtw = {},
                           const std::function<void(const std::string&)>& say = {});
 

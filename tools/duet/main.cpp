@@ -570,7 +570,7 @@ int cmdEvalTracking(int argc, char** argv) {
       {"--soundfont", "FILE|NAME", "soundfont to render the reference violin with (use the animator's)"},
       {"--plot", "PNG", "draw latency (16ths) and tempo (bpm) over time, bar lines marked"},
       {"--csv", "FILE", "write live_s,ref_s,latency_ms,latency_16ths,bpm per violin onset"},
-      {"--config", "FILE", "JSON with \"alignment\" and/or \"dtw\" sections (as configs/prepare.json)"},
+      {"--config", "FILE", "JSON with \"alignment\" and/or \"dtw\" sections, as configs/prepare.json (default here: alignment.transcriptionWeight 0.9, for a microphone that hears the violin)"},
       {"--help", "", "show this help"}};
   duet::cli::Args a(argc, argv, opts, 3);
   if (a.has("--help")) {
@@ -591,7 +591,7 @@ int cmdEvalTracking(int argc, char** argv) {
     tracker::readBundleConfig(m.featureConfig, r, fc);
     errors.throwIfErrors(bundle.file("manifest.json").string());
   }
-  tracker::AlignmentConfig ac;
+  tracker::AlignmentConfig ac = duet::tools::concertAlignment();
   tracker::DtwConfig dtw;
   if (auto c = a.get("--config")) {
     const auto j = duet::config::loadJsonFile(*c);

@@ -69,7 +69,10 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
   if (opt.rehearsal) {
     say("[5/5] aligning rehearsal (" + std::to_string(int(rep.rehearsalSeconds)) + " s) to reference (" +
         std::to_string(int(rep.referenceSeconds)) + " s) by multiscale DTW" +
-        (opt.alignment.transcriptionWeight > 0 ? " over the features and " + opt.alignment.transcription + "'s onsets" : ""));
+        (opt.alignment.transcriptionWeight >= 1  ? " over " + opt.alignment.transcription + "'s onsets"
+         : opt.alignment.transcriptionWeight > 0 ? " over the features and " + opt.alignment.transcription + "'s onsets"
+                                                 : " over the features") +
+        (opt.alignment.anchorThreshold > 0 && opt.alignment.transcriptionWeight > 0 ? ", anchored at the onsets" : ""));
     const auto t0 = std::chrono::steady_clock::now();
     const auto path = tracker::alignRecordings(rehMono, refMono, opt.features, opt.alignment, opt.dtw);
     rep.alignSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -26,8 +26,12 @@
 
 namespace tracker {
 
+// Defaults are duet prepare's, for a rehearsal of the piano alone (measured on 49 cases, five
+// pianos, rooms and halls, eight real pianists: tracker/README.md, "Offline alignment"). A
+// concert recording, where the violin leaks into the piano's microphone, is better aligned with
+// some of the features kept (duet::tools::concertAlignment(), 0.9).
 struct AlignmentConfig {
-  double transcriptionWeight = 0.5;        // the onsets' share of each frame, [0, 1]
+  double transcriptionWeight = 1.0;        // the onsets' share of each frame, [0, 1]; 1: the onsets alone
   std::string transcription = "basic-pitch";  // a model under models/, or a folder
   double transcriptionFloor = 0.05;        // the onset part's "nothing here" value
   // Staircases in the path at least this long become straight lines (tracker::straighten): a
@@ -39,7 +43,7 @@ struct AlignmentConfig {
   // the path becomes the straight line: between two onsets the music keeps its tempo, and what
   // DTW does inside a held chord or a rest (a staircase: one side lingers, the other catches
   // up) is arbitrary. Needs the transcription (a weight > 0).
-  double anchorThreshold = 0.0;  // 0: no anchors
+  double anchorThreshold = 0.3;  // 0: no anchors
   double anchorToleranceSeconds = 0.06;
 };
 // The "alignment" section of a prepare / eval config. Reports errors through the reader.
