@@ -116,9 +116,11 @@ struct Piece {
   int violinTrack = -1;  // the score's violin part (program 40), -1 if none
   fs::path bundle;
   MonotoneMap rehearsalToRef;  // rehearsal seconds -> reference seconds (exact, from its render)
+  bool rehearsalTimingKnown = true;  // ASAP: only when its notes pair with the score's
 };
 
 tracker::FeatureConfig g_features;
+tracker::AlignmentConfig g_alignment;  // the bundles' (duet prepare's) alignment
 fs::path g_work;
 
 
@@ -183,6 +185,7 @@ Piece preparePiece(const std::string& name, const midi::File& score, const fs::p
   po.roles.pianoTracks = p.pianoTracks;
   po.roles.violinTrack = p.violinTrack;  // as a user's bundle: the tracker knows the violin part
   po.features = g_features;
+  po.alignment = g_alignment;
   tools::prepare(po, {});
   p.bundle = po.out;
   return p;
@@ -384,12 +387,26 @@ Case renderAsapCase(const std::string& name, const fs::path& dir, const std::str
   ro.soundfont = animator::synth::resolveSoundfont("fluid");
   const auto reh = tools::renderMidi(rehMidi, ro);
   audio::write(pdir / "rehearsal.wav", reh.audio);
+  {
+    // The rehearsal's score time, exact at its notes (noteTruth against the score's own beats),
+    // linear between them, as the live side's truth is.
+    std::vector<double> sb, rb;
+    for (const auto& [t, l] : readAnnotations(dir / "midi_score_annotations.txt")) sb.push_back(t);
+    for (const auto& [t, l] : rehBeats) rb.push_back(t);
+    auto pts = noteTruth(p.score, sb, rehMidi, rb);
+    if (pts.size() >= 20) {
+      if (pts.front().first > 0 && pts.front().second > 0) pts.insert(pts.begin(), {0.0, 0.0});
+      p.rehearsalToRef = MonotoneMap(pts);
+      p.rehearsalTimingKnown = true;
+    }
+  }
   tools::PrepareOptions po;
   po.midi = dir / "midi_score.mid";
   po.rehearsal = pdir / "rehearsal.wav";
   po.out = pdir / "bundle";
   po.soundfont = ro.soundfont;
   po.features = g_features;
+  po.alignment = g_alignment;
   tools::prepare(po, {});
   p.bundle = po.out;
 
@@ -687,6 +704,24 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
   return res;
 }
 
+// The score-based pieces: the demo excerpt, two generated pieces, and (with ../shared) two
+// excerpts of the Kreutzer sonata's first movement; and the rehearsals' rubato.
+std::vector<std::pair<std::string, midi::File>> benchPieces(const fs::path& shared) {
+  std::vector<std::pair<std::string, midi::File>> scores = {{"demo", midi::read(DUET_SOURCE_DIR "/pieces/kreutzer-presto/score.mid")},
+                                                            {"gen1", generatedPiece(1, 40, 100)},
+                                                            {"gen2", generatedPiece(2, 32, 72)}};
+  if (!shared.empty()) {
+    const fs::path k = shared / "duet-scores/mutopia/generated-midi/BeethovenLv_O47_Violinsonata_No9_1.mid";
+    if (fs::exists(k)) {
+      const auto full = midi::read(k);
+      scores.push_back({"kreutzer-b200", midi::excerpt(full, full.beatsAtBar(200), full.beatsAtBar(260))});
+      scores.push_back({"kreutzer-adagio", midi::excerpt(full, full.beatsAtBar(5), full.beatsAtBar(19))});
+    }
+  }
+  return scores;
+}
+constexpr const char* kRehearsalCurve = "beat,ratio\n0,0.95\n32,1.0\n64,0.92\n96,1.0\n";
+
 // ---- offline alignment (--alignment) --------------------------------------------------------
 //
 // What `duet prepare` puts in a bundle and what `duet eval tracking` measures with: a recording
@@ -758,18 +793,8 @@ int runAlignment(const fs::path& work, const fs::path& shared, const std::functi
                                      {"salamander-hall-leak", "recorded:salamander", hall, 6.0}};
   std::vector<AlignCase> cases;
   // Rendered pieces, at the benchmark's rehearsal rubato.
-  std::vector<std::pair<std::string, midi::File>> scores = {{"demo", midi::read(DUET_SOURCE_DIR "/pieces/kreutzer-presto/score.mid")},
-                                                            {"gen1", generatedPiece(1, 40, 100)},
-                                                            {"gen2", generatedPiece(2, 32, 72)}};
-  if (!shared.empty()) {
-    const fs::path k = shared / "duet-scores/mutopia/generated-midi/BeethovenLv_O47_Violinsonata_No9_1.mid";
-    if (fs::exists(k)) {
-      const auto full = midi::read(k);
-      scores.push_back({"kreutzer-b200", midi::excerpt(full, full.beatsAtBar(200), full.beatsAtBar(260))});
-      scores.push_back({"kreutzer-adagio", midi::excerpt(full, full.beatsAtBar(5), full.beatsAtBar(19))});
-    }
-  }
-  const std::string curve = "beat,ratio\n0,0.95\n32,1.0\n64,0.92\n96,1.0\n";
+  const auto scores = benchPieces(shared);
+  const std::string curve = kRehearsalCurve;
   auto add = [&](AlignCase c) {
     std::cerr << "bench: alignment case " << c.name << " (" << c.rec.size() / kRate << " s)\n";
     cases.push_back(std::move(c));
@@ -943,7 +968,7 @@ int main(int argc, char** argv) {
         {"--filter", "TEXT", "only cases whose name contains TEXT"},
         {"--plots", "DIR", "write one PNG per case"},
         {"--json", "FILE", "write the results as JSON"},
-        {"--config", "FILE", "tracker config JSON (as duet-tracker --config)"},
+        {"--config", "FILE", "tracker config JSON (as duet-tracker --config); also \"features\" and \"alignment\" for the bundles"},
         {"--alignment", "", "only the offline alignment cases (duet prepare / duet eval tracking's representation)"},
         {"--help", "", "show this help"}};
     cli::Args a(argc, argv, opts);
@@ -970,6 +995,8 @@ int main(int argc, char** argv) {
       tracker::readConfig(t, cfg);
       auto f = root.child("features");
       tracker::readConfig(f, g_features);
+      auto al = root.child("alignment");
+      tracker::readConfig(al, g_alignment);
       root.finish();
       errors.throwIfErrors(*p);
     }
@@ -993,20 +1020,8 @@ int main(int argc, char** argv) {
                 "<100ms");
 
     // Score-based pieces: the demo excerpt, generated pieces, and (shared) other sonata excerpts.
-    std::vector<Piece> pieces;
-    const auto demo = midi::read(DUET_SOURCE_DIR "/pieces/kreutzer-presto/score.mid");
-    std::vector<std::pair<std::string, midi::File>> scores = {{"demo", demo},
-                                                              {"gen1", generatedPiece(1, 40, 100)},
-                                                              {"gen2", generatedPiece(2, 32, 72)}};
-    if (!shared.empty()) {
-      const fs::path k = shared / "duet-scores/mutopia/generated-midi/BeethovenLv_O47_Violinsonata_No9_1.mid";
-      if (fs::exists(k)) {
-        const auto full = midi::read(k);
-        scores.push_back({"kreutzer-b200", midi::excerpt(full, full.beatsAtBar(200), full.beatsAtBar(260))});
-        scores.push_back({"kreutzer-adagio", midi::excerpt(full, full.beatsAtBar(5), full.beatsAtBar(19))});
-      }
-    }
-    const std::string rehearsalCurve = "beat,ratio\n0,0.95\n32,1.0\n64,0.92\n96,1.0\n";
+    const auto scores = benchPieces(shared);
+    const std::string rehearsalCurve = kRehearsalCurve;
     for (const auto& [name, score] : scores) {
       bool any = false;
       for (const char* c : {"self", "normal", "slow", "fast", "accel", "sf-musescore", "sf-timgm", "room-noise", "leadin-tuning",
@@ -1161,8 +1176,9 @@ int main(int argc, char** argv) {
         if (!want(name) || !fs::exists(asap / dir / (live + ".mid"))) continue;
         std::cerr << "bench: preparing " << name << "\n";
         Piece p;
+        p.rehearsalTimingKnown = false;
         auto c = renderAsapCase(name, asap / dir, reh, live, work, &p);
-        report(runCase(c, p.bundle, cfg, plots));
+        report(runCase(c, p.bundle, cfg, plots, p.rehearsalTimingKnown ? &p.rehearsalToRef : nullptr));
       }
     }
     // Summary: medians over cases, and the cases that miss the targets.
