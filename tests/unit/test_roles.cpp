@@ -77,3 +77,22 @@ TEST(Roles, ADrumTrackIsToldByItsNotesNotBySetupMessages) {
   // Only the drum track: still no piano part.
   EXPECT_THROW(tools::detectRoles(midi::parse(buildSmf(1, 480, {drums})), {}, nullptr), Error);
 }
+
+// A track without a program change sounds with its channel's program (set on another track),
+// or GM's default, the piano: a score's second piano staff often has none (ASAP's Bach prelude
+// BWV 848: its left hand was left out of the reference before).
+TEST(Roles, ATrackWithoutAProgramPlaysItsChannelsProgramOrThePiano) {
+  const auto leftHand = midi::parse(buildSmf(1, 480, {part("", 0, 0, 72), part("", 1, -1, 48)}));
+  EXPECT_EQ(tools::detectRoles(leftHand, {}, nullptr).pianoTracks, (std::vector<int>{0, 1}));
+  // Channel 2's program is set on the first track: the unnamed third track is that violin.
+  TrackBuilder setup;
+  setup.program(0, 2, 40).program(0, 1, 0).end();
+  const auto shared = midi::parse(buildSmf(1, 480, {setup, part("", 1, -1, 48), part("", 2, -1, 76)}));
+  const auto r = tools::detectRoles(shared, {}, nullptr);
+  EXPECT_EQ(r.violinTrack, 2);
+  EXPECT_EQ(r.pianoTracks, (std::vector<int>{1}));
+  // A clarinet channel stays a clarinet.
+  TrackBuilder clarinet;
+  clarinet.program(0, 3, 71).end();
+  EXPECT_THROW(tools::detectRoles(midi::parse(buildSmf(1, 480, {clarinet, part("", 3, -1, 60)})), {}, nullptr), Error);
+}

@@ -1,6 +1,7 @@
 #include "duet/roles.hpp"
 
 #include <algorithm>
+#include <array>
 #include <sstream>
 
 #include "common/error.hpp"
@@ -14,6 +15,20 @@ std::string lower(std::string s) {
 bool nameHas(const midi::Track& t, std::initializer_list<const char*> words) {
   const std::string n = lower(t.name + " " + t.instrumentName);
   return std::any_of(words.begin(), words.end(), [&](const char* w) { return n.find(w) != std::string::npos; });
+}
+// The GM program a track's notes sound with: its own first program change; without one, the
+// first program change on its notes' (most used) channel in any track; without that, GM's
+// default, 0 (Acoustic Grand Piano). A score's second piano staff often has no program change.
+int soundingProgram(const midi::File& f, const midi::Track& t) {
+  if (t.program >= 0) return t.program;
+  std::array<int, 16> uses{};
+  for (const auto& n : t.notes) ++uses[n.channel & 15];
+  const int channel = static_cast<int>(std::max_element(uses.begin(), uses.end()) - uses.begin());
+  const midi::Event* first = nullptr;
+  for (const auto& other : f.tracks)
+    for (const auto& e : other.events)
+      if (e.kind == midi::EventKind::kProgramChange && e.channel == channel && (!first || e.tick < first->tick)) first = &e;
+  return first ? first->a : 0;
 }
 }  // namespace
 
@@ -50,7 +65,7 @@ bundle::Roles detectRoles(const midi::File& f, const RoleChoice& choice, std::ve
     for (int i = 0; i < n; ++i) {
       const auto& t = f.tracks[static_cast<std::size_t>(i)];
       if (t.notes.empty() || t.playsDrums()) continue;
-      if (t.program == 40 || (t.program < 0 && nameHas(t, {"violin", "violino", "geige", "violon"})))
+      if (soundingProgram(f, t) == 40 || (t.program < 0 && nameHas(t, {"violin", "violino", "geige", "violon"})))
         found.push_back(i);
     }
     if (found.size() > 1 && warnings)
@@ -68,7 +83,8 @@ bundle::Roles detectRoles(const midi::File& f, const RoleChoice& choice, std::ve
     for (int i = 0; i < n; ++i) {
       const auto& t = f.tracks[static_cast<std::size_t>(i)];
       if (t.notes.empty() || i == roles.violinTrack || t.playsDrums()) continue;
-      const bool pianoProgram = t.program >= 0 && t.program <= 7;
+      const int program = soundingProgram(f, t);
+      const bool pianoProgram = program >= 0 && program <= 7;
       const bool pianoName = nameHas(t, {"piano", "klavier", "pianoforte", "cembalo", "keyboard"});
       if (pianoProgram || (t.program < 0 && pianoName)) roles.pianoTracks.push_back(i);
     }
