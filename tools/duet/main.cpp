@@ -198,7 +198,7 @@ int cmdPrepare(int argc, char** argv) {
                             {"violin_track", rep.roles.violinTrack},
                             {"reference_s", rep.referenceSeconds},
                             {"rehearsal_s", rep.rehearsalSeconds},
-                            {"dtw_s", rep.alignSeconds},
+                            {"align_s", rep.alignSeconds},  // the frames (the transcription) and the DTW
                             {"dtw_cells", rep.dtwCells},
                             {"dtw_mean_cost", rep.meanCost},
                             {"violin_reference_db", std::isfinite(po.violinReferenceDb) && rep.roles.violinTrack >= 0
