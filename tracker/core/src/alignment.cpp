@@ -130,13 +130,6 @@ std::vector<int> peaks(const std::vector<float>& s, double threshold, int radius
   }
   return out;
 }
-// Unit steps from p to q (exclusive of q) along the straight line.
-void appendLine(std::vector<std::pair<int, int>>& out, std::pair<int, int> p, std::pair<int, int> q) {
-  const int di = q.first - p.first, dj = q.second - p.second, n = std::max(di, dj);
-  for (int s = 0; s < n; ++s)
-    out.emplace_back(p.first + static_cast<int>(std::lround(double(s) * di / n)),
-                     p.second + static_cast<int>(std::lround(double(s) * dj / n)));
-}
 }  // namespace
 
 DtwPath anchorAtOnsets(const DtwPath& path, const std::vector<float>& a, const std::vector<float>& b, double threshold,

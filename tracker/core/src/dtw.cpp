@@ -144,6 +144,13 @@ std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double 
   return points;
 }
 
+void appendLine(std::vector<std::pair<int, int>>& out, std::pair<int, int> from, std::pair<int, int> to) {
+  const int di = to.first - from.first, dj = to.second - from.second, n = std::max(di, dj);
+  for (int s = 0; s < n; ++s)
+    out.emplace_back(from.first + static_cast<int>(std::lround(double(s) * di / n)),
+                     from.second + static_cast<int>(std::lround(double(s) * dj / n)));
+}
+
 DtwPath straighten(const DtwPath& path, int minSteps) {
   const auto& p = path.points;
   if (minSteps <= 0 || p.size() < 2) return path;
@@ -157,12 +164,7 @@ DtwPath straighten(const DtwPath& path, int minSteps) {
     while (e + 1 < p.size() && !(p[e + 1].first > p[e].first && p[e + 1].second > p[e].second)) ++e;
     const int di = p[e].first - p[k].first, dj = p[e].second - p[k].second;
     if (e - k >= static_cast<std::size_t>(minSteps) && di > 0 && dj > 0) {
-      // The straight line from p[k] to p[e], as unit steps: max(di, dj) of them, each moving
-      // i, j or both as the line's rounding says.
-      const int n = std::max(di, dj);
-      for (int s = 0; s < n; ++s)
-        out.points.emplace_back(p[k].first + static_cast<int>(std::lround(double(s) * di / n)),
-                                p[k].second + static_cast<int>(std::lround(double(s) * dj / n)));
+      appendLine(out.points, p[k], p[e]);
     } else {
       for (std::size_t q = k; q < e; ++q) out.points.push_back(p[q]);
     }

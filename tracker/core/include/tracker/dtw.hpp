@@ -43,6 +43,10 @@ std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double 
 // time between the anchors on either side is the better guess. minSteps <= 0: the path as is.
 DtwPath straighten(const DtwPath& path, int minSteps);
 
+// The straight line from `from` to `to` (both coordinates not decreasing) as unit steps:
+// max(di, dj) points from `from` on, `to` itself not included.
+void appendLine(std::vector<std::pair<int, int>>& out, std::pair<int, int> from, std::pair<int, int> to);
+
 // Banded DTW over per-row column ranges [lo[i], hi[i]] (inclusive, non-decreasing, lo[0] = 0,
 // hi[n-1] = m-1). Exposed for tests.
 DtwPath bandedDtw(const float* a, std::size_t n, const float* b, std::size_t m, int dims,
