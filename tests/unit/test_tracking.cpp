@@ -346,6 +346,81 @@ TEST(TrackingViolin, ALoudViolinInTheMicrophoneIsExplainedByTheSecondReference) 
   EXPECT_LT(b.meanMs, 0.5 * a.meanMs);         // measured: 41 -> 13 ms
 }
 
+TEST(TempoWeight, AHallsTailIsNotAnOnsetButASoftNoteIs) {
+  // A piano chord at 0.5 s, then nothing but the hall's tail until a soft single note at 2.5 s,
+  // rendered with FluidSynth, dry and in a 1.8 s hall with noise. The tempo model's weight must
+  // be high at both onsets and low in the tail. The plain share of the onset part (the weight
+  // before) is fooled by the tail: in the benchmark's concert cases the tail's frames pulled the
+  // position back in the piano's rests (tracker/README.md, fourteenth session).
+  duet::test::TrackBuilder t;
+  t.tempo(0, 500000).program(0, 0, 0);
+  t.on(480, 0, 48, 100).on(0, 0, 60, 100).on(0, 0, 64, 100).on(0, 0, 67, 100);  // 0.5 s
+  t.off(384, 0, 48).off(0, 0, 60).off(0, 0, 64).off(0, 0, 67);                  // 0.9 s
+  t.on(1536, 0, 72, 40).off(480, 0, 72).end(480);                               // 2.5 s, pp
+  const auto file = midi::parse(duet::test::buildSmf(0, 480, {t}));
+  tools::RenderOptions ro;
+  ro.soundfont = animator::synth::resolveSoundfont("fluid");
+  const auto dry = tools::renderMidi(file, ro);
+  tools::RenderResult hall = dry;
+  tools::RoomOptions room;
+  room.rt60Seconds = 1.8;
+  room.wetDb = -3;
+  room.noiseDb = -60;
+  tools::applyRoom(hall.audio, room);
+  const tracker::FeatureConfig fc;
+  const tracker::TempoModelConfig now;  // the defaults
+  tracker::TempoModelConfig reverberant = now;  // the setting for a reverberant hall (configs/README.md)
+  reverberant.onsetEnergy = 0.3;
+  reverberant.onsetBackground = 4;
+  tracker::TempoModelConfig before = now;
+  before.onsetThreshold = 0;
+  before.onsetEnergy = fc.onsetFloor * fc.onsetFloor;
+  const tools::RenderResult* takes[] = {&dry, &hall};
+  for (const tools::RenderResult* take : takes) {
+    tracker::FeatureExtractor fx(fc);
+    std::size_t frames = 0;
+    const auto feats = fx.computeAll(audio::resample(audio::mixToMono(take->audio), take->audio.sampleRate, 22050), &frames);
+    // The weight's largest and mean value over the frames ending in [from, to) seconds.
+    struct Span {
+      double most = 0, mean = 0;
+    };
+    auto weight = [&](const tracker::TempoModelConfig& tc, double from, double to) {
+      tracker::OnsetWeight ow(tc, fc.hopSeconds());
+      Span s;
+      int n = 0;
+      for (std::size_t i = 0; i < frames; ++i) {
+        const double w = ow.update(&feats[i * static_cast<std::size_t>(fx.dimensions()) + static_cast<std::size_t>(fx.bins()) + 1],
+                                   fx.bins(), fc.onsetFloor);
+        const double end = double(i + 1) * fc.hopSeconds();
+        if (end < from || end >= to) continue;
+        s.most = std::max(s.most, w);
+        s.mean += w;
+        ++n;
+      }
+      s.mean /= std::max(1, n);
+      return s;
+    };
+    const bool inHall = take == &hall;
+    const Span tailBefore = weight(before, 1.2, 2.4);
+    const tracker::TempoModelConfig* configs[] = {&now, &reverberant};
+    for (const tracker::TempoModelConfig* tc : configs) {
+      const Span chord = weight(*tc, 0.45, 0.6), soft = weight(*tc, 2.45, 2.6), tail = weight(*tc, 1.2, 2.4);
+      std::cout << (inHall ? "hall" : "dry") << (tc == &now ? ", defaults" : ", reverberant") << ": chord " << chord.most
+                << ", soft note " << soft.most << ", tail mean " << tail.mean << " max " << tail.most << " (before: mean "
+                << tailBefore.mean << " max " << tailBefore.most << ")\n";
+      EXPECT_GT(chord.most, 0.9);
+      EXPECT_GT(soft.most, 0.35);
+      EXPECT_LT(tail.most, 0.2);
+      if (inHall) {
+        EXPECT_LT(tail.mean, 0.5 * tailBefore.mean);
+      }
+    }
+    if (inHall) {
+      EXPECT_GT(tailBefore.most, 0.3);  // what the weight before saw in the tail
+    }
+  }
+}
+
 TEST(TrackingScore, MeasuresErrorInLiveTime) {
   // Truth: 1 s lead-in, then the reference runs at half speed.
   const MonotoneMap truth({{0.0, 0.0}, {1.0, 0.0}, {21.0, 10.0}});

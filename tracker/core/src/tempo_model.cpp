@@ -15,7 +15,38 @@ void readConfig(duet::config::Reader& r, TempoModelConfig& c) {
   r.number("maxTempo", c.maxTempo, 1, 10);
   r.number("evidenceScale", c.evidenceScale, 0, 1);
   r.number("evidenceSeconds", c.evidenceSeconds, 0.02, 10);
+  r.number("onsetThreshold", c.onsetThreshold, 0, 20);
+  r.number("onsetEnergy", c.onsetEnergy, 0.01, 1e4);
+  r.number("onsetBackground", c.onsetBackground, 0, 100);
+  r.number("onsetBackgroundSeconds", c.onsetBackgroundSeconds, 0.05, 60);
+  r.number("staleCost", c.staleCost, 0, 2);
   r.finish();
+}
+
+double onsetEnergy(const float* onset, int bins, double onsetFloor, double threshold) noexcept {
+  // The part is (memory_1 .. memory_bins, floor) scaled to some length, so each bin's memory is
+  // its value times onsetFloor / the floor's value.
+  const double floorValue = onset[bins];
+  if (!(floorValue > 1e-12)) return 0.0;
+  const double unit = onsetFloor / floorValue;
+  double energy = 0;
+  for (int b = 0; b < bins; ++b) {
+    const double e = std::max(0.0, double(onset[b]) * unit - threshold);
+    energy += e * e;
+  }
+  return energy;
+}
+
+OnsetWeight::OnsetWeight(const TempoModelConfig& cfg, double hopSeconds)
+    : m_cfg(cfg), m_alpha(1.0 - std::exp(-hopSeconds / cfg.onsetBackgroundSeconds)) {}
+
+double OnsetWeight::update(const float* onsetPart, int bins, double onsetFloor) noexcept {
+  const double e = onsetEnergy(onsetPart, bins, onsetFloor, m_cfg.onsetThreshold);
+  const double w = e / (e + m_cfg.onsetEnergy + m_cfg.onsetBackground * m_background);
+  // The background follows the energy, a spike counting at most twice the background (plus
+  // onsetEnergy): a chord's onset barely moves it, a tail's or a dense passage's level does.
+  m_background += m_alpha * (std::min(e, 2.0 * m_background + m_cfg.onsetEnergy) - m_background);
+  return std::clamp(w, 0.0, 1.0);
 }
 
 TempoModel::TempoModel(const TempoModelConfig& cfg, double hopSeconds) : m_cfg(cfg) {

@@ -119,7 +119,12 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"minTempo", c.tempo.minTempo},
             {"maxTempo", c.tempo.maxTempo},
             {"evidenceScale", c.tempo.evidenceScale},
-            {"evidenceSeconds", c.tempo.evidenceSeconds}}},
+            {"evidenceSeconds", c.tempo.evidenceSeconds},
+            {"onsetThreshold", c.tempo.onsetThreshold},
+            {"onsetEnergy", c.tempo.onsetEnergy},
+            {"onsetBackground", c.tempo.onsetBackground},
+            {"onsetBackgroundSeconds", c.tempo.onsetBackgroundSeconds},
+            {"staleCost", c.tempo.staleCost}}},
           {"lostCost", c.lostCost},
           {"lostHoldSeconds", c.lostHoldSeconds},
           {"mapSlopeSeconds", c.mapSlopeSeconds},
@@ -200,7 +205,8 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
                  static_cast<int>(piece.rehearsal.cols), m_startFrame, piece.features.hopSeconds()),
       m_estimator(cfg.estimator, m_features, m_ref, piece.rehearsal.rows,
                   static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
-      m_model(cfg.tempo, piece.features.hopSeconds()) {
+      m_model(cfg.tempo, piece.features.hopSeconds()),
+      m_onsetWeight(cfg.tempo, piece.features.hopSeconds()) {
   m_frame.resize(static_cast<std::size_t>(m_features.dimensions()));
   for (int i = 0; i < cfg.trackers; ++i)
     m_odtw.push_back(std::make_unique<OnlineDtw>(cfg.odtw, m_ref, piece.rehearsal.rows,
@@ -245,13 +251,9 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   m_referenceAlpha = 1.0 - std::exp(-hop / cfg.decision.referenceSeconds);
 }
 
-double Tracker::onsetStrength() const noexcept {
-  // The onset part's "nothing here" component is sqrt(onsetWeight) when the frame has no onset
-  // and shrinks as onset energy grows.
-  const double w = m_piece.features.onsetWeight;
-  if (w <= 0) return 0.0;
-  const double c = m_frame[static_cast<std::size_t>(2 * m_features.bins() + 1)] / std::sqrt(w);
-  return std::clamp(1.0 - c * c, 0.0, 1.0);
+double Tracker::onsetStrength() noexcept {
+  if (m_piece.features.onsetWeight <= 0) return 0.0;
+  return m_onsetWeight.update(m_frame.data() + m_features.bins() + 1, m_features.bins(), m_piece.features.onsetFloor);
 }
 
 double Tracker::chosenCost() const noexcept {
@@ -570,7 +572,11 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   double modelCost = frameCost(m_frame.data(), m_ref + predicted * static_cast<std::size_t>(dims), dims);
   if (!m_violinQ.empty())
     modelCost = std::min(modelCost, frameCost(m_frame.data(), m_piece.withViolin.row(predicted), dims) + m_cfg.violinReferencePenalty);
-  m_model.update(double(chosen.position()), onsetStrength(), chosen.localCost(), modelCost);
+  // An onset the chosen tracker has not matched yet (its local cost far above its recent cost:
+  // it is still on the frames before it) says nothing about where it is.
+  double onset = onsetStrength();
+  if (m_cfg.tempo.staleCost > 0 && chosen.localCost() > chosen.recentCost() + m_cfg.tempo.staleCost) onset = 0.0;
+  m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   // A front end that looks ahead delays every frame by delayFrames(): the position found is where
   // the pianist was that long ago, so it is carried forward at the tempo (the rehearsal's

@@ -29,8 +29,42 @@ struct TempoModelConfig {
   // average); a disagreement of evidenceScale or more pulls fully, none does not pull at all.
   double evidenceScale = 0.05;
   double evidenceSeconds = 0.5;
+  // A live frame's onset strength (the pull's and the regression's weight) is E / (E +
+  // onsetEnergy + onsetBackground * B). E is the frame's onset energy: the sum over bins of
+  // (onset memory - onsetThreshold)^2 where positive (the features' onset part before
+  // normalisation: each bin's rise of compressed power, decaying). B is E's recent background
+  // (onsetBackgroundSeconds, spikes clipped). A hall's tail keeps E at 0.3-3 for a second after
+  // a chord, as its bins fluctuate while they decay; a struck chord gives 20-400, a pp note
+  // from silence about 1. The defaults 0, 1, 0 are the plain share of the onset part.
+  double onsetThreshold = 0.1;
+  double onsetEnergy = 1.0;
+  double onsetBackground = 0.0;
+  double onsetBackgroundSeconds = 1.0;
+  // A frame whose local cost at the chosen tracker exceeds the tracker's recent cost by this
+  // much has weight 0: an onset the tracker has not matched yet (a chord after a rest, while the
+  // tracker is still on the tail's frames) would pull the model back to where it was. 0: off.
+  double staleCost = 0.3;
 };
 void readConfig(duet::config::Reader& r, TempoModelConfig& c);
+
+// A live frame's onset energy from its feature vector's onset part (`bins` values and the
+// "nothing here" value, FeatureExtractor's layout; onsetFloor is the features' config): the sum
+// of the squared rises above `threshold`. Realtime-safe.
+double onsetEnergy(const float* onsetPart, int bins, double onsetFloor, double threshold) noexcept;
+
+// The tempo model's weight of each live frame, in [0, 1] (TempoModelConfig's onset keys).
+// Not thread-safe; update() is realtime-safe.
+class OnsetWeight {
+ public:
+  OnsetWeight(const TempoModelConfig& cfg, double hopSeconds);
+  double update(const float* onsetPart, int bins, double onsetFloor) noexcept;
+  double background() const { return m_background; }
+
+ private:
+  TempoModelConfig m_cfg;
+  double m_alpha;
+  double m_background = 0;
+};
 
 // Not thread-safe; update() is realtime-safe. Units: rehearsal frames and live frames.
 class TempoModel {

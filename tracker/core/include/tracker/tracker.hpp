@@ -193,7 +193,7 @@ class Tracker {
   void startTracker(int slot, double frame, double priorCost) noexcept;
   void considerCandidates() noexcept;
   void decide() noexcept;
-  double onsetStrength() const noexcept;
+  double onsetStrength() noexcept;  // this frame's weight for the tempo model (updates m_onsetWeight)
   double chosenCost() const noexcept;  // the chosen tracker's recent cost, 2 if none runs
   TrackerConfig m_cfg;
   const Piece& m_piece;
@@ -237,6 +237,7 @@ class Tracker {
   std::vector<std::pair<std::size_t, std::size_t>> m_windows;     // the trackers' windows, merged
   std::vector<std::pair<std::size_t, std::size_t>> m_costChunks;  // [lo, hi) pieces for the executor
   TempoModel m_model;
+  OnsetWeight m_onsetWeight;
   int m_chosen = -1, m_challenger = -1;
   double m_reference = -1, m_referenceAlpha = 0;
   std::size_t m_challengeFrames = 0, m_lostFrames = 0;
