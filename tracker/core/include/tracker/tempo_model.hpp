@@ -35,7 +35,9 @@ struct TempoModelConfig {
   // normalisation: each bin's rise of compressed power, decaying). B is E's recent background
   // (onsetBackgroundSeconds, spikes clipped). A hall's tail keeps E at 0.3-3 for a second after
   // a chord, as its bins fluctuate while they decay; a struck chord gives 20-400, a pp note
-  // from silence about 1. The defaults 0, 1, 0 are the plain share of the onset part.
+  // from silence about 1. Threshold 0, energy 1 (the features' onsetFloor squared) and
+  // background 0 give the plain share of the onset part, the weight before the fourteenth
+  // session.
   double onsetThreshold = 0.1;
   double onsetEnergy = 1.0;
   double onsetBackground = 0.0;
