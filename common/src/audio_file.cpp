@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <fstream>
 #include <string>
+#include <vector>
 
 #include "common/error.hpp"
 #include "common/resampler.hpp"
@@ -46,6 +48,55 @@ Buffer readAll(SNDFILE* f, const SF_INFO& info, const std::string& name) {
   return b;
 }
 
+// libsndfile (1.2.0, Debian 12) loops for ever on a WAV whose LIST chunk holds a subchunk
+// longer than the chunk (found by the audio fuzzer: a 197-byte file). So the RIFF structure up
+// to the data chunk is walked first, and such a file is refused by name. `readAt(offset, buf,
+// n)` reads n bytes at offset, returning false past the end.
+template <class ReadAt>
+void checkRiff(ReadAt&& readAt, std::uint64_t size, const std::string& name) {
+  auto le32 = [](const unsigned char* p) {
+    return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
+  };
+  unsigned char head[12];
+  if (size < 12 || !readAt(0, head, 12)) return;
+  if (std::memcmp(head, "RIFF", 4) != 0 || std::memcmp(head + 8, "WAVE", 4) != 0) return;
+  std::uint64_t off = 12;
+  constexpr std::uint32_t kMaxList = 16u << 20;
+  std::vector<unsigned char> list;
+  for (int chunks = 0; off + 8 <= size && chunks < 4096; ++chunks) {
+    unsigned char ch[8];
+    if (!readAt(off, ch, 8)) return;
+    const std::uint32_t len = le32(ch + 4);
+    if (std::memcmp(ch, "data", 4) == 0) return;
+    if (std::memcmp(ch, "LIST", 4) == 0 && len >= 4 && len <= kMaxList && off + 8 + len <= size) {
+      list.resize(len);
+      if (!readAt(off + 8, list.data(), len)) return;
+      for (std::uint64_t sub = 4; sub + 8 <= len;) {
+        const std::uint32_t subLen = le32(&list[sub + 4]);
+        if (subLen > len - sub - 8)
+          throw Error(name + ": malformed WAV: a LIST chunk holds a subchunk of " + std::to_string(subLen) +
+                      " bytes where " + std::to_string(len - sub - 8) + " remain");
+        sub += 8 + subLen + (subLen & 1u);
+      }
+    }
+    off += 8 + std::uint64_t(len) + (len & 1u);
+  }
+}
+
+void checkRiffFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!in || ec) return;  // libsndfile names the problem
+  checkRiff(
+      [&](std::uint64_t at, unsigned char* buf, std::size_t n) {
+        in.clear();
+        in.seekg(static_cast<std::streamoff>(at));
+        return static_cast<bool>(in.read(reinterpret_cast<char*>(buf), static_cast<std::streamsize>(n)));
+      },
+      size, path.string());
+}
+
 struct MemoryFile {
   std::span<const std::uint8_t> bytes;
   sf_count_t pos = 0;
@@ -71,6 +122,7 @@ sf_count_t memTell(void* user) { return static_cast<MemoryFile*>(user)->pos; }
 
 Buffer read(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) throw Error(path.string() + ": audio file not found");
+  checkRiffFile(path);
   SF_INFO info{};
   SNDFILE* f = sf_open(path.c_str(), SFM_READ, &info);
   if (!f) throw Error(path.string() + ": cannot read audio: " + sf_strerror(nullptr));
@@ -78,6 +130,13 @@ Buffer read(const std::filesystem::path& path) {
 }
 
 Buffer decode(std::span<const std::uint8_t> bytes, const std::string& sourceName) {
+  checkRiff(
+      [&](std::uint64_t at, unsigned char* buf, std::size_t n) {
+        if (at > bytes.size() || n > bytes.size() - at) return false;
+        std::memcpy(buf, bytes.data() + at, n);
+        return true;
+      },
+      bytes.size(), sourceName);
   MemoryFile mem{bytes};
   SF_VIRTUAL_IO io{memLength, memSeek, memRead, memWrite, memTell};
   SF_INFO info{};
@@ -194,6 +253,7 @@ MonoReader::MonoReader(const std::filesystem::path& path, int rate) : m_impl(std
   auto& m = *m_impl;
   m.name = path.string();
   if (!std::filesystem::exists(path)) throw Error(m.name + ": audio file not found");
+  checkRiffFile(path);
   SF_INFO info{};
   SNDFILE* f = sf_open(path.c_str(), SFM_READ, &info);
   if (!f) throw Error(m.name + ": cannot read audio: " + sf_strerror(nullptr));

@@ -109,6 +109,40 @@ TEST(Audio, MissingAndCorruptFilesGiveClearErrors) {
   }
 }
 
+TEST(Audio, AWavWhoseListChunkOverflowsIsRefusedNotDecodedForEver) {
+  // libsndfile 1.2.0 loops for ever on this header (the audio fuzzer found it): a LIST chunk of
+  // 26 bytes holding an INFO subchunk that claims 4 GiB. Every way in refuses it by name.
+  std::string wav("RIFF\x46\x02\x00\x00WAVEfmt \x10\x00\x00\x00\x01\x00\x01\x00\x40\x1f\x00\x00\x80\x3e\x00\x00"
+                  "\x02\x00\x10\x00LIST\x1a\x00\x00\x00INFOIS\xff\xff\xff\xff\xff\xff",
+                  56);
+  wav += std::string(14, '\xff');
+  wav += std::string("data\x08\x00\x00\x00", 8) + std::string(8, '\x01');
+  const auto path = tmpDir() / "list-overflow.wav";
+  std::ofstream(path, std::ios::binary) << wav;
+  auto refused = [](auto&& open) {
+    try {
+      open();
+      ADD_FAILURE() << "accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("LIST chunk"), std::string::npos) << e.what();
+    }
+  };
+  refused([&] { audio::read(path); });
+  refused([&] { audio::MonoReader(path, 22050); });
+  refused([&] {
+    audio::decode(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(wav.data()), wav.size()), "mem.wav");
+  });
+  // The same file with subchunks that fit is read: the first of 6 bytes, then an empty one.
+  std::string ok = wav;
+  ok.replace(52, 4, std::string("\x06\x00\x00\x00", 4));
+  ok.replace(62, 8, std::string("ICMT\x00\x00\x00\x00", 8));
+  const auto okPath = tmpDir() / "list-ok.wav";
+  std::ofstream(okPath, std::ios::binary) << ok;
+  const auto b = audio::read(okPath);
+  EXPECT_EQ(b.channels, 1);
+  EXPECT_EQ(b.sampleRate, 8000);
+}
+
 TEST(Config, ErrorsCarryDottedPathsTypesAndRanges) {
   const auto j = nlohmann::json::parse(R"({"tracker":{"odtw":{"backSeconds":-2,"aheadSecnds":3},"gateFrames":"x"}})");
   config::Errors errors;
