@@ -48,10 +48,11 @@ Buffer readAll(SNDFILE* f, const SF_INFO& info, const std::string& name) {
   return b;
 }
 
-// libsndfile (1.2.0, Debian 12) loops for ever on a WAV whose LIST chunk holds a subchunk
-// longer than the chunk (found by the audio fuzzer: a 197-byte file). So the RIFF structure up
-// to the data chunk is walked first, and such a file is refused by name. `readAt(offset, buf,
-// n)` reads n bytes at offset, returning false past the end.
+// libsndfile (1.2.0, Debian 12) loops for ever on a WAV whose LIST chunk runs past the end of
+// the file or holds a subchunk longer than the chunk (found by the audio fuzzer: 135- and
+// 197-byte files). So the RIFF chunks are walked first, before and after the data chunk, and
+// such a file is refused by name. `readAt(offset, buf, n)` reads n bytes at offset, returning
+// false past the end.
 template <class ReadAt>
 void checkRiff(ReadAt&& readAt, std::uint64_t size, const std::string& name) {
   auto le32 = [](const unsigned char* p) {
@@ -67,18 +68,24 @@ void checkRiff(ReadAt&& readAt, std::uint64_t size, const std::string& name) {
     unsigned char ch[8];
     if (!readAt(off, ch, 8)) return;
     const std::uint32_t len = le32(ch + 4);
-    if (std::memcmp(ch, "data", 4) == 0) return;
-    if (std::memcmp(ch, "LIST", 4) == 0 && len >= 4 && len <= kMaxList && off + 8 + len <= size) {
-      list.resize(len);
-      if (!readAt(off + 8, list.data(), len)) return;
-      for (std::uint64_t sub = 4; sub + 8 <= len;) {
-        const std::uint32_t subLen = le32(&list[sub + 4]);
-        if (subLen > len - sub - 8)
-          throw Error(name + ": malformed WAV: a LIST chunk holds a subchunk of " + std::to_string(subLen) +
-                      " bytes where " + std::to_string(len - sub - 8) + " remain");
-        sub += 8 + subLen + (subLen & 1u);
+    const std::uint64_t remain = size - off - 8;
+    if (std::memcmp(ch, "LIST", 4) == 0) {
+      if (len > remain)
+        throw Error(name + ": malformed WAV: a LIST chunk of " + std::to_string(len) + " bytes where " +
+                    std::to_string(remain) + " remain");
+      if (len >= 4 && len <= kMaxList) {
+        list.resize(len);
+        if (!readAt(off + 8, list.data(), len)) return;
+        for (std::uint64_t sub = 4; sub + 8 <= len;) {
+          const std::uint32_t subLen = le32(&list[sub + 4]);
+          if (subLen > len - sub - 8)
+            throw Error(name + ": malformed WAV: a LIST chunk holds a subchunk of " + std::to_string(subLen) +
+                        " bytes where " + std::to_string(len - sub - 8) + " remain");
+          sub += 8 + subLen + (subLen & 1u);
+        }
       }
     }
+    if (len > remain) return;  // a data chunk cut short (a recording stopped): libsndfile's to read
     off += 8 + std::uint64_t(len) + (len & 1u);
   }
 }

@@ -127,6 +127,12 @@ TEST(Audio, AWavWhoseListChunkOverflowsIsRefusedNotDecodedForEver) {
       EXPECT_NE(std::string(e.what()).find("LIST chunk"), std::string::npos) << e.what();
     }
   };
+  // ... and one whose LIST chunk claims more than the file holds (the fuzzer's second find).
+  std::string longList = wav;
+  longList.replace(40, 4, std::string("\x1a\x46\xff\xff", 4));
+  const auto longPath = tmpDir() / "list-long.wav";
+  std::ofstream(longPath, std::ios::binary) << longList;
+  refused([&] { audio::read(longPath); });
   refused([&] { audio::read(path); });
   refused([&] { audio::MonoReader(path, 22050); });
   refused([&] {
