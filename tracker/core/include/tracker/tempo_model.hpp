@@ -60,7 +60,6 @@ class OnsetWeight {
  public:
   OnsetWeight(const TempoModelConfig& cfg, double hopSeconds);
   double update(const float* onsetPart, int bins, double onsetFloor) noexcept;
-  double background() const { return m_background; }
 
  private:
   TempoModelConfig m_cfg;
