@@ -530,6 +530,10 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
                    trk.detector().cost(), e.levelDb);
       for (int i = 0; i < trk.trackerCount(); ++i)
         if (trk.odtw(i).started()) std::fprintf(stderr, " [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
+      std::fprintf(stderr, " | est");
+      for (const auto& k : trk.estimator().candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
+      std::fprintf(stderr, " | short");
+      for (const auto& k : trk.shortEstimator().candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
       std::fprintf(stderr, "\n");
     }
     if (!s) continue;

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
 
 #include "alloc_counter.hpp"
@@ -293,6 +295,14 @@ double recoveryAfterRestart(const TrackerConfig& cfg) {
     const auto& e = trk.process(&live[pos]);
     if (e.liveS <= 30.0) continue;
     const double truth = e.liveS - 20.0;
+    if (std::getenv("DUET_TEST_DEBUG") && e.frame % 10 == 0 && e.liveS < 35) {
+      std::printf("t=%.2f truth=%.2f est=%.2f chosen=%d cost=%.3f lvl=%.0f |", e.liveS, truth, e.rehearsalS, e.chosen, e.cost, e.levelDb);
+      for (int i = 0; i < trk.trackerCount(); ++i)
+        if (trk.odtw(i).started()) std::printf(" [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
+      std::printf(" | short");
+      for (const auto& c : trk.shortEstimator().candidates()) std::printf(" %.2f/%.3f", (c.rehearsalFrame + 1) * 0.02, c.cost);
+      std::printf("\n");
+    }
     if (std::abs(e.rehearsalS - truth) > 0.1) {
       goodSince = -1;
       continue;
@@ -317,6 +327,35 @@ TEST(Tracker, SameFramesEvidenceFollowsARestartSooner) {
   ASSERT_GT(fast, 0.0);
   EXPECT_LT(fast, slow);
   EXPECT_LT(fast, 4.0);
+}
+
+TEST(RoughEstimator, AShortWindowNamesTheNewPlaceASecondAfterASkip) {
+  Synthetic piece(7, 90.0);
+  EstimatorConfig longCfg, shortCfg{1.0, 0.25, 5, 2, 3.0};
+  RoughEstimator longScan(longCfg, piece.fx, piece.feats.data(), piece.frames, piece.fx.dimensions(), 0.02);
+  RoughEstimator shortScan(shortCfg, piece.fx, piece.feats.data(), piece.frames, piece.fx.dimensions(), 0.02);
+  // Live: rehearsal frames 0-1499 (30 s), then a skip to frame 3000 (60 s) and on.
+  auto liveRow = [&](std::size_t t) { return piece.row(t < 1500 ? t : t + 1500); };
+  double shortFound = -1, longFound = -1;
+  for (std::size_t t = 0; t < 2000; ++t) {
+    const bool l = longScan.process(liveRow(t)), s = shortScan.process(liveRow(t));
+    if (t < 1500) continue;
+    const double truth = double(t + 1500);
+    auto near = [&](const RoughEstimator& e) {
+      return !e.candidates().empty() && std::abs(e.candidates().front().rehearsalFrame - truth) <= 15.0;
+    };
+    if (s && shortFound < 0 && near(shortScan)) shortFound = double(t - 1500) * 0.02;
+    if (l && longFound < 0 && near(longScan)) longFound = double(t - 1500) * 0.02;
+  }
+  std::cout << "skip: the short scan's best candidate is right " << shortFound << " s after it, the long scan's "
+            << longFound << " s\n";
+  ASSERT_GT(shortFound, 0.0);
+  EXPECT_LE(shortFound, 1.5);
+  EXPECT_TRUE(longFound < 0 || shortFound < longFound);
+  // Bounded, allocation-free per frame.
+  const auto before = duet::test::allocationsOnThisThread();
+  for (std::size_t k = 0; k < 200; ++k) shortScan.process(piece.row(2000 + k));
+  EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
 }
 
 #include <filesystem>

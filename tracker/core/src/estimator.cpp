@@ -7,7 +7,7 @@
 namespace tracker {
 
 void readConfig(duet::config::Reader& r, EstimatorConfig& c) {
-  r.number("windowSeconds", c.windowSeconds, 1, 60);
+  r.number("windowSeconds", c.windowSeconds, 0.3, 60);
   r.number("intervalSeconds", c.intervalSeconds, 0.1, 60);
   r.integer("poolFrames", c.poolFrames, 1, 50);
   r.integer("candidates", c.candidates, 1, 16);

@@ -11,6 +11,9 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   r.integer("trackers", c.trackers, 1, 8);
   auto o = r.child("odtw");
   readConfig(o, c.odtw);
+  r.boolean("shortScan", c.shortScan);
+  auto se = r.child("shortEstimator");
+  readConfig(se, c.shortEstimator);
   auto d = r.child("detector");
   readConfig(d, c.detector);
   auto e = r.child("estimator");
@@ -45,6 +48,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("directMaxRatio", c.decision.directMaxRatio, 0, 100);
   dm.number("directAfterSeconds", c.decision.directAfterSeconds, 0, 600);
   dm.boolean("farNeedsMotion", c.decision.farNeedsMotion);
+  dm.boolean("healthyChallenger", c.decision.healthyChallenger);
   dm.finish();
   r.number("lostCost", c.lostCost, 0, 1, true);
   r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
@@ -84,6 +88,13 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"poolFrames", c.estimator.poolFrames},
             {"candidates", c.estimator.candidates},
             {"separationSeconds", c.estimator.separationSeconds}}},
+          {"shortScan", c.shortScan},
+          {"shortEstimator",
+           {{"windowSeconds", c.shortEstimator.windowSeconds},
+            {"intervalSeconds", c.shortEstimator.intervalSeconds},
+            {"poolFrames", c.shortEstimator.poolFrames},
+            {"candidates", c.shortEstimator.candidates},
+            {"separationSeconds", c.shortEstimator.separationSeconds}}},
           {"decision",
            {{"switchMargin", c.decision.switchMargin},
             {"switchHoldSeconds", c.decision.switchHoldSeconds},
@@ -109,6 +120,7 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"directMaxRatio", c.decision.directMaxRatio},
             {"directAfterSeconds", c.decision.directAfterSeconds},
             {"farNeedsMotion", c.decision.farNeedsMotion},
+            {"healthyChallenger", c.decision.healthyChallenger},
             {"deepTroubleRatio", c.decision.deepTroubleRatio}}},
           {"tempo",
            {{"gain", c.tempo.gain},
@@ -205,6 +217,8 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
                  static_cast<int>(piece.rehearsal.cols), m_startFrame, piece.features.hopSeconds()),
       m_estimator(cfg.estimator, m_features, m_ref, piece.rehearsal.rows,
                   static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
+      m_shortEstimator(cfg.shortEstimator, m_features, m_ref, piece.rehearsal.rows,
+                       static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
       m_model(cfg.tempo, piece.features.hopSeconds()),
       m_onsetWeight(cfg.tempo, piece.features.hopSeconds()) {
   m_frame.resize(static_cast<std::size_t>(m_features.dimensions()));
@@ -216,6 +230,7 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   m_startPos.assign(m_odtw.size(), 0);
   m_soundingAtStart.assign(m_odtw.size(), 0);
   m_confirmed.assign(m_odtw.size(), 0);
+  m_challengeFrames.assign(m_odtw.size(), 0);
   m_sumAtStart.assign(m_odtw.size() * m_odtw.size(), 0.0);
   const int dims = static_cast<int>(piece.rehearsal.cols);
   m_stride = duet::quantStride(dims);
@@ -247,6 +262,8 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   m_lostHoldFrames = frames(cfg.lostHoldSeconds, hop);
   m_mergeFrames = frames(cfg.decision.mergeSeconds, hop);
   m_sepFrames = frames(cfg.estimator.separationSeconds * 0.5, hop);
+  m_soundingRing.assign(std::max<std::size_t>(1, frames(cfg.shortEstimator.windowSeconds, hop)), 0);
+  m_shortConfirmFrames = std::max(double(m_mergeFrames), cfg.shortEstimator.separationSeconds * 0.5 / hop);
   m_est.refS = piece.rehearsalToReference(0.0);
   m_referenceAlpha = 1.0 - std::exp(-hop / cfg.decision.referenceSeconds);
 }
@@ -331,6 +348,7 @@ void Tracker::startTracker(int slot, double frame, double priorCost) noexcept {
   m_startPos[s] = m_odtw[s]->position();
   m_soundingAtStart[s] = m_sounding;
   m_confirmed[s] = 0;
+  m_challengeFrames[s] = 0;
   m_sum[s] = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     m_sumAtStart[s * n + i] = m_sum[i];
@@ -362,9 +380,20 @@ std::size_t Tracker::sameFrames(int a, int b, double& meanA, double& meanB) cons
   return frames;
 }
 
-void Tracker::considerCandidates() noexcept {
+bool Tracker::inTrouble() const noexcept {
+  return m_reference >= 0 && chosenCost() > m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset;
+}
+
+void Tracker::confirm(const std::vector<Candidate>& candidates, double radiusFrames) noexcept {
+  if (candidates.empty()) return;
+  const double front = candidates.front().rehearsalFrame;
+  for (std::size_t i = 0; i < m_odtw.size(); ++i)
+    if (m_odtw[i]->started() && std::abs(front - double(m_odtw[i]->position())) <= radiusFrames) ++m_confirmed[i];
+}
+
+void Tracker::considerCandidates(const std::vector<Candidate>& candidates, bool keepBetter) noexcept {
   const double chosen = chosenCost();
-  for (const auto& c : m_estimator.candidates()) {
+  for (const auto& c : candidates) {
     // Only candidates that could beat the chosen tracker are worth a tracker.
     if (c.cost > m_cfg.decision.spawnCost || c.cost > chosen + m_cfg.decision.switchMargin) continue;
     // A tracker covers candidates it can still reach: ahead of it (up to half the candidates'
@@ -389,7 +418,15 @@ void Tracker::considerCandidates() noexcept {
       const bool young = o.started() && m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < 2 * m_minAgeFrames;
       // (Keeping every tracker cheaper than a chosen one in trouble was tried: after a skip both
       // stale trackers qualify and the right candidate waits for a slot for seconds.)
-      const double cost = !o.started() ? 3.0 : (young || o.recentCost() < bar) ? -1.0 : o.recentCost();
+      // With keepBetter (the short scan's candidates, less certain), nor one whose local costs
+      // over the same frames have been lower than the chosen tracker's. (Keeping every tracker
+      // on a challenger's hold was tried too: after the demo's skip it kept a wrong one near the
+      // lost lock, and the right candidate found no slot, 2.6 -> 4.3 s.)
+      double iMean = 0, chosenMean = 0;
+      const bool better = keepBetter && o.started() && m_chosen >= 0 &&
+                          sameFrames(i, m_chosen, iMean, chosenMean) >= m_minAgeFrames / 2 &&
+                          iMean < chosenMean - m_cfg.decision.switchMargin;
+      const double cost = !o.started() ? 3.0 : (young || better || o.recentCost() < bar) ? -1.0 : o.recentCost();
       if (cost > worst) {
         worst = cost;
         slot = i;
@@ -414,24 +451,25 @@ void Tracker::decide() noexcept {
   // Candidates for the decision: trackers old enough; a tracker half that age competes only if
   // it is clearly better (twice the margin it would need), so a restart is followed sooner.
   const double chosenNow = chosenCost();
-  int best = -1;
-  double bestCost = 2.0;
-  bool bestYoung = false;
-  for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i) {
+  auto eligible = [&](int i, bool& young) {
     const auto& o = *m_odtw[static_cast<std::size_t>(i)];
-    if (!o.started()) continue;
+    if (!o.started()) return false;
     const std::size_t age = m_est.frame - m_startedAt[static_cast<std::size_t>(i)];
-    const bool young = age < m_minAgeFrames;
-    if (young && (age < m_minAgeFrames / 2 || o.recentCost() > chosenNow - 2 * m_cfg.decision.jumpMargin)) continue;
-    if (o.recentCost() < bestCost) {
-      bestCost = o.recentCost();
-      best = i;
-      bestYoung = young;
-    }
-  }
+    young = age < m_minAgeFrames;
+    return !(young && (age < m_minAgeFrames / 2 || o.recentCost() > chosenNow - 2 * m_cfg.decision.jumpMargin));
+  };
   const bool chosenAlive = m_chosen >= 0 && m_odtw[static_cast<std::size_t>(m_chosen)]->started();
   if (!chosenAlive) {
-    // Fall back to any running tracker, even a young one.
+    // Fall back to the cheapest eligible tracker, or any running one, even a young one.
+    int best = -1;
+    double bestCost = 2.0;
+    for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i) {
+      bool young = false;
+      if (eligible(i, young) && m_odtw[static_cast<std::size_t>(i)]->recentCost() < bestCost) {
+        bestCost = m_odtw[static_cast<std::size_t>(i)]->recentCost();
+        best = i;
+      }
+    }
     if (best < 0)
       for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i)
         if (m_odtw[static_cast<std::size_t>(i)]->started()) best = i;
@@ -440,58 +478,82 @@ void Tracker::decide() noexcept {
       m_creditFrames = 0;
       m_model.reset(double(m_odtw[static_cast<std::size_t>(best)]->position()), m_model.tempo());
     }
-    m_challengeFrames = 0;
+    std::fill(m_challengeFrames.begin(), m_challengeFrames.end(), 0);
     return;
   }
   const auto& cur = *m_odtw[static_cast<std::size_t>(m_chosen)];
   const double current = cur.recentCost();
   if (m_reference < 0) m_reference = current;
-  const bool inTrouble = current > m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset;
+  const bool inTrouble = this->inTrouble();
   if (!inTrouble) {
     m_reference += m_referenceAlpha * (cur.localCost() - m_reference);
     ++m_creditFrames;
   }
-  const double distance = best >= 0 ? std::abs(double(m_odtw[static_cast<std::size_t>(best)]->position()) -
-                                                double(cur.position()))
-                                     : 0.0;
-  const bool far = distance > double(m_jumpFrames);
   const double hop = m_piece.features.hopSeconds();
   const bool earned = double(m_creditFrames) * hop >= m_cfg.decision.protectAfterSeconds;
-  double bestMean = 0, chosenMean = 0;
-  const bool direct = m_cfg.decision.directMargin > 0 && inTrouble && best >= 0 && best != m_chosen &&
-                      double(m_est.frame - m_trackingSince) * hop >= m_cfg.decision.directAfterSeconds &&
-                      sameFrames(best, m_chosen, bestMean, chosenMean) >= m_minAgeFrames / 2 &&
-                      bestMean < chosenMean - m_cfg.decision.directMargin &&
-                      bestMean <= m_cfg.decision.directMaxRatio * m_reference &&
-                      moving(best, true) && m_confirmed[static_cast<std::size_t>(best)] >= 1;
-  const bool deep = direct || (m_cfg.decision.deepTroubleRatio > 0 && current > m_cfg.decision.deepTroubleRatio * m_reference &&
-                               best >= 0 && bestCost < current - 2 * m_cfg.decision.jumpMargin);
-  const double growth = earned && !deep ? distance * hop : 0.0;  // seconds of distance the rules grow with
-  const double jumpMargin =
-      std::min(m_cfg.decision.jumpMarginMax, m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond * growth);
-  const double margin = far ? jumpMargin : m_cfg.decision.switchMargin;
-  const bool strong = best >= 0 && bestCost < current - 2 * margin;
-  const double jumpHold =
-      std::min(m_cfg.decision.jumpHoldMax, m_cfg.decision.jumpHoldSeconds + m_cfg.decision.jumpHoldPerSecond * growth);
-  std::size_t hold = far && !deep ? std::max(m_jumpHoldFrames, frames(jumpHold, hop)) : m_holdFrames;
-  if (strong || bestYoung) hold /= 2;
-  const bool clearlyBetter = best >= 0 && best != m_chosen && m_cfg.decision.clearMargin > 0 &&
-                             bestCost < current - std::max(margin, m_cfg.decision.clearMargin);
-  const bool plausible = !far || !m_cfg.decision.farNeedsMotion || moving(best, false);
-  if ((inTrouble || clearlyBetter) && best >= 0 && best != m_chosen && (bestCost < current - margin || direct) && plausible) {
-    if (best != m_challenger) {
-      m_challenger = best;
-      m_challengeFrames = 0;
+  // Every other tracker is a challenger on its own: each counts the frames it has beaten the
+  // chosen one by its margin (a far one by the jump rules), and the first to hold that for its
+  // hold takes over. (One counter for the cheapest tracker alone was reset whenever two
+  // challengers swapped places: after a skip a freshly started wrong tracker, cheap on its prior
+  // for a moment, kept resetting the right one's hold for seconds.)
+  int take = -1;
+  double takeCost = 2.0, cheapest = 2.0;
+  for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i) {
+    auto& count = m_challengeFrames[static_cast<std::size_t>(i)];
+    bool young = false;
+    if (i == m_chosen || !eligible(i, young)) {
+      count = 0;
+      continue;
     }
-    if (++m_challengeFrames >= hold) {
-      m_chosen = best;
-      m_challengeFrames = 0;
-      m_creditFrames = 0;
-      m_model.reset(double(m_odtw[static_cast<std::size_t>(best)]->position()), m_model.tempo());
+    const auto& o = *m_odtw[static_cast<std::size_t>(i)];
+    const double cost = o.recentCost();
+    const double distance = std::abs(double(o.position()) - double(cur.position()));
+    const bool far = distance > double(m_jumpFrames);
+    double iMean = 0, chosenMean = 0;
+    const bool direct = m_cfg.decision.directMargin > 0 && inTrouble &&
+                        double(m_est.frame - m_trackingSince) * hop >= m_cfg.decision.directAfterSeconds &&
+                        sameFrames(i, m_chosen, iMean, chosenMean) >= m_minAgeFrames / 2 &&
+                        iMean < chosenMean - m_cfg.decision.directMargin &&
+                        iMean <= m_cfg.decision.directMaxRatio * m_reference && moving(i, true) &&
+                        m_confirmed[static_cast<std::size_t>(i)] >= 1;
+    const bool deep = direct || (m_cfg.decision.deepTroubleRatio > 0 && current > m_cfg.decision.deepTroubleRatio * m_reference &&
+                                 cost < current - 2 * m_cfg.decision.jumpMargin);
+    const double growth = earned && !deep ? distance * hop : 0.0;  // seconds of distance the rules grow with
+    const double jumpMargin =
+        std::min(m_cfg.decision.jumpMarginMax, m_cfg.decision.jumpMargin + m_cfg.decision.jumpMarginPerSecond * growth);
+    const double margin = far ? jumpMargin : m_cfg.decision.switchMargin;
+    const bool strong = cost < current - 2 * margin;
+    const double jumpHold =
+        std::min(m_cfg.decision.jumpHoldMax, m_cfg.decision.jumpHoldSeconds + m_cfg.decision.jumpHoldPerSecond * growth);
+    std::size_t hold = far && !deep ? std::max(m_jumpHoldFrames, frames(jumpHold, hop)) : m_holdFrames;
+    if (strong || young) hold /= 2;
+    const bool clearlyBetter =
+        m_cfg.decision.clearMargin > 0 && cost < current - std::max(margin, m_cfg.decision.clearMargin);
+    const bool plausible = !far || !m_cfg.decision.farNeedsMotion || moving(i, false);
+    // While the chosen tracker is in trouble, a far challenger at this performance's normal level
+    // is evidence enough without the margin's growth with distance.
+    const bool healthy = m_cfg.decision.healthyChallenger && far && inTrouble && moving(i, false) &&
+                         cost <= m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset &&
+                         cost < current - m_cfg.decision.jumpMargin;
+    if ((inTrouble || clearlyBetter) && (cost < current - margin || direct || healthy) && plausible) {
+      ++count;
+      if (cost < cheapest) cheapest = cost;
+      if (count >= hold && cost < takeCost) {
+        take = i;
+        takeCost = cost;
+      }
+    } else {
+      count = 0;
     }
-  } else {
-    m_challengeFrames = 0;
-    m_challenger = -1;
+  }
+  // A challenger takes over only if no other one on its hold is cheaper: a near one's hold is
+  // shorter, and a slightly costlier tracker next to a lost lock must not win the race against
+  // the right one far away (the demo's skip).
+  if (take >= 0 && takeCost <= cheapest) {
+    m_chosen = take;
+    std::fill(m_challengeFrames.begin(), m_challengeFrames.end(), 0);
+    m_creditFrames = 0;
+    m_model.reset(double(m_odtw[static_cast<std::size_t>(take)]->position()), m_model.tempo());
   }
 }
 
@@ -505,6 +567,11 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   }
   m_est.levelDb = m_features.process(hop, m_frame.data());
   if (m_est.levelDb >= m_piece.features.silenceDb + 10.0) ++m_sounding;
+  // The sounding count a short window ago (a ring of counts, one per frame).
+  const std::uint64_t soundingBefore = m_soundingRing[m_est.frame % m_soundingRing.size()];
+  m_soundingRing[m_est.frame % m_soundingRing.size()] = m_sounding;
+  const bool shortSounding = m_est.frame >= m_soundingRing.size() &&
+                             double(m_sounding - soundingBefore) >= 0.6 * double(m_soundingRing.size());
   // The violin sounds where the last packet put it (the animator follows the packets); while
   // waiting it is silent.
   if (!m_mask.empty() && m_est.state != State::kWaiting) {
@@ -514,6 +581,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   ++m_est.frame;
   m_est.liveS = m_est.frame * hopS;
   const bool scanDone = m_estimator.process(m_frame.data());
+  const bool shortDone = m_cfg.shortScan && m_shortEstimator.process(m_frame.data());
 
   if (m_est.state == State::kWaiting) {
     if (m_detector.process(m_frame.data(), m_est.levelDb)) {
@@ -555,13 +623,14 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     for (std::size_t i = 0; i < m_odtw.size(); ++i)
       if (m_odtw[i]->started()) m_sum[i] += m_odtw[i]->localCost();
     if (scanDone) {
-      considerCandidates();
-      if (!m_estimator.candidates().empty()) {
-        const double front = m_estimator.candidates().front().rehearsalFrame;
-        for (std::size_t i = 0; i < m_odtw.size(); ++i)
-          if (m_odtw[i]->started() && std::abs(front - double(m_odtw[i]->position())) <= double(m_mergeFrames))
-            ++m_confirmed[i];
-      }
+      considerCandidates(m_estimator.candidates(), false);
+      confirm(m_estimator.candidates(), double(m_mergeFrames));
+    }
+    // ... not over a quiet second: a pp passage matches the rehearsal's silences and its quiet
+    // ending at no cost (Chopin's Berceuse).
+    if (shortDone && shortSounding && inTrouble()) {
+      considerCandidates(m_shortEstimator.candidates(), true);
+      confirm(m_shortEstimator.candidates(), m_shortConfirmFrames);
     }
     decide();
   }

@@ -97,6 +97,10 @@ struct DecisionConfig {
   // Any far switch needs a challenger that moved on at half the tempo or more over its life: one
   // that sat still on a held chord or a rest while the music went on proves little.
   bool farNeedsMotion = true;
+  // While the chosen tracker is in trouble, a far challenger that moves on at this performance's
+  // normal cost (not in trouble by the same rule) and is cheaper by jumpMargin needs no margin's
+  // growth with distance (the jump hold still applies).
+  bool healthyChallenger = true;
 };
 
 struct TrackerConfig {
@@ -104,6 +108,13 @@ struct TrackerConfig {
   OdtwConfig odtw;
   DetectorConfig detector;
   EstimatorConfig estimator;
+  // A second rough estimator over a short window, scanning more often: after a restart or a skip
+  // the long window still holds the music before it for seconds, the short one is all new music
+  // within a second. Its candidates start trackers only while the chosen tracker is in trouble
+  // (in normal tracking a second of chroma is too little to tell look-alikes apart), and its
+  // best candidate counts as a scan's confirmation (DecisionConfig::directMargin).
+  bool shortScan = true;
+  EstimatorConfig shortEstimator{1.0, 0.25, 5, 2, 3.0};
   DecisionConfig decision;
   TempoModelConfig tempo;
   double lostCost = 0.55;           // recent cost above which the state is "lost"
@@ -185,13 +196,21 @@ class Tracker {
   const float* lastFeatures() const { return m_frame.data(); }  // the last live frame's vector
   const FeatureExtractor& features() const { return m_features; }  // delayFrames(): how late frames come
   const MusicDetector& detector() const { return m_detector; }
+  const RoughEstimator& estimator() const { return m_estimator; }
+  const RoughEstimator& shortEstimator() const { return m_shortEstimator; }
 
  private:
   static void stepTask(void* self, int i);
   static void costTask(void* self, int i);
   void computeCosts() noexcept;  // this frame's local costs over the trackers' windows
   void startTracker(int slot, double frame, double priorCost) noexcept;
-  void considerCandidates() noexcept;
+  // Starts trackers at candidates no running tracker covers, in a free slot or in place of the
+  // costliest tracker that is not chosen, nor young, nor (keepBetter: the short scan's candidates,
+  // less certain) doing better than the chosen one over the same frames.
+  void considerCandidates(const std::vector<Candidate>& candidates, bool keepBetter) noexcept;
+  // Counts toward m_confirmed: the trackers within radiusFrames of the scan's best candidate.
+  void confirm(const std::vector<Candidate>& candidates, double radiusFrames) noexcept;
+  bool inTrouble() const noexcept;  // the chosen tracker does worse than this performance's normal
   void decide() noexcept;
   double onsetStrength() noexcept;  // this frame's weight for the tempo model (updates m_onsetWeight)
   double chosenCost() const noexcept;  // the chosen tracker's recent cost, 2 if none runs
@@ -207,6 +226,7 @@ class Tracker {
   const float* m_ref;           // what the trackers, the estimator and the model compare with
   MusicDetector m_detector;     // compares with the unmasked rehearsal: the violin waits too
   RoughEstimator m_estimator;
+  RoughEstimator m_shortEstimator;  // scans only with TrackerConfig::shortScan
   std::vector<std::unique_ptr<OnlineDtw>> m_odtw;
   std::vector<std::uint64_t> m_startedAt;  // live frame a tracker started
   // Same-frames evidence: each tracker's local costs summed since it started, and at each
@@ -238,11 +258,16 @@ class Tracker {
   std::vector<std::pair<std::size_t, std::size_t>> m_costChunks;  // [lo, hi) pieces for the executor
   TempoModel m_model;
   OnsetWeight m_onsetWeight;
-  int m_chosen = -1, m_challenger = -1;
+  int m_chosen = -1;
   double m_reference = -1, m_referenceAlpha = 0;
-  std::size_t m_challengeFrames = 0, m_lostFrames = 0;
+  std::vector<std::size_t> m_challengeFrames;  // per tracker: frames it has beaten the chosen one (decide())
+  std::size_t m_lostFrames = 0;
   std::size_t m_creditFrames = 0;  // frames the chosen tracker was out of trouble since it was chosen
   std::size_t m_holdFrames, m_jumpHoldFrames, m_jumpFrames, m_minAgeFrames, m_lostHoldFrames, m_mergeFrames, m_sepFrames;
+  // The short scan's best candidate confirms a tracker within half its separation: over a second
+  // of a held chord its end is uncertain by about that much.
+  double m_shortConfirmFrames = 0;
+  std::vector<std::uint64_t> m_soundingRing;  // m_sounding over the short scan's window, one per frame
   Estimate m_est;
 };
 
