@@ -59,6 +59,14 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   r.finish();
 }
 
+nlohmann::json toJson(const EstimatorConfig& c) {
+  return {{"windowSeconds", c.windowSeconds},
+          {"intervalSeconds", c.intervalSeconds},
+          {"poolFrames", c.poolFrames},
+          {"candidates", c.candidates},
+          {"separationSeconds", c.separationSeconds}};
+}
+
 nlohmann::json toJson(const TrackerConfig& c) {
   return {{"trackers", c.trackers},
           {"violin",
@@ -82,19 +90,9 @@ nlohmann::json toJson(const TrackerConfig& c) {
            {{"templateSeconds", c.detector.templateSeconds},
             {"threshold", c.detector.threshold},
             {"minLevelDb", c.detector.minLevelDb}}},
-          {"estimator",
-           {{"windowSeconds", c.estimator.windowSeconds},
-            {"intervalSeconds", c.estimator.intervalSeconds},
-            {"poolFrames", c.estimator.poolFrames},
-            {"candidates", c.estimator.candidates},
-            {"separationSeconds", c.estimator.separationSeconds}}},
+          {"estimator", toJson(c.estimator)},
           {"shortScan", c.shortScan},
-          {"shortEstimator",
-           {{"windowSeconds", c.shortEstimator.windowSeconds},
-            {"intervalSeconds", c.shortEstimator.intervalSeconds},
-            {"poolFrames", c.shortEstimator.poolFrames},
-            {"candidates", c.shortEstimator.candidates},
-            {"separationSeconds", c.shortEstimator.separationSeconds}}},
+          {"shortEstimator", toJson(c.shortEstimator)},
           {"decision",
            {{"switchMargin", c.decision.switchMargin},
             {"switchHoldSeconds", c.decision.switchHoldSeconds},

@@ -135,6 +135,7 @@ struct TrackerConfig {
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
 void readConfig(duet::config::Reader& r, TrackerConfig& c);
+nlohmann::json toJson(const EstimatorConfig& c);
 nlohmann::json toJson(const TrackerConfig& c);
 
 enum class State : std::uint8_t { kWaiting, kTracking, kLost };
