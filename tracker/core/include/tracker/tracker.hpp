@@ -7,10 +7,12 @@
 //    noise or tuning keep the state `waiting`. A confident rough-estimator match elsewhere also
 //    starts tracking (the pianist began somewhere else).
 //  - tracking: N trackers (default 3) follow their own hypotheses; every scan of the rough
-//    estimator proposes candidates, and a candidate far from every running tracker replaces the
-//    worst non-chosen one. The decision maker picks the tracker with the lowest recent cost,
-//    switching only when another is better by a margin for a while (hysteresis). A wrong lock,
-//    a restart or a skip is recovered when a tracker started at the right candidate wins.
+//    estimator proposes candidates (and, while the chosen tracker is in trouble, a short scan of
+//    the last second), and a candidate far from every running tracker replaces the worst
+//    non-chosen one. The decision maker picks the tracker with the lowest recent cost, switching
+//    only when another is better by a margin for a while (hysteresis; each challenger counts its
+//    own hold). A wrong lock, a restart or a skip is recovered when a tracker started at the
+//    right candidate wins.
 //  - lost: the chosen tracker's recent cost stays above lostCost; the tempo model carries on.
 //
 // Pure: no threads, devices or sockets. The N trackers' steps go through an injected
