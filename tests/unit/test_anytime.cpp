@@ -331,7 +331,8 @@ TEST(Tracker, SameFramesEvidenceFollowsARestartSooner) {
 
 TEST(RoughEstimator, AShortWindowNamesTheNewPlaceASecondAfterASkip) {
   Synthetic piece(7, 90.0);
-  EstimatorConfig longCfg, shortCfg{1.0, 0.25, 5, 2, 3.0};
+  const EstimatorConfig longCfg;
+  const EstimatorConfig shortCfg = TrackerConfig{}.shortEstimator;  // the tracker's short scan
   RoughEstimator longScan(longCfg, piece.fx, piece.feats.data(), piece.frames, piece.fx.dimensions(), 0.02);
   RoughEstimator shortScan(shortCfg, piece.fx, piece.feats.data(), piece.frames, piece.fx.dimensions(), 0.02);
   // Live: rehearsal frames 0-1499 (30 s), then a skip to frame 3000 (60 s) and on.

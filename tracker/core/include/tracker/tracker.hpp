@@ -116,7 +116,8 @@ struct TrackerConfig {
   // (in normal tracking a second of chroma is too little to tell look-alikes apart), and its
   // best candidate counts as a scan's confirmation (DecisionConfig::directMargin).
   bool shortScan = true;
-  EstimatorConfig shortEstimator{1.0, 0.25, 5, 2, 3.0};
+  EstimatorConfig shortEstimator{
+      .windowSeconds = 1.0, .intervalSeconds = 0.25, .poolFrames = 5, .candidates = 2, .separationSeconds = 3.0};
   DecisionConfig decision;
   TempoModelConfig tempo;
   double lostCost = 0.55;           // recent cost above which the state is "lost"
