@@ -193,6 +193,9 @@ std::size_t firstSoundingFrame(const Piece& piece, int bins) {
     if (piece.rehearsal.row(j)[bins] < silent) return j;
   return 0;
 }
+// The short scan is used only if at least this share of its window's frames is clearly above
+// the silence level (TrackerConfig::shortScan).
+constexpr double kShortSoundingShare = 0.6;
 std::size_t frames(double seconds, double hop) { return static_cast<std::size_t>(std::lround(seconds / hop)); }
 std::vector<float> maskedCopy(const ViolinMask& mask, const Piece& piece) {
   if (mask.empty()) return {};
@@ -527,10 +530,11 @@ void Tracker::decide() noexcept {
     if (strong || young) hold /= 2;
     const bool clearlyBetter =
         m_cfg.decision.clearMargin > 0 && cost < current - std::max(margin, m_cfg.decision.clearMargin);
-    const bool plausible = !far || !m_cfg.decision.farNeedsMotion || moving(i, false);
+    const bool movesOn = far && moving(i, false);  // only far switches ask
+    const bool plausible = !far || !m_cfg.decision.farNeedsMotion || movesOn;
     // While the chosen tracker is in trouble, a far challenger at this performance's normal level
     // is evidence enough without the margin's growth with distance.
-    const bool healthy = m_cfg.decision.healthyChallenger && far && inTrouble && moving(i, false) &&
+    const bool healthy = m_cfg.decision.healthyChallenger && movesOn && inTrouble &&
                          cost <= m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset &&
                          cost < current - m_cfg.decision.jumpMargin;
     if ((inTrouble || clearlyBetter) && (cost < current - margin || direct || healthy) && plausible) {
@@ -569,7 +573,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   const std::uint64_t soundingBefore = m_soundingRing[m_est.frame % m_soundingRing.size()];
   m_soundingRing[m_est.frame % m_soundingRing.size()] = m_sounding;
   const bool shortSounding = m_est.frame >= m_soundingRing.size() &&
-                             double(m_sounding - soundingBefore) >= 0.6 * double(m_soundingRing.size());
+                             double(m_sounding - soundingBefore) >= kShortSoundingShare * double(m_soundingRing.size());
   // The violin sounds where the last packet put it (the animator follows the packets); while
   // waiting it is silent.
   if (!m_mask.empty() && m_est.state != State::kWaiting) {
