@@ -368,11 +368,13 @@ TEST(TempoWeight, AHallsTailIsNotAnOnsetButASoftNoteIs) {
   room.noiseDb = -60;
   tools::applyRoom(hall.audio, room);
   const tracker::FeatureConfig fc;
+  // The defaults with no reference to explain the background (a rest in the reference, as
+  // here) weigh the tail against its level; the fourteenth session's weight did not.
   const tracker::TempoModelConfig now;  // the defaults
-  tracker::TempoModelConfig reverberant = now;  // the setting for a reverberant hall (configs/README.md)
-  reverberant.onsetEnergy = 0.3;
-  reverberant.onsetBackground = 4;
-  tracker::TempoModelConfig before = now;
+  tracker::TempoModelConfig plain = now;
+  plain.onsetEnergy = 1.0;
+  plain.onsetBackground = 0;
+  tracker::TempoModelConfig before = plain;
   before.onsetThreshold = 0;
   before.onsetEnergy = fc.onsetFloor * fc.onsetFloor;
   const tools::RenderResult* takes[] = {&dry, &hall};
@@ -402,10 +404,10 @@ TEST(TempoWeight, AHallsTailIsNotAnOnsetButASoftNoteIs) {
     };
     const bool inHall = take == &hall;
     const Span tailBefore = weight(before, 1.2, 2.4);
-    const tracker::TempoModelConfig* configs[] = {&now, &reverberant};
+    const tracker::TempoModelConfig* configs[] = {&now, &plain};
     for (const tracker::TempoModelConfig* tc : configs) {
       const Span chord = weight(*tc, 0.45, 0.6), soft = weight(*tc, 2.45, 2.6), tail = weight(*tc, 1.2, 2.4);
-      std::cout << (inHall ? "hall" : "dry") << (tc == &now ? ", defaults" : ", reverberant") << ": chord " << chord.most
+      std::cout << (inHall ? "hall" : "dry") << (tc == &now ? ", defaults" : ", the fourteenth session's") << ": chord " << chord.most
                 << ", soft note " << soft.most << ", tail mean " << tail.mean << " max " << tail.most << " (before: mean "
                 << tailBefore.mean << " max " << tailBefore.most << ")\n";
       EXPECT_GT(chord.most, 0.9);
@@ -419,6 +421,139 @@ TEST(TempoWeight, AHallsTailIsNotAnOnsetButASoftNoteIs) {
       EXPECT_GT(tailBefore.most, 0.3);  // what the weight before saw in the tail
     }
   }
+}
+
+namespace {
+// The tempo model's weight of each frame of a take, its reference's background as `expected`
+// frame by frame (the take is in the reference's timing).
+std::vector<double> onsetWeights(const tracker::TempoModelConfig& tc, const tools::RenderResult& take,
+                                 const tools::RenderResult* reference) {
+  const tracker::FeatureConfig fc;
+  auto features = [&](const tools::RenderResult& r, std::size_t* frames) {
+    tracker::FeatureExtractor fx(fc);
+    return fx.computeAll(audio::resample(audio::mixToMono(r.audio), r.audio.sampleRate, 22050), frames);
+  };
+  const tracker::FeatureExtractor fx(fc);
+  const auto dims = static_cast<std::size_t>(fx.dimensions());
+  const auto offset = static_cast<std::size_t>(fx.bins()) + 1;
+  std::size_t frames = 0, refFrames = 0;
+  const auto live = features(take, &frames);
+  std::vector<float> expected;
+  if (reference) {
+    const auto ref = features(*reference, &refFrames);
+    expected = tracker::OnsetWeight::backgrounds(tc, fc.hopSeconds(), ref.data(), refFrames, dims, offset, fx.bins(), fc.onsetFloor);
+  }
+  tracker::OnsetWeight ow(tc, fc.hopSeconds());
+  std::vector<double> w(frames);
+  for (std::size_t i = 0; i < frames; ++i)
+    w[i] = ow.update(&live[i * dims + offset], fx.bins(), fc.onsetFloor, expected.empty() ? 0.0 : expected[std::min(i, expected.size() - 1)]);
+  return w;
+}
+}  // namespace
+
+TEST(TempoWeight, APedalSustainInTheReferenceKeepsItsOnsetsAHallsTailDoesNot) {
+  // The reverberant setting weighs an onset against the recent background, which keeps a hall's
+  // tail from pulling, but a pedalled passage's notes rise little over their sustain as well and
+  // lose their weight (the real pianists' pairs lost 3-6 points with it). The reference's own
+  // background at the place tells the two apart: the sustain is in the reference, the hall's tail
+  // is not.
+  const tracker::FeatureConfig fc;
+  const double hop = fc.hopSeconds();
+  // 16 notes of broken chords, one every 0.25 s from 0.5 s, the pedal down throughout.
+  duet::test::TrackBuilder p;
+  p.tempo(0, 500000).program(0, 0, 0).delta(0).raw({0xB0, 64, 127});
+  const int pitches[] = {36, 43, 52, 60, 64, 67, 72, 76, 41, 48, 57, 65, 69, 72, 77, 81};
+  for (int k = 0; k < 16; ++k) p.on(k == 0 ? 480 : 120, 0, pitches[k], 70).off(120, 0, pitches[k]);
+  p.delta(120).raw({0xB0, 64, 0}).end(960);
+  const auto pedalled = midi::parse(duet::test::buildSmf(0, 480, {p}));
+  tools::RenderOptions ro;
+  ro.soundfont = animator::synth::resolveSoundfont("fluid");
+  const auto reference = tools::renderMidi(pedalled, ro);  // the rehearsal: another piano, dry
+  ro.soundfont = animator::synth::resolveSoundfont("timgm");
+  auto live = tools::renderMidi(pedalled, ro);
+  tools::RoomOptions room;
+  room.rt60Seconds = 0.9;
+  room.noiseDb = -60;
+  tools::applyRoom(live.audio, room);
+  const tracker::TempoModelConfig explained;  // the defaults
+  tracker::TempoModelConfig now = explained;     // the fourteenth session's weight
+  now.onsetEnergy = 1.0;
+  now.onsetBackground = 0;
+  tracker::TempoModelConfig reverberant = explained;  // against the background alone
+  reverberant.onsetReferenceBackground = 0;
+  // Each later note's largest weight within 60 ms of its onset (the pedal's sustain has built up
+  // from the fifth note on), averaged.
+  auto notes = [&](const std::vector<double>& w) {
+    double sum = 0;
+    for (int k = 4; k < 16; ++k) {
+      const double at = 0.5 + 0.25 * k;
+      double most = 0;
+      for (std::size_t i = 0; i < w.size(); ++i) {
+        const double end = double(i + 1) * hop;
+        if (end >= at - 0.01 && end < at + 0.06) most = std::max(most, w[i]);
+      }
+      sum += most;
+    }
+    return sum / 12;
+  };
+  const double wNow = notes(onsetWeights(now, live, &reference));
+  const double wReverberant = notes(onsetWeights(reverberant, live, &reference));
+  const double wExplained = notes(onsetWeights(explained, live, &reference));
+  std::cout << "pedalled notes' weight: the plain share " << wNow << ", against the background alone " << wReverberant
+            << ", the defaults (the reference's background explains the sustain) " << wExplained << "\n";
+  EXPECT_LT(wReverberant, 0.85 * wNow);      // what the pairs lost
+  EXPECT_GT(wExplained, 0.95 * wNow);        // given back by the reference
+  // A chord, a hall's tail, a pp note (as AHallsTailIsNotAnOnsetButASoftNoteIs), the reference dry:
+  // the tail still does not pull.
+  duet::test::TrackBuilder t;
+  t.tempo(0, 500000).program(0, 0, 0);
+  t.on(480, 0, 48, 100).on(0, 0, 60, 100).on(0, 0, 64, 100).on(0, 0, 67, 100);
+  t.off(384, 0, 48).off(0, 0, 60).off(0, 0, 64).off(0, 0, 67);
+  t.on(1536, 0, 72, 40).off(480, 0, 72).end(480);
+  const auto file = midi::parse(duet::test::buildSmf(0, 480, {t}));
+  ro.soundfont = animator::synth::resolveSoundfont("fluid");
+  const auto dry = tools::renderMidi(file, ro);
+  tools::RenderResult hall = dry;
+  room.rt60Seconds = 1.8;
+  room.wetDb = -3;
+  tools::applyRoom(hall.audio, room);
+  const auto w = onsetWeights(explained, hall, &dry);
+  double tail = 0, chord = 0, soft = 0;
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    const double end = double(i + 1) * hop;
+    if (end >= 1.2 && end < 2.4) tail = std::max(tail, w[i]);
+    if (end >= 0.45 && end < 0.6) chord = std::max(chord, w[i]);
+    if (end >= 2.45 && end < 2.6) soft = std::max(soft, w[i]);
+  }
+  std::cout << "hall, the reference dry: chord " << chord << ", tail max " << tail << ", soft note " << soft << "\n";
+  EXPECT_GT(chord, 0.9);
+  EXPECT_LT(tail, 0.2);
+  EXPECT_GT(soft, 0.35);
+}
+
+TEST(TempoWeight, APathThatTurnsBackIsNoNewsUntilItPassesWhereItWas) {
+  // The demo's concert cases (tracker/README.md, sixteenth session): at a new chord the chosen
+  // tracker turned back from 4.06 s to 3.92 s for 0.24 s, the chord's first frames matching the
+  // last chord's better, and the tempo model followed it back.
+  tracker::TempoModelConfig tc;
+  tc.backwardSeconds = 0.3;  // 15 frames
+  tracker::BackwardGuard g(tc, 0.02);
+  for (int i = 0; i < 20; ++i) EXPECT_FALSE(g.update(0, 100 + i));  // moving on
+  EXPECT_FALSE(g.update(0, 119));                                     // a frame's hesitation
+  EXPECT_TRUE(g.update(0, 113));                                      // turned back
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(g.update(0, 113 + i));      // still behind 119
+  EXPECT_FALSE(g.update(0, 119));                                     // where it was: news again
+  EXPECT_FALSE(g.update(1, 50));                                      // another tracker chosen: afresh
+  EXPECT_FALSE(g.update(1, 51));
+  // Behind a furthest position older than backwardSeconds does not count.
+  tracker::BackwardGuard h(tc, 0.02);
+  EXPECT_FALSE(h.update(0, 200));
+  for (int i = 0; i < 14; ++i) EXPECT_TRUE(h.update(0, 150));
+  EXPECT_FALSE(h.update(0, 150));  // 200 has left the window
+  tc.backwardSeconds = 0;
+  tracker::BackwardGuard off(tc, 0.02);
+  EXPECT_FALSE(off.update(0, 200));
+  EXPECT_FALSE(off.update(0, 100));
 }
 
 TEST(TrackingScore, MeasuresErrorInLiveTime) {

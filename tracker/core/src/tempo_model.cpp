@@ -19,7 +19,10 @@ void readConfig(duet::config::Reader& r, TempoModelConfig& c) {
   r.number("onsetEnergy", c.onsetEnergy, 0.01, 1e4);
   r.number("onsetBackground", c.onsetBackground, 0, 100);
   r.number("onsetBackgroundSeconds", c.onsetBackgroundSeconds, 0.05, 60);
+  r.number("onsetReferenceBackground", c.onsetReferenceBackground, 0, 10);
+  r.number("onsetEnergyExplained", c.onsetEnergyExplained, 1e-3, 100);
   r.number("staleCost", c.staleCost, 0, 2);
+  r.number("backwardSeconds", c.backwardSeconds, 0, 5);
   r.finish();
 }
 
@@ -40,13 +43,44 @@ double onsetEnergy(const float* onset, int bins, double onsetFloor, double thres
 OnsetWeight::OnsetWeight(const TempoModelConfig& cfg, double hopSeconds)
     : m_cfg(cfg), m_alpha(1.0 - std::exp(-hopSeconds / cfg.onsetBackgroundSeconds)) {}
 
-double OnsetWeight::update(const float* onsetPart, int bins, double onsetFloor) noexcept {
+double OnsetWeight::update(const float* onsetPart, int bins, double onsetFloor, double expected) noexcept {
   const double e = onsetEnergy(onsetPart, bins, onsetFloor, m_cfg.onsetThreshold);
-  const double w = e / (e + m_cfg.onsetEnergy + m_cfg.onsetBackground * m_background);
+  const double explained = m_cfg.onsetReferenceBackground * expected;
+  const double rho = explained > 0 ? std::min(1.0, explained / std::max(m_background, 1e-9)) : 0.0;
+  const double floor = m_cfg.onsetEnergy + rho * (m_cfg.onsetEnergyExplained - m_cfg.onsetEnergy);
+  const double w = e / (e + floor + m_cfg.onsetBackground * m_background * (1.0 - rho));
   // The background follows the energy, a spike counting at most twice the background (plus
   // onsetEnergy): a chord's onset barely moves it, a tail's or a dense passage's level does.
   m_background += m_alpha * (std::min(e, 2.0 * m_background + m_cfg.onsetEnergy) - m_background);
   return std::clamp(w, 0.0, 1.0);
+}
+
+std::vector<float> OnsetWeight::backgrounds(const TempoModelConfig& cfg, double hopSeconds, const float* rows,
+                                            std::size_t count, std::size_t stride, std::size_t offset, int bins,
+                                            double onsetFloor) {
+  OnsetWeight w(cfg, hopSeconds);
+  std::vector<float> out(count);
+  for (std::size_t j = 0; j < count; ++j) {
+    w.update(rows + j * stride + offset, bins, onsetFloor);
+    out[j] = static_cast<float>(w.m_background);
+  }
+  return out;
+}
+
+BackwardGuard::BackwardGuard(const TempoModelConfig& cfg, double hopSeconds) {
+  if (cfg.backwardSeconds > 0)
+    m_ring.assign(std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(cfg.backwardSeconds / hopSeconds))), 0.0);
+}
+
+bool BackwardGuard::update(int chosen, double position) noexcept {
+  if (m_ring.empty()) return false;
+  if (chosen != m_chosen) {
+    std::fill(m_ring.begin(), m_ring.end(), position);
+    m_chosen = chosen;
+  }
+  m_ring[m_head] = position;
+  m_head = (m_head + 1) % m_ring.size();
+  return position < *std::max_element(m_ring.begin(), m_ring.end()) - 1.0;
 }
 
 TempoModel::TempoModel(const TempoModelConfig& cfg, double hopSeconds) : m_cfg(cfg) {

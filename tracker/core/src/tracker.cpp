@@ -134,7 +134,10 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"onsetEnergy", c.tempo.onsetEnergy},
             {"onsetBackground", c.tempo.onsetBackground},
             {"onsetBackgroundSeconds", c.tempo.onsetBackgroundSeconds},
-            {"staleCost", c.tempo.staleCost}}},
+            {"onsetReferenceBackground", c.tempo.onsetReferenceBackground},
+            {"onsetEnergyExplained", c.tempo.onsetEnergyExplained},
+            {"staleCost", c.tempo.staleCost},
+            {"backwardSeconds", c.tempo.backwardSeconds}}},
           {"lostCost", c.lostCost},
           {"lostHoldSeconds", c.lostHoldSeconds},
           {"mapSlopeSeconds", c.mapSlopeSeconds},
@@ -221,7 +224,8 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
       m_shortEstimator(cfg.shortEstimator, m_features, m_ref, piece.rehearsal.rows,
                        static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
       m_model(cfg.tempo, piece.features.hopSeconds()),
-      m_onsetWeight(cfg.tempo, piece.features.hopSeconds()) {
+      m_onsetWeight(cfg.tempo, piece.features.hopSeconds()),
+      m_backward(cfg.tempo, piece.features.hopSeconds()) {
   m_frame.resize(static_cast<std::size_t>(m_features.dimensions()));
   for (int i = 0; i < cfg.trackers; ++i)
     m_odtw.push_back(std::make_unique<OnlineDtw>(cfg.odtw, m_ref, piece.rehearsal.rows,
@@ -253,6 +257,11 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
     }
   }
   m_costs.assign(piece.rehearsal.rows, 1.f);
+  if (cfg.tempo.onsetReferenceBackground > 0 && cfg.tempo.onsetBackground > 0)
+    m_refBackground = OnsetWeight::backgrounds(cfg.tempo, piece.features.hopSeconds(), piece.rehearsal.data.data(),
+                                               piece.rehearsal.rows, piece.rehearsal.cols,
+                                               static_cast<std::size_t>(m_features.bins() + 1), m_features.bins(),
+                                               piece.features.onsetFloor);
   m_windows.resize(m_odtw.size());
   m_costChunks.resize(2 * m_odtw.size());
   const double hop = piece.features.hopSeconds();
@@ -271,7 +280,14 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
 
 double Tracker::onsetStrength() noexcept {
   if (m_piece.features.onsetWeight <= 0) return 0.0;
-  return m_onsetWeight.update(m_frame.data() + m_features.bins() + 1, m_features.bins(), m_piece.features.onsetFloor);
+  double expected = 0.0;
+  if (!m_refBackground.empty() && m_chosen >= 0) {
+    const auto& chosen = *m_odtw[static_cast<std::size_t>(m_chosen)];
+    if (chosen.started())
+      expected = m_refBackground[std::min(m_refBackground.size() - 1, static_cast<std::size_t>(std::max(0L, long(chosen.position()))))];
+  }
+  return m_onsetWeight.update(m_frame.data() + m_features.bins() + 1, m_features.bins(), m_piece.features.onsetFloor,
+                              expected);
 }
 
 double Tracker::chosenCost() const noexcept {
@@ -647,6 +663,8 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   // it is still on the frames before it) says nothing about where it is.
   double onset = onsetStrength();
   if (m_cfg.tempo.staleCost > 0 && chosen.localCost() > chosen.recentCost() + m_cfg.tempo.staleCost) onset = 0.0;
+  // ... nor does a path that turns back.
+  if (m_backward.update(m_chosen, double(chosen.position()))) onset = 0.0;
   m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   // A front end that looks ahead delays every frame by delayFrames(): the position found is where

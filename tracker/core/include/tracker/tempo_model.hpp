@@ -29,23 +29,36 @@ struct TempoModelConfig {
   // average); a disagreement of evidenceScale or more pulls fully, none does not pull at all.
   double evidenceScale = 0.05;
   double evidenceSeconds = 0.5;
-  // A live frame's onset strength (the pull's and the regression's weight) is E / (E +
-  // onsetEnergy + onsetBackground * B). E is the frame's onset energy: the sum over bins of
-  // (onset memory - onsetThreshold)^2 where positive (the features' onset part before
-  // normalisation: each bin's rise of compressed power, decaying). B is E's recent background
-  // (onsetBackgroundSeconds, spikes clipped). A hall's tail keeps E at 0.3-3 for a second after
-  // a chord, as its bins fluctuate while they decay; a struck chord gives 20-400, a pp note
-  // from silence about 1. Threshold 0, energy 1 (the features' onsetFloor squared) and
-  // background 0 give the plain share of the onset part, the weight before the fourteenth
-  // session.
+  // A live frame's onset strength (the pull's and the regression's weight). E is the frame's
+  // onset energy: the sum over bins of (onset memory - onsetThreshold)^2 where positive (the
+  // features' onset part before normalisation: each bin's rise of compressed power, decaying).
+  // B is E's recent background (onsetBackgroundSeconds, spikes clipped). A hall's tail keeps E
+  // at 0.3-3 for a second after a chord, as its bins fluctuate while they decay; a struck chord
+  // gives 20-400, a pp note from silence about 1. Against B alone a pedalled passage's notes,
+  // which rise little over their sustain, would count as little as a tail; but the sustain is
+  // in the reference too, and a hall's tail is not. So the reference's own background at the
+  // chosen tracker's place (its frames through the same filter, times onsetReferenceBackground)
+  // explains a share rho = min(1, that / B) of B, and the weight is
+  //   E / (E + mix(onsetEnergy, onsetEnergyExplained, rho) + onsetBackground * B * (1 - rho)):
+  // where the reference explains the background, the plain share E / (E + 1); where it does
+  // not, the tail's level is held against E. onsetReferenceBackground 0: B is never explained
+  // (the "reverberant" weight of the fourteenth session). Threshold 0, energy 1 and background 0
+  // give the plain share of the onset part, the weight before the fourteenth session.
   double onsetThreshold = 0.1;
-  double onsetEnergy = 1.0;
-  double onsetBackground = 0.0;
+  double onsetEnergy = 0.3;
+  double onsetBackground = 4.0;
   double onsetBackgroundSeconds = 1.0;
+  double onsetReferenceBackground = 2.0;
+  double onsetEnergyExplained = 1.0;
   // A frame whose local cost at the chosen tracker exceeds the tracker's recent cost by this
   // much has weight 0: an onset the tracker has not matched yet (a chord after a rest, while the
   // tracker is still on the tail's frames) would pull the model back to where it was. 0: off.
   double staleCost = 0.3;
+  // A chosen tracker that has fallen back behind where it was within this many seconds has
+  // weight 0: a pianist does not play backwards, and a path that turns back (a new chord whose
+  // first frames match the last chord's better) is a second thought about the past, not news of
+  // the present. 0: off.
+  double backwardSeconds = 0.3;
 };
 void readConfig(duet::config::Reader& r, TempoModelConfig& c);
 
@@ -59,12 +72,32 @@ double onsetEnergy(const float* onsetPart, int bins, double onsetFloor, double t
 class OnsetWeight {
  public:
   OnsetWeight(const TempoModelConfig& cfg, double hopSeconds);
-  double update(const float* onsetPart, int bins, double onsetFloor) noexcept;
+  // `expected`: the background the reference has at the place (see onsetReferenceBackground).
+  double update(const float* onsetPart, int bins, double onsetFloor, double expected = 0.0) noexcept;
+  // The backgrounds of a sequence of frames (rows of `stride` floats whose onset part starts at
+  // `offset`), as update() would see them: the reference's own, for `expected`.
+  static std::vector<float> backgrounds(const TempoModelConfig& cfg, double hopSeconds, const float* rows,
+                                        std::size_t count, std::size_t stride, std::size_t offset, int bins,
+                                        double onsetFloor);
 
  private:
   TempoModelConfig m_cfg;
   double m_alpha;
   double m_background = 0;
+};
+
+// Whether the chosen tracker has fallen back behind its own furthest position of the last
+// TempoModelConfig::backwardSeconds (by more than a frame). A new choice starts afresh.
+// Not thread-safe; update() is realtime-safe. Off (always false) when backwardSeconds is 0.
+class BackwardGuard {
+ public:
+  BackwardGuard(const TempoModelConfig& cfg, double hopSeconds);
+  bool update(int chosen, double position) noexcept;
+
+ private:
+  std::vector<double> m_ring;
+  std::size_t m_head = 0;
+  int m_chosen = -1;
 };
 
 // Not thread-safe; update() is realtime-safe. Units: rehearsal frames and live frames.

@@ -262,6 +262,8 @@ class Tracker {
   std::vector<std::pair<std::size_t, std::size_t>> m_costChunks;  // [lo, hi) pieces for the executor
   TempoModel m_model;
   OnsetWeight m_onsetWeight;
+  BackwardGuard m_backward;
+  std::vector<float> m_refBackground;  // the reference's own onset background per row (onsetReferenceBackground)
   int m_chosen = -1;
   double m_reference = -1, m_referenceAlpha = 0;
   std::vector<std::size_t> m_challengeFrames;  // per tracker: frames it has beaten the chosen one (decide())
