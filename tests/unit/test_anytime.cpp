@@ -73,6 +73,48 @@ TEST(MusicDetector, IgnoresSilenceNoiseAndTuningButFindsTheOpening) {
   EXPECT_LE(double(at), double(det.templateEnd()) + 5.0);
 }
 
+TEST(MusicDetector, ASqueezedMatchStartsWhereTheRehearsalsTempoPutsIt) {
+  // The detector fires on the first complete match under its threshold, and a path through the
+  // (2, 1) step squeezes the template's last frames into a few live ones: even at the
+  // rehearsal's own tempo it fires before the live has reached the template's end (here after
+  // 16 of 25 frames), so the template's end is ahead of the live. The start is therefore the
+  // template's first frame plus the live frames the match spans, as at the rehearsal's tempo
+  // (Kreutzer b200: 0.25 s ahead otherwise; tracker/README.md, sixteenth session). An opening
+  // truly played twice as fast then starts behind by half the template, which the trackers catch
+  // up (up to 3 frames a frame).
+  Synthetic piece(1, 20.0);
+  const int dims = piece.fx.dimensions();
+  for (const int stride : {1, 2}) {
+    for (const bool squeezed : {true, false}) {
+      DetectorConfig cfg;
+      cfg.squeezedStart = squeezed;
+      MusicDetector det(cfg, piece.feats.data(), piece.frames, dims, 0, 0.02);
+      EXPECT_EQ(det.matchFrames(), 0u);
+      bool found = false;
+      std::size_t live = 0;
+      for (; live < 80 && !found; ++live) found = det.process(piece.row(live * static_cast<std::size_t>(stride)), -20);
+      ASSERT_TRUE(found) << "stride " << stride;
+      const double truth = double((live - 1) * static_cast<std::size_t>(stride));  // the rehearsal frame playing now
+      const double start = double(det.startFrame()), end = double(det.templateEnd());
+      std::cout << "detector, " << stride << "x" << (squeezed ? "" : ", squeezedStart off") << ": fired after " << live
+                << " live frames, the match spans " << det.matchFrames() << " of " << det.templateLength() << ", start "
+                << start << ", template end " << end << ", the live at " << truth << "\n";
+      EXPECT_LT(det.matchFrames(), det.templateLength());  // squeezed, at either tempo
+      if (!squeezed) {
+        EXPECT_EQ(start, end);
+      } else if (stride == 1) {
+        EXPECT_NEAR(start, truth, 2.0);   // the template's end is 9 frames ahead
+        EXPECT_GT(end - truth, 5.0);
+      } else {
+        EXPECT_LT(start, truth);          // behind, by at most half the template
+        EXPECT_LE(truth - start, 0.5 * double(det.templateLength()) + 2.0);
+      }
+      det.reset();
+      EXPECT_EQ(det.matchFrames(), 0u);
+    }
+  }
+}
+
 TEST(RoughEstimator, FindsWhereAPassageFromTheMiddleIs) {
   Synthetic piece(3, 120.0);
   EstimatorConfig cfg;

@@ -89,7 +89,8 @@ nlohmann::json toJson(const TrackerConfig& c) {
           {"detector",
            {{"templateSeconds", c.detector.templateSeconds},
             {"threshold", c.detector.threshold},
-            {"minLevelDb", c.detector.minLevelDb}}},
+            {"minLevelDb", c.detector.minLevelDb},
+            {"squeezedStart", c.detector.squeezedStart}}},
           {"estimator", toJson(c.estimator)},
           {"shortScan", c.shortScan},
           {"shortEstimator", toJson(c.shortEstimator)},
@@ -603,10 +604,10 @@ const Estimate& Tracker::process(const float* hop) noexcept {
 
   if (m_est.state == State::kWaiting) {
     if (m_detector.process(m_frame.data(), m_est.levelDb)) {
-      startTracker(0, double(m_detector.templateEnd()), m_detector.cost());
+      startTracker(0, double(m_detector.startFrame()), m_detector.cost());
       m_chosen = 0;
       m_creditFrames = 0;
-      m_model.reset(double(m_detector.templateEnd()), 1.0);
+      m_model.reset(double(m_detector.startFrame()), 1.0);
       m_est.state = State::kTracking;
       m_trackingSince = m_est.frame;
     } else if (scanDone && !m_estimator.candidates().empty() &&

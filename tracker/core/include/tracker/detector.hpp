@@ -24,6 +24,11 @@ struct DetectorConfig {
   double templateSeconds = 0.5;
   double threshold = 0.3;   // mean local cost (1 - cosine) of the match
   double minLevelDb = -70;  // frames quieter than this never count as music
+  // A match squeezed into fewer live frames than the template (a fast path through a held
+  // chord: it fires before the live reached the template's end) puts the start where the
+  // template's first frame plus the live frames since would be at the rehearsal's tempo, not at
+  // the template's end (Kreutzer b200: 0.25 s ahead at the start otherwise).
+  bool squeezedStart = true;
 };
 void readConfig(duet::config::Reader& r, DetectorConfig& c);
 
@@ -38,8 +43,15 @@ class MusicDetector {
   bool process(const float* live, double levelDb) noexcept;
   void reset() noexcept;
   bool detected() const { return m_detected; }
+  // The rehearsal frame where a detected match puts the live now (templateEnd(), or earlier
+  // for a squeezed match with squeezedStart).
+  std::size_t startFrame() const;
   double cost() const { return m_cost; }            // best complete-match cost of the last frame
   std::size_t templateEnd() const { return m_end; }  // rehearsal frame at the template's end
+  std::size_t templateLength() const { return m_len; }
+  // Live frames the detected match spans (0 before a detection). Fewer than the template's
+  // length: the opening was matched faster than the rehearsal played it.
+  std::size_t matchFrames() const { return m_liveFrames; }
 
  private:
   DetectorConfig m_cfg;
@@ -49,6 +61,8 @@ class MusicDetector {
   std::size_t m_end;
   // Columns t, t-1, t-2 of the match: cumulative cost, cells on the path, local cost.
   std::vector<double> m_D, m_L, m_d, m_D1, m_L1, m_d1, m_D2, m_L2;
+  std::vector<double> m_S, m_S1, m_S2;  // the live frame at which each cell's path began
+  std::size_t m_liveFrames = 0;
   std::int64_t m_t = 0;
   bool m_detected = false;
   double m_cost = 1.0;
