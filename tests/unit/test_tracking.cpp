@@ -545,6 +545,9 @@ TEST(TempoWeight, APathThatTurnsBackIsNoNewsUntilItPassesWhereItWas) {
   EXPECT_FALSE(g.update(0, 119));                                     // where it was: news again
   EXPECT_FALSE(g.update(1, 50));                                      // another tracker chosen: afresh
   EXPECT_FALSE(g.update(1, 51));
+  g.restart();                                                        // the chosen one started anew
+  EXPECT_FALSE(g.update(1, 20));
+  EXPECT_TRUE(g.update(1, 18));
   // Behind a furthest position older than backwardSeconds does not count.
   tracker::BackwardGuard h(tc, 0.02);
   EXPECT_FALSE(h.update(0, 200));

@@ -361,6 +361,7 @@ void Tracker::computeCosts() noexcept {
 void Tracker::startTracker(int slot, double frame, double priorCost) noexcept {
   const auto j = static_cast<std::size_t>(std::clamp(frame, 0.0, double(m_piece.rehearsal.rows - 1)));
   m_odtw[static_cast<std::size_t>(slot)]->start(m_frame.data(), j, priorCost);
+  if (slot == m_chosen) m_backward.restart();
   const auto s = static_cast<std::size_t>(slot), n = m_odtw.size();
   m_startedAt[s] = m_est.frame;
   m_startPos[s] = m_odtw[s]->position();

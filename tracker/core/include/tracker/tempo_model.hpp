@@ -93,6 +93,8 @@ class BackwardGuard {
  public:
   BackwardGuard(const TempoModelConfig& cfg, double hopSeconds);
   bool update(int chosen, double position) noexcept;
+  // The chosen tracker was started anew at another place: its next position starts afresh.
+  void restart() noexcept { m_chosen = -1; }
 
  private:
   std::vector<double> m_ring;
