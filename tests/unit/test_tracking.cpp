@@ -346,83 +346,6 @@ TEST(TrackingViolin, ALoudViolinInTheMicrophoneIsExplainedByTheSecondReference) 
   EXPECT_LT(b.meanMs, 0.5 * a.meanMs);         // measured: 41 -> 13 ms
 }
 
-TEST(TempoWeight, AHallsTailIsNotAnOnsetButASoftNoteIs) {
-  // A piano chord at 0.5 s, then nothing but the hall's tail until a soft single note at 2.5 s,
-  // rendered with FluidSynth, dry and in a 1.8 s hall with noise. The tempo model's weight must
-  // be high at both onsets and low in the tail. The plain share of the onset part (the weight
-  // before) is fooled by the tail: in the benchmark's concert cases the tail's frames pulled the
-  // position back in the piano's rests (tracker/README.md, fourteenth session).
-  duet::test::TrackBuilder t;
-  t.tempo(0, 500000).program(0, 0, 0);
-  t.on(480, 0, 48, 100).on(0, 0, 60, 100).on(0, 0, 64, 100).on(0, 0, 67, 100);  // 0.5 s
-  t.off(384, 0, 48).off(0, 0, 60).off(0, 0, 64).off(0, 0, 67);                  // 0.9 s
-  t.on(1536, 0, 72, 40).off(480, 0, 72).end(480);                               // 2.5 s, pp
-  const auto file = midi::parse(duet::test::buildSmf(0, 480, {t}));
-  tools::RenderOptions ro;
-  ro.soundfont = animator::synth::resolveSoundfont("fluid");
-  const auto dry = tools::renderMidi(file, ro);
-  tools::RenderResult hall = dry;
-  tools::RoomOptions room;
-  room.rt60Seconds = 1.8;
-  room.wetDb = -3;
-  room.noiseDb = -60;
-  tools::applyRoom(hall.audio, room);
-  const tracker::FeatureConfig fc;
-  // The defaults with no reference to explain the background (a rest in the reference, as
-  // here) weigh the tail against its level; the fourteenth session's weight did not.
-  const tracker::TempoModelConfig now;  // the defaults
-  tracker::TempoModelConfig plain = now;
-  plain.onsetEnergy = 1.0;
-  plain.onsetBackground = 0;
-  tracker::TempoModelConfig before = plain;
-  before.onsetThreshold = 0;
-  before.onsetEnergy = fc.onsetFloor * fc.onsetFloor;
-  const tools::RenderResult* takes[] = {&dry, &hall};
-  for (const tools::RenderResult* take : takes) {
-    tracker::FeatureExtractor fx(fc);
-    std::size_t frames = 0;
-    const auto feats = fx.computeAll(audio::resample(audio::mixToMono(take->audio), take->audio.sampleRate, 22050), &frames);
-    // The weight's largest and mean value over the frames ending in [from, to) seconds.
-    struct Span {
-      double most = 0, mean = 0;
-    };
-    auto weight = [&](const tracker::TempoModelConfig& tc, double from, double to) {
-      tracker::OnsetWeight ow(tc, fc.hopSeconds());
-      Span s;
-      int n = 0;
-      for (std::size_t i = 0; i < frames; ++i) {
-        const double w = ow.update(&feats[i * static_cast<std::size_t>(fx.dimensions()) + static_cast<std::size_t>(fx.bins()) + 1],
-                                   fx.bins(), fc.onsetFloor);
-        const double end = double(i + 1) * fc.hopSeconds();
-        if (end < from || end >= to) continue;
-        s.most = std::max(s.most, w);
-        s.mean += w;
-        ++n;
-      }
-      s.mean /= std::max(1, n);
-      return s;
-    };
-    const bool inHall = take == &hall;
-    const Span tailBefore = weight(before, 1.2, 2.4);
-    const tracker::TempoModelConfig* configs[] = {&now, &plain};
-    for (const tracker::TempoModelConfig* tc : configs) {
-      const Span chord = weight(*tc, 0.45, 0.6), soft = weight(*tc, 2.45, 2.6), tail = weight(*tc, 1.2, 2.4);
-      std::cout << (inHall ? "hall" : "dry") << (tc == &now ? ", defaults" : ", the fourteenth session's") << ": chord " << chord.most
-                << ", soft note " << soft.most << ", tail mean " << tail.mean << " max " << tail.most << " (before: mean "
-                << tailBefore.mean << " max " << tailBefore.most << ")\n";
-      EXPECT_GT(chord.most, 0.9);
-      EXPECT_GT(soft.most, 0.35);
-      EXPECT_LT(tail.most, 0.2);
-      if (inHall) {
-        EXPECT_LT(tail.mean, 0.5 * tailBefore.mean);
-      }
-    }
-    if (inHall) {
-      EXPECT_GT(tailBefore.most, 0.3);  // what the weight before saw in the tail
-    }
-  }
-}
-
 namespace {
 // The tempo model's weight of each frame of a take, its reference's background as `expected`
 // frame by frame (the take is in the reference's timing).
@@ -449,7 +372,92 @@ std::vector<double> onsetWeights(const tracker::TempoModelConfig& tc, const tool
     w[i] = ow.update(&live[i * dims + offset], fx.bins(), fc.onsetFloor, expected.empty() ? 0.0 : expected[std::min(i, expected.size() - 1)]);
   return w;
 }
+// A piano chord at 0.5 s, then nothing but its tail until a soft single note at 2.5 s, rendered
+// with FluidSynth (FluidR3): dry, and in a 1.8 s hall with noise.
+struct ChordTailSoftNote {
+  tools::RenderResult dry, hall;
+};
+ChordTailSoftNote chordTailSoftNote() {
+  duet::test::TrackBuilder t;
+  t.tempo(0, 500000).program(0, 0, 0);
+  t.on(480, 0, 48, 100).on(0, 0, 60, 100).on(0, 0, 64, 100).on(0, 0, 67, 100);  // 0.5 s
+  t.off(384, 0, 48).off(0, 0, 60).off(0, 0, 64).off(0, 0, 67);                  // 0.9 s
+  t.on(1536, 0, 72, 40).off(480, 0, 72).end(480);                               // 2.5 s, pp
+  const auto file = midi::parse(duet::test::buildSmf(0, 480, {t}));
+  tools::RenderOptions ro;
+  ro.soundfont = animator::synth::resolveSoundfont("fluid");
+  ChordTailSoftNote c{tools::renderMidi(file, ro), {}};
+  c.hall = c.dry;
+  tools::RoomOptions room;
+  room.rt60Seconds = 1.8;
+  room.wetDb = -3;
+  room.noiseDb = -60;
+  tools::applyRoom(c.hall.audio, room);
+  return c;
+}
+
+// The largest and the mean of the weights of the frames ending in [from, to) seconds.
+struct Span {
+  double most = 0, mean = 0;
+};
+Span span(const std::vector<double>& w, double from, double to) {
+  const double hop = tracker::FeatureConfig{}.hopSeconds();
+  Span s;
+  int n = 0;
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    const double end = double(i + 1) * hop;
+    if (end < from || end >= to) continue;
+    s.most = std::max(s.most, w[i]);
+    s.mean += w[i];
+    ++n;
+  }
+  s.mean /= std::max(1, n);
+  return s;
+}
 }  // namespace
+
+TEST(TempoWeight, AHallsTailIsNotAnOnsetButASoftNoteIs) {
+  // A piano chord at 0.5 s, then nothing but the hall's tail until a soft single note at 2.5 s,
+  // rendered with FluidSynth, dry and in a 1.8 s hall with noise. The tempo model's weight must
+  // be high at both onsets and low in the tail. The plain share of the onset part (the weight
+  // before) is fooled by the tail: in the benchmark's concert cases the tail's frames pulled the
+  // position back in the piano's rests (tracker/README.md, fourteenth session).
+  const auto take = chordTailSoftNote();
+  const tracker::FeatureConfig fc;
+  // The defaults with no reference to explain the background (a rest in the reference, as
+  // here) weigh the tail against its level; the fourteenth session's weight did not.
+  const tracker::TempoModelConfig now;  // the defaults
+  tracker::TempoModelConfig plain = now;
+  plain.onsetEnergy = 1.0;
+  plain.onsetBackground = 0;
+  tracker::TempoModelConfig before = plain;
+  before.onsetThreshold = 0;
+  before.onsetEnergy = fc.onsetFloor * fc.onsetFloor;
+  const tools::RenderResult* takes[] = {&take.dry, &take.hall};
+  for (const tools::RenderResult* r : takes) {
+    auto weight = [&](const tracker::TempoModelConfig& tc, double from, double to) {
+      return span(onsetWeights(tc, *r, nullptr), from, to);
+    };
+    const bool inHall = r == &take.hall;
+    const Span tailBefore = weight(before, 1.2, 2.4);
+    const tracker::TempoModelConfig* configs[] = {&now, &plain};
+    for (const tracker::TempoModelConfig* tc : configs) {
+      const Span chord = weight(*tc, 0.45, 0.6), soft = weight(*tc, 2.45, 2.6), tail = weight(*tc, 1.2, 2.4);
+      std::cout << (inHall ? "hall" : "dry") << (tc == &now ? ", defaults" : ", the fourteenth session's") << ": chord " << chord.most
+                << ", soft note " << soft.most << ", tail mean " << tail.mean << " max " << tail.most << " (before: mean "
+                << tailBefore.mean << " max " << tailBefore.most << ")\n";
+      EXPECT_GT(chord.most, 0.9);
+      EXPECT_GT(soft.most, 0.35);
+      EXPECT_LT(tail.most, 0.2);
+      if (inHall) {
+        EXPECT_LT(tail.mean, 0.5 * tailBefore.mean);
+      }
+    }
+    if (inHall) {
+      EXPECT_GT(tailBefore.most, 0.3);  // what the weight before saw in the tail
+    }
+  }
+}
 
 TEST(TempoWeight, APedalSustainInTheReferenceKeepsItsOnsetsAHallsTailDoesNot) {
   // The reverberant setting weighs an onset against the recent background, which keeps a hall's
@@ -457,8 +465,6 @@ TEST(TempoWeight, APedalSustainInTheReferenceKeepsItsOnsetsAHallsTailDoesNot) {
   // lose their weight (the real pianists' pairs lost 3-6 points with it). The reference's own
   // background at the place tells the two apart: the sustain is in the reference, the hall's tail
   // is not.
-  const tracker::FeatureConfig fc;
-  const double hop = fc.hopSeconds();
   // 16 notes of broken chords, one every 0.25 s from 0.5 s, the pedal down throughout.
   duet::test::TrackBuilder p;
   p.tempo(0, 500000).program(0, 0, 0).delta(0).raw({0xB0, 64, 127});
@@ -487,12 +493,7 @@ TEST(TempoWeight, APedalSustainInTheReferenceKeepsItsOnsetsAHallsTailDoesNot) {
     double sum = 0;
     for (int k = 4; k < 16; ++k) {
       const double at = 0.5 + 0.25 * k;
-      double most = 0;
-      for (std::size_t i = 0; i < w.size(); ++i) {
-        const double end = double(i + 1) * hop;
-        if (end >= at - 0.01 && end < at + 0.06) most = std::max(most, w[i]);
-      }
-      sum += most;
+      sum += span(w, at - 0.01, at + 0.06).most;
     }
     return sum / 12;
   };
@@ -505,26 +506,9 @@ TEST(TempoWeight, APedalSustainInTheReferenceKeepsItsOnsetsAHallsTailDoesNot) {
   EXPECT_GT(wExplained, 0.95 * wNow);        // given back by the reference
   // A chord, a hall's tail, a pp note (as AHallsTailIsNotAnOnsetButASoftNoteIs), the reference dry:
   // the tail still does not pull.
-  duet::test::TrackBuilder t;
-  t.tempo(0, 500000).program(0, 0, 0);
-  t.on(480, 0, 48, 100).on(0, 0, 60, 100).on(0, 0, 64, 100).on(0, 0, 67, 100);
-  t.off(384, 0, 48).off(0, 0, 60).off(0, 0, 64).off(0, 0, 67);
-  t.on(1536, 0, 72, 40).off(480, 0, 72).end(480);
-  const auto file = midi::parse(duet::test::buildSmf(0, 480, {t}));
-  ro.soundfont = animator::synth::resolveSoundfont("fluid");
-  const auto dry = tools::renderMidi(file, ro);
-  tools::RenderResult hall = dry;
-  room.rt60Seconds = 1.8;
-  room.wetDb = -3;
-  tools::applyRoom(hall.audio, room);
-  const auto w = onsetWeights(explained, hall, &dry);
-  double tail = 0, chord = 0, soft = 0;
-  for (std::size_t i = 0; i < w.size(); ++i) {
-    const double end = double(i + 1) * hop;
-    if (end >= 1.2 && end < 2.4) tail = std::max(tail, w[i]);
-    if (end >= 0.45 && end < 0.6) chord = std::max(chord, w[i]);
-    if (end >= 2.45 && end < 2.6) soft = std::max(soft, w[i]);
-  }
+  const auto take = chordTailSoftNote();
+  const auto w = onsetWeights(explained, take.hall, &take.dry);
+  const double tail = span(w, 1.2, 2.4).most, chord = span(w, 0.45, 0.6).most, soft = span(w, 2.45, 2.6).most;
   std::cout << "hall, the reference dry: chord " << chord << ", tail max " << tail << ", soft note " << soft << "\n";
   EXPECT_GT(chord, 0.9);
   EXPECT_LT(tail, 0.2);
