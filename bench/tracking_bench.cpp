@@ -525,9 +525,9 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
         const auto j = static_cast<std::size_t>(std::clamp(sec / 0.02 - 1, 0.0, double(rows - 1)));
         return tracker::frameCost(trk.lastFeatures(), piece.rehearsal.row(j), static_cast<int>(piece.rehearsal.cols));
       };
-      std::fprintf(stderr, "t=%.2f truth=%.2f out=%.2f chosen=%d cost=%.3f d(truth)=%.3f d(out)=%.3f det=%.3f lvl=%.0f |", e.liveS,
-                   s->map(e.liveS), e.rehearsalS, e.chosen, e.cost, costAt(s->map(e.liveS)), costAt(e.rehearsalS),
-                   trk.detector().cost(), e.levelDb);
+      std::fprintf(stderr, "t=%.2f truth=%.2f out=%.2f chosen=%d cost=%.3f d(truth)=%.3f d(out)=%.3f det=%.3f lvl=%.0f tempo=%.3f |",
+                   e.liveS, s->map(e.liveS), e.rehearsalS, e.chosen, e.cost, costAt(s->map(e.liveS)), costAt(e.rehearsalS),
+                   trk.detector().cost(), e.levelDb, e.tempoRatio);
       for (int i = 0; i < trk.trackerCount(); ++i)
         if (trk.odtw(i).started()) std::fprintf(stderr, " [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
       std::fprintf(stderr, " | est");

@@ -396,6 +396,16 @@ ChordTailSoftNote chordTailSoftNote() {
   return c;
 }
 
+// 16 notes of broken chords, one every 0.25 s from 0.5 s, the pedal down throughout.
+midi::File pedalledBrokenChords() {
+  duet::test::TrackBuilder p;
+  p.tempo(0, 500000).program(0, 0, 0).delta(0).raw({0xB0, 64, 127});
+  const int pitches[] = {36, 43, 52, 60, 64, 67, 72, 76, 41, 48, 57, 65, 69, 72, 77, 81};
+  for (int k = 0; k < 16; ++k) p.on(k == 0 ? 480 : 120, 0, pitches[k], 70).off(120, 0, pitches[k]);
+  p.delta(120).raw({0xB0, 64, 0}).end(960);
+  return midi::parse(duet::test::buildSmf(0, 480, {p}));
+}
+
 // The largest and the mean of the weights of the frames ending in [from, to) seconds.
 struct Span {
   double most = 0, mean = 0;
@@ -465,13 +475,7 @@ TEST(TempoWeight, APedalSustainInTheReferenceKeepsItsOnsetsAHallsTailDoesNot) {
   // lose their weight (the real pianists' pairs lost 3-6 points with it). The reference's own
   // background at the place tells the two apart: the sustain is in the reference, the hall's tail
   // is not.
-  // 16 notes of broken chords, one every 0.25 s from 0.5 s, the pedal down throughout.
-  duet::test::TrackBuilder p;
-  p.tempo(0, 500000).program(0, 0, 0).delta(0).raw({0xB0, 64, 127});
-  const int pitches[] = {36, 43, 52, 60, 64, 67, 72, 76, 41, 48, 57, 65, 69, 72, 77, 81};
-  for (int k = 0; k < 16; ++k) p.on(k == 0 ? 480 : 120, 0, pitches[k], 70).off(120, 0, pitches[k]);
-  p.delta(120).raw({0xB0, 64, 0}).end(960);
-  const auto pedalled = midi::parse(duet::test::buildSmf(0, 480, {p}));
+  const auto pedalled = pedalledBrokenChords();
   tools::RenderOptions ro;
   ro.soundfont = animator::synth::resolveSoundfont("fluid");
   const auto reference = tools::renderMidi(pedalled, ro);  // the rehearsal: another piano, dry
@@ -513,6 +517,60 @@ TEST(TempoWeight, APedalSustainInTheReferenceKeepsItsOnsetsAHallsTailDoesNot) {
   EXPECT_GT(chord, 0.9);
   EXPECT_LT(tail, 0.2);
   EXPECT_GT(soft, 0.35);
+}
+
+TEST(TempoWeight, AQuietNoteBetweenLoudChordsIsLittleNewsAPedalledPassagesNotesAre) {
+  // Kreutzer b200 (tracker/README.md, seventeenth session): a ten-note fff chord, a single quiet
+  // note under its sustain 0.63 s later, then the next chord. The chosen tracker lagged in the
+  // sustain, and the live's quiet note (another piano) pulled the tempo model back to it
+  // (-140 ms). The reference's own onset near the tracker's place scales a live onset's weight
+  // (referenceOnsetFloor 0): there the reference's chords are onsets, its sustain and the quiet
+  // note beside the chords are not, so the live's quiet note pulls little wherever the tracker
+  // is between the chords. A pedalled passage's notes, each the loudest near it, keep theirs.
+  duet::test::TrackBuilder t;
+  t.tempo(0, 500000).program(0, 0, 0);
+  const int chord[] = {36, 43, 48, 55, 60, 64, 67, 72, 76, 79};
+  for (int k = 0; k < 10; ++k) t.on(k == 0 ? 480 : 0, 0, chord[k], 127);  // 0.5 s
+  t.on(576, 0, 84, 60).off(192, 0, 84);                                    // 1.1 s, quiet, for 0.2 s
+  for (int k = 0; k < 10; ++k) t.off(k == 0 ? 192 : 0, 0, chord[k]);       // 1.5 s
+  for (int k = 0; k < 10; ++k) t.on(0, 0, chord[k] + 2, 127);              // 1.5 s, the next chord
+  for (int k = 0; k < 10; ++k) t.off(k == 0 ? 480 : 0, 0, chord[k] + 2);
+  t.end(480);
+  tools::RenderOptions ro;
+  ro.soundfont = animator::synth::resolveSoundfont("fluid");
+  const auto file = midi::parse(duet::test::buildSmf(0, 480, {t}));
+  const auto reference = tools::renderMidi(file, ro);
+  const auto pedalled = tools::renderMidi(pedalledBrokenChords(), ro);
+  ro.soundfont = animator::synth::resolveSoundfont("timgm");
+  const auto live = tools::renderMidi(file, ro);  // another piano
+  const tracker::TempoModelConfig tc;             // the defaults
+  auto referenceOnsets = [&](const tools::RenderResult& r) {
+    const tracker::FeatureConfig fc;
+    tracker::FeatureExtractor fx(fc);
+    std::size_t frames = 0;
+    const auto f = fx.computeAll(audio::resample(audio::mixToMono(r.audio), r.audio.sampleRate, 22050), &frames);
+    const auto v = tracker::OnsetWeight::referenceOnsets(tc, fc.hopSeconds(), f.data(), frames,
+                                                         static_cast<std::size_t>(fx.dimensions()),
+                                                         static_cast<std::size_t>(fx.bins()) + 1, fx.bins(), fc.onsetFloor);
+    EXPECT_EQ(v.size(), frames);
+    return std::vector<double>(v.begin(), v.end());
+  };
+  const auto r = referenceOnsets(reference);
+  const Span atChord = span(r, 0.5, 0.6), sustain = span(r, 0.8, 1.02), atQuiet = span(r, 1.1, 1.2), atNext = span(r, 1.5, 1.6);
+  const Span liveQuiet = span(onsetWeights(tc, live, &reference), 1.1, 1.2);
+  const auto rp = referenceOnsets(pedalled);
+  double notes = 0;
+  for (int k = 4; k < 16; ++k) notes += span(rp, 0.5 + 0.25 * k - 0.01, 0.5 + 0.25 * k + 0.06).most / 12;
+  std::cout << "the reference's own onset: chord " << atChord.most << ", sustain max " << sustain.most << ", quiet note "
+            << atQuiet.most << ", next chord " << atNext.most << "; the live's weight at the quiet note " << liveQuiet.most
+            << "; the pedalled passage's later notes " << notes << "\n";
+  EXPECT_EQ(tc.referenceOnsetFloor, 0.0);  // on by default, fully
+  EXPECT_GT(atChord.most, 0.9);
+  EXPECT_GT(atNext.most, 0.9);
+  EXPECT_GT(liveQuiet.most, 0.5);  // measured 0.80: ungated, the quiet note pulls
+  EXPECT_LT(sustain.most, 0.3);    // measured 0.20
+  EXPECT_LT(atQuiet.most, 0.3);    // measured 0.11
+  EXPECT_GT(notes, 0.8);
 }
 
 TEST(TempoWeight, APathThatTurnsBackIsNoNewsUntilItPassesWhereItWas) {

@@ -23,6 +23,10 @@ void readConfig(duet::config::Reader& r, TempoModelConfig& c) {
   r.number("onsetEnergyExplained", c.onsetEnergyExplained, 1e-3, 100);
   r.number("staleCost", c.staleCost, 0, 2);
   r.number("backwardSeconds", c.backwardSeconds, 0, 5);
+  r.number("referenceOnsetFloor", c.referenceOnsetFloor, 0, 1);
+  r.number("referenceOnsetSeconds", c.referenceOnsetSeconds, 0, 1);
+  r.number("referenceOnsetShare", c.referenceOnsetShare, 1e-3, 1);
+  r.number("referenceOnsetWindowSeconds", c.referenceOnsetWindowSeconds, 0, 10);
   r.finish();
 }
 
@@ -63,6 +67,31 @@ std::vector<float> OnsetWeight::backgrounds(const TempoModelConfig& cfg, double 
   for (std::size_t j = 0; j < count; ++j) {
     w.update(rows + j * stride + offset, bins, onsetFloor);
     out[j] = static_cast<float>(w.m_background);
+  }
+  return out;
+}
+
+std::vector<float> OnsetWeight::referenceOnsets(const TempoModelConfig& cfg, double hopSeconds, const float* rows,
+                                                std::size_t count, std::size_t stride, std::size_t offset, int bins,
+                                                double onsetFloor) {
+  std::vector<double> e(count);
+  for (std::size_t j = 0; j < count; ++j) e[j] = onsetEnergy(rows + j * stride + offset, bins, onsetFloor, cfg.onsetThreshold);
+  // Each frame's energy against the largest within the window (at least onsetEnergy, so that a
+  // rest's noise is no onset): a chord's onset is 1, a sustain's fluctuating bins after it little.
+  const auto window = static_cast<std::size_t>(std::lround(cfg.referenceOnsetWindowSeconds / hopSeconds));
+  std::vector<float> own(count);
+  for (std::size_t j = 0; j < count; ++j) {
+    const std::size_t lo = j >= window ? j - window : 0, hi = std::min(count, j + window + 1);
+    const double most = std::max(cfg.onsetEnergy, *std::max_element(e.begin() + static_cast<std::ptrdiff_t>(lo),
+                                                                     e.begin() + static_cast<std::ptrdiff_t>(hi)));
+    own[j] = static_cast<float>(std::min(1.0, e[j] / (cfg.referenceOnsetShare * most)));
+  }
+  // The largest within referenceOnsetSeconds: a tracker a frame or two off the onset is at it.
+  const auto radius = static_cast<std::size_t>(std::lround(cfg.referenceOnsetSeconds / hopSeconds));
+  std::vector<float> out(count, 0.f);
+  for (std::size_t j = 0; j < count; ++j) {
+    const std::size_t lo = j >= radius ? j - radius : 0, hi = std::min(count, j + radius + 1);
+    out[j] = *std::max_element(own.begin() + static_cast<std::ptrdiff_t>(lo), own.begin() + static_cast<std::ptrdiff_t>(hi));
   }
   return out;
 }

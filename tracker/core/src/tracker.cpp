@@ -138,7 +138,11 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"onsetReferenceBackground", c.tempo.onsetReferenceBackground},
             {"onsetEnergyExplained", c.tempo.onsetEnergyExplained},
             {"staleCost", c.tempo.staleCost},
-            {"backwardSeconds", c.tempo.backwardSeconds}}},
+            {"backwardSeconds", c.tempo.backwardSeconds},
+            {"referenceOnsetFloor", c.tempo.referenceOnsetFloor},
+            {"referenceOnsetSeconds", c.tempo.referenceOnsetSeconds},
+            {"referenceOnsetShare", c.tempo.referenceOnsetShare},
+            {"referenceOnsetWindowSeconds", c.tempo.referenceOnsetWindowSeconds}}},
           {"lostCost", c.lostCost},
           {"lostHoldSeconds", c.lostHoldSeconds},
           {"mapSlopeSeconds", c.mapSlopeSeconds},
@@ -263,6 +267,11 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
                                                piece.rehearsal.rows, piece.rehearsal.cols,
                                                static_cast<std::size_t>(m_features.bins() + 1), m_features.bins(),
                                                piece.features.onsetFloor);
+  if (cfg.tempo.referenceOnsetFloor < 1)
+    m_refOnset = OnsetWeight::referenceOnsets(cfg.tempo, piece.features.hopSeconds(), piece.rehearsal.data.data(),
+                                              piece.rehearsal.rows, piece.rehearsal.cols,
+                                              static_cast<std::size_t>(m_features.bins() + 1), m_features.bins(),
+                                              piece.features.onsetFloor);
   m_windows.resize(m_odtw.size());
   m_costChunks.resize(2 * m_odtw.size());
   const double hop = piece.features.hopSeconds();
@@ -667,6 +676,11 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   if (m_cfg.tempo.staleCost > 0 && chosen.localCost() > chosen.recentCost() + m_cfg.tempo.staleCost) onset = 0.0;
   // ... nor does a path that turns back.
   if (m_backward.update(m_chosen, double(chosen.position()))) onset = 0.0;
+  // ... nor one where the reference has none near the tracker's place.
+  if (!m_refOnset.empty()) {
+    const double r = m_refOnset[std::min(m_refOnset.size() - 1, static_cast<std::size_t>(std::max(0L, long(chosen.position()))))];
+    onset *= m_cfg.tempo.referenceOnsetFloor + (1.0 - m_cfg.tempo.referenceOnsetFloor) * r;
+  }
   m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   // A front end that looks ahead delays every frame by delayFrames(): the position found is where

@@ -59,6 +59,18 @@ struct TempoModelConfig {
   // first frames match the last chord's better) is a second thought about the past, not news of
   // the present. 0: off.
   double backwardSeconds = 0.3;
+  // A live onset tells where the tracker is only if the tracker sits at an onset of the
+  // reference: a quiet note under a loud chord's sustain that the path has not reached yet would
+  // pull the model back into the sustain (Kreutzer b200, 6 s: 140 ms). The weight is scaled by
+  // mix(referenceOnsetFloor, 1, r), r the reference's own onset at most referenceOnsetSeconds
+  // from the chosen tracker's place: a frame's onset energy against referenceOnsetShare of the
+  // largest within referenceOnsetWindowSeconds either side, at most 1 (a chord's onset is 1,
+  // the sustain's fluctuating bins after it are not; a pedalled passage's every note is, each
+  // being the largest near it or close). referenceOnsetFloor 1: off.
+  double referenceOnsetFloor = 0.0;
+  double referenceOnsetSeconds = 0.06;
+  double referenceOnsetShare = 0.1;
+  double referenceOnsetWindowSeconds = 0.5;
 };
 void readConfig(duet::config::Reader& r, TempoModelConfig& c);
 
@@ -76,6 +88,10 @@ class OnsetWeight {
   double update(const float* onsetPart, int bins, double onsetFloor, double expected = 0.0) noexcept;
   // The backgrounds of a sequence of frames (rows of `stride` floats whose onset part starts at
   // `offset`), as update() would see them: the reference's own, for `expected`.
+  // The reference's own onset near each frame (r of referenceOnsetFloor), in [0, 1].
+  static std::vector<float> referenceOnsets(const TempoModelConfig& cfg, double hopSeconds, const float* rows,
+                                            std::size_t count, std::size_t stride, std::size_t offset, int bins,
+                                            double onsetFloor);
   static std::vector<float> backgrounds(const TempoModelConfig& cfg, double hopSeconds, const float* rows,
                                         std::size_t count, std::size_t stride, std::size_t offset, int bins,
                                         double onsetFloor);

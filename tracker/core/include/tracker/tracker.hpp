@@ -263,6 +263,7 @@ class Tracker {
   TempoModel m_model;
   OnsetWeight m_onsetWeight;
   BackwardGuard m_backward;
+  std::vector<float> m_refOnset;  // the reference's own onset weight near each row (referenceOnsetFloor)
   std::vector<float> m_refBackground;  // the reference's own onset background per row (onsetReferenceBackground)
   int m_chosen = -1;
   double m_reference = -1, m_referenceAlpha = 0;
