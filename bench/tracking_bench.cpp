@@ -3,7 +3,8 @@
 // ../shared/data exists, from other Beethoven sonata excerpts and real pianists' performance
 // pairs (ASAP). Runs the same Tracker core as duet-tracker, offline, and prints per case:
 // mean / median / p95 absolute error in ms of live time, % of frames within 50 and 100 ms,
-// bars to lock on, the real-time factor and per-frame compute p50 / p99.
+// bars to lock on, the real-time factor and per-frame compute p50 / p99; for jumps, the seconds
+// until the tracker is back and until the features alone name the new place (the ceiling).
 //
 // Error: how far the reported rehearsal position is from the truth, converted to live time by
 // the local slope of the truth (d rehearsal / d live), sampled causally (every frame's report).
@@ -96,8 +97,54 @@ struct Result {
   // Jumps (a restart, a skip): seconds from the first notes of each later segment until the error
   // stays within 100 ms for 2 s, the worst over segments; -1: never; NaN: the take has no jump.
   double backS = std::numeric_limits<double>::quiet_NaN();
+  // Seconds until the features name the new place: an offline matcher that knows when the jump
+  // came but not where it went (the live features since the jump against the whole rehearsal,
+  // live-synchronous DTW, free start and end, the trackers' steps) has its best end within
+  // 0.5 s of the truth, and keeps it there for 2 s. While the features cannot tell the new place
+  // from its copies elsewhere in the piece, no tracker that listens can: the jump's ceiling.
+  // (Within 0.5 s, not 100 ms: a raw path's end lags on a held note, which the tempo model
+  // covers; the question here is which place, not how precisely.)
+  double ceilBackS = std::numeric_limits<double>::quiet_NaN();
   std::size_t scored = 0;
 };
+
+// Seconds from `seg`'s start until the best end of a live-synchronous subsequence DTW of the
+// live frames since then against every rehearsal frame stays within 0.5 s for 2 s (-1: not
+// within 10 s). Each live frame moves the path 0-3 rehearsal frames and adds one local cost;
+// steps other than 1 cost 0.05 (0, 2) and 0.1 (3), as around 1x in OnlineDtw.
+double jumpCeiling(const Segment& seg, const std::vector<double>& liveT, const std::vector<float>& live, const tracker::Piece& piece) {
+  const auto cols = static_cast<std::size_t>(piece.rehearsal.cols);
+  const std::size_t rows = piece.rehearsal.rows;
+  const double hop = piece.features.hopSeconds();
+  std::size_t i0 = 0;
+  while (i0 < liveT.size() && liveT[i0] < seg.liveStart) ++i0;
+  std::vector<double> prev(rows), cur(rows);
+  double runStart = -1;
+  for (std::size_t i = i0; i < liveT.size() && liveT[i] < std::min(seg.liveEnd - 0.5, seg.liveStart + 10.0); ++i) {
+    const float* f = &live[i * cols];
+    std::size_t best = 0;
+    for (std::size_t j = 0; j < rows; ++j) {
+      const double c = tracker::frameCost(f, piece.rehearsal.row(j), static_cast<int>(cols));
+      double from = 0;  // the first frame: a free start
+      if (i > i0) {
+        from = prev[j] + 0.05;
+        if (j >= 1) from = std::min(from, prev[j - 1]);
+        if (j >= 2) from = std::min(from, prev[j - 2] + 0.05);
+        if (j >= 3) from = std::min(from, prev[j - 3] + 0.1);
+      }
+      cur[j] = c + from;
+      if (cur[j] < cur[best]) best = j;
+    }
+    std::swap(prev, cur);
+    if (seg.errorMs(liveT[i], double(best + 1) * hop) > 500) {
+      runStart = -1;
+      continue;
+    }
+    if (runStart < 0) runStart = liveT[i];
+    if (liveT[i] - runStart >= 2.0) return runStart - seg.liveStart;
+  }
+  return -1;
+}
 
 double pct(std::vector<double> v, double p) {
   if (v.empty()) return 0;
@@ -495,6 +542,10 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
   std::vector<double> lagAt;
   const auto wall0 = std::chrono::steady_clock::now();
   std::vector<double> tt, est, tru;
+  // The live features and times, kept for the jumps' ceilings.
+  const bool jumps = c.truth.segments.size() > 1;
+  std::vector<float> liveRows;
+  std::vector<double> liveT;
   std::unique_ptr<animator::synth::Synth> loopSynth;
   std::unique_ptr<animator::synth::Performer> performer;
   std::vector<float> frame(hop), stereo(2 * hop);
@@ -518,6 +569,10 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     const auto& e = trk.process(in);
     if (performer) performer->onPacket(tracker::io::toPacket(e, session, static_cast<std::uint64_t>(e.frame) + 1));
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    if (jumps) {
+      liveRows.insert(liveRows.end(), trk.lastFeatures(), trk.lastFeatures() + piece.rehearsal.cols);
+      liveT.push_back(e.liveS);
+    }
     const Segment* s = c.truth.at(e.liveS);
     if (std::getenv("DUET_BENCH_DEBUG") && e.frame % std::atoi(std::getenv("DUET_BENCH_DEBUG")) == 0 && s) {
       const auto rows = piece.rehearsal.rows;
@@ -695,6 +750,10 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     if (back < 0) res.backS = -1;  // one jump never recovered: the case's figure is "never"
     else if (std::isnan(res.backS)) res.backS = back;
     else if (res.backS >= 0) res.backS = std::max(res.backS, back);
+    const double ceil = jumpCeiling(seg, liveT, liveRows, piece);
+    if (ceil < 0) res.ceilBackS = -1;
+    else if (std::isnan(res.ceilBackS)) res.ceilBackS = ceil;
+    else if (res.ceilBackS >= 0) res.ceilBackS = std::max(res.ceilBackS, ceil);
   }
   res.rtf = (double(c.live.size()) / kRate) / wall;
   res.p50us = pct(us, 0.5);
@@ -1013,15 +1072,17 @@ int main(int argc, char** argv) {
       if (!std::isnan(r.backS)) std::snprintf(back, sizeof back, "%6.1f", r.backS);
       char score[16] = "     -";
       if (!std::isnan(r.w100score)) std::snprintf(score, sizeof score, "%6.1f", r.w100score);
-      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %s %7.0f %7.1f %7.1f %s\n", r.name.c_str(), r.mean, r.median, r.p95,
-                  r.w50, r.w100, r.lockBars, back, r.rtf, r.p50us, r.p99us, score);
+      char ceil[16] = "     -";
+      if (!std::isnan(r.ceilBackS)) std::snprintf(ceil, sizeof ceil, "%6.1f", r.ceilBackS);
+      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %s %7.0f %7.1f %7.1f %s %s\n", r.name.c_str(), r.mean, r.median, r.p95,
+                  r.w50, r.w100, r.lockBars, back, r.rtf, r.p50us, r.p99us, score, ceil);
       std::fflush(stdout);
       results.push_back(r);
     };
-    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
-                "lock", "back", "rtf", "p50us", "p99us", "score");
-    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s\n", "", "ms", "ms", "ms", "%", "%", "bars", "s", "x", "", "",
-                "<100ms");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s %6s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
+                "lock", "back", "rtf", "p50us", "p99us", "score", "ceil");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s %6s\n", "", "ms", "ms", "ms", "%", "%", "bars", "s", "x", "", "",
+                "<100ms", "named");
 
     // Score-based pieces: the demo excerpt, generated pieces, and (shared) other sonata excerpts.
     const auto scores = benchPieces(shared);
@@ -1204,6 +1265,7 @@ int main(int argc, char** argv) {
                        {"within_50_pct", r.w50}, {"within_100_pct", r.w100}, {"lock_bars", r.lockBars},
                        {"rtf", r.rtf}, {"compute_us_p50", r.p50us}, {"compute_us_p99", r.p99us},
                        {"back_s", std::isnan(r.backS) ? nlohmann::json(nullptr) : nlohmann::json(r.backS)},
+                       {"ceiling_back_s", std::isnan(r.ceilBackS) ? nlohmann::json(nullptr) : nlohmann::json(r.ceilBackS)},
                        {"within_100_score_pct", std::isnan(r.w100score) ? nlohmann::json(nullptr) : nlohmann::json(r.w100score)}});
       std::ofstream(*j) << out.dump(2) << "\n";
     }
