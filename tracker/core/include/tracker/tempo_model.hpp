@@ -63,8 +63,8 @@ struct TempoModelConfig {
   // reference: a quiet note under a loud chord's sustain that the path has not reached yet would
   // pull the model back into the sustain (Kreutzer b200, 6 s: 140 ms). The weight is scaled by
   // mix(referenceOnsetFloor, 1, r), r the reference's own onset at most referenceOnsetSeconds
-  // from the chosen tracker's place: a frame's onset energy against referenceOnsetShare of the
-  // largest within referenceOnsetWindowSeconds either side, at most 1 (a chord's onset is 1,
+  // from the chosen tracker's place: a frame's onset energy divided by referenceOnsetShare times
+  // the largest within referenceOnsetWindowSeconds either side, at most 1 (a chord's onset is 1,
   // the sustain's fluctuating bins after it are not; a pedalled passage's every note is, each
   // being the largest near it or close). referenceOnsetFloor 1: off.
   double referenceOnsetFloor = 0.0;
@@ -86,12 +86,13 @@ class OnsetWeight {
   OnsetWeight(const TempoModelConfig& cfg, double hopSeconds);
   // `expected`: the background the reference has at the place (see onsetReferenceBackground).
   double update(const float* onsetPart, int bins, double onsetFloor, double expected = 0.0) noexcept;
-  // The backgrounds of a sequence of frames (rows of `stride` floats whose onset part starts at
-  // `offset`), as update() would see them: the reference's own, for `expected`.
-  // The reference's own onset near each frame (r of referenceOnsetFloor), in [0, 1].
+  // The reference's own onset near each of a sequence of frames (rows of `stride` floats whose
+  // onset part starts at `offset`): r of referenceOnsetFloor, in [0, 1].
   static std::vector<float> referenceOnsets(const TempoModelConfig& cfg, double hopSeconds, const float* rows,
                                             std::size_t count, std::size_t stride, std::size_t offset, int bins,
                                             double onsetFloor);
+  // The backgrounds of a sequence of frames (as above), as update() would see them: the
+  // reference's own, for `expected`.
   static std::vector<float> backgrounds(const TempoModelConfig& cfg, double hopSeconds, const float* rows,
                                         std::size_t count, std::size_t stride, std::size_t offset, int bins,
                                         double onsetFloor);
