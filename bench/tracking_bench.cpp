@@ -747,13 +747,14 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
         break;
       }
     }
-    if (back < 0) res.backS = -1;  // one jump never recovered: the case's figure is "never"
-    else if (std::isnan(res.backS)) res.backS = back;
-    else if (res.backS >= 0) res.backS = std::max(res.backS, back);
-    const double ceil = jumpCeiling(seg, liveT, liveRows, piece);
-    if (ceil < 0) res.ceilBackS = -1;
-    else if (std::isnan(res.ceilBackS)) res.ceilBackS = ceil;
-    else if (res.ceilBackS >= 0) res.ceilBackS = std::max(res.ceilBackS, ceil);
+    // The worst over the take's jumps; one never recovered makes the case's figure "never" (-1).
+    auto worst = [](double& acc, double v) {
+      if (v < 0) acc = -1;
+      else if (std::isnan(acc)) acc = v;
+      else if (acc >= 0) acc = std::max(acc, v);
+    };
+    worst(res.backS, back);
+    worst(res.ceilBackS, jumpCeiling(seg, liveT, liveRows, piece));
   }
   res.rtf = (double(c.live.size()) / kRate) / wall;
   res.p50us = pct(us, 0.5);
@@ -1068,14 +1069,16 @@ int main(int argc, char** argv) {
 
     std::vector<Result> results;
     auto report = [&](const Result& r) {
-      char back[16] = "     -";
-      if (!std::isnan(r.backS)) std::snprintf(back, sizeof back, "%6.1f", r.backS);
-      char score[16] = "     -";
-      if (!std::isnan(r.w100score)) std::snprintf(score, sizeof score, "%6.1f", r.w100score);
-      char ceil[16] = "     -";
-      if (!std::isnan(r.ceilBackS)) std::snprintf(ceil, sizeof ceil, "%6.1f", r.ceilBackS);
+      // A column that only some cases have: "-" where it is NaN.
+      auto optional = [](double v) {
+        std::array<char, 16> out{};
+        if (std::isnan(v)) std::snprintf(out.data(), out.size(), "     -");
+        else std::snprintf(out.data(), out.size(), "%6.1f", v);
+        return out;
+      };
       std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %s %7.0f %7.1f %7.1f %s %s\n", r.name.c_str(), r.mean, r.median, r.p95,
-                  r.w50, r.w100, r.lockBars, back, r.rtf, r.p50us, r.p99us, score, ceil);
+                  r.w50, r.w100, r.lockBars, optional(r.backS).data(), r.rtf, r.p50us, r.p99us, optional(r.w100score).data(),
+                  optional(r.ceilBackS).data());
       std::fflush(stdout);
       results.push_back(r);
     };

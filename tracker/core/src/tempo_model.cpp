@@ -71,6 +71,19 @@ std::vector<float> OnsetWeight::backgrounds(const TempoModelConfig& cfg, double 
   return out;
 }
 
+namespace {
+// Each element's largest value within `radius` elements either side.
+template <typename T>
+std::vector<T> windowMax(const std::vector<T>& v, std::size_t radius) {
+  std::vector<T> out(v.size());
+  for (std::size_t j = 0; j < v.size(); ++j) {
+    const std::size_t lo = j >= radius ? j - radius : 0, hi = std::min(v.size(), j + radius + 1);
+    out[j] = *std::max_element(v.begin() + static_cast<std::ptrdiff_t>(lo), v.begin() + static_cast<std::ptrdiff_t>(hi));
+  }
+  return out;
+}
+}  // namespace
+
 std::vector<float> OnsetWeight::referenceOnsets(const TempoModelConfig& cfg, double hopSeconds, const float* rows,
                                                 std::size_t count, std::size_t stride, std::size_t offset, int bins,
                                                 double onsetFloor) {
@@ -78,22 +91,12 @@ std::vector<float> OnsetWeight::referenceOnsets(const TempoModelConfig& cfg, dou
   for (std::size_t j = 0; j < count; ++j) e[j] = onsetEnergy(rows + j * stride + offset, bins, onsetFloor, cfg.onsetThreshold);
   // Each frame's energy against the largest within the window (at least onsetEnergy, so that a
   // rest's noise is no onset): a chord's onset is 1, a sustain's fluctuating bins after it little.
-  const auto window = static_cast<std::size_t>(std::lround(cfg.referenceOnsetWindowSeconds / hopSeconds));
+  const auto most = windowMax(e, static_cast<std::size_t>(std::lround(cfg.referenceOnsetWindowSeconds / hopSeconds)));
   std::vector<float> own(count);
-  for (std::size_t j = 0; j < count; ++j) {
-    const std::size_t lo = j >= window ? j - window : 0, hi = std::min(count, j + window + 1);
-    const double most = std::max(cfg.onsetEnergy, *std::max_element(e.begin() + static_cast<std::ptrdiff_t>(lo),
-                                                                     e.begin() + static_cast<std::ptrdiff_t>(hi)));
-    own[j] = static_cast<float>(std::min(1.0, e[j] / (cfg.referenceOnsetShare * most)));
-  }
+  for (std::size_t j = 0; j < count; ++j)
+    own[j] = static_cast<float>(std::min(1.0, e[j] / (cfg.referenceOnsetShare * std::max(cfg.onsetEnergy, most[j]))));
   // The largest within referenceOnsetSeconds: a tracker a frame or two off the onset is at it.
-  const auto radius = static_cast<std::size_t>(std::lround(cfg.referenceOnsetSeconds / hopSeconds));
-  std::vector<float> out(count, 0.f);
-  for (std::size_t j = 0; j < count; ++j) {
-    const std::size_t lo = j >= radius ? j - radius : 0, hi = std::min(count, j + radius + 1);
-    out[j] = *std::max_element(own.begin() + static_cast<std::ptrdiff_t>(lo), own.begin() + static_cast<std::ptrdiff_t>(hi));
-  }
-  return out;
+  return windowMax(own, static_cast<std::size_t>(std::lround(cfg.referenceOnsetSeconds / hopSeconds)));
 }
 
 BackwardGuard::BackwardGuard(const TempoModelConfig& cfg, double hopSeconds) {

@@ -205,6 +205,10 @@ std::size_t firstSoundingFrame(const Piece& piece, int bins) {
 // the silence level (TrackerConfig::shortScan).
 constexpr double kShortSoundingShare = 0.6;
 std::size_t frames(double seconds, double hop) { return static_cast<std::size_t>(std::lround(seconds / hop)); }
+// A per-row value of the reference at a tracker's position (clamped to the rows).
+double atRow(const std::vector<float>& perRow, long position) {
+  return perRow[std::min(perRow.size() - 1, static_cast<std::size_t>(std::max(0L, position)))];
+}
 std::vector<float> maskedCopy(const ViolinMask& mask, const Piece& piece) {
   if (mask.empty()) return {};
   std::vector<float> m = piece.rehearsal.data;
@@ -262,16 +266,13 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
     }
   }
   m_costs.assign(piece.rehearsal.rows, 1.f);
-  if (cfg.tempo.onsetReferenceBackground > 0 && cfg.tempo.onsetBackground > 0)
-    m_refBackground = OnsetWeight::backgrounds(cfg.tempo, piece.features.hopSeconds(), piece.rehearsal.data.data(),
-                                               piece.rehearsal.rows, piece.rehearsal.cols,
-                                               static_cast<std::size_t>(m_features.bins() + 1), m_features.bins(),
-                                               piece.features.onsetFloor);
-  if (cfg.tempo.referenceOnsetFloor < 1)
-    m_refOnset = OnsetWeight::referenceOnsets(cfg.tempo, piece.features.hopSeconds(), piece.rehearsal.data.data(),
-                                              piece.rehearsal.rows, piece.rehearsal.cols,
-                                              static_cast<std::size_t>(m_features.bins() + 1), m_features.bins(),
-                                              piece.features.onsetFloor);
+  // The reference's own onset rows, through OnsetWeight's per-row functions.
+  auto perRow = [&](auto fn) {
+    return fn(cfg.tempo, piece.features.hopSeconds(), piece.rehearsal.data.data(), piece.rehearsal.rows, piece.rehearsal.cols,
+              static_cast<std::size_t>(m_features.bins() + 1), m_features.bins(), piece.features.onsetFloor);
+  };
+  if (cfg.tempo.onsetReferenceBackground > 0 && cfg.tempo.onsetBackground > 0) m_refBackground = perRow(&OnsetWeight::backgrounds);
+  if (cfg.tempo.referenceOnsetFloor < 1) m_refOnset = perRow(&OnsetWeight::referenceOnsets);
   m_windows.resize(m_odtw.size());
   m_costChunks.resize(2 * m_odtw.size());
   const double hop = piece.features.hopSeconds();
@@ -293,8 +294,7 @@ double Tracker::onsetStrength() noexcept {
   double expected = 0.0;
   if (!m_refBackground.empty() && m_chosen >= 0) {
     const auto& chosen = *m_odtw[static_cast<std::size_t>(m_chosen)];
-    if (chosen.started())
-      expected = m_refBackground[std::min(m_refBackground.size() - 1, static_cast<std::size_t>(std::max(0L, long(chosen.position()))))];
+    if (chosen.started()) expected = atRow(m_refBackground, chosen.position());
   }
   return m_onsetWeight.update(m_frame.data() + m_features.bins() + 1, m_features.bins(), m_piece.features.onsetFloor,
                               expected);
@@ -677,10 +677,8 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   // ... nor does a path that turns back.
   if (m_backward.update(m_chosen, double(chosen.position()))) onset = 0.0;
   // ... nor one where the reference has none near the tracker's place.
-  if (!m_refOnset.empty()) {
-    const double r = m_refOnset[std::min(m_refOnset.size() - 1, static_cast<std::size_t>(std::max(0L, long(chosen.position()))))];
-    onset *= m_cfg.tempo.referenceOnsetFloor + (1.0 - m_cfg.tempo.referenceOnsetFloor) * r;
-  }
+  if (!m_refOnset.empty())
+    onset *= m_cfg.tempo.referenceOnsetFloor + (1.0 - m_cfg.tempo.referenceOnsetFloor) * atRow(m_refOnset, chosen.position());
   m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   // A front end that looks ahead delays every frame by delayFrames(): the position found is where
