@@ -574,14 +574,15 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       liveT.push_back(e.liveS);
     }
     const Segment* s = c.truth.at(e.liveS);
-    if (std::getenv("DUET_BENCH_DEBUG") && e.frame % std::atoi(std::getenv("DUET_BENCH_DEBUG")) == 0 && s) {
+    if (std::getenv("DUET_BENCH_DEBUG") && e.frame % std::atoi(std::getenv("DUET_BENCH_DEBUG")) == 0) {
       const auto rows = piece.rehearsal.rows;
       auto costAt = [&](double sec) {
         const auto j = static_cast<std::size_t>(std::clamp(sec / 0.02 - 1, 0.0, double(rows - 1)));
         return tracker::frameCost(trk.lastFeatures(), piece.rehearsal.row(j), static_cast<int>(piece.rehearsal.cols));
       };
       std::fprintf(stderr, "t=%.2f truth=%.2f out=%.2f chosen=%d cost=%.3f d(truth)=%.3f d(out)=%.3f det=%.3f lvl=%.0f tempo=%.3f |",
-                   e.liveS, s->map(e.liveS), e.rehearsalS, e.chosen, e.cost, costAt(s->map(e.liveS)), costAt(e.rehearsalS),
+                   e.liveS, s ? s->map(e.liveS) : -1.0, e.rehearsalS, e.chosen, e.cost, s ? costAt(s->map(e.liveS)) : -1.0,
+                   costAt(e.rehearsalS),
                    trk.detector().cost(), e.levelDb, e.tempoRatio);
       for (int i = 0; i < trk.trackerCount(); ++i)
         if (trk.odtw(i).started()) std::fprintf(stderr, " [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
@@ -589,6 +590,8 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       for (const auto& k : trk.estimator().candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
       std::fprintf(stderr, " | short");
       for (const auto& k : trk.shortEstimator().candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
+      std::fprintf(stderr, " | anchor %.2f", trk.anchorFrame() < 0 ? -1.0 : trk.anchorFrame() * 0.02);
+      for (const auto& k : trk.anchoredEstimator().candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
       std::fprintf(stderr, "\n");
     }
     if (!s) continue;

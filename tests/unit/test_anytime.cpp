@@ -401,6 +401,88 @@ TEST(RoughEstimator, AShortWindowNamesTheNewPlaceASecondAfterASkip) {
   EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
 }
 
+TEST(RoughEstimator, AScanOverFewerRowsIsTheScanOfAShorterWindow) {
+  // The anchored scan matches the newest `rows` low frames of its 4 s window: each of its scans
+  // must equal, to the bit, the scan of an estimator whose whole window is that long (the same
+  // snapshot frames, the same cached local costs), and with 0 rows no scan starts.
+  Synthetic piece(8, 60.0);
+  EstimatorConfig shortCfg;
+  shortCfg.windowSeconds = 1.0;
+  shortCfg.intervalSeconds = 0.25;
+  EstimatorConfig longCfg = shortCfg;
+  longCfg.windowSeconds = 4.0;
+  const int dims = piece.fx.dimensions();
+  RoughEstimator fixed(shortCfg, piece.fx, piece.feats.data(), piece.frames, dims, 0.02);
+  RoughEstimator rows(longCfg, piece.fx, piece.feats.data(), piece.frames, dims, 0.02);
+  RoughEstimator none(longCfg, piece.fx, piece.feats.data(), piece.frames, dims, 0.02);
+  rows.setQueryRows(10);
+  none.setQueryRows(0);
+  std::size_t scans = 0;
+  for (std::size_t t = 0; t < 1500; ++t) {
+    const float* live = piece.row(500 + t);
+    const bool a = fixed.process(live), b = rows.process(live);
+    EXPECT_FALSE(none.process(live));
+    ASSERT_EQ(a, b) << "frame " << t;
+    if (!a) continue;
+    ++scans;
+    ASSERT_EQ(fixed.candidates().size(), rows.candidates().size());
+    for (std::size_t k = 0; k < fixed.candidates().size(); ++k) {
+      EXPECT_EQ(fixed.candidates()[k].rehearsalFrame, rows.candidates()[k].rehearsalFrame);
+      EXPECT_EQ(fixed.candidates()[k].cost, rows.candidates()[k].cost);
+      EXPECT_EQ(fixed.candidates()[k].tempo, rows.candidates()[k].tempo);
+    }
+  }
+  EXPECT_GT(scans, 100u);
+  // Out-of-range requests are clamped to [4, the window].
+  rows.setQueryRows(1000);
+  for (std::size_t t = 0; t < 200; ++t) rows.process(piece.row(2000 + t));
+}
+
+namespace {
+// Seconds from a skip until the tracker stays within 100 ms of the truth for 2 s (-1: never).
+// Rehearsal: 80 s of tones. Live: its first 30 s, 0.5 s of silence, then from its 55th second
+// on: the pianist stopped and went on further in the piece.
+double recoveryAfterASkipWithAPause(const TrackerConfig& cfg) {
+  const std::vector<float> reh = tones(31, 80.0);
+  Piece piece;
+  FeatureExtractor fx(piece.features);
+  piece.rehearsal.cols = static_cast<std::size_t>(fx.dimensions());
+  piece.rehearsal.data = fx.computeAll(reh, &piece.rehearsal.rows);
+  piece.rehearsalToReference = duet::MonotoneMap({{0.0, 0.0}, {1000.0, 1000.0}});
+  std::vector<float> live(reh.begin(), reh.begin() + 30 * 22050);
+  live.insert(live.end(), 22050 / 2, 0.f);
+  live.insert(live.end(), reh.begin() + 55 * 22050, reh.begin() + 75 * 22050);
+  Tracker trk(cfg, piece);
+  double goodSince = -1;
+  for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
+    const auto& e = trk.process(&live[pos]);
+    if (e.liveS <= 30.5) continue;
+    const double truth = e.liveS - 30.5 + 55.0;
+    if (std::abs(e.rehearsalS - truth) > 0.1) {
+      goodSince = -1;
+      continue;
+    }
+    if (goodSince < 0) goodSince = e.liveS;
+    if (e.liveS - goodSince >= 2.0) return goodSince - 30.5;
+  }
+  return -1;
+}
+}  // namespace
+
+TEST(Tracker, TheAnchoredScanFollowsASkipSooner) {
+  // After a pause and a skip the short scan's fixed second holds the pause and the music before
+  // it for a while; the anchored scan matches the music since the pause only.
+  TrackerConfig off;
+  off.anchoredScan = false;
+  const TrackerConfig on;
+  ASSERT_TRUE(on.anchoredScan);
+  const double slow = recoveryAfterASkipWithAPause(off), fast = recoveryAfterASkipWithAPause(on);
+  std::cout << "skip after a pause: back after " << slow << " s without the anchored scan, " << fast << " s with it\n";
+  ASSERT_GT(fast, 0.0);
+  EXPECT_TRUE(slow < 0 || fast < slow - 0.5);
+  EXPECT_LE(fast, 2.0);
+}
+
 #include <filesystem>
 #include <fstream>
 #include <iterator>

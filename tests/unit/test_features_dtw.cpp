@@ -327,6 +327,46 @@ TEST(OnlineDtw, StepPenaltiesFollowTheTempo) {
   EXPECT_GT(untold, 10 * told);
 }
 
+// A start named by a rough estimate is uncertain by a few frames. A path begun ahead of the
+// music can only wait for it (each stall penalised, and the music it waits on matches badly);
+// with a spread it may begin anywhere near the estimate and is on the music at once.
+TEST(OnlineDtw, AStartWithASpreadFindsTheMusicEitherSideOfTheEstimate) {
+  const int dims = 12;
+  const std::size_t n = 3000;
+  const auto ref = randomWalk(n, dims, 10);
+  std::vector<double> truth;
+  const auto live = noisyTake(ref, dims, 1.0, 1500.0, 0.3f, 11, &truth);
+  const std::size_t from = 1000;  // the live starts at rehearsal frame 1000 + truth[0]
+  auto meanError = [&](long offset, std::size_t spread) {
+    OnlineDtw odtw(OdtwConfig{}, ref.data(), n, dims, 0.02);
+    double err = 0;
+    std::size_t count = 0;
+    for (std::size_t t = 0; t + from < truth.size(); ++t) {
+      const float* row = &live[(t + from) * dims];
+      if (t == 0) {
+        odtw.start(row, static_cast<std::size_t>(long(truth[from]) + offset), 0.5, spread);
+        EXPECT_EQ(long(odtw.position()), long(truth[from]) + offset);  // it stays at the start for one frame
+      } else {
+        odtw.step(row);
+      }
+      if (t >= 10 && t < 100) {
+        err += std::abs(double(odtw.position()) - truth[t + from]);
+        ++count;
+      }
+    }
+    return err / double(count);
+  };
+  for (const long offset : {-12L, 12L}) {
+    const double plain = meanError(offset, 0), spread = meanError(offset, 15);
+    std::printf("start %+ld frames from the music: mean error over frames 10-99 %.2f without a spread, %.2f with 15\n",
+                offset, plain, spread);
+    EXPECT_LT(spread, 1.5) << offset;
+    if (offset > 0) {
+      EXPECT_GT(plain, 3 * spread);  // ahead: it waited
+    }
+  }
+}
+
 TEST(OnlineDtw, StepDoesNotAllocate) {
   const int dims = 12;
   const auto ref = randomWalk(2000, dims, 5);

@@ -33,6 +33,7 @@ RoughEstimator::RoughEstimator(const EstimatorConfig& cfg, const FeatureExtracto
   }
   m_lowSeconds = hopSeconds * double(pool);
   m_q = std::max<std::size_t>(4, static_cast<std::size_t>(std::lround(cfg.windowSeconds / m_lowSeconds)));
+  m_rows = m_nextRows = m_q;
   m_liveRing.assign(m_q * K, 0.f);
   m_query.assign(m_q * K, 0.f);
   m_colD.assign((kBlock + 1) * m_q, 0.0);
@@ -61,7 +62,7 @@ DUET_SIMD_CLONES void RoughEstimator::costColumn(std::size_t col, std::size_t c)
   constexpr int K = ChromaProjector::kDims;
   const float* r = &m_refLow[col * K];
   double* d = colCost(c);
-  for (std::size_t i = 0; i < m_q; ++i) {
+  for (std::size_t i = 0; i < m_rows; ++i) {
     double& cost = m_cost[m_rowSlot[i] * m_endCost.size() + col];
     if (!m_rowCached[i]) cost = std::clamp(1.0 - double(dot26(&m_query[i * K], r)), 0.0, 1.0);
     d[i] = cost;
@@ -69,8 +70,8 @@ DUET_SIMD_CLONES void RoughEstimator::costColumn(std::size_t col, std::size_t c)
 }
 
 void RoughEstimator::finishColumn(std::size_t col, std::size_t slot) noexcept {
-  m_endCost[col] = colD(slot)[m_q - 1] / colL(slot)[m_q - 1];
-  m_endStart[col] = colS(slot)[m_q - 1];
+  m_endCost[col] = colD(slot)[m_rows - 1] / colL(slot)[m_rows - 1];
+  m_endStart[col] = colS(slot)[m_rows - 1];
 }
 
 inline void RoughEstimator::cell(std::size_t i, std::size_t slot, double d) noexcept {
@@ -110,24 +111,24 @@ void RoughEstimator::recurseBlock(std::size_t k) noexcept {
   if (KB == 1) {
     for (std::size_t c = 0; c < k; ++c) {
       const double* d = colCost(c);
-      for (std::size_t i = 1; i < m_q; ++i) cell(i, c + 1, d[i]);
+      for (std::size_t i = 1; i < m_rows; ++i) cell(i, c + 1, d[i]);
     }
   } else {
     // Ramp up (rows 1 .. KB-1 of the first columns), the steady part, ramp down.
-    for (std::size_t t = 1; t < m_q + KB - 1; ++t) {
-      if (t >= KB && t < m_q) {
+    for (std::size_t t = 1; t < m_rows + KB - 1; ++t) {
+      if (t >= KB && t < m_rows) {
         for (std::size_t c = 0; c < KB; ++c) cell(t - c, c + 1, colCost(c)[t - c]);
       } else {
         for (std::size_t c = 0; c < KB; ++c)
-          if (t >= c + 1 && t - c < m_q) cell(t - c, c + 1, colCost(c)[t - c]);
+          if (t >= c + 1 && t - c < m_rows) cell(t - c, c + 1, colCost(c)[t - c]);
       }
     }
   }
   for (std::size_t c = 0; c < k; ++c) finishColumn(m_col + c, c + 1);
   // The block's last column is the next block's left neighbour.
-  std::copy_n(colD(k), m_q, colD(0));
-  std::copy_n(colL(k), m_q, colL(0));
-  std::copy_n(colS(k), m_q, colS(0));
+  std::copy_n(colD(k), m_rows, colD(0));
+  std::copy_n(colL(k), m_rows, colL(0));
+  std::copy_n(colS(k), m_rows, colS(0));
 }
 
 DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
@@ -144,14 +145,17 @@ DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
     m_poolCount = 0;
   }
   ++m_framesSinceScan;
-  if (!m_scanning && m_liveCount == m_q && m_framesSinceScan >= m_intervalFrames) {
-    // Snapshot the live window, oldest first, and start a scan.
-    for (std::size_t i = 0; i < m_q; ++i)
-      std::copy(&m_liveRing[((m_liveHead + i) % m_q) * K], &m_liveRing[((m_liveHead + i) % m_q) * K] + K, &m_query[i * K]);
+  if (!m_scanning && m_nextRows > 0 && m_liveCount >= m_nextRows && m_framesSinceScan >= m_intervalFrames) {
+    // Snapshot the newest m_nextRows low frames of the live window, oldest first, and start a
+    // scan.
+    m_rows = m_nextRows;
+    const std::size_t first = (m_liveHead + m_q - m_rows) % m_q;
+    for (std::size_t i = 0; i < m_rows; ++i)
+      std::copy_n(&m_liveRing[((first + i) % m_q) * K], K, &m_query[i * K]);
     // Rows this window shares with the last scan's have their local costs in the cache
     // (low frame L lives in slot L mod Q); the new rows are computed during this scan.
-    for (std::size_t i = 0; i < m_q; ++i) {
-      const std::uint64_t low = m_liveTotal - m_q + i;
+    for (std::size_t i = 0; i < m_rows; ++i) {
+      const std::uint64_t low = m_liveTotal - m_rows + i;
       const std::size_t slot = static_cast<std::size_t>(low % m_q);
       m_rowSlot[i] = slot;
       m_rowCached[i] = m_cacheLow[slot] == low;
@@ -166,7 +170,7 @@ DUET_SIMD_CLONES bool RoughEstimator::process(const float* live) noexcept {
   const std::size_t n = m_endCost.size();
   const std::size_t end = std::min(n, m_col + m_colsPerFrame);
   // Column 0 has no left neighbour: an infinite one leaves it the vertical steps only.
-  if (m_col == 0) std::fill_n(colD(0), m_q, std::numeric_limits<double>::infinity());
+  if (m_col == 0) std::fill_n(colD(0), m_rows, std::numeric_limits<double>::infinity());
   while (m_col < end) {
     const std::size_t k = std::min<std::size_t>(kBlock, end - m_col);
     for (std::size_t c = 0; c < k; ++c) costColumn(m_col + c, c);
@@ -212,9 +216,13 @@ Candidate RoughEstimator::candidateAt(std::size_t at) const noexcept {
   const double span = double(at) - m_endStart[at] + 1;
   Candidate cand;
   cand.cost = m_endCost[at];
-  cand.tempo = std::clamp(span / double(m_q), 0.33, 3.0);
+  cand.tempo = std::clamp(span / double(m_rows), 0.33, 3.0);
   cand.rehearsalFrame = (double(at) + 1) * m_cfg.poolFrames;  // end of the low frame, full-resolution frames
   return cand;
+}
+
+void RoughEstimator::setQueryRows(std::size_t rows) noexcept {
+  m_nextRows = rows == 0 ? 0 : std::clamp<std::size_t>(rows, 4, m_q);
 }
 
 Candidate RoughEstimator::bestUpTo(double rehearsalFrame) const noexcept {

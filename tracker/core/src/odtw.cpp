@@ -118,7 +118,7 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
     }
   }
   for (; j <= m_hi; ++j) {
-    const double f = first ? (j == m_lo ? 0.0 : kInf) : from(j);
+    const double f = first ? (j <= m_startHi ? 0.0 : kInf) : from(j);
     // Only reachable cells are costed.
     m_curD[j] = f == kInf ? kInf : f + (costs ? double(costs[j]) : double(frameCost(live, m_ref + j * m_dims, m_dims)));
   }
@@ -147,17 +147,21 @@ DUET_SIMD_CLONES void OnlineDtw::computeLiveRow(const float* live, bool first, d
   m_reachHi = reachHi;
 }
 
-void OnlineDtw::start(const float* live, std::size_t j0, double priorCost) noexcept {
+void OnlineDtw::start(const float* live, std::size_t j0, double priorCost, std::size_t spread) noexcept {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   if (m_everStarted)  // invalidate what a previous run left
     for (std::size_t j = m_prevLo; j <= m_prevHi; ++j) m_prevD[j] = kInf;
   m_started = m_everStarted = true;
   m_pos = std::min(j0, m_n - 1);
-  m_lo = m_pos;
+  const std::size_t at = m_pos;
+  if (!m_cfg.liveSteps) spread = 0;
+  m_lo = m_pos - std::min(spread, m_pos);
   m_hi = std::min(m_n - 1, m_pos + m_ahead);
+  m_startHi = std::min(m_hi, m_pos + spread);
   if (m_cfg.liveSteps) computeLiveRow(live, true, double(m_pos), nullptr);
   else computeRow(live, true, double(m_pos), nullptr);
-  m_pos = m_lo;  // a single frame says little: stay at the start
+  m_pos = at;  // a single frame says little: stay at the start
+  m_expected = double(at);
   m_recent = priorCost;
   std::swap(m_prevD, m_curD);
   std::swap(m_prevL, m_curL);

@@ -14,6 +14,10 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   r.boolean("shortScan", c.shortScan);
   auto se = r.child("shortEstimator");
   readConfig(se, c.shortEstimator);
+  r.boolean("anchoredScan", c.anchoredScan);
+  auto ae = r.child("anchoredEstimator");
+  readConfig(ae, c.anchoredEstimator);
+  r.number("anchorMinSeconds", c.anchorMinSeconds, 0.3, 60);
   auto d = r.child("detector");
   readConfig(d, c.detector);
   auto e = r.child("estimator");
@@ -30,6 +34,7 @@ void readConfig(duet::config::Reader& r, TrackerConfig& c) {
   dm.number("startCost", c.decision.startCost, 0, 1);
   dm.number("spawnPenalty", c.decision.spawnPenalty, 0, 1);
   dm.number("mergeSeconds", c.decision.mergeSeconds, 0, 30);
+  dm.number("startSpreadSeconds", c.decision.startSpreadSeconds, 0, 5);
   dm.number("troubleRatio", c.decision.troubleRatio, 0, 10);
   dm.number("troubleOffset", c.decision.troubleOffset, -1, 1);
   dm.number("referenceSeconds", c.decision.referenceSeconds, 1, 600);
@@ -94,6 +99,9 @@ nlohmann::json toJson(const TrackerConfig& c) {
           {"estimator", toJson(c.estimator)},
           {"shortScan", c.shortScan},
           {"shortEstimator", toJson(c.shortEstimator)},
+          {"anchoredScan", c.anchoredScan},
+          {"anchoredEstimator", toJson(c.anchoredEstimator)},
+          {"anchorMinSeconds", c.anchorMinSeconds},
           {"decision",
            {{"switchMargin", c.decision.switchMargin},
             {"switchHoldSeconds", c.decision.switchHoldSeconds},
@@ -102,6 +110,7 @@ nlohmann::json toJson(const TrackerConfig& c) {
             {"startCost", c.decision.startCost},
             {"spawnPenalty", c.decision.spawnPenalty},
             {"mergeSeconds", c.decision.mergeSeconds},
+            {"startSpreadSeconds", c.decision.startSpreadSeconds},
             {"troubleRatio", c.decision.troubleRatio},
             {"troubleOffset", c.decision.troubleOffset},
             {"referenceSeconds", c.decision.referenceSeconds},
@@ -204,6 +213,8 @@ std::size_t firstSoundingFrame(const Piece& piece, int bins) {
 // The short scan is used only if at least this share of its window's frames is clearly above
 // the silence level (TrackerConfig::shortScan).
 constexpr double kShortSoundingShare = 0.6;
+// A pause: this long below the sounding level (TrackerConfig::anchoredScan).
+constexpr double kGapSeconds = 0.1;
 std::size_t frames(double seconds, double hop) { return static_cast<std::size_t>(std::lround(seconds / hop)); }
 // A per-row value of the reference at a tracker's position (clamped to the rows).
 double atRow(const std::vector<float>& perRow, long position) {
@@ -232,6 +243,8 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
                   static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
       m_shortEstimator(cfg.shortEstimator, m_features, m_ref, piece.rehearsal.rows,
                        static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
+      m_anchoredEstimator(cfg.anchoredEstimator, m_features, m_ref, piece.rehearsal.rows,
+                          static_cast<int>(piece.rehearsal.cols), piece.features.hopSeconds()),
       m_model(cfg.tempo, piece.features.hopSeconds()),
       m_onsetWeight(cfg.tempo, piece.features.hopSeconds()),
       m_backward(cfg.tempo, piece.features.hopSeconds()) {
@@ -242,6 +255,7 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   m_startedAt.assign(m_odtw.size(), 0);
   m_sum.assign(m_odtw.size(), 0.0);
   m_startPos.assign(m_odtw.size(), 0);
+  m_startCost.assign(m_odtw.size(), -1.0);
   m_soundingAtStart.assign(m_odtw.size(), 0);
   m_confirmed.assign(m_odtw.size(), 0);
   m_challengeFrames.assign(m_odtw.size(), 0);
@@ -282,8 +296,12 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   m_minAgeFrames = frames(cfg.decision.minAgeSeconds, hop);
   m_lostHoldFrames = frames(cfg.lostHoldSeconds, hop);
   m_mergeFrames = frames(cfg.decision.mergeSeconds, hop);
+  m_spreadFrames = frames(cfg.decision.startSpreadSeconds, hop);
   m_sepFrames = frames(cfg.estimator.separationSeconds * 0.5, hop);
   m_soundingRing.assign(std::max<std::size_t>(1, frames(cfg.shortEstimator.windowSeconds, hop)), 0);
+  m_anchoredEstimator.setQueryRows(0);
+  m_gapFrames = std::max<std::size_t>(1, frames(kGapSeconds, hop));
+  m_localRing.assign(std::max<std::size_t>(1, frames(cfg.anchoredEstimator.windowSeconds, hop)), 1.f);
   m_shortConfirmFrames = std::max(double(m_mergeFrames), cfg.shortEstimator.separationSeconds * 0.5 / hop);
   m_est.refS = piece.rehearsalToReference(0.0);
   m_referenceAlpha = 1.0 - std::exp(-hop / cfg.decision.referenceSeconds);
@@ -367,13 +385,14 @@ void Tracker::computeCosts() noexcept {
   m_exec->run(static_cast<int>(count), &Tracker::costTask, this);
 }
 
-void Tracker::startTracker(int slot, double frame, double priorCost) noexcept {
+void Tracker::startTracker(int slot, double frame, double priorCost, double candidateCost, std::size_t spread) noexcept {
   const auto j = static_cast<std::size_t>(std::clamp(frame, 0.0, double(m_piece.rehearsal.rows - 1)));
-  m_odtw[static_cast<std::size_t>(slot)]->start(m_frame.data(), j, priorCost);
+  m_odtw[static_cast<std::size_t>(slot)]->start(m_frame.data(), j, priorCost, spread);
   if (slot == m_chosen) m_backward.restart();
   const auto s = static_cast<std::size_t>(slot), n = m_odtw.size();
   m_startedAt[s] = m_est.frame;
   m_startPos[s] = m_odtw[s]->position();
+  m_startCost[s] = candidateCost;
   m_soundingAtStart[s] = m_sounding;
   m_confirmed[s] = 0;
   m_challengeFrames[s] = 0;
@@ -412,6 +431,47 @@ bool Tracker::inTrouble() const noexcept {
   return m_reference >= 0 && chosenCost() > m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset;
 }
 
+void Tracker::updateAnchor() noexcept {
+  const double hop = m_piece.features.hopSeconds();
+  const std::size_t ring = m_localRing.size();
+  const double level = m_cfg.decision.troubleRatio * m_reference + m_cfg.decision.troubleOffset;
+  const bool trouble = inTrouble();
+  m_localRing[m_est.frame % ring] =
+      static_cast<float>(chosenCost() < 2 ? m_odtw[static_cast<std::size_t>(m_chosen)]->localCost() : 1.0);
+  // Trouble that comes back within a second is the same event (the cost hovers at the level):
+  // it keeps its anchor.
+  constexpr double kKeepSeconds = 1.0;
+  if (!trouble) {
+    if (m_wasInTrouble) m_troubleEnded = m_est.frame;
+    if (m_anchored && double(m_est.frame - m_troubleEnded) * hop > kKeepSeconds) m_anchored = false;
+    m_wasInTrouble = false;
+    m_anchoredEstimator.setQueryRows(0);
+    return;
+  }
+  if (!m_anchored) {
+    // Back from now to the end of the last stretch (kLook frames) whose mean local cost was at
+    // the performance's normal level; at most the ring's length.
+    constexpr std::size_t kLook = 10;
+    const std::size_t span = std::min<std::size_t>(ring, m_est.frame);
+    double sum = 0;
+    std::size_t back = 0;
+    for (; back < span; ++back) {
+      sum += m_localRing[(m_est.frame - back) % ring];
+      if (back >= kLook) sum -= m_localRing[(m_est.frame - back + kLook) % ring];
+      if (back + 1 >= kLook && sum / double(kLook) <= level) break;
+    }
+    m_anchor = m_est.frame - std::min(back, span) + (back < span ? kLook - 1 : 0);
+    m_anchored = true;
+  }
+  // A restart or a skip often begins with a pause: the match starts after the last one (the old
+  // music's fading tail and the silence match the rehearsal's rests, wherever they are).
+  m_anchor = std::max(m_anchor, m_gapEnd);
+  m_wasInTrouble = true;
+  const double since = double(m_est.frame - m_anchor) * hop;
+  const auto rows = static_cast<std::size_t>(since / m_anchoredEstimator.lowSeconds());
+  m_anchoredEstimator.setQueryRows(since >= m_cfg.anchorMinSeconds ? rows : 0);
+}
+
 void Tracker::confirm(const std::vector<Candidate>& candidates, double radiusFrames) noexcept {
   if (candidates.empty()) return;
   const double front = candidates.front().rehearsalFrame;
@@ -419,7 +479,7 @@ void Tracker::confirm(const std::vector<Candidate>& candidates, double radiusFra
     if (m_odtw[i]->started() && std::abs(front - double(m_odtw[i]->position())) <= radiusFrames) ++m_confirmed[i];
 }
 
-void Tracker::considerCandidates(const std::vector<Candidate>& candidates, bool keepBetter) noexcept {
+void Tracker::considerCandidates(const std::vector<Candidate>& candidates, bool keepBetter, bool preempt) noexcept {
   const double chosen = chosenCost();
   for (const auto& c : candidates) {
     // Only candidates that could beat the chosen tracker are worth a tracker.
@@ -443,7 +503,21 @@ void Tracker::considerCandidates(const std::vector<Candidate>& candidates, bool 
     for (int i = 0; i < static_cast<int>(m_odtw.size()); ++i) {
       if (i == m_chosen) continue;
       const auto& o = *m_odtw[static_cast<std::size_t>(i)];
-      const bool young = o.started() && m_est.frame - m_startedAt[static_cast<std::size_t>(i)] < 2 * m_minAgeFrames;
+      // With preempt (the anchored scan's candidates: new music only, while the chosen tracker
+      // is in trouble), a young tracker is spared unless it has failed: after half the minimum
+      // age it has stood still with local costs over its life above the chosen tracker's recent
+      // cost, or it started at a candidate clearly worse than this one. (After the demo's skip
+      // two trackers at look-alikes, one stuck at the rehearsal's end, held both slots for a
+      // second while the right candidate waited; after Kreutzer b200's restart two short-scan
+      // candidates at 0.08 and 0.11 held the slots that the anchored scan's 0.04 needed. A
+      // tracker catching up from behind also has high local costs, but it moves.)
+      const auto u = static_cast<std::size_t>(i);
+      const std::size_t age = m_est.frame - m_startedAt[u];
+      const bool failing =
+          preempt && o.started() &&
+          ((age >= m_minAgeFrames / 2 && age > 0 && m_sum[u] / double(age) > chosen && !moving(i, false)) ||
+           (m_startCost[u] >= 0 && c.cost < m_startCost[u] - m_cfg.decision.switchMargin));
+      const bool young = o.started() && age < 2 * m_minAgeFrames && !failing;
       // (Keeping every tracker cheaper than a chosen one in trouble was tried: after a skip both
       // stale trackers qualify and the right candidate waits for a slot for seconds.)
       // With keepBetter (the short scan's candidates, less certain), nor one whose local costs
@@ -461,7 +535,7 @@ void Tracker::considerCandidates(const std::vector<Candidate>& candidates, bool 
       }
     }
     if (slot < 0 || worst < 0) continue;
-    startTracker(slot, c.rehearsalFrame, c.cost + m_cfg.decision.spawnPenalty);
+    startTracker(slot, c.rehearsalFrame, c.cost + m_cfg.decision.spawnPenalty, c.cost, preempt ? m_spreadFrames : 0);
   }
 }
 
@@ -595,7 +669,13 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     m_features.setTempo(settled ? m_model.tempo() : 1.0);
   }
   m_est.levelDb = m_features.process(hop, m_frame.data());
-  if (m_est.levelDb >= m_piece.features.silenceDb + 10.0) ++m_sounding;
+  if (m_est.levelDb >= m_piece.features.silenceDb + 10.0) {
+    ++m_sounding;
+    if (m_silentRun >= m_gapFrames) m_gapEnd = m_est.frame + 1;  // this frame's index, counted below
+    m_silentRun = 0;
+  } else {
+    ++m_silentRun;
+  }
   // The sounding count a short window ago (a ring of counts, one per frame).
   const std::uint64_t soundingBefore = m_soundingRing[m_est.frame % m_soundingRing.size()];
   m_soundingRing[m_est.frame % m_soundingRing.size()] = m_sounding;
@@ -611,6 +691,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   m_est.liveS = m_est.frame * hopS;
   const bool scanDone = m_estimator.process(m_frame.data());
   const bool shortDone = m_cfg.shortScan && m_shortEstimator.process(m_frame.data());
+  const bool anchoredDone = m_cfg.anchoredScan && m_anchoredEstimator.process(m_frame.data());
 
   if (m_est.state == State::kWaiting) {
     if (m_detector.process(m_frame.data(), m_est.levelDb)) {
@@ -661,7 +742,12 @@ const Estimate& Tracker::process(const float* hop) noexcept {
       considerCandidates(m_shortEstimator.candidates(), true);
       confirm(m_shortEstimator.candidates(), m_shortConfirmFrames);
     }
+    if (anchoredDone && shortSounding && inTrouble()) {
+      considerCandidates(m_anchoredEstimator.candidates(), true, true);
+      confirm(m_anchoredEstimator.candidates(), m_shortConfirmFrames);
+    }
     decide();
+    if (m_cfg.anchoredScan) updateAnchor();
   }
   const auto& chosen = *m_odtw[static_cast<std::size_t>(std::max(0, m_chosen))];
   const auto rows = m_piece.rehearsal.rows;

@@ -52,6 +52,12 @@ class RoughEstimator {
   // `rehearsalFrame` (full-resolution, before extrapolation), extrapolated as candidates() are;
   // cost 2 if none. Valid only right after process() returned true.
   Candidate bestUpTo(double rehearsalFrame) const noexcept;
+  // The newest low-resolution frames the next scans match (at least 4, at most the window's
+  // windowSeconds); 0: no new scan starts (a running one finishes). The whole window by default.
+  // Realtime-safe.
+  void setQueryRows(std::size_t rows) noexcept;
+  double lowSeconds() const { return m_lowSeconds; }  // one low-resolution frame
+  std::size_t lowFrames() const { return m_liveTotal; }  // low frames completed so far
 
  private:
   static constexpr std::size_t kBlock = 4;  // columns of the recursion run as one wavefront
@@ -73,7 +79,8 @@ class RoughEstimator {
   std::array<float, ChromaProjector::kDims> m_acc{};
   std::vector<float> m_refLow;            // rehearsal, low resolution
   std::vector<float> m_liveRing;          // last Q low frames (ring)
-  std::size_t m_liveHead = 0, m_liveCount = 0, m_q;
+  std::size_t m_liveHead = 0, m_liveCount = 0, m_q;  // m_q: the window's low frames (capacity)
+  std::size_t m_rows = 0, m_nextRows = 0;  // query rows of the running scan, of the next ones
   // Scan state
   bool m_scanning = false;
   std::vector<float> m_query;             // Q x kDims snapshot

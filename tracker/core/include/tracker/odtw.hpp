@@ -63,8 +63,11 @@ class OnlineDtw {
             double hopSeconds);
 
   // Starts a new alignment at rehearsal frame `j0` with this live frame; `priorCost` seeds the
-  // recent cost (e.g. the estimator's match cost).
-  void start(const float* live, std::size_t j0, double priorCost = 0.5) noexcept;
+  // recent cost (e.g. the estimator's match cost). With `spread` (live steps only) the path may
+  // begin anywhere within that many frames of j0, either side: the place a rough estimate names
+  // is uncertain by its resolution and its extrapolation, and a path begun ahead of the music
+  // can only wait for it (stalls, each penalised), while one begun behind catches up.
+  void start(const float* live, std::size_t j0, double priorCost = 0.5, std::size_t spread = 0) noexcept;
   // Adds one live frame; returns the new position (rehearsal frame index). `advance` is the
   // expected move in rehearsal frames since the last frame (the tempo).
   std::size_t step(const float* live, double advance = 1.0) noexcept;
@@ -98,6 +101,7 @@ class OnlineDtw {
   std::size_t m_prevLo = 0, m_prevHi = 0, m_lo = 0, m_hi = 0;
   std::size_t m_reachLo = 0, m_reachHi = 0;  // live steps: the last row's cells with finite D
   std::size_t m_pos = 0;
+  std::size_t m_startHi = 0;  // the last start's latest first cell (start())
   int m_freeLo = 1, m_freeHi = 1;  // step sizes without penalty
   double m_recent = 0.5, m_local = 1.0;
   bool m_started = false;

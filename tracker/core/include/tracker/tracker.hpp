@@ -45,6 +45,11 @@ struct DecisionConfig {
   double startCost = 0.25;          // while waiting, a candidate this good starts tracking
   double spawnPenalty = 0.05;       // a new tracker's recent cost starts at candidate + this
   double mergeSeconds = 0.5;        // two trackers this close: the costlier one stops
+  // A tracker started at an anchored-scan candidate (TrackerConfig::anchoredScan) may begin its
+  // path this far either side of it: a short match's end and its extrapolation over the scan
+  // (at the match's own, uncertain tempo) are off by a few tenths, and a path begun ahead of the
+  // music can only wait for it (OnlineDtw::start). For every candidate it cost ASAP 0.5 points.
+  double startSpreadSeconds = 0.3;
   // The chosen tracker is only replaced while it does worse than the normal level of this
   // performance: recent cost > troubleRatio * reference + troubleOffset, where the reference is
   // a slow average (referenceSeconds) of the chosen tracker's cost while it was not in trouble.
@@ -118,6 +123,16 @@ struct TrackerConfig {
   bool shortScan = true;
   EstimatorConfig shortEstimator{
       .windowSeconds = 1.0, .intervalSeconds = 0.25, .poolFrames = 5, .candidates = 2, .separationSeconds = 3.0};
+  // While the chosen tracker is in trouble, a third estimator matches all the live audio since
+  // the trouble began: from the end of the chosen tracker's last stretch at its normal cost
+  // (the anchor), once that is anchorMinSeconds long, up to its window. After a restart or a
+  // skip that is new music only; the short scan's fixed second straddles the jump for as long
+  // as a second, and is too short to tell look-alikes apart for longer. Its candidates are
+  // taken as the short scan's are.
+  bool anchoredScan = true;
+  EstimatorConfig anchoredEstimator{
+      .windowSeconds = 4.0, .intervalSeconds = 0.25, .poolFrames = 5, .candidates = 2, .separationSeconds = 3.0};
+  double anchorMinSeconds = 0.6;
   DecisionConfig decision;
   TempoModelConfig tempo;
   double lostCost = 0.55;           // recent cost above which the state is "lost"
@@ -202,16 +217,20 @@ class Tracker {
   const MusicDetector& detector() const { return m_detector; }
   const RoughEstimator& estimator() const { return m_estimator; }
   const RoughEstimator& shortEstimator() const { return m_shortEstimator; }
+  const RoughEstimator& anchoredEstimator() const { return m_anchoredEstimator; }
+  // The live frame the anchored scan matches from (TrackerConfig::anchoredScan); -1: none.
+  long anchorFrame() const { return m_anchored ? static_cast<long>(m_anchor) : -1L; }
 
  private:
   static void stepTask(void* self, int i);
   static void costTask(void* self, int i);
   void computeCosts() noexcept;  // this frame's local costs over the trackers' windows
-  void startTracker(int slot, double frame, double priorCost) noexcept;
+  // candidateCost: the estimator's cost of the candidate it starts at (-1: not a candidate).
+  void startTracker(int slot, double frame, double priorCost, double candidateCost = -1.0, std::size_t spread = 0) noexcept;
   // Starts trackers at candidates no running tracker covers, in a free slot or in place of the
   // costliest tracker that is not chosen, nor young, nor (keepBetter: the short scan's candidates,
   // less certain) doing better than the chosen one over the same frames.
-  void considerCandidates(const std::vector<Candidate>& candidates, bool keepBetter) noexcept;
+  void considerCandidates(const std::vector<Candidate>& candidates, bool keepBetter, bool preempt = false) noexcept;
   // Counts toward m_confirmed: the trackers within radiusFrames of the scan's best candidate.
   void confirm(const std::vector<Candidate>& candidates, double radiusFrames) noexcept;
   bool inTrouble() const noexcept;  // the chosen tracker does worse than this performance's normal
@@ -231,12 +250,22 @@ class Tracker {
   MusicDetector m_detector;     // compares with the unmasked rehearsal: the violin waits too
   RoughEstimator m_estimator;
   RoughEstimator m_shortEstimator;  // scans only with TrackerConfig::shortScan
+  RoughEstimator m_anchoredEstimator;  // scans only while in trouble (TrackerConfig::anchoredScan)
+  // The anchored scan: the chosen tracker's local cost per live frame over its window (a ring),
+  // the anchor, and when the last trouble ended.
+  void updateAnchor() noexcept;
+  std::vector<float> m_localRing;
+  std::uint64_t m_anchor = 0, m_troubleEnded = 0;
+  std::uint64_t m_gapEnd = 0;  // the first sounding live frame after the last pause
+  std::size_t m_silentRun = 0, m_gapFrames = 1;
+  bool m_anchored = false, m_wasInTrouble = false;
   std::vector<std::unique_ptr<OnlineDtw>> m_odtw;
   std::vector<std::uint64_t> m_startedAt;  // live frame a tracker started
   // Same-frames evidence: each tracker's local costs summed since it started, and at each
   // start the others' sums (row = the tracker started, column = the other).
   std::vector<double> m_sum, m_sumAtStart;
   std::vector<std::size_t> m_startPos;  // rehearsal frame a tracker started at
+  std::vector<double> m_startCost;      // ... and its candidate's cost (-1: not a candidate)
   // Live frames clearly above the silence level (10 dB), counted, and the count at each start:
   // evidence from quiet frames is weak (a pp passage under the silence level matches the
   // rehearsal's final silence).
@@ -271,6 +300,7 @@ class Tracker {
   std::size_t m_lostFrames = 0;
   std::size_t m_creditFrames = 0;  // frames the chosen tracker was out of trouble since it was chosen
   std::size_t m_holdFrames, m_jumpHoldFrames, m_jumpFrames, m_minAgeFrames, m_lostHoldFrames, m_mergeFrames, m_sepFrames;
+  std::size_t m_spreadFrames = 0;
   // The short scan's best candidate confirms a tracker within half its separation: over a second
   // of a held chord its end is uncertain by about that much.
   double m_shortConfirmFrames = 0;
