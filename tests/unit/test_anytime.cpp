@@ -320,29 +320,33 @@ TEST(Tracker, StillStartsWhereThePianistBeginsInTheMiddle) {
 }
 
 namespace {
-// Seconds from a restart until the tracker stays within 100 ms of the truth for 2 s (-1: never).
-// Rehearsal: 60 s of tones. Live: its first 30 s, then from its 10th second on again.
-double recoveryAfterRestart(const TrackerConfig& cfg) {
-  const std::vector<float> reh = tones(21, 60.0);
+// A piece of synthetic tones as the tracker sees it (rehearsal = reference).
+Piece tonesPiece(const std::vector<float>& reh) {
   Piece piece;
   FeatureExtractor fx(piece.features);
   piece.rehearsal.cols = static_cast<std::size_t>(fx.dimensions());
   piece.rehearsal.data = fx.computeAll(reh, &piece.rehearsal.rows);
   piece.rehearsalToReference = duet::MonotoneMap({{0.0, 0.0}, {1000.0, 1000.0}});
-  std::vector<float> live(reh.begin(), reh.begin() + 30 * 22050);
-  live.insert(live.end(), reh.begin() + 10 * 22050, reh.begin() + 50 * 22050);
+  return piece;
+}
+// Seconds from a jump at live second `jumpAt` until the tracker stays within 100 ms of the
+// truth (live second + `offset` after the jump) for 2 s; -1: never.
+double recoveryAfterJump(const TrackerConfig& cfg, const Piece& piece, const std::vector<float>& live, double jumpAt,
+                         double offset) {
   Tracker trk(cfg, piece);
   double goodSince = -1;
   for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
     const auto& e = trk.process(&live[pos]);
-    if (e.liveS <= 30.0) continue;
-    const double truth = e.liveS - 20.0;
-    if (std::getenv("DUET_TEST_DEBUG") && e.frame % 10 == 0 && e.liveS < 35) {
+    if (e.liveS <= jumpAt) continue;
+    const double truth = e.liveS + offset;
+    if (std::getenv("DUET_TEST_DEBUG") && e.frame % 10 == 0 && e.liveS < jumpAt + 5) {
       std::printf("t=%.2f truth=%.2f est=%.2f chosen=%d cost=%.3f lvl=%.0f |", e.liveS, truth, e.rehearsalS, e.chosen, e.cost, e.levelDb);
       for (int i = 0; i < trk.trackerCount(); ++i)
         if (trk.odtw(i).started()) std::printf(" [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
-      std::printf(" | short");
-      for (const auto& c : trk.shortEstimator().candidates()) std::printf(" %.2f/%.3f", (c.rehearsalFrame + 1) * 0.02, c.cost);
+      for (const auto* scan : {&trk.shortEstimator(), &trk.anchoredEstimator()}) {
+        std::printf(" |");
+        for (const auto& c : scan->candidates()) std::printf(" %.2f/%.3f", (c.rehearsalFrame + 1) * 0.02, c.cost);
+      }
       std::printf("\n");
     }
     if (std::abs(e.rehearsalS - truth) > 0.1) {
@@ -350,9 +354,16 @@ double recoveryAfterRestart(const TrackerConfig& cfg) {
       continue;
     }
     if (goodSince < 0) goodSince = e.liveS;
-    if (e.liveS - goodSince >= 2.0) return goodSince - 30.0;
+    if (e.liveS - goodSince >= 2.0) return goodSince - jumpAt;
   }
   return -1;
+}
+// Rehearsal: 60 s of tones. Live: its first 30 s, then from its 10th second on again.
+double recoveryAfterRestart(const TrackerConfig& cfg) {
+  const std::vector<float> reh = tones(21, 60.0);
+  std::vector<float> live(reh.begin(), reh.begin() + 30 * 22050);
+  live.insert(live.end(), reh.begin() + 10 * 22050, reh.begin() + 50 * 22050);
+  return recoveryAfterJump(cfg, tonesPiece(reh), live, 30.0, -20.0);
 }
 }  // namespace
 
@@ -439,33 +450,14 @@ TEST(RoughEstimator, AScanOverFewerRowsIsTheScanOfAShorterWindow) {
 }
 
 namespace {
-// Seconds from a skip until the tracker stays within 100 ms of the truth for 2 s (-1: never).
 // Rehearsal: 80 s of tones. Live: its first 30 s, 0.5 s of silence, then from its 55th second
 // on: the pianist stopped and went on further in the piece.
 double recoveryAfterASkipWithAPause(const TrackerConfig& cfg) {
   const std::vector<float> reh = tones(31, 80.0);
-  Piece piece;
-  FeatureExtractor fx(piece.features);
-  piece.rehearsal.cols = static_cast<std::size_t>(fx.dimensions());
-  piece.rehearsal.data = fx.computeAll(reh, &piece.rehearsal.rows);
-  piece.rehearsalToReference = duet::MonotoneMap({{0.0, 0.0}, {1000.0, 1000.0}});
   std::vector<float> live(reh.begin(), reh.begin() + 30 * 22050);
   live.insert(live.end(), 22050 / 2, 0.f);
   live.insert(live.end(), reh.begin() + 55 * 22050, reh.begin() + 75 * 22050);
-  Tracker trk(cfg, piece);
-  double goodSince = -1;
-  for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
-    const auto& e = trk.process(&live[pos]);
-    if (e.liveS <= 30.5) continue;
-    const double truth = e.liveS - 30.5 + 55.0;
-    if (std::abs(e.rehearsalS - truth) > 0.1) {
-      goodSince = -1;
-      continue;
-    }
-    if (goodSince < 0) goodSince = e.liveS;
-    if (e.liveS - goodSince >= 2.0) return goodSince - 30.5;
-  }
-  return -1;
+  return recoveryAfterJump(cfg, tonesPiece(reh), live, 30.5, 55.0 - 30.5);
 }
 }  // namespace
 
