@@ -8,8 +8,8 @@
 //    starts tracking (the pianist began somewhere else).
 //  - tracking: N trackers (default 3) follow their own hypotheses; every scan of the rough
 //    estimator proposes candidates (and, while the chosen tracker is in trouble, a short scan of
-//    the last second), and a candidate far from every running tracker replaces the worst
-//    non-chosen one. The decision maker picks the tracker with the lowest recent cost, switching
+//    the last second and an anchored scan of all the audio since the trouble began), and a
+//    candidate far from every running tracker replaces the worst non-chosen one. The decision maker picks the tracker with the lowest recent cost, switching
 //    only when another is better by a margin for a while (hysteresis; each challenger counts its
 //    own hold). A wrong lock, a restart or a skip is recovered when a tracker started at the
 //    right candidate wins.
@@ -124,11 +124,13 @@ struct TrackerConfig {
   EstimatorConfig shortEstimator{
       .windowSeconds = 1.0, .intervalSeconds = 0.25, .poolFrames = 5, .candidates = 2, .separationSeconds = 3.0};
   // While the chosen tracker is in trouble, a third estimator matches all the live audio since
-  // the trouble began: from the end of the chosen tracker's last stretch at its normal cost
-  // (the anchor), once that is anchorMinSeconds long, up to its window. After a restart or a
-  // skip that is new music only; the short scan's fixed second straddles the jump for as long
-  // as a second, and is too short to tell look-alikes apart for longer. Its candidates are
-  // taken as the short scan's are.
+  // the trouble began: from the anchor, once that is anchorMinSeconds long, up to its window.
+  // The anchor is the end of the chosen tracker's last 0.2 s at the performance's normal cost,
+  // or the first sounding frame after a later pause of 0.1 s or more. After a restart or a skip
+  // that is new music only; the short scan's fixed second straddles the jump for as long as a
+  // second, and is too short to tell look-alikes apart for longer. Its candidates are taken as
+  // the short scan's are, and may also replace a young tracker that has failed (see
+  // considerCandidates) and start with DecisionConfig::startSpreadSeconds.
   bool anchoredScan = true;
   EstimatorConfig anchoredEstimator{
       .windowSeconds = 4.0, .intervalSeconds = 0.25, .poolFrames = 5, .candidates = 2, .separationSeconds = 3.0};
@@ -229,7 +231,9 @@ class Tracker {
   void startTracker(int slot, double frame, double priorCost, double candidateCost = -1.0, std::size_t spread = 0) noexcept;
   // Starts trackers at candidates no running tracker covers, in a free slot or in place of the
   // costliest tracker that is not chosen, nor young, nor (keepBetter: the short scan's candidates,
-  // less certain) doing better than the chosen one over the same frames.
+  // less certain) doing better than the chosen one over the same frames. With preempt (the
+  // anchored scan's) a young tracker that has failed is not spared, and the new one starts with
+  // the spread.
   void considerCandidates(const std::vector<Candidate>& candidates, bool keepBetter, bool preempt = false) noexcept;
   // Counts toward m_confirmed: the trackers within radiusFrames of the scan's best candidate.
   void confirm(const std::vector<Candidate>& candidates, double radiusFrames) noexcept;
