@@ -488,11 +488,16 @@ void Tracker::considerCandidates(const std::vector<Candidate>& candidates, bool 
     // separation), or just behind (within the merge distance). One further behind it can only
     // reach by stalling that long, so a wrong lock a second ahead of the music would hide the
     // right place for as long as it lasts.
+    // An anchored-scan candidate (preempt) is covered only within the merge distance: it names
+    // the music since the trouble began, and a tracker a second behind it has been matching
+    // that music elsewhere (the demo's restart: 1.2 s behind on a repeated figure, it never
+    // caught up).
+    const double reach = preempt ? double(m_mergeFrames) : double(m_sepFrames);
     bool covered = false;
     for (const auto& o : m_odtw) {
       if (!o->started()) continue;
       const double ahead = c.rehearsalFrame - double(o->position());
-      if (ahead < double(m_sepFrames) && ahead > -double(m_mergeFrames)) covered = true;
+      if (ahead < reach && ahead > -double(m_mergeFrames)) covered = true;
     }
     if (covered) continue;
     // A free slot, or the costliest tracker that is neither chosen, nor still proving itself,

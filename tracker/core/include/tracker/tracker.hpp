@@ -232,8 +232,8 @@ class Tracker {
   // Starts trackers at candidates no running tracker covers, in a free slot or in place of the
   // costliest tracker that is not chosen, nor young, nor (keepBetter: the short scan's candidates,
   // less certain) doing better than the chosen one over the same frames. With preempt (the
-  // anchored scan's) a young tracker that has failed is not spared, and the new one starts with
-  // the spread.
+  // anchored scan's) a young tracker that has failed is not spared, a candidate is covered only
+  // within the merge distance, and the new tracker starts with the spread.
   void considerCandidates(const std::vector<Candidate>& candidates, bool keepBetter, bool preempt = false) noexcept;
   // Counts toward m_confirmed: the trackers within radiusFrames of the scan's best candidate.
   void confirm(const std::vector<Candidate>& candidates, double radiusFrames) noexcept;
