@@ -586,12 +586,15 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
                    trk.detector().cost(), e.levelDb, e.tempoRatio);
       for (int i = 0; i < trk.trackerCount(); ++i)
         if (trk.odtw(i).started()) std::fprintf(stderr, " [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
+      auto candidates = [](const tracker::RoughEstimator& scan) {
+        for (const auto& k : scan.candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
+      };
       std::fprintf(stderr, " | est");
-      for (const auto& k : trk.estimator().candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
+      candidates(trk.estimator());
       std::fprintf(stderr, " | short");
-      for (const auto& k : trk.shortEstimator().candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
+      candidates(trk.shortEstimator());
       std::fprintf(stderr, " | anchor %.2f", trk.anchorFrame() < 0 ? -1.0 : trk.anchorFrame() * 0.02);
-      for (const auto& k : trk.anchoredEstimator().candidates()) std::fprintf(stderr, " %.2f/%.3f", (k.rehearsalFrame + 1) * 0.02, k.cost);
+      candidates(trk.anchoredEstimator());
       std::fprintf(stderr, "\n");
     }
     if (!s) continue;

@@ -9,10 +9,10 @@
 //  - tracking: N trackers (default 3) follow their own hypotheses; every scan of the rough
 //    estimator proposes candidates (and, while the chosen tracker is in trouble, a short scan of
 //    the last second and an anchored scan of all the audio since the trouble began), and a
-//    candidate far from every running tracker replaces the worst non-chosen one. The decision maker picks the tracker with the lowest recent cost, switching
-//    only when another is better by a margin for a while (hysteresis; each challenger counts its
-//    own hold). A wrong lock, a restart or a skip is recovered when a tracker started at the
-//    right candidate wins.
+//    candidate far from every running tracker replaces the worst non-chosen one. The decision
+//    maker picks the tracker with the lowest recent cost, switching only when another is better
+//    by a margin for a while (hysteresis; each challenger counts its own hold). A wrong lock, a
+//    restart or a skip is recovered when a tracker started at the right candidate wins.
 //  - lost: the chosen tracker's recent cost stays above lostCost; the tempo model carries on.
 //
 // Pure: no threads, devices or sockets. The N trackers' steps go through an injected
