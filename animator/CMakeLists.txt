@@ -6,11 +6,6 @@ add_library(animator_synth STATIC synth/src/synth.cpp synth/src/performer.cpp sy
 target_include_directories(animator_synth PUBLIC synth/include)
 target_link_libraries(animator_synth PUBLIC animator_core audio_device PRIVATE PkgConfig::FLUIDSYNTH)
 
-# The animator's live outputs off the audio thread (recordings), no devices or sockets.
-add_library(animator_io STATIC io/src/recorder.cpp)
-target_include_directories(animator_io PUBLIC io/include)
-target_link_libraries(animator_io PUBLIC animator_synth)
-
 # OpenCV's video I/O, from Debian's component packages (they ship no CMake config or .pc file).
 find_path(OPENCV_INCLUDE_DIR opencv2/videoio.hpp PATH_SUFFIXES opencv4 REQUIRED)
 find_library(OPENCV_CORE_LIB opencv_core REQUIRED)
@@ -19,9 +14,11 @@ add_library(opencv_video INTERFACE)
 target_include_directories(opencv_video SYSTEM INTERFACE ${OPENCV_INCLUDE_DIR})
 target_link_libraries(opencv_video INTERFACE ${OPENCV_VIDEOIO_LIB} ${OPENCV_CORE_LIB})
 
-# Motion: pose sequences and the IK binding onto an avatar's skeleton (Eigen, pure).
+# Motion: pose sequences, the score-driven generator, the IK binding onto an avatar's skeleton,
+# the instruments' binding and the Body that chains them (Eigen, pure).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-add_library(animator_motion STATIC motion/src/pose.cpp motion/src/ik.cpp motion/src/generator.cpp)
+add_library(animator_motion STATIC motion/src/pose.cpp motion/src/ik.cpp motion/src/generator.cpp
+  motion/src/motion_source.cpp motion/src/binding.cpp motion/src/body.cpp)
 target_include_directories(animator_motion PUBLIC motion/include)
 target_link_libraries(animator_motion PUBLIC common Eigen3::Eigen)
 
@@ -38,7 +35,7 @@ target_link_libraries(animator_avatar PUBLIC animator_motion PRIVATE TinyGLTF::T
 # The renderer: OpenGL 3.3 core through GLFW (Mesa's libGL exports the core entry points).
 find_package(OpenGL REQUIRED)
 pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
-add_library(animator_render STATIC render/src/binding.cpp render/src/renderer.cpp render/src/motion_source.cpp)
+add_library(animator_render STATIC render/src/renderer.cpp)
 target_include_directories(animator_render PUBLIC render/include)
 target_link_libraries(animator_render PUBLIC animator_avatar PRIVATE PkgConfig::GLFW OpenGL::GL)
 
@@ -47,10 +44,18 @@ add_library(animator_vmc STATIC vmc/src/vmc.cpp)
 target_include_directories(animator_vmc PUBLIC vmc/include)
 target_link_libraries(animator_vmc PUBLIC animator_motion protocol Boost::headers)
 
-# The app's config (its own library, so the config fuzzer reads it as the app does).
-add_library(animator_config STATIC app/config.cpp)
-target_include_directories(animator_config PUBLIC app)
+# The animator's config (its own library, so the config fuzzer reads it as the program does).
+add_library(animator_config STATIC io/src/config.cpp)
+target_include_directories(animator_config PUBLIC io/include)
 target_link_libraries(animator_config PUBLIC animator_synth)
 
-add_executable(duet-animator app/main.cpp app/concert.cpp)
-target_link_libraries(duet-animator PRIVATE animator_io animator_config animator_vmc animator_synth animator_render protocol_udp audio_device opencv_video)
+# The live show and the offline concert as a library (the twin of tracker/io): the Session owns
+# the receiver, the audio engine and its device or paced thread, the recorder, the window and VMC;
+# the recorder writes the outputs off the audio thread.
+add_library(animator_io STATIC io/src/recorder.cpp io/src/session.cpp io/src/session_file.cpp io/src/concert.cpp)
+target_include_directories(animator_io PUBLIC io/include)
+target_link_libraries(animator_io PUBLIC animator_config animator_synth animator_render animator_vmc protocol_udp
+  audio_device PRIVATE opencv_video)
+
+add_executable(duet-animator app/main.cpp)
+target_link_libraries(duet-animator PRIVATE animator_io common_app)

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "animator/motion/ik.hpp"
-#include "animator/render/motion_source.hpp"
+#include "animator/motion/motion_source.hpp"
 #include "animator/render/renderer.hpp"
 
 using namespace animator;
@@ -23,7 +23,7 @@ double run(bool window, bool readBack, int frames, std::vector<double>* ikUs) {
   motion::IkSolver ik(av.rig);
   std::vector<motion::BowNote> notes;
   for (int i = 0; i < 400; ++i) notes.push_back({0.4 * i, 0.4 * i + 0.38, 62 + i % 20});
-  const render::MotionSource src(notes, motion::BeatGrid::regular(0.4, 4, 170), std::nullopt);
+  const motion::MotionSource src(notes, motion::BeatGrid::regular(0.4, 4, 170), std::nullopt);
   std::vector<std::uint8_t> rgb;
   for (int k = 0; k < 10; ++k) r.draw(ik.solve(src.at(0).pose), {});  // warm-up
   const auto t0 = Clock::now();
@@ -31,7 +31,7 @@ double run(bool window, bool readBack, int frames, std::vector<double>* ikUs) {
     const auto f = src.at(k / 60.0);
     const auto a = Clock::now();
     const auto& pose = ik.solve(f.pose);
-    const auto inst = render::bindInstruments(pose, av, f.string);
+    const auto inst = motion::bindInstruments(pose, f.string);
     if (ikUs) ikUs->push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
     r.draw(pose, inst);
     if (readBack) r.readPixels(rgb);

@@ -15,3 +15,9 @@ target_link_libraries(audio_device PUBLIC common PRIVATE PkgConfig::PORTAUDIO Pk
 # The one real FFT (FFTW, its planner under one lock): common/fft.hpp.
 add_library(common_fft STATIC src/fft.cpp)
 target_link_libraries(common_fft PUBLIC common PRIVATE PkgConfig::FFTW)
+
+# What the programs share around their wiring: the command line (CLI11, header-only, Debian's
+# libcli11-dev), the main() error wrapper, the status line.
+find_package(CLI11 2.1 REQUIRED CONFIG)
+add_library(common_app STATIC src/app.cpp)
+target_link_libraries(common_app PUBLIC common CLI11::CLI11)

@@ -11,6 +11,18 @@ target_compile_definitions(duet_unit_tests PRIVATE
   DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(duet_unit_tests DISCOVERY_TIMEOUT 60)
 
+# One test binary per library (tests/unit/<library>/), linking only that library and what it
+# depends on, so the build itself enforces the boundaries.
+function(duet_library_tests name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(duet_${name}_tests ${T_SOURCES})
+  target_link_libraries(duet_${name}_tests PRIVATE test_support ${T_LIBS} GTest::gtest_main)
+  target_compile_definitions(duet_${name}_tests PRIVATE
+    DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(duet_${name}_tests DISCOVERY_TIMEOUT 60)
+endfunction()
+duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp LIBS animator_motion)
+
 # Realtime safety: the audio callbacks' bodies under a process-wide allocator and mutex
 # interposer (its own executable, so nothing else runs under it).
 add_executable(duet_rt_tests rt/test_rt.cpp rt/interpose.cpp)

@@ -103,6 +103,24 @@ void Reader::string(const char* key, std::string& value, const std::vector<std::
   value = std::move(v);
 }
 
+void Reader::strings(const char* key, std::vector<std::string>& value) {
+  const auto* j = find(key);
+  if (!j) return;
+  if (!j->is_array()) {
+    error(dotted(key) + ": expected an array of strings, got " + j->type_name());
+    return;
+  }
+  std::vector<std::string> v;
+  for (std::size_t i = 0; i < j->size(); ++i) {
+    if (!(*j)[i].is_string()) {
+      error(dotted(key) + "[" + std::to_string(i) + "]: expected a string, got " + (*j)[i].type_name());
+      return;
+    }
+    v.push_back((*j)[i].get<std::string>());
+  }
+  value = std::move(v);
+}
+
 Reader Reader::child(const char* key) { return Reader(find(key), dotted(key), m_errors); }
 
 void Reader::finish() {

@@ -250,6 +250,16 @@ double File::barAtBeats(double beats) const {
   return bar;
 }
 
+std::pair<int, double> File::barBeatAtSeconds(double seconds) const {
+  const double beats = tempo.secondsToBeats(std::max(0.0, seconds));
+  const int bar = static_cast<int>(std::floor(barAtBeats(beats) + 1e-9));
+  const double start = beatsAtBar(bar);
+  int denominator = 4;
+  for (const auto& ts : timeSignatures)
+    if (ts.beats <= beats + 1e-9) denominator = ts.denominator;
+  return {bar, 1.0 + std::max(0.0, beats - start) * denominator / 4.0};
+}
+
 double File::beatsAtBar(double barNumber) const {
   double bar = 1.0;
   for (std::size_t i = 0; i < timeSignatures.size(); ++i) {

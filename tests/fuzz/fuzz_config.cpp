@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/config.hpp"
-#include "config.hpp"
+#include "animator/io/config.hpp"
 #include "fuzz_check.hpp"
 #include "tracker/tracker.hpp"
 
@@ -41,8 +41,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   roundTrip<tracker::TrackerConfig>(
       j, "tracker", [](duet::config::Reader& r, tracker::TrackerConfig& c) { tracker::readConfig(r, c); },
       [](const tracker::TrackerConfig& c) { return nlohmann::json{{"tracker", tracker::toJson(c)}}; });
-  roundTrip<animator::app::Config>(
-      j, "animator", [](duet::config::Reader& r, animator::app::Config& c) { animator::app::readConfig(r, c); },
-      [](const animator::app::Config& c) { return animator::app::toJson(c); });
+  roundTrip<animator::io::Config>(
+      j, "animator", [](duet::config::Reader& r, animator::io::Config& c) { animator::io::readConfig(r, c); },
+      [](const animator::io::Config& c) { return animator::io::toJson(c); });
   return 0;
 }

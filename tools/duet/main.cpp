@@ -19,7 +19,7 @@
 #include "common/error.hpp"
 #include "common/log.hpp"
 #include "common/version.hpp"
-#include "animator/motion/ik.hpp"
+#include "animator/motion/body.hpp"
 #include "animator/render/renderer.hpp"
 #include "duet/eval.hpp"
 #include "duet/eval_tracking.hpp"
@@ -685,13 +685,13 @@ int cmdAvatar(int argc, char** argv) {
       auto seq = animator::motion::readPoseCsv(*p);
       src = seq.at(a.number("--time", 0.0));
     }
-    animator::motion::IkSolver ik(av.rig);
-    const auto& pose = ik.solve(src);
+    animator::motion::Body body(av.rig);
+    const auto& f = body.still(src, static_cast<int>(a.number("--string", 2)));
     animator::render::RendererConfig rc;
     rc.width = w;
     rc.height = h;
     animator::render::Renderer r(rc, av);
-    r.draw(pose, animator::render::bindInstruments(pose, av, static_cast<int>(a.number("--string", 2))));
+    r.draw(*f.pose, f.instruments);
     std::vector<std::uint8_t> rgb;
     r.readPixels(rgb);
     plot::writeRgbPng(*png, w, h, rgb.data());

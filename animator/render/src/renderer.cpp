@@ -243,7 +243,7 @@ std::string Renderer::glRenderer() const {
          reinterpret_cast<const char*>(glGetString(GL_RENDERER));
 }
 
-void Renderer::draw(const motion::RigPose& pose, const InstrumentPose& inst) {
+void Renderer::draw(const motion::RigPose& pose, const motion::InstrumentPose& inst) {
   auto& g = *m_gl;
   glfwMakeContextCurrent(g.window);
   // Joint matrices: head * rotation * (v - rest).

@@ -70,7 +70,8 @@ void AudioEngine::renderAudio(float* out, unsigned long frames, int channels, do
     else m_performer.renderBlock(live, m_scratch, n);
     if (done == 0) {
       const auto& f = m_performer.follower();
-      m_heard.write(Heard{live, m_performer.player().position(), f.tempo(), f.playing() && !m_stopped});
+      m_heard.write(Heard{live, m_performer.player().position(), f.tempo(), f.playing() && !m_stopped,
+                          static_cast<std::uint64_t>(m_performer.player().notesStarted())});
     }
     for (int i = 0; i < n; ++i) {
       float* o = out + (done + static_cast<unsigned long>(i)) * static_cast<unsigned long>(channels);

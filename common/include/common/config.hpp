@@ -23,16 +23,19 @@ class Reader {
   void integer(const char* key, int& value, int min, int max);
   void boolean(const char* key, bool& value);
   void string(const char* key, std::string& value, const std::vector<std::string>& allowed = {});
+  void strings(const char* key, std::vector<std::string>& value);  // an array of strings
+  // The key's JSON as it is (null if absent), for a value of several forms; marks it as read.
+  const nlohmann::json* raw(const char* key) { return find(key); }
   Reader child(const char* key);
   // Reports keys present in the JSON object that no call above asked for.
   void finish();
 
   const std::string& path() const { return m_path; }
+  std::string dotted(const char* key) const { return m_path.empty() ? key : m_path + "." + key; }
   void error(const std::string& what) { m_errors->push_back(what); }
 
  private:
   const nlohmann::json* find(const char* key);
-  std::string dotted(const char* key) const { return m_path.empty() ? key : m_path + "." + key; }
 
   const nlohmann::json* m_node;
   std::string m_path;

@@ -114,6 +114,9 @@ struct File {
   // Bar (1-based) and beat within the bar for a beat position, from the time signatures.
   double barAtBeats(double beats) const;
   double beatsAtBar(double bar) const;  // inverse of barAtBeats (bar 1 = beat 0)
+  // Bar (1-based) and beat within it (1-based, fractional, in the time signature's unit) at a
+  // time in seconds: 2.5 s into a 4/4 piece at 120 bpm is bar 2, beat 2.0.
+  std::pair<int, double> barBeatAtSeconds(double seconds) const;
 };
 
 // Throws duet::Error with file name, track and offset on any malformed content.

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "animator/avatar/avatar.hpp"
-#include "animator/render/binding.hpp"
+#include "animator/motion/binding.hpp"
 
 namespace animator::render {
 
@@ -34,7 +34,7 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   // Draws one frame off screen (and into the window, if any, then swaps).
-  void draw(const motion::RigPose& pose, const InstrumentPose& instruments);
+  void draw(const motion::RigPose& pose, const motion::InstrumentPose& instruments);
   // The last frame, RGB8, rows top to bottom.
   void readPixels(std::vector<std::uint8_t>& rgb);
   bool windowClosed() const;  // the user closed the stage window

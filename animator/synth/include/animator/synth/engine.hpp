@@ -84,6 +84,7 @@ class ArrivalPublisher {
 struct Heard {
   double liveS = 0, refS = 0, tempo = 0;
   bool playing = false;
+  std::uint64_t notesStarted = 0;  // violin notes begun so far
 };
 
 // Rendered audio, as heard, for writers (a file of the violin, the duet recording).

@@ -15,7 +15,7 @@
 #include "animator/synth/synth.hpp"
 #include "common/bundle.hpp"
 
-namespace animator::app {
+namespace animator::io {
 
 struct ConcertOptions {
   std::filesystem::path trace, videoOut;
@@ -41,4 +41,4 @@ struct ConcertReport {
 
 ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundle& bundle);
 
-}  // namespace animator::app
+}  // namespace animator::io

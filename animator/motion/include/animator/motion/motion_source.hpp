@@ -10,17 +10,17 @@
 #include "animator/motion/pose.hpp"
 #include "common/midi.hpp"
 
-namespace animator::render {
+namespace animator::motion {
 
 class MotionSource {
  public:
-  MotionSource(const std::vector<motion::BowNote>& notes, const motion::BeatGrid& grid,
-               std::optional<motion::PoseSequence> poses, const motion::GeneratorConfig& cfg = {});
+  MotionSource(const std::vector<BowNote>& notes, const BeatGrid& grid,
+               std::optional<PoseSequence> poses, const GeneratorConfig& cfg = {});
   // From a score: the violin track's notes and the score's beats.
-  MotionSource(const duet::midi::File& f, int violinTrack, std::optional<motion::PoseSequence> poses,
-               const motion::GeneratorConfig& cfg = {});
+  MotionSource(const duet::midi::File& f, int violinTrack, std::optional<PoseSequence> poses,
+               const GeneratorConfig& cfg = {});
   struct Frame {
-    motion::PoseFrame pose;
+    PoseFrame pose;
     int string = 2;        // 0 G .. 3 E
     double bow = 0;        // -1 frog .. +1 tip (the generator's; a pose file has its own)
     bool sounding = false;
@@ -29,9 +29,9 @@ class MotionSource {
   bool hasPoseFile() const { return m_poses.has_value(); }
 
  private:
-  std::vector<motion::BowNote> m_notes;
-  motion::GeneratedMotion m_generated;
-  std::optional<motion::PoseSequence> m_poses;
+  std::vector<BowNote> m_notes;
+  GeneratedMotion m_generated;
+  std::optional<PoseSequence> m_poses;
 };
 
-}  // namespace animator::render
+}  // namespace animator::motion

@@ -1,4 +1,4 @@
-#include "concert.hpp"
+#include "animator/io/concert.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
@@ -9,8 +9,7 @@
 #include <fstream>
 #include <iostream>
 
-#include "animator/motion/ik.hpp"
-#include "animator/render/motion_source.hpp"
+#include "animator/motion/body.hpp"
 #include "animator/render/renderer.hpp"
 #include "animator/synth/performer.hpp"
 #include "common/audio_file.hpp"
@@ -19,7 +18,7 @@
 #include "common/log.hpp"
 #include "common/spsc_ring.hpp"
 
-namespace animator::app {
+namespace animator::io {
 namespace fs = std::filesystem;
 using protocol::v1::Position;
 using protocol::v1::TrackerState;
@@ -55,7 +54,6 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   const auto midi = duet::midi::read(bundle.file(m.midi));
   std::optional<motion::PoseSequence> poses;
   if (!m.motion.empty()) poses = motion::readPoseCsv(bundle.file(m.motion));
-  const render::MotionSource source(midi, m.roles.violinTrack, poses);
   const auto avatar = opt.avatar ? avatar::loadGltf(*opt.avatar, opt.boneMap) : avatar::makeDefaultAvatar();
   const double end = packets.back().liveS + opt.tailSeconds;
   rep.seconds = end;
@@ -120,7 +118,7 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   cv::VideoWriter video(silent.string(), cv::VideoWriter::fourcc('a', 'v', 'c', '1'), opt.fps, cv::Size(opt.width, opt.height));
   if (!video.isOpened()) throw duet::Error(silent.string() + ": OpenCV cannot write H.264 video here");
   PositionFollower follower(opt.follower);
-  motion::IkSolver ik(avatar.rig);
+  auto body = motion::Body::forPiece(avatar.rig, midi, m.roles.violinTrack, std::move(poses));
   std::vector<std::uint8_t> rgb;
   cv::Mat frame(opt.height, opt.width, CV_8UC3);
   std::size_t next = 0;
@@ -132,13 +130,12 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
     while (next < packets.size() && packets[next].liveS <= t) follower.onPacket(packets[next++]);
     const auto o = follower.at(t);
     if (o.playing || o.jumped) refS = o.refS;
-    const auto mf = source.at(refS);
+    const auto& bf = body.at(refS);
     if (opt.motionOut) {
       shown.times.push_back(t);
-      shown.frames.push_back(mf.pose);
+      shown.frames.push_back(bf.source);
     }
-    const auto& pose = ik.solve(mf.pose);
-    renderer.draw(pose, render::bindInstruments(pose, avatar, mf.string));
+    renderer.draw(*bf.pose, bf.instruments);
     renderer.readPixels(rgb);
     // RGB -> OpenCV's BGR, straight through the (continuous) frame buffer.
     std::uint8_t* d = frame.ptr<std::uint8_t>(0);
@@ -175,4 +172,4 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   return rep;
 }
 
-}  // namespace animator::app
+}  // namespace animator::io

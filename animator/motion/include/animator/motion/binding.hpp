@@ -8,19 +8,16 @@
 // Pure (Eigen).
 #include <Eigen/Geometry>
 
-#include "animator/avatar/avatar.hpp"
 #include "animator/motion/generator.hpp"
+#include "animator/motion/ik.hpp"
 
-namespace animator::render {
+namespace animator::motion {
 
 struct InstrumentPose {
   Eigen::Affine3d violin = Eigen::Affine3d::Identity();  // violin frame -> world
   Eigen::Affine3d bow = Eigen::Affine3d::Identity();     // bow frame -> world
   Eigen::Vector3d contact = Eigen::Vector3d::Zero();     // where the bow meets the string
 };
-
-// The string a violin pitch is played on: 0 = G (below D4), 1 = D, 2 = A, 3 = E (from E5).
-using motion::stringForPitch;
 
 struct BindingConfig {
   double chinOffset = 0.04;    // the chinrest sits this far below the shoulder-neck midpoint
@@ -30,7 +27,6 @@ struct BindingConfig {
   double stringSpread = 0.012; // G .. E lie across x within +- this
 };
 
-InstrumentPose bindInstruments(const motion::RigPose& pose, const avatar::Avatar& avatar, int string,
-                               const BindingConfig& cfg = {});
+InstrumentPose bindInstruments(const RigPose& pose, int string, const BindingConfig& cfg = {});
 
-}  // namespace animator::render
+}  // namespace animator::motion

@@ -1,6 +1,6 @@
-#include "config.hpp"
+#include "animator/io/config.hpp"
 
-namespace animator::app {
+namespace animator::io {
 
 void readConfig(duet::config::Reader& r, Config& c) {
   auto f = r.child("follower");
@@ -59,4 +59,4 @@ nlohmann::json toJson(const Config& c) {
               {"pacedPeriodSeconds", c.pacedPeriodSeconds}}}}}};
 }
 
-}  // namespace animator::app
+}  // namespace animator::io

@@ -11,7 +11,7 @@
 #include "common/config.hpp"
 #include "protocol/v1/gate.hpp"
 
-namespace animator::app {
+namespace animator::io {
 
 struct Config {
   animator::FollowerConfig follower;
@@ -29,4 +29,4 @@ void readConfig(duet::config::Reader& r, Config& c);
 // {"animator": {...}}, every field with its effective value.
 nlohmann::json toJson(const Config& c);
 
-}  // namespace animator::app
+}  // namespace animator::io

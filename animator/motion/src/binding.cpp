@@ -1,18 +1,16 @@
-#include "animator/render/binding.hpp"
+#include "animator/motion/binding.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-namespace animator::render {
+namespace animator::motion {
 using Eigen::Vector3d;
-using namespace motion;
-
 
 namespace {
 Vector3d unitOr(const Vector3d& v, const Vector3d& f) { return v.norm() > 1e-9 ? Vector3d(v.normalized()) : f; }
 }  // namespace
 
-InstrumentPose bindInstruments(const RigPose& pose, const avatar::Avatar&, int string, const BindingConfig& cfg) {
+InstrumentPose bindInstruments(const RigPose& pose, int string, const BindingConfig& cfg) {
   InstrumentPose out;
   const Vector3d shoulder = pose.head[kBLUpperArm], neck = pose.head[kBNeck];
   const Vector3d chestUp = unitOr(pose.rotation[kBChest] * Vector3d::UnitY(), Vector3d::UnitY());
@@ -42,4 +40,4 @@ InstrumentPose bindInstruments(const RigPose& pose, const avatar::Avatar&, int s
   return out;
 }
 
-}  // namespace animator::render
+}  // namespace animator::motion

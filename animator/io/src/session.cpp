@@ -1,0 +1,421 @@
+#include "animator/io/session.hpp"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <boost/asio/io_context.hpp>
+#include <cmath>
+#include <fstream>
+
+#include "animator/io/recorder.hpp"
+#include "animator/motion/body.hpp"
+#include "animator/render/renderer.hpp"
+#include "animator/synth/engine.hpp"
+#include "animator/vmc/vmc.hpp"
+#include "common/audio_file.hpp"
+#include "common/bundle.hpp"
+#include "common/cli.hpp"
+#include "common/device/device.hpp"
+#include "common/error.hpp"
+#include "common/log.hpp"
+#include "common/spsc_ring.hpp"
+#include "common/triple_buffer.hpp"
+#include "protocol/udp/udp.hpp"
+
+namespace animator::io {
+namespace {
+using Clock = std::chrono::steady_clock;
+double seconds(Clock::time_point t) { return std::chrono::duration<double>(t.time_since_epoch()).count(); }
+
+// Between the device and the engine: lets the device open before the engine exists, and lets a
+// paced thread take over if the device stops calling back, with a try-lock so the two never
+// render at once (lock-free: the loser renders silence).
+struct Deferred final : duet::device::AudioRenderer {
+  std::atomic<duet::device::AudioRenderer*> target{nullptr};
+  std::atomic<bool> deviceLost{false}, busy{false};
+  void renderAudio(float* out, unsigned long frames, int channels, double delay) noexcept override {
+    render(out, frames, channels, delay, !deviceLost.load(std::memory_order_acquire));
+  }
+  void render(float* out, unsigned long frames, int channels, double delay, bool allowed) noexcept {
+    auto* t = target.load(std::memory_order_acquire);
+    if (t && allowed && !busy.exchange(true, std::memory_order_acquire)) {
+      t->renderAudio(out, frames, channels, delay);
+      busy.store(false, std::memory_order_release);
+    } else {
+      std::fill(out, out + frames * static_cast<unsigned long>(channels), 0.0f);
+    }
+  }
+};
+}  // namespace
+
+void Faults::add(const std::string& thread, const std::string& what) noexcept {
+  try {
+    duet::log::error(thread + " thread: " + what);
+    std::lock_guard<std::mutex> lock(m_mutex);
+    m_list.push_back(thread + ": " + what);
+  } catch (...) {  // out of memory while reporting: the thread has ended all the same
+  }
+}
+
+std::vector<std::string> Faults::list() const {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  return m_list;
+}
+
+struct Session::Impl {
+  SessionOptions opt;
+  Config cfg;
+  duet::bundle::Bundle bundle;
+  duet::midi::File score;
+  std::filesystem::path soundfont;
+  int sr = 0;
+  Faults faults;
+
+  // Sound.
+  std::unique_ptr<duet::device::PortAudioSession> pa;
+  Deferred deferred;
+  std::unique_ptr<duet::device::DeviceOutput> device;
+  std::unique_ptr<synth::Synth> synth;
+  std::unique_ptr<synth::Performer> performer;
+  std::unique_ptr<duet::SpscRing<synth::OutputChunk>> chunks;
+  duet::SpscRing<synth::SoundedNote> notes{1 << 14};
+  duet::TripleBuffer<synth::Arrival> latest;
+  std::unique_ptr<synth::AudioEngine> engine;
+  std::unique_ptr<Recorder> recorder;
+
+  // The stage and VMC.
+  std::unique_ptr<avatar::Avatar> avatar;
+  std::unique_ptr<motion::Body> body;
+  std::unique_ptr<render::Renderer> stage;
+  std::unique_ptr<vmc::VmcSender> vmc;
+  std::uint64_t stageFrames = 0;
+  bool windowClosed = false;
+
+  // Network.
+  boost::asio::io_context io;
+  std::unique_ptr<synth::ArrivalPublisher> publisher;
+  std::unique_ptr<protocol::udp::Receiver> receiver;
+  std::atomic<double> lastArrivalS{0.0};
+  std::atomic<bool> anyPacket{false};
+
+  // Threads.
+  std::thread net, paced, drain;
+  std::atomic<bool> audioStop{false};
+  std::atomic<std::uint64_t> pacedBuffers{0}, pacedLate{0};
+  Clock::time_point startedAt{};
+  bool started = false, stopped = false;
+
+  explicit Impl(const SessionOptions& o)
+      : opt(o), cfg(o.config), bundle(duet::bundle::Bundle::open(o.bundle)) {}
+
+  void startPaced() {
+    paced = std::thread([this] {
+      faults.guard("audio", [this] {
+        const int period = std::max(16, static_cast<int>(cfg.pacedPeriodSeconds * sr));
+        const double periodS = double(period) / sr;
+        std::vector<float> buf(static_cast<std::size_t>(period) * 2);
+        const auto step = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(periodS));
+        auto next = Clock::now();
+        while (!audioStop) {
+          // As a device with two buffers: the one rendered now is heard when the current one
+          // ends, on a steady sample clock. Woken more than a period late, a device would have
+          // played silence meanwhile: the next buffer is heard a period from now (no burst).
+          const auto now = Clock::now();
+          if (now > next + step) {
+            next = now;
+            pacedLate.fetch_add(1, std::memory_order_relaxed);
+          }
+          pacedBuffers.fetch_add(1, std::memory_order_relaxed);
+          const double heardIn = seconds(next) + periodS - seconds(now);
+          deferred.render(buf.data(), static_cast<unsigned long>(period), 2, std::max(0.0, heardIn), true);
+          next += step;
+          std::this_thread::sleep_until(next);
+        }
+      });
+    });
+  }
+};
+
+Session::Session(const SessionOptions& o) {
+  if (o.record.has_value() != o.recordPiano.has_value())
+    throw duet::UsageError(o.record ? "--record needs --record-piano FILE (the live piano)"
+                                    : "--record-piano is only used with --record FILE");
+  if (o.idleExitSeconds < 0) throw duet::UsageError("--idle-exit must be >= 0");
+  if (!(o.vmcFps >= 1 && o.vmcFps <= 240)) throw duet::UsageError("--vmc-fps must be in [1, 240]");
+  if (o.window && (o.windowWidth < 16 || o.windowHeight < 16 || o.windowWidth > 7680 || o.windowHeight > 4320))
+    throw duet::UsageError("--window-size must be WxH within 16x16 .. 7680x4320, e.g. 1280x720");
+  m = std::make_unique<Impl>(o);
+  auto& s = *m;
+  const auto& manifest = s.bundle.manifest();
+  s.score = duet::midi::read(s.bundle.file(manifest.midi));
+  const auto& midi = s.score;
+  std::vector<int> parts;
+  if (manifest.roles.violinTrack >= 0) parts.push_back(manifest.roles.violinTrack);
+  else duet::log::warn("the bundle has no violin part: the animator will stay silent");
+  s.soundfont = synth::resolveSoundfont(s.cfg.soundfont);
+
+  // The device decides the sample rate (a JACK server runs at one rate); open it first.
+  if (o.device) {
+    s.pa = std::make_unique<duet::device::PortAudioSession>("duet-animator");
+    s.device = std::make_unique<duet::device::DeviceOutput>(*s.pa, *o.device, s.deferred);
+    s.cfg.synth.sampleRate = static_cast<int>(s.device->rate());
+  }
+  s.sr = s.cfg.synth.sampleRate;
+  s.synth = std::make_unique<synth::Synth>(s.cfg.synth, s.soundfont);
+  s.performer = std::make_unique<synth::Performer>(s.cfg.follower, s.cfg.player, ScorePlayer::eventsOf(midi, parts), *s.synth);
+  s.chunks = std::make_unique<duet::SpscRing<synth::OutputChunk>>(static_cast<std::size_t>(4.0 * s.sr / 64));  // >= 4 s
+  s.performer->setNoteLog(&s.notes);
+  const bool toFiles = o.audioOut || o.record;
+  s.engine = std::make_unique<synth::AudioEngine>(s.cfg.engine, *s.performer, *s.synth, s.sr, s.latest,
+                                                  toFiles ? s.chunks.get() : nullptr);
+  s.recorder = std::make_unique<Recorder>(RecorderConfig{s.sr, s.cfg.engine.clockResyncSeconds, 1.0}, *s.chunks, s.notes);
+  if (o.audioOut) s.recorder->openViolin(*o.audioOut);
+  if (o.record) s.recorder->openDuet(*o.record, duet::audio::readMono(*o.recordPiano, s.sr));
+  if (o.notes) s.recorder->openNotes(*o.notes);
+
+  // The stage window, opened before any thread starts: a missing display is an error with
+  // nothing running.
+  if (o.window || o.vmc) {
+    s.avatar = std::make_unique<avatar::Avatar>(o.avatar ? avatar::loadGltf(*o.avatar, o.boneMap ? avatar::readBoneMap(*o.boneMap) : avatar::BoneMap{}) : avatar::makeDefaultAvatar());
+    std::optional<motion::PoseSequence> poses;
+    if (!manifest.motion.empty()) poses = motion::readPoseCsv(s.bundle.file(manifest.motion));
+    s.body = std::make_unique<motion::Body>(motion::Body::forPiece(s.avatar->rig, midi, manifest.roles.violinTrack, std::move(poses)));
+  }
+  if (o.window) {
+    render::RendererConfig rc;
+    rc.width = o.windowWidth;
+    rc.height = o.windowHeight;
+    rc.window = true;
+    rc.vsync = true;
+    rc.title = "Duet: " + manifest.title;
+    s.stage = std::make_unique<render::Renderer>(rc, *s.avatar);
+    duet::log::info("stage window open (" + s.stage->glRenderer() + ")");
+  }
+
+  // Network: addresses checked before anything is bound.
+  auto [host, listenPort] = duet::cli::parseEndpoint(o.listen, "--listen");
+  const std::string multicastIf = o.multicastIf.value_or("127.0.0.1");
+  if (o.multicastIf) protocol::udp::requireOnMachine(multicastIf, o.allowNetwork, "--multicast-if", "--allow-network");
+  const auto listenAt = protocol::udp::resolve(s.io, host, listenPort);
+  protocol::udp::requireOnMachine(listenAt, multicastIf, o.allowNetwork, "--listen", "--allow-network");
+  if (o.vmc) {
+    auto [vhost, vport] = duet::cli::parseEndpoint(*o.vmc, "--vmc");
+    if (vport == 0) throw duet::UsageError("--vmc '" + *o.vmc + "': port 0 is not a destination (VMC apps listen on 39539)");
+    const auto to = protocol::udp::resolve(s.io, vhost, vport);
+    protocol::udp::requireOnMachine(to, multicastIf, o.allowNetwork, "--vmc", "--allow-network");
+    s.vmc = std::make_unique<vmc::VmcSender>(s.io, to);
+  }
+  s.publisher = std::make_unique<synth::ArrivalPublisher>(s.latest);
+  s.receiver = std::make_unique<protocol::udp::Receiver>(
+      s.io, listenAt,
+      [&s](const protocol::v1::Position& p, const protocol::udp::Delivery& d) {
+        if (s.publisher->publish(p, d.arrivalS, d.rebased) && d.sessionChanged)
+          duet::log::info("tracker session changed: following the new session");
+        s.lastArrivalS = d.arrivalS;
+        s.anyPacket = true;
+      },
+      multicastIf, s.cfg.gate);
+  if (o.key) s.receiver->setKey(protocol::v1::Key::load(*o.key));
+  if (o.portFile) {
+    std::ofstream pf(*o.portFile);
+    pf << port() << "\n";
+    if (!pf.flush()) throw duet::Error(o.portFile->string() + ": cannot write the port file");
+  }
+}
+
+Session::~Session() {
+  if (!m) return;
+  if (m->started && !m->stopped) stop(0);
+  if (m->deferred.deviceLost) {
+    // A device whose server died cannot be closed (PortAudio waits for it for ever): leave it to
+    // the process's exit.
+    (void)m->device.release();
+    (void)m->pa.release();
+  }
+}
+
+unsigned short Session::port() const { return m->receiver->localEndpoint().port(); }
+int Session::sampleRate() const { return m->sr; }
+const Faults& Session::faults() const { return m->faults; }
+
+void Session::start() {
+  auto& s = *m;
+  if (s.started) throw duet::Error("the session was already started");
+  s.started = true;
+  s.startedAt = Clock::now();
+  s.receiver->start();
+  s.net = std::thread([&s] { s.faults.guard("network", [&s] { s.io.run(); }); });
+  s.deferred.target = s.engine.get();
+  if (s.device) {
+    s.device->start();
+    duet::log::info("playing on '" + s.device->deviceName() + "' at " + std::to_string(s.sr) + " Hz, output latency " +
+                    std::to_string(std::lround(s.device->outputLatency() * 1000)) + " ms");
+  } else {
+    s.startPaced();
+  }
+  const auto bound = s.receiver->localEndpoint();
+  duet::log::info("listening on " + bound.address().to_string() + ":" + std::to_string(bound.port()) + ", soundfont " +
+                  s.soundfont.string());
+  const auto recordingStart = Clock::now();
+  s.drain = std::thread([&s, recordingStart] {
+    s.faults.guard("recorder", [&s, recordingStart] {
+      auto wall = [&] { return std::chrono::duration<double>(Clock::now() - recordingStart).count(); };
+      while (!s.audioStop) {
+        s.recorder->drain(wall());
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+      s.recorder->drain(wall());
+    });
+  });
+}
+
+void Session::run(const std::function<bool()>& stopRequested, const std::function<void(const Status&)>& onStatus,
+                  double statusPeriodS) {
+  auto& s = *m;
+  if (!s.started || s.stopped) throw duet::Error("the session is not running");
+  synth::Heard heard;
+  auto nextFrame = Clock::now();
+  const auto framePeriod = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(s.stage ? 1.0 / 60 : 1.0 / s.opt.vmcFps));
+  const auto statusPeriod = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(statusPeriodS));
+  auto nextStatus = Clock::now() + statusPeriod;
+  std::uint64_t lastCallbacks = 0;
+  auto lastCallbackAt = Clock::now();
+  while (!(stopRequested && stopRequested())) {
+    const auto now = Clock::now();
+    if (s.device && !s.deferred.deviceLost.load()) {
+      // A device that stops calling back has gone (unplugged, its server died): the violin goes
+      // on for the files, the window and VMC on a paced thread, and the end says so.
+      const auto cb = s.device->callbacks();
+      if (cb != lastCallbacks) {
+        lastCallbacks = cb;
+        lastCallbackAt = now;
+      } else if (now - lastCallbackAt > std::chrono::milliseconds(500)) {
+        duet::log::error("the audio device '" + s.device->deviceName() +
+                         "' stopped calling back (gone?): the violin goes on in the recordings, the window and VMC");
+        s.deferred.deviceLost = true;
+        s.startPaced();
+      }
+    }
+    if (s.stage && s.stage->windowClosed()) {
+      // The picture is gone; the violin is not: report it and play on.
+      duet::log::warn("the stage window was closed: the violin plays on (Ctrl-C stops the animator)");
+      s.stage.reset();
+      s.windowClosed = true;
+    }
+    s.engine->heard(heard);  // keeps the last one when no buffer was rendered since
+    if (s.stage || s.vmc) {
+      // Where the violin sounds now, extrapolated from the engine's last buffer, and the body
+      // that plays it there.
+      const double liveNow = s.engine->liveNow();
+      const double ref = heard.playing ? heard.refS + heard.tempo * std::max(0.0, liveNow - heard.liveS) : heard.refS;
+      const auto& f = s.body->at(ref);
+      if (s.stage) {
+        s.stage->draw(*f.pose, f.instruments);
+        s.stage->pollEvents();
+        ++s.stageFrames;
+      }
+      if (s.vmc)
+        s.vmc->send(vmc::frame(s.avatar->rig, *f.pose, vmc::Instruments{f.instruments.violin, f.instruments.bow},
+                               std::chrono::duration<double>(Clock::now() - s.startedAt).count()));
+      // 60 frames a second at most with a window (a display without vsync would otherwise
+      // take a whole core), vmcFps without one.
+      nextFrame = std::max(nextFrame + framePeriod, Clock::now() - std::chrono::milliseconds(50));
+      std::this_thread::sleep_until(nextFrame);
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (onStatus && Clock::now() >= nextStatus) {
+      nextStatus = Clock::now() + statusPeriod;
+      const auto c = s.receiver->counters();
+      Status st;
+      st.wallS = std::chrono::duration<double>(Clock::now() - s.startedAt).count();
+      st.received = c.received;
+      st.accepted = c.accepted;
+      for (auto r : c.rejected) st.rejected += r;
+      st.notes = heard.notesStarted;
+      st.refS = heard.refS;
+      std::tie(st.bar, st.beat) = s.score.barBeatAtSeconds(heard.refS);
+      st.tempo = heard.tempo;
+      st.playing = heard.playing;
+      st.leadMs = s.engine->lastLeadS() * 1000;
+      st.sinceLastPacketS = s.anyPacket ? seconds(Clock::now()) - s.lastArrivalS.load() : -1;
+      onStatus(st);
+    }
+    if (s.opt.idleExitSeconds > 0 && s.anyPacket && seconds(Clock::now()) - s.lastArrivalS.load() > s.opt.idleExitSeconds)
+      break;
+  }
+}
+
+void Session::stop(double tailSeconds, const std::function<bool()>& interrupt) {
+  auto& s = *m;
+  if (!s.started || s.stopped) return;
+  s.stopped = true;
+  // Every note released; the tails ring out on the same timeline, then everything stops.
+  s.engine->requestStop();
+  const double tail = s.engine->started() ? tailSeconds : 0.0;
+  for (const auto until = Clock::now() + std::chrono::duration<double>(tail);
+       Clock::now() < until && !(interrupt && interrupt());)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  s.audioStop = true;
+  s.recorder->requestAbort();
+  s.receiver->stop();
+  s.io.stop();
+  if (s.paced.joinable()) s.paced.join();
+  if (s.device && !s.deferred.deviceLost) s.device->stop();
+  s.drain.join();
+  s.recorder->close();
+  s.net.join();
+}
+
+nlohmann::json Session::counters() const {
+  const auto& s = *m;
+  const auto& player = s.performer->player();
+  nlohmann::json c = s.receiver->counters().toJson();
+  c["notes_started"] = player.notesStarted();
+  c["seeks"] = player.seeks();
+  c["resyncs"] = s.performer->follower().resyncs();
+  c["clock_resyncs"] = s.engine->clockResyncs();
+  c["lead_ms"] = s.engine->lastLeadS() * 1000;
+  c["chunks_dropped"] = s.engine->chunksDropped();
+  c["notes_dropped"] = s.performer->notesDropped();
+  c["timeline_slips"] = s.recorder->slips();
+  c["timeline_shift_ms"] = s.recorder->shiftS() * 1000;
+  c["timeline_gaps_cut"] = s.recorder->gapsCut();
+  c["sounding_at_end"] = player.sounding();
+  c["audio_out_s"] = double(s.recorder->written()) / s.sr;
+  c["notes_logged"] = s.recorder->notesLogged();
+  nlohmann::json recordingErrors = nlohmann::json::array();
+  for (const auto& f : s.recorder->failures()) recordingErrors.push_back(f.path + ": " + f.reason);
+  c["recording_failed"] = !s.recorder->failures().empty();
+  c["recording_errors"] = recordingErrors;
+  c["faults"] = s.faults.list();
+  if (s.opt.window) {
+    c["stage_frames"] = s.stageFrames;
+    c["window_closed"] = s.windowClosed;
+  }
+  if (s.vmc) {
+    c["vmc_frames"] = s.vmc->frames();
+    c["vmc_failures"] = s.vmc->failures();
+  }
+  if (!s.device || s.deferred.deviceLost) {
+    c["paced_buffers"] = s.pacedBuffers.load();
+    c["paced_late"] = s.pacedLate.load();  // woken over a buffer late: a device would have underflowed
+  }
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  c["max_rss_mb"] = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  if (s.device) {
+    c["device"] = s.device->deviceName();
+    c["device_underflows"] = s.device->underflows();
+    c["device_callbacks"] = s.device->callbacks();
+    c["device_lost"] = s.deferred.deviceLost.load();
+  }
+  return c;
+}
+
+bool Session::ok() const {
+  return m->recorder->failures().empty() && m->faults.list().empty() && !m->deferred.deviceLost;
+}
+
+}  // namespace animator::io

@@ -1,0 +1,118 @@
+#include "animator/io/session_file.hpp"
+
+#include "common/config.hpp"
+#include "common/error.hpp"
+
+namespace animator::io {
+namespace fs = std::filesystem;
+
+namespace {
+// A path key: absent keeps the value; "" clears it; relative -> against the file's folder.
+void path(duet::config::Reader& r, const char* key, std::optional<fs::path>& value, const fs::path& base) {
+  std::string s = value ? value->string() : std::string();
+  const bool had = r.raw(key) != nullptr;
+  r.string(key, s);
+  if (!had) return;
+  if (s.empty()) value.reset();
+  else value = fs::path(s).is_absolute() ? fs::path(s) : base / s;
+}
+void text(duet::config::Reader& r, const char* key, std::optional<std::string>& value) {
+  std::string s = value.value_or("");
+  const bool had = r.raw(key) != nullptr;
+  r.string(key, s);
+  if (!had) return;
+  if (s.empty()) value.reset();
+  else value = s;
+}
+
+// "config": a path, or the config inline.
+void readConfigKey(duet::config::Reader& r, Config& c, const fs::path& base, std::vector<std::string>& errors) {
+  const auto* j = r.raw("config");
+  if (!j) return;
+  nlohmann::json loaded;
+  std::string where = r.dotted("config");
+  if (j->is_string()) {
+    const fs::path p = fs::path(j->get<std::string>()).is_absolute() ? fs::path(j->get<std::string>())
+                                                                       : base / j->get<std::string>();
+    loaded = duet::config::loadJsonFile(p);
+    j = &loaded;
+    where = p.string();
+  } else if (!j->is_object()) {
+    r.error(where + ": expected a config file's path or the config itself, got " + j->type_name());
+    return;
+  }
+  std::vector<std::string> own;
+  duet::config::Reader root(j, "", &own);
+  auto section = root.child("animator");
+  readConfig(section, c);
+  root.finish();
+  for (const auto& e : own) errors.push_back(where + ": " + e);
+}
+}  // namespace
+
+void readSessionFile(const fs::path& file, SessionOptions& o) {
+  const auto json = duet::config::loadJsonFile(file);
+  const fs::path base = file.parent_path();
+  duet::config::Errors errors;
+  duet::config::Reader root(&json, "", errors.sink());
+  int version = 1;
+  root.integer("session", version, 1, 1);
+  std::optional<fs::path> bundle = o.bundle.empty() ? std::nullopt : std::optional<fs::path>(o.bundle);
+  path(root, "bundle", bundle, base);
+  if (bundle) o.bundle = *bundle;
+  path(root, "key", o.key, base);
+  (void)root.raw("tracker");  // the tracker's to check
+  auto a = root.child("animator");
+  readConfigKey(a, o.config, base, *errors.sink());
+  a.string("listen", o.listen);
+  text(a, "multicastIf", o.multicastIf);
+  a.boolean("allowNetwork", o.allowNetwork);
+  path(a, "portFile", o.portFile, base);
+  a.number("idleExit", o.idleExitSeconds, 0, 1e6);
+  text(a, "device", o.device);
+  path(a, "audioOut", o.audioOut, base);
+  path(a, "record", o.record, base);
+  path(a, "recordPiano", o.recordPiano, base);
+  path(a, "notes", o.notes, base);
+  a.string("soundfont", o.config.soundfont);
+  a.boolean("window", o.window);
+  a.integer("windowWidth", o.windowWidth, 16, 7680);
+  a.integer("windowHeight", o.windowHeight, 16, 4320);
+  text(a, "vmc", o.vmc);
+  a.number("vmcFps", o.vmcFps, 1, 240);
+  path(a, "avatar", o.avatar, base);
+  path(a, "boneMap", o.boneMap, base);
+  a.finish();
+  root.finish();
+  errors.throwIfErrors(file.string());
+}
+
+nlohmann::json sessionJson(const SessionOptions& o) {
+  auto p = [](const std::optional<fs::path>& v) { return v ? nlohmann::json(v->string()) : nlohmann::json(""); };
+  auto t = [](const std::optional<std::string>& v) { return nlohmann::json(v.value_or("")); };
+  nlohmann::json config = toJson(o.config);
+  return {{"session", 1},
+          {"bundle", o.bundle.string()},
+          {"key", p(o.key)},
+          {"animator",
+           {{"config", config},
+            {"listen", o.listen},
+            {"multicastIf", t(o.multicastIf)},
+            {"allowNetwork", o.allowNetwork},
+            {"portFile", p(o.portFile)},
+            {"idleExit", o.idleExitSeconds},
+            {"device", t(o.device)},
+            {"audioOut", p(o.audioOut)},
+            {"record", p(o.record)},
+            {"recordPiano", p(o.recordPiano)},
+            {"notes", p(o.notes)},
+            {"window", o.window},
+            {"windowWidth", o.windowWidth},
+            {"windowHeight", o.windowHeight},
+            {"vmc", t(o.vmc)},
+            {"vmcFps", o.vmcFps},
+            {"avatar", p(o.avatar)},
+            {"boneMap", p(o.boneMap)}}}};
+}
+
+}  // namespace animator::io
