@@ -22,6 +22,7 @@ function(duet_library_tests name)
   gtest_discover_tests(duet_${name}_tests DISCOVERY_TIMEOUT 60)
 endfunction()
 duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp LIBS animator_motion)
+duet_library_tests(animator_io SOURCES unit/animator_io/test_session.cpp LIBS animator_io)
 
 # Realtime safety: the audio callbacks' bodies under a process-wide allocator and mutex
 # interposer (its own executable, so nothing else runs under it).
