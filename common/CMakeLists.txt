@@ -1,6 +1,6 @@
 add_library(common STATIC
   src/audio_file.cpp src/bundle.cpp src/cli.cpp src/config.cpp src/csv.cpp src/data_dir.cpp src/log.cpp src/midi.cpp
-  src/dot.cpp src/monotone_map.cpp src/resampler.cpp src/tempo_curve.cpp)
+  src/dot.cpp src/monotone_map.cpp src/resampler.cpp src/status_line.cpp src/tempo_curve.cpp)
 target_include_directories(common PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 # The source tree: where a binary run from build/bin finds models/ and configs/ (common/data_dir.hpp).
 set_source_files_properties(src/data_dir.cpp PROPERTIES COMPILE_DEFINITIONS DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

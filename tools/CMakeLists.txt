@@ -9,8 +9,8 @@ target_include_directories(duet_tools PUBLIC .)
 target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_motion animator_audio_model protocol_udp common_fft
   PRIVATE opencv_dnn)
 
-add_executable(duet duet/main.cpp)
-target_link_libraries(duet PRIVATE duet_tools audio_device animator_render)
+add_executable(duet duet/main.cpp duet/commands.cpp duet/cmd_piece.cpp duet/cmd_motion.cpp duet/cmd_eval.cpp duet/cmd_live.cpp)
+target_link_libraries(duet PRIVATE duet_tools audio_device animator_render common_app)
 
 pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
 add_library(plot STATIC plot/plot.cpp)

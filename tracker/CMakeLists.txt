@@ -6,9 +6,9 @@ add_library(tracker_core STATIC
 target_include_directories(tracker_core PUBLIC core/include)
 target_link_libraries(tracker_core PUBLIC common common_fft PRIVATE Eigen3::Eigen)
 
-add_library(tracker_io STATIC io/src/runner.cpp io/src/thread_pool.cpp)
+add_library(tracker_io STATIC io/src/runner.cpp io/src/thread_pool.cpp io/src/session.cpp)
 target_include_directories(tracker_io PUBLIC io/include)
 target_link_libraries(tracker_io PUBLIC tracker_core protocol_udp audio_device)
 
 add_executable(duet-tracker app/main.cpp)
-target_link_libraries(duet-tracker PRIVATE tracker_io)
+target_link_libraries(duet-tracker PRIVATE tracker_io common_app)

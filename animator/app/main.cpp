@@ -182,7 +182,7 @@ int run(int argc, char** argv) {
   std::signal(SIGTERM, onSignal);
   animator::io::Session session(o);
   session.start();
-  duet::app::StatusLine status(!x.quiet);
+  duet::StatusLine status(!x.quiet);
   session.run([] { return g_signals.load() > 0; },
               [&](const animator::io::Session::Status& s) { status.update(statusText(s)); });
   status.finish();

@@ -1,7 +1,5 @@
 #include "common/app.hpp"
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <iostream>
 
@@ -23,6 +21,31 @@ void forbidRepeats(CLI::App& app) {
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) forbidRepeats(*sub);
 }
 
+namespace {
+// One message for a parse error: the unknown option or argument, the repeated option, or
+// CLI11's own words; `see` names the help to read.
+duet::UsageError usageFrom(const CLI::ParseError& e, const CLI::App& app, const std::string& see) {
+  if (dynamic_cast<const CLI::ExtrasError*>(&e)) {
+    const auto rest = app.remaining();
+    for (const auto& r : rest)
+      if (r.size() > 1 && r[0] == '-') return duet::UsageError("unknown option '" + r + "' (see " + see + ")");
+    return duet::UsageError("unexpected argument '" + (rest.empty() ? std::string() : rest.front()) + "' (see " + see + ")");
+  }
+  const std::string what = e.what();
+  if (dynamic_cast<const CLI::ArgumentMismatch*>(&e) && what.find("At Most 1") != std::string::npos) {
+    const auto colon = what.find(':');
+    return duet::UsageError((colon == std::string::npos ? what : what.substr(0, colon)) +
+                            " was given more than once (it takes one value; see " + see + ")");
+  }
+  if (dynamic_cast<const CLI::ArgumentMismatch*>(&e) && what.find("missing") != std::string::npos) {
+    const auto colon = what.find(':');
+    return duet::UsageError("option '" + (colon == std::string::npos ? what : what.substr(0, colon)) +
+                            "' needs a value (see " + see + ")");
+  }
+  return duet::UsageError(what + " (see " + see + ")");
+}
+}  // namespace
+
 void parse(CLI::App& app, int argc, char** argv) {
   try {
     app.parse(argc, argv);
@@ -35,14 +58,8 @@ void parse(CLI::App& app, int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     std::cout << e.what() << "\n";
     throw Exit{0};
-  } catch (const CLI::ExtrasError& e) {
-    // Name the first stranger: an unknown option, else an unexpected argument.
-    const auto rest = app.remaining();
-    for (const auto& r : rest)
-      if (r.size() > 1 && r[0] == '-') throw duet::UsageError("unknown option '" + r + "' (see --help)");
-    throw duet::UsageError("unexpected argument '" + (rest.empty() ? std::string() : rest.front()) + "' (see --help)");
   } catch (const CLI::ParseError& e) {
-    throw duet::UsageError(std::string(e.what()) + " (see --help)");
+    throw usageFrom(e, app, "--help");
   }
 }
 
@@ -61,6 +78,48 @@ int runMain(const char* program, const std::function<int()>& body) {
   }
 }
 
+duet::cli::Args parseTable(const std::string& name, const std::string& synopsis,
+                           const std::vector<duet::cli::Option>& options, int argc, char** argv, int firstArg) {
+  CLI::App app{synopsis, name};
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::Throw);
+  app.set_help_flag("-h,--help", "show this help and exit");
+  app.get_formatter()->column_width(30);
+  std::multimap<std::string, std::string> values;
+  std::vector<std::string> positional;
+  for (const auto& o : options) {
+    if (o.name == "--help" || o.name == "-h") continue;  // CLI11's own
+    const std::string key = o.name;
+    if (o.valueName.empty()) {
+      app.add_flag_callback(o.name, [&values, key] { values.emplace(key, ""); }, o.help)
+          ->multi_option_policy(CLI::MultiOptionPolicy::Throw);
+      continue;
+    }
+    const std::string names = o.positional.empty() ? o.name : o.positional + "," + o.name;
+    if (o.repeatable) {
+      app.add_option_function<std::vector<std::string>>(
+             names, [&values, key](const std::vector<std::string>& vs) { for (const auto& v : vs) values.emplace(key, v); },
+             o.help)
+          ->type_name(o.valueName)
+          ->allow_extra_args(false);
+    } else {
+      app.add_option_function<std::string>(names, [&values, key](const std::string& v) { values.emplace(key, v); }, o.help)
+          ->type_name(o.valueName);
+    }
+  }
+  // CLI11 parses argv[0] as the program: hand it the command's arguments only.
+  std::vector<std::string> args;
+  for (int i = argc - 1; i >= firstArg; --i) args.emplace_back(argv[i]);  // CLI11 wants them reversed
+  try {
+    app.parse(args);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    throw Exit{0};
+  } catch (const CLI::ParseError& e) {
+    throw usageFrom(e, app, name + " --help");
+  }
+  return duet::cli::Args(std::move(values), std::move(positional));
+}
+
 std::pair<int, int> parseSize(const std::string& text, const std::string& what, int minSide, int maxSide, bool even) {
   int w = 0, h = 0;
   char tail = 0;
@@ -69,30 +128,6 @@ std::pair<int, int> parseSize(const std::string& text, const std::string& what, 
     throw duet::UsageError(what + " '" + text + "' must be WxH" + (even ? " with even sides" : "") + " within " +
                            std::to_string(minSide) + " .. " + std::to_string(maxSide) + ", e.g. 1280x720");
   return {w, h};
-}
-
-StatusLine::StatusLine(bool enabled, double plainPeriodS)
-    : StatusLine(!enabled ? Mode::kOff : ::isatty(STDERR_FILENO) ? Mode::kTerminal : Mode::kPlain, plainPeriodS,
-                 stderr) {}
-
-StatusLine::StatusLine(Mode mode, double plainPeriodS, std::FILE* out) : m_mode(mode), m_period(plainPeriodS), m_out(out) {}
-
-StatusLine::~StatusLine() { finish(); }
-
-void StatusLine::update(const std::string& text) {
-  if (m_mode == Mode::kOff) return;
-  const auto now = std::chrono::steady_clock::now();
-  const double since = std::chrono::duration<double>(now - m_last).count();
-  if (m_any && since < (m_mode == Mode::kTerminal ? 0.25 : m_period)) return;
-  m_last = now;
-  m_any = true;
-  if (m_mode == Mode::kTerminal) duet::log::status(text, m_out);
-  else duet::log::plain(text, m_out);
-}
-
-void StatusLine::finish() {
-  if (m_mode == Mode::kTerminal && m_any) duet::log::endStatus(m_out);
-  m_any = false;
 }
 
 }  // namespace duet::app

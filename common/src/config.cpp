@@ -129,6 +129,50 @@ void Reader::finish() {
     if (!m_seen.count(k)) error(dotted(k.c_str()) + ": unknown key");
 }
 
+void path(Reader& r, const char* key, std::optional<std::filesystem::path>& value, const std::filesystem::path& base) {
+  std::string s = value ? value->string() : std::string();
+  if (!r.raw(key)) return;
+  r.string(key, s);
+  if (s.empty()) value.reset();
+  else value = std::filesystem::path(s).is_absolute() ? std::filesystem::path(s) : base / s;
+}
+
+void text(Reader& r, const char* key, std::optional<std::string>& value) {
+  std::string s = value.value_or("");
+  if (!r.raw(key)) return;
+  r.string(key, s);
+  if (s.empty()) value.reset();
+  else value = s;
+}
+
+void configValue(Reader& r, const char* key, const std::filesystem::path& base,
+                 const std::function<void(Reader& root)>& read) {
+  const auto* j = r.raw(key);
+  if (!j) return;
+  nlohmann::json loaded;
+  std::string where = r.dotted(key);
+  if (j->is_string()) {
+    const std::filesystem::path p = j->get<std::string>();
+    const auto full = p.is_absolute() ? p : base / p;
+    try {
+      loaded = loadJsonFile(full);
+    } catch (const std::exception& e) {
+      r.error(where + ": " + e.what());
+      return;
+    }
+    j = &loaded;
+    where = full.string();
+  } else if (!j->is_object()) {
+    r.error(where + ": expected a config file's path or the config itself, got " + j->type_name());
+    return;
+  }
+  std::vector<std::string> own;
+  Reader root(j, "", &own);
+  read(root);
+  root.finish();
+  for (const auto& e : own) r.error(where + ": " + e);
+}
+
 void Errors::throwIfErrors(const std::string& source) const {
   if (m_list.empty()) return;
   std::string msg = source + ": invalid configuration:";

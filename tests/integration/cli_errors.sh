@@ -4,17 +4,54 @@ source "$(dirname "$0")/lib.sh" "$@"
 make_piece
 
 for b in duet duet-tracker duet-animator; do
-  "$BIN/$b" --help | grep -q "Usage" || fail "$b --help"
+  for h in --help -h; do
+    "$BIN/$b" $h | grep -q "Usage" || fail "$b $h"
+  done
   "$BIN/$b" --version | grep -q "protocol duet/1" || fail "$b --version lacks the protocol version"
 done
-pass "--help and --version"
+# Every command of the tool has its own help, with -h too, and exits 0.
+for c in render prepare mix excerpt inspect "eval trace" "eval onsets" "eval tracking" "eval motion" eval play relay motion motion-data pose avatar; do
+  for h in --help -h; do
+    out=$("$BIN/duet" $c $h) || fail "duet $c $h exited $?"
+    grep -q "Usage" <<<"$out" || fail "duet $c $h printed no usage: $out"
+  done
+done
+pass "--help and -h for every program and command, and --version"
+
+# An option given twice is an error unless it is declared repeatable.
+expect_exit 2 "--loss was given more than once" -- "$BIN/duet" relay --forward 127.0.0.1:9 --loss 2 --loss 0.1
+expect_exit 2 "--trace was given more than once" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --trace a.csv --trace b.csv
+expect_exit 2 "--idle-exit was given more than once" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --idle-exit 1 --idle-exit 2
+expect_exit 2 "--window was given more than once" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --window --window
+"$BIN/duet" mix --out "$WORK/mix.wav" --input "$WORK/live.wav@-0.5" --input "$WORK/rehearsal.wav@0.5" 2>/dev/null \
+  || fail "duet mix --input is repeatable"
+expect_exit 2 "--vmc-fps: Value 500 not in range" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --vmc-fps 500
+expect_exit 2 "--threads: Value 0 not in range" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --threads 0
+pass "repeated options and ranges"
+
+# duet inspect takes the file as its argument, says non-UTF-8 names safely and rounds.
+python3 - "$WORK/latin1.mid" <<'PY'
+import struct, sys
+name = "Klavier f\xfcr zwei H\xe4nde".encode("latin-1")  # not UTF-8
+trk = b"\x00\xff\x03" + bytes([len(name)]) + name + b"\x00\xc0\x00\x00\x90\x3c\x40\x83\x60\x80\x3c\x00\x00\xff\x2f\x00"
+open(sys.argv[1], "wb").write(b"MThd" + struct.pack(">IHHH", 6, 0, 1, 480) + b"MTrk" + struct.pack(">I", len(trk)) + trk)
+PY
+"$BIN/duet" inspect "$WORK/latin1.mid" > "$WORK/inspect.json" || fail "duet inspect on a Latin-1 track name"
+python3 - "$WORK/inspect.json" <<'PY' || fail "duet inspect output"
+import json, sys
+j = json.load(open(sys.argv[1], encoding="utf-8"))
+name = j["tracks"][0]["name"]
+assert name.startswith("Klavier f") and "\ufffd" in name, name
+assert j["duration_s"] == round(j["duration_s"], 3), j["duration_s"]
+PY
+pass "duet inspect: positional file, UTF-8-safe, rounded"
 
 expect_exit 2 "unknown option '--frobnicate'" -- "$BIN/duet-tracker" --frobnicate
 expect_exit 2 "unknown option '--colour'" -- "$BIN/duet-animator" --colour red
 expect_exit 2 "unknown command 'dance'" -- "$BIN/duet" dance
 expect_exit 2 "missing required option '--input'" -- "$BIN/duet-tracker" --bundle "$WORK/bundle"
 expect_exit 2 "needs a value" -- "$BIN/duet" render --midi
-expect_exit 2 "--offline and --realtime" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --realtime
+expect_exit 2 "--offline excludes --realtime" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --realtime
 expect_exit 2 "must be HOST:PORT" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --send nowhere
 # Nothing crosses the network unless asked.
 expect_exit 2 "--send 10.1.2.3:9870 is not on this machine" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --send 10.1.2.3:9870

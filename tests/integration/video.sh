@@ -56,8 +56,8 @@ hit = sum(1 for o in onsets if any(abs(o - t) <= 0.1 for t in turns))
 print(f"ok: the bow turns with {hit} of {len(onsets)} violin notes (±100 ms), {len(turns)} turns in all")
 assert hit >= 0.8 * len(onsets), (hit, len(onsets))
 PY
-expect_exit 2 "--video-out renders from a trace" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --video-out "$WORK/x.mp4"
-expect_exit 2 "--video-size must be WxH" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --video-out "$WORK/x.mp4" --video-size 321x180
+expect_exit 2 "--video-out requires --from-trace" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --video-out "$WORK/x.mp4"
+expect_exit 2 "--video-size '321x180' must be WxH with even sides" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --video-out "$WORK/x.mp4" --video-size 321x180
 expect_exit 1 "live.truth.csv: no column 'tempo' (make it with duet-tracker --trace)" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/live.truth.csv" --video-out "$WORK/x.mp4"
 env -u DISPLAY "$BIN/duet" avatar --png "$WORK/x.png" > /dev/null 2> "$WORK/nodisplay.err" && fail "rendering without a display succeeded"
 grep -q "no display for OpenGL" "$WORK/nodisplay.err" || fail "no clear message without a display: $(cat "$WORK/nodisplay.err")"

@@ -17,6 +17,7 @@
 #include "common/error.hpp"
 #include "common/log.hpp"
 #include "common/spsc_ring.hpp"
+#include "common/status_line.hpp"
 
 namespace animator::io {
 namespace fs = std::filesystem;
@@ -123,6 +124,7 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   cv::Mat frame(opt.height, opt.width, CV_8UC3);
   std::size_t next = 0;
   const auto frames = static_cast<std::size_t>(std::ceil(end * opt.fps));
+  duet::Progress progress("concert video: rendering");
   double refS = 0;
   motion::PoseSequence shown;
   for (std::size_t k = 0; k < frames; ++k) {
@@ -146,10 +148,8 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
     }
     video.write(frame);
     ++rep.frames;
-    if (k % 30 == 0 || k + 1 == frames)
-      std::cerr << "\rconcert video: " << k + 1 << "/" << frames << " frames" << std::flush;
+    progress.update(double(k + 1) / double(frames));
   }
-  std::cerr << "\n";
   video.release();
   if (opt.motionOut) motion::writePoseCsv(*opt.motionOut, shown);
   // Mux: the video stream as is, the audio as AAC.

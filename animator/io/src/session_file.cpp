@@ -5,50 +5,9 @@
 
 namespace animator::io {
 namespace fs = std::filesystem;
-
-namespace {
-// A path key: absent keeps the value; "" clears it; relative -> against the file's folder.
-void path(duet::config::Reader& r, const char* key, std::optional<fs::path>& value, const fs::path& base) {
-  std::string s = value ? value->string() : std::string();
-  const bool had = r.raw(key) != nullptr;
-  r.string(key, s);
-  if (!had) return;
-  if (s.empty()) value.reset();
-  else value = fs::path(s).is_absolute() ? fs::path(s) : base / s;
-}
-void text(duet::config::Reader& r, const char* key, std::optional<std::string>& value) {
-  std::string s = value.value_or("");
-  const bool had = r.raw(key) != nullptr;
-  r.string(key, s);
-  if (!had) return;
-  if (s.empty()) value.reset();
-  else value = s;
-}
-
-// "config": a path, or the config inline.
-void readConfigKey(duet::config::Reader& r, Config& c, const fs::path& base, std::vector<std::string>& errors) {
-  const auto* j = r.raw("config");
-  if (!j) return;
-  nlohmann::json loaded;
-  std::string where = r.dotted("config");
-  if (j->is_string()) {
-    const fs::path p = fs::path(j->get<std::string>()).is_absolute() ? fs::path(j->get<std::string>())
-                                                                       : base / j->get<std::string>();
-    loaded = duet::config::loadJsonFile(p);
-    j = &loaded;
-    where = p.string();
-  } else if (!j->is_object()) {
-    r.error(where + ": expected a config file's path or the config itself, got " + j->type_name());
-    return;
-  }
-  std::vector<std::string> own;
-  duet::config::Reader root(j, "", &own);
-  auto section = root.child("animator");
-  readConfig(section, c);
-  root.finish();
-  for (const auto& e : own) errors.push_back(where + ": " + e);
-}
-}  // namespace
+using duet::config::configValue;
+using duet::config::path;
+using duet::config::text;
 
 void readSessionFile(const fs::path& file, SessionOptions& o) {
   const auto json = duet::config::loadJsonFile(file);
@@ -63,7 +22,10 @@ void readSessionFile(const fs::path& file, SessionOptions& o) {
   path(root, "key", o.key, base);
   (void)root.raw("tracker");  // the tracker's to check
   auto a = root.child("animator");
-  readConfigKey(a, o.config, base, *errors.sink());
+  configValue(a, "config", base, [&o](duet::config::Reader& cr) {
+    auto section = cr.child("animator");
+    readConfig(section, o.config);
+  });
   a.string("listen", o.listen);
   text(a, "multicastIf", o.multicastIf);
   a.boolean("allowNetwork", o.allowNetwork);

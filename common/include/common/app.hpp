@@ -6,9 +6,12 @@
 // twice is an error unless it is declared repeatable (a vector option such as --send); values
 // are range-checked where declared. Bad usage prints one message and exits 2; help exits 0.
 #include <CLI/CLI.hpp>
-#include <chrono>
 #include <functional>
 #include <string>
+#include <vector>
+
+#include "common/cli.hpp"
+#include "common/status_line.hpp"
 
 namespace duet::app {
 
@@ -31,30 +34,16 @@ struct Exit {
 // Parses: help and version are printed and throw Exit{0}; a parse error throws duet::UsageError.
 void parse(CLI::App& app, int argc, char** argv);
 
+// A command given as an option table (the `duet` tool's subcommands): parsed by CLI11 with the
+// policy above (`-h`/`--help` prints `synopsis` and the options, then throws Exit{0}; a repeated
+// option that is not `repeatable` is an error; a table entry with a `positional` name may be
+// given as that positional). Arguments argv[firstArg..] are parsed; `name` is the command line
+// the help names ("duet eval trace").
+duet::cli::Args parseTable(const std::string& name, const std::string& synopsis,
+                           const std::vector<duet::cli::Option>& options, int argc, char** argv, int firstArg);
+
 // "WxH" with both sides in [minSide, maxSide] (and even if `even`); throws UsageError naming `what`.
 std::pair<int, int> parseSize(const std::string& text, const std::string& what, int minSide, int maxSide,
                               bool even = false);
-
-// One status line while a program plays. On a terminal: one line redrawn in place (at most 4
-// times a second), cleared before any log line. Otherwise: one plain line every
-// `plainPeriodS`. Disabled (--quiet): nothing. Not for audio callbacks.
-class StatusLine {
- public:
-  enum class Mode { kOff, kTerminal, kPlain };
-  explicit StatusLine(bool enabled, double plainPeriodS = 5.0);
-  // Mode decided by the caller (tests): kTerminal writes \r-lines, kPlain whole lines.
-  StatusLine(Mode mode, double plainPeriodS, std::FILE* out);
-  ~StatusLine();
-  void update(const std::string& text);
-  void finish();  // ends a terminal line (a newline) so what follows starts clean
-  Mode mode() const { return m_mode; }
-
- private:
-  Mode m_mode;
-  double m_period;
-  std::FILE* m_out;
-  std::chrono::steady_clock::time_point m_last{};
-  bool m_any = false;
-};
 
 }  // namespace duet::app

@@ -13,11 +13,16 @@ struct Option {
   std::string name;  // "--input"
   std::string valueName;  // "FILE"; empty for a flag
   std::string help;
+  bool repeatable = false;   // may be given more than once (all() has every value)
+  std::string positional;    // non-empty: may also be given as this positional argument
 };
 
 class Args {
  public:
   Args(int argc, char** argv, const std::vector<Option>& options, int firstArg = 1);
+  // Already parsed (common/app.hpp's parseTable): option name -> values, in order.
+  Args(std::multimap<std::string, std::string> values, std::vector<std::string> positional)
+      : m_values(std::move(values)), m_positional(std::move(positional)) {}
   bool has(const std::string& name) const { return m_values.count(name) > 0; }
   std::optional<std::string> get(const std::string& name) const;
   std::string require(const std::string& name) const;

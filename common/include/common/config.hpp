@@ -4,6 +4,8 @@
 // ("tracker.odtw.searchSeconds = -2: must be in (0, 60]", "animator.synth.gian: unknown key"),
 // and `throwIfErrors()` raises one duet::Error listing them all, before any device or socket opens.
 #include <filesystem>
+#include <functional>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -42,6 +44,16 @@ class Reader {
   std::vector<std::string>* m_errors;
   std::set<std::string> m_seen;
 };
+
+// Session-file helpers. A path key: absent keeps `value`, "" clears it, a relative path is taken
+// against `base` (the session file's folder).
+void path(Reader& r, const char* key, std::optional<std::filesystem::path>& value, const std::filesystem::path& base);
+// An optional string: absent keeps it, "" clears it.
+void text(Reader& r, const char* key, std::optional<std::string>& value);
+// A key holding a config: a config file's path (against `base`) or the config inline; `read`
+// reads the root of that JSON (section and all). Problems are reported with where they are.
+void configValue(Reader& r, const char* key, const std::filesystem::path& base,
+                 const std::function<void(Reader& root)>& read);
 
 // Collects errors across sections and throws once.
 class Errors {

@@ -97,6 +97,7 @@ void Runner::handleHop(const float* hop, RunStats& stats, double ageS) {
     if (m_sender->send(packet)) ++stats.packetsSent;
     else ++stats.sendFailures;
   }
+  if (m_observer && stats.frames % static_cast<std::uint64_t>(m_observeEvery) == 0) m_observer(e);
 }
 
 RunStats Runner::runOffline(const std::vector<float>& samples, const std::atomic<bool>& stop) {

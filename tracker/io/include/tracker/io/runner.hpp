@@ -7,6 +7,7 @@
 // the file in hop-sized blocks at the live pace into a lock-free SPSC ring, exactly as a device
 // callback would, and the worker thread drains the ring. Both modes run Tracker::process on the
 // same samples in the same order, so they produce the same estimates.
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
@@ -49,6 +50,11 @@ struct RunStats {
 class Runner {
  public:
   Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender);
+  // Called with every `everyFrames`-th estimate, on the tracking thread (a status line).
+  void setObserver(std::function<void(const Estimate&)> observer, int everyFrames) {
+    m_observer = std::move(observer);
+    m_observeEvery = std::max(1, everyFrames);
+  }
   // Offline: as fast as possible.
   RunStats runOffline(const std::vector<float>& samples, const std::atomic<bool>& stop);
   // The same from a file as it decodes: a reader thread decodes and resamples (after
@@ -70,6 +76,8 @@ class Runner {
   protocol::udp::Sender* m_sender;
   std::array<char, 17> m_session;
   std::uint64_t m_seq = 0;
+  std::function<void(const Estimate&)> m_observer;
+  int m_observeEvery = 1;
 };
 
 }  // namespace tracker::io
