@@ -5,7 +5,7 @@ target_include_directories(test_support PUBLIC support)
 
 add_executable(duet_unit_tests
   unit/test_midi.cpp unit/test_common.cpp unit/test_protocol.cpp unit/test_gate.cpp unit/test_recorder.cpp unit/test_resampler.cpp unit/test_violin_mask.cpp unit/test_embedding.cpp unit/test_features_dtw.cpp
-  unit/test_animator.cpp unit/test_tracking.cpp unit/test_roles.cpp unit/test_plot.cpp unit/test_anytime.cpp unit/test_sound.cpp unit/test_motion.cpp unit/test_avatar.cpp unit/test_faults.cpp unit/test_vmc.cpp unit/test_eval_motion.cpp unit/test_generator.cpp unit/test_audio_model.cpp unit/test_pose_video.cpp unit/test_sampled_piano.cpp unit/test_transcriber.cpp unit/test_alignment.cpp)
+  unit/test_animator.cpp unit/test_tracking.cpp unit/test_roles.cpp unit/test_anytime.cpp unit/test_sound.cpp unit/test_motion.cpp unit/test_avatar.cpp unit/test_faults.cpp unit/test_vmc.cpp unit/test_eval_motion.cpp unit/test_generator.cpp unit/test_audio_model.cpp unit/test_pose_video.cpp unit/test_sampled_piano.cpp unit/test_transcriber.cpp unit/test_alignment.cpp)
 target_link_libraries(duet_unit_tests PRIVATE test_support animator_io animator_vmc opencv_dnn duet_tools protocol_udp tracker_io animator_motion animator_avatar GTest::gtest_main)
 target_compile_definitions(duet_unit_tests PRIVATE
   DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -23,6 +23,7 @@ function(duet_library_tests name)
 endfunction()
 duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp LIBS animator_motion)
 duet_library_tests(animator_io SOURCES unit/animator_io/test_session.cpp LIBS animator_io)
+duet_library_tests(plot SOURCES unit/plot/test_plot.cpp LIBS plot)
 
 # Realtime safety: the audio callbacks' bodies under a process-wide allocator and mutex
 # interposer (its own executable, so nothing else runs under it).

@@ -15,5 +15,6 @@ target_link_libraries(duet PRIVATE duet_tools audio_device animator_render commo
 pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
 add_library(plot STATIC plot/plot.cpp)
 target_include_directories(plot PUBLIC .)
-target_link_libraries(plot PRIVATE PkgConfig::LIBPNG)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo cairo-svg)
+target_link_libraries(plot PRIVATE PkgConfig::LIBPNG PkgConfig::CAIRO)
 target_link_libraries(duet_tools PUBLIC plot)

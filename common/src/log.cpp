@@ -34,7 +34,7 @@ void write(Level level, std::string_view message) {
 
 void status(std::string_view line, std::FILE* out) {
   std::lock_guard lock(g_mutex);
-  std::fprintf(out, "\r\033[K%.*s", static_cast<int>(line.size()), line.data());
+  std::fprintf(out, "\r\033[K%s: %.*s", g_program.c_str(), static_cast<int>(line.size()), line.data());
   std::fflush(out);
   g_statusOut = out;
 }

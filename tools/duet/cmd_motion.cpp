@@ -187,7 +187,7 @@ int cmdPose(int argc, char** argv) {
     throw duet::UsageError("--input-size must be WxH, e.g. 192x256");
   o.normalize = !a.has("--no-normalize");
   duet::tools::PoseVideoReport rep;
-  duet::Progress progress("pose: reading the video");
+  duet::Progress progress("reading the video");
   const auto seq = duet::tools::poseFromVideo(o, &rep, [&progress](double f) { progress.update(f); });
   animator::motion::writePoseCsv(a.require("--out"), seq);
   std::cout << nlohmann::json{{"out", a.require("--out")}, {"frames", rep.frames}, {"fps", rep.fps}, {"width", rep.width},

@@ -71,7 +71,7 @@ int cmdRender(int argc, char** argv) {
   if (ro.leadInSeconds < 0 || ro.leadInSeconds > 600) throw duet::UsageError("--lead-in must be in [0, 600]");
   if (ro.sampleRate < 8000 || ro.sampleRate > 192000) throw duet::UsageError("--sample-rate must be in [8000, 192000]");
   if (!(ro.gain > 0 && ro.gain <= 10)) throw duet::UsageError("--gain must be in (0, 10]");
-  duet::Progress progress("render: synthesizing");
+  duet::Progress progress("synthesizing");
   auto result = duet::tools::renderMidi(midi, ro, [&progress](double f) { progress.update(f); });
   duet::tools::RoomOptions room;
   room.rt60Seconds = a.number("--room", 0.0);

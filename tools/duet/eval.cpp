@@ -79,11 +79,11 @@ void plotTracking(const std::vector<TrackedFrame>& frames, const MonotoneMap& tr
   }
   plot::Figure fig(1200, 800, title);
   fig.panel("live time (s)", "reference (s)")
-      .line(t, tru, plot::kGray, "truth")
-      .line(t, est, plot::kBlue, "tracker");
-  auto& e = fig.panel("live time (s)", "lag (ms)");
+      .line(t, tru, {170, 210, 170}, "truth", 7.0)  // wide and pale: visible under the estimate
+      .line(t, est, plot::kBlue, "tracker", 1.4);
+  auto& e = fig.panel("live time (s)", "lag of the estimate (ms; > 0: behind the pianist)");
   e.hline(100, plot::kLightGray).hline(-100, plot::kLightGray).hline(0, plot::kGray);
-  e.yRange(-500, 500).points(et, err, plot::kOrange, "estimate lag, ms (clipped at 500)");
+  e.yRange(-500, 500).points(et, err, plot::kOrange, "position error of each frame (±100 ms in grey)", 2.5);
   fig.save(png);
 }
 
@@ -158,9 +158,9 @@ void plotOnsets(const std::vector<SoundedNoteRow>& notes, const MonotoneMap& tru
       lag.push_back(std::clamp(lagMs(n, truth), -200.0, 200.0));
     }
   plot::Figure fig(1200, 500, title);
-  auto& p = fig.panel("live time (s)", "violin onset lag (ms)");
+  auto& p = fig.panel("live time (s)", "violin onset lag (ms; > 0: late)");
   p.hline(50, plot::kLightGray).hline(-50, plot::kLightGray).hline(0, plot::kGray);
-  p.yRange(-200, 200).points(t, lag, plot::kBlue, "onset lag, ms (> 0 late; clipped at 200)");
+  p.yRange(-200, 200).points(t, lag, plot::kBlue, "onset lag of each violin note (±50 ms in grey)");
   fig.save(png);
 }
 

@@ -173,9 +173,9 @@ void plotDuet(const DuetAssessment& a, const std::filesystem::path& png, const s
   }
   plot::Figure fig(1400, 800, title);
   // (Each panel is filled before the next is made: panel() may move the earlier ones.)
-  auto& l = fig.panel("live time (s); bar lines grey", "latency (16th notes)");
+  auto& l = fig.panel("live time (s); bar lines grey", "latency (16th notes; > 0: late)");
   for (const auto& bar : a.bars) l.vline(bar.second, plot::kLightGray);
-  l.hline(0, plot::kGray).yRange(-4, 4).points(t, lat, plot::kBlue, "violin latency at each onset (> 0 late; clipped at 4)");
+  l.hline(0, plot::kGray).yRange(-4, 4).points(t, lat, plot::kBlue, "violin latency at each onset");
   auto& b = fig.panel("live time (s); bar lines grey", "tempo (bpm)");
   for (const auto& bar : a.bars) b.vline(bar.second, plot::kLightGray);
   b.line(tt, bpm, plot::kOrange, "the pianist's tempo");

@@ -1,9 +1,12 @@
 #include "plot.hpp"
 
+#include <cairo-svg.h>
+#include <cairo.h>
 #include <png.h>
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 #include <cstdio>
 #include <map>
 #include <stdexcept>
@@ -11,64 +14,37 @@
 namespace plot {
 namespace {
 
-const std::map<char, const char*>& font() {
-  static const std::map<char, const char*> kFont = {
-#include "font5x7.inc"
-  };
-  return kFont;
+constexpr const char* kFont = "DejaVu Sans";
+
+void color(cairo_t* cr, Color c, double alpha = 1.0) { cairo_set_source_rgba(cr, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0, alpha); }
+
+double textWidth(cairo_t* cr, const std::string& s, double size) {
+  cairo_set_font_size(cr, size);
+  cairo_text_extents_t e;
+  cairo_text_extents(cr, s.c_str(), &e);
+  return e.x_advance;
 }
 
-class Canvas {
- public:
-  Canvas(int w, int h) : m_w(w), m_h(h), m_px(static_cast<std::size_t>(w) * h * 3, 255) {}
-  void set(int x, int y, Color c) {
-    if (x < 0 || y < 0 || x >= m_w || y >= m_h) return;
-    auto* p = &m_px[(static_cast<std::size_t>(y) * m_w + x) * 3];
-    p[0] = c[0];
-    p[1] = c[1];
-    p[2] = c[2];
-  }
-  void rect(int x0, int y0, int x1, int y1, Color c) {
-    for (int x = x0; x <= x1; ++x) { set(x, y0, c); set(x, y1, c); }
-    for (int y = y0; y <= y1; ++y) { set(x0, y, c); set(x1, y, c); }
-  }
-  void line(double x0, double y0, double x1, double y1, Color c, int thick) {
-    const double len = std::max(std::abs(x1 - x0), std::abs(y1 - y0));
-    const int steps = std::max(1, static_cast<int>(std::ceil(len)));
-    for (int i = 0; i <= steps; ++i) {
-      const double t = double(i) / steps;
-      const int x = static_cast<int>(std::lround(x0 + t * (x1 - x0)));
-      const int y = static_cast<int>(std::lround(y0 + t * (y1 - y0)));
-      for (int dx = 0; dx < thick; ++dx)
-        for (int dy = 0; dy < thick; ++dy) set(x + dx - thick / 2, y + dy - thick / 2, c);
-    }
-  }
-  // Text at scale `s` (pixels per font dot); returns the width drawn.
-  int text(int x, int y, const std::string& s, Color c, int scale = 2, bool vertical = false) {
-    int pos = 0;
-    for (char ch : s) {
-      const char u = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
-      auto it = font().find(u);
-      if (it != font().end())
-        for (int r = 0; r < 7; ++r)
-          for (int col = 0; col < 5; ++col)
-            if (it->second[r * 5 + col] == '#')
-              for (int a = 0; a < scale; ++a)
-                for (int b = 0; b < scale; ++b) {
-                  if (vertical) set(x + r * scale + a, y - (pos + col * scale + b), c);
-                  else set(x + pos + col * scale + a, y + r * scale + b, c);
-                }
-      pos += 6 * scale;
-    }
-    return pos;
-  }
-  static int textWidth(const std::string& s, int scale = 2) { return static_cast<int>(s.size()) * 6 * scale; }
-  void save(const std::filesystem::path& path) const { writeRgbPng(path, m_w, m_h, m_px.data()); }
+// Text with its left end (align 0), centre (0.5) or right end (1) at x, baseline at y.
+void text(cairo_t* cr, double x, double y, const std::string& s, double size, double align = 0, double angle = 0) {
+  cairo_save(cr);
+  cairo_translate(cr, x, y);
+  cairo_rotate(cr, angle);
+  cairo_set_font_size(cr, size);
+  cairo_move_to(cr, -align * textWidth(cr, s, size), 0);
+  cairo_show_text(cr, s.c_str());
+  cairo_restore(cr);
+}
 
- private:
-  int m_w, m_h;
-  std::vector<std::uint8_t> m_px;
-};
+// A triangle with its base on y, centred at x, its apex `size` above (up) or below.
+void edgeMarker(cairo_t* cr, double x, double y, bool up, double size) {
+  const double h = up ? -size : size;
+  cairo_move_to(cr, x, y + h);
+  cairo_line_to(cr, x - size * 0.6, y);
+  cairo_line_to(cr, x + size * 0.6, y);
+  cairo_close_path(cr);
+  cairo_fill(cr);
+}
 
 // "Nice" tick step: 1, 2 or 5 times a power of ten, about `target` ticks over the range.
 double niceStep(double range, int target) {
@@ -88,12 +64,12 @@ std::string fmt(double v, double step) {
 
 }  // namespace
 
-Panel& Panel::line(std::vector<double> x, std::vector<double> y, Color c, std::string label) {
-  m_series.push_back({std::move(x), std::move(y), c, false, std::move(label)});
+Panel& Panel::line(std::vector<double> x, std::vector<double> y, Color c, std::string label, double width) {
+  m_series.push_back({std::move(x), std::move(y), c, false, std::move(label), width});
   return *this;
 }
-Panel& Panel::points(std::vector<double> x, std::vector<double> y, Color c, std::string label) {
-  m_series.push_back({std::move(x), std::move(y), c, true, std::move(label)});
+Panel& Panel::points(std::vector<double> x, std::vector<double> y, Color c, std::string label, double diameter) {
+  m_series.push_back({std::move(x), std::move(y), c, true, std::move(label), diameter});
   return *this;
 }
 
@@ -157,14 +133,45 @@ std::vector<std::uint8_t> readRgbPng(const std::filesystem::path& path, int* w, 
 }
 
 void Figure::save(const std::filesystem::path& path) {
-  Canvas cv(m_w, m_h);
-  cv.text((m_w - Canvas::textWidth(m_title)) / 2, 8, m_title, kBlack);
-  const int top = 34, left = 90, right = 20, gap = 56;
+  const bool svgOnly = path.extension() == ".svg";
+  const std::filesystem::path svg = svgOnly ? path : std::filesystem::path(path).replace_extension(".svg");
+  {
+    cairo_surface_t* surface = cairo_svg_surface_create(svg.c_str(), m_w, m_h);
+    cairo_t* cr = cairo_create(surface);
+    draw(cr);
+    cairo_destroy(cr);
+    cairo_surface_finish(surface);
+    const auto status = cairo_surface_status(surface);
+    cairo_surface_destroy(surface);
+    if (status != CAIRO_STATUS_SUCCESS)
+      throw std::runtime_error(svg.string() + ": cannot write SVG (" + cairo_status_to_string(status) + ")");
+  }
+  if (svgOnly) return;
+  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, m_w, m_h);
+  cairo_t* cr = cairo_create(surface);
+  draw(cr);
+  cairo_destroy(cr);
+  cairo_surface_flush(surface);
+  const auto status = cairo_surface_write_to_png(surface, path.c_str());
+  cairo_surface_destroy(surface);
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error(path.string() + ": cannot write PNG (" + cairo_status_to_string(status) + ")");
+}
+
+void Figure::draw(void* context) {
+  auto* cr = static_cast<cairo_t*>(context);
+  m_clipped.assign(m_panels.size(), 0);
+  cairo_select_font_face(cr, kFont, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  color(cr, {255, 255, 255});
+  cairo_paint(cr);
+  color(cr, kBlack);
+  text(cr, m_w / 2.0, 24, m_title, 17, 0.5);
+  const double top = 40, left = 84, right = 20, gap = 62;
   const int n = std::max<int>(1, static_cast<int>(m_panels.size()));
-  const int ph = (m_h - top - gap * n) / n;
+  const double ph = (m_h - top - gap * n) / n;
   for (int k = 0; k < static_cast<int>(m_panels.size()); ++k) {
     const Panel& p = m_panels[static_cast<std::size_t>(k)];
-    const int y0 = top + k * (ph + gap), y1 = y0 + ph, x0 = left, x1 = m_w - right;
+    const double y0 = top + k * (ph + gap), y1 = y0 + ph, x0 = left, x1 = m_w - right;
     double xlo = 1e300, xhi = -1e300, ylo = 1e300, yhi = -1e300;
     for (const auto& s : p.m_series)
       for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
@@ -178,48 +185,130 @@ void Figure::save(const std::filesystem::path& path) {
     if (p.m_fixedY) { ylo = p.m_yLo; yhi = p.m_yHi; }
     if (ylo > yhi) { ylo = 0; yhi = 1; }
     if (xhi - xlo < 1e-9) xhi = xlo + 1;
+    // Points on the range's ends would sit on the frame: a little room either side.
+    if (std::any_of(p.m_series.begin(), p.m_series.end(), [](const Series& s) { return s.points; })) {
+      const double pad = 0.015 * (xhi - xlo);
+      xlo -= pad;
+      xhi += pad;
+    }
     if (yhi - ylo < 1e-9) { yhi += 0.5; ylo -= 0.5; }
     auto X = [&](double v) { return x0 + (v - xlo) / (xhi - xlo) * (x1 - x0); };
     auto Y = [&](double v) { return y1 - (v - ylo) / (yhi - ylo) * (y1 - y0); };
+    // Guides, ticks and labels.
+    cairo_set_line_width(cr, 1);
     for (const auto& [v, c] : p.m_vlines)
-      if (v >= xlo && v <= xhi) cv.line(X(v), y0, X(v), y1, c, 1);
+      if (v >= xlo && v <= xhi) {
+        color(cr, c);
+        cairo_move_to(cr, X(v), y0);
+        cairo_line_to(cr, X(v), y1);
+        cairo_stroke(cr);
+      }
     for (const auto& [v, c] : p.m_hlines)
-      if (v >= ylo && v <= yhi) cv.line(x0, Y(v), x1, Y(v), c, 1);
+      if (v >= ylo && v <= yhi) {
+        color(cr, c);
+        cairo_move_to(cr, x0, Y(v));
+        cairo_line_to(cr, x1, Y(v));
+        cairo_stroke(cr);
+      }
+    color(cr, kBlack);
     const double xs = niceStep(xhi - xlo, 10), ys = niceStep(yhi - ylo, 6);
     for (double v = std::ceil(xlo / xs) * xs; v <= xhi + 1e-9; v += xs) {
-      cv.line(X(v), y1, X(v), y1 + 5, kBlack, 1);
-      const std::string t = fmt(v, xs);
-      cv.text(static_cast<int>(X(v)) - Canvas::textWidth(t, 1) / 2, y1 + 8, t, kBlack, 1);
+      cairo_move_to(cr, X(v), y1);
+      cairo_line_to(cr, X(v), y1 + 5);
+      cairo_stroke(cr);
+      text(cr, X(v), y1 + 18, fmt(v, xs), 11, 0.5);
     }
     for (double v = std::ceil(ylo / ys) * ys; v <= yhi + 1e-9; v += ys) {
-      cv.line(x0 - 5, Y(v), x0, Y(v), kBlack, 1);
-      const std::string t = fmt(v, ys);
-      cv.text(x0 - 8 - Canvas::textWidth(t, 1), static_cast<int>(Y(v)) - 3, t, kBlack, 1);
+      cairo_move_to(cr, x0 - 5, Y(v));
+      cairo_line_to(cr, x0, Y(v));
+      cairo_stroke(cr);
+      text(cr, x0 - 8, Y(v) + 4, fmt(v, ys), 11, 1);
     }
-    cv.text((x0 + x1 - Canvas::textWidth(p.m_xLabel)) / 2, y1 + 22, p.m_xLabel, kBlack);
-    cv.text(8, (y0 + y1 + Canvas::textWidth(p.m_yLabel)) / 2, p.m_yLabel, kBlack, 2, true);
+    text(cr, (x0 + x1) / 2, y1 + 36, p.m_xLabel, 13, 0.5);
+    text(cr, 20, (y0 + y1) / 2, p.m_yLabel, 13, 0.5, -M_PI / 2);
+    // The data, clipped to the panel; values beyond a fixed range as markers on its edge.
+    std::size_t clipped = 0;
+    std::vector<std::tuple<double, bool, Color>> markers;  // x, above, colour: drawn after the clip
+    cairo_save(cr);
+    cairo_rectangle(cr, x0, y0, x1 - x0, y1 - y0);
+    cairo_clip(cr);
     for (const auto& s : p.m_series) {
+      color(cr, s.color);
+      cairo_set_line_width(cr, s.width);
+      cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
+      cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
       bool have = false;
-      double px = 0, py = 0;
       for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
-        if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) { have = false; continue; }
-        const double cx = X(s.x[i]), cy = Y(std::clamp(s.y[i], ylo, yhi));
-        if (s.points) cv.line(cx, cy, cx, cy, s.color, 3);
-        else if (have) cv.line(px, py, cx, cy, s.color, 2);
-        px = cx;
-        py = cy;
+        if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
+          have = false;
+          continue;
+        }
+        const double cx = X(s.x[i]);
+        const bool above = s.y[i] > yhi, below = s.y[i] < ylo;
+        if (s.points) {
+          if (above || below) {
+            ++clipped;
+            markers.emplace_back(cx, above, s.color);
+          } else {
+            cairo_arc(cr, cx, Y(s.y[i]), s.width / 2, 0, 2 * M_PI);
+            cairo_fill(cr);
+          }
+          continue;
+        }
+        if (above || below) ++clipped;
+        const double cy = Y(std::clamp(s.y[i], ylo, yhi));
+        if (have) cairo_line_to(cr, cx, cy);
+        else cairo_move_to(cr, cx, cy);
         have = true;
       }
+      if (!s.points) cairo_stroke(cr);
     }
-    cv.rect(x0, y0, x1, y1, kBlack);
-    int lx = x0 + 10;
-    for (const auto& s : p.m_series) {
-      if (s.label.empty()) continue;
-      cv.line(lx, y0 + 14, lx + 20, y0 + 14, s.color, 3);
-      lx += 26 + cv.text(lx + 26, y0 + 8, s.label, kBlack) + 10;
+    cairo_restore(cr);
+    for (const auto& [mx, above, c] : markers) {  // pointing out of the panel, the base on its edge
+      color(cr, c);
+      edgeMarker(cr, mx, above ? y0 : y1, above, 7);
+    }
+    m_clipped[static_cast<std::size_t>(k)] = clipped;
+    color(cr, kBlack);
+    cairo_set_line_width(cr, 1);
+    cairo_rectangle(cr, x0 + 0.5, y0 + 0.5, x1 - x0 - 1, y1 - y0 - 1);
+    cairo_stroke(cr);
+    // The legend, on a white box in the top left corner.
+    double lx = x0 + 10;
+    const double ly = y0 + 16;
+    std::vector<std::pair<const Series*, std::string>> entries;
+    for (const auto& s : p.m_series)
+      if (!s.label.empty()) entries.emplace_back(&s, s.label);
+    if (clipped > 0)
+      entries.emplace_back(nullptr, std::to_string(clipped) + " beyond the range, drawn on its edge");
+    double width = 0;
+    for (const auto& e : entries) width += 34 + textWidth(cr, e.second, 12);
+    if (!entries.empty()) {
+      cairo_set_source_rgba(cr, 1, 1, 1, 0.85);
+      cairo_rectangle(cr, x0 + 4, y0 + 4, width + 8, 18);
+      cairo_fill(cr);
+    }
+    for (const auto& [s, label] : entries) {
+      if (s) {
+        color(cr, s->color);
+        if (s->points) {
+          cairo_arc(cr, lx + 10, ly - 4, std::max(2.5, s->width / 2), 0, 2 * M_PI);
+          cairo_fill(cr);
+        } else {
+          cairo_set_line_width(cr, std::max(2.0, s->width));
+          cairo_move_to(cr, lx, ly - 4);
+          cairo_line_to(cr, lx + 20, ly - 4);
+          cairo_stroke(cr);
+        }
+      } else {
+        color(cr, kBlack);
+        edgeMarker(cr, lx + 10, ly - 1, false, 8);
+      }
+      color(cr, kBlack);
+      text(cr, lx + 26, ly, label, 12);
+      lx += 34 + textWidth(cr, label, 12);
     }
   }
-  cv.save(path);
 }
 
 }  // namespace plot

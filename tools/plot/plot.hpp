@@ -1,7 +1,9 @@
 #pragma once
-// Small line/point plots written as PNG (libpng), for results people would rather see than
-// read: alignment paths, tracking error over time, latency and tempo. Panels are stacked
-// vertically and share nothing but the image; text uses a built-in 5x7 pixel font (upper case).
+// Small line/point plots, for results people would rather see than read: alignment paths,
+// tracking error over time, latency and tempo. Drawn with Cairo (anti-aliased, DejaVu Sans:
+// lower case and Unicode labels), written as PNG with an SVG twin beside it (vector, for print),
+// or as SVG alone. Panels are stacked vertically. With a fixed y range, values outside it are
+// drawn as triangles on the panel's edge and the legend says how many were clipped.
 //
 // Example:
 //   plot::Figure fig(1000, 600, "Tracking");
@@ -25,13 +27,15 @@ struct Series {
   Color color = kBlue;
   bool points = false;  // false: a polyline
   std::string label;
+  double width = 1.6;   // line width or point diameter, pixels
 };
 
 class Panel {
  public:
   Panel(std::string xLabel, std::string yLabel) : m_xLabel(std::move(xLabel)), m_yLabel(std::move(yLabel)) {}
-  Panel& line(std::vector<double> x, std::vector<double> y, Color c, std::string label = {});
-  Panel& points(std::vector<double> x, std::vector<double> y, Color c, std::string label = {});
+  // Series are drawn in order: a wide line drawn first stays visible under a thin one.
+  Panel& line(std::vector<double> x, std::vector<double> y, Color c, std::string label = {}, double width = 1.6);
+  Panel& points(std::vector<double> x, std::vector<double> y, Color c, std::string label = {}, double diameter = 3.5);
   Panel& vline(double x, Color c = kLightGray) { m_vlines.push_back({x, c}); return *this; }
   Panel& hline(double y, Color c = kLightGray) { m_hlines.push_back({y, c}); return *this; }
   Panel& yRange(double lo, double hi) { m_yLo = lo; m_yHi = hi; m_fixedY = true; return *this; }
@@ -50,13 +54,18 @@ class Figure {
   Figure(int width, int height, std::string title);
   // The reference stays valid until the next panel() call.
   Panel& panel(std::string xLabel, std::string yLabel);
-  // Throws std::runtime_error if the file cannot be written.
+  // By the extension: ".svg" writes SVG; anything else PNG plus its ".svg" twin beside it.
+  // Throws std::runtime_error naming the file if it cannot be written.
   void save(const std::filesystem::path& path);
+  // How many values the last save() drew clipped at a panel's edge, per panel.
+  const std::vector<std::size_t>& clipped() const { return m_clipped; }
 
  private:
   int m_w, m_h;
   std::string m_title;
   std::vector<Panel> m_panels;
+  std::vector<std::size_t> m_clipped;
+  void draw(void* cairoContext);
 };
 
 // RGB8 images as PNG (rows top to bottom). Throw std::runtime_error naming the file.

@@ -124,7 +124,7 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   cv::Mat frame(opt.height, opt.width, CV_8UC3);
   std::size_t next = 0;
   const auto frames = static_cast<std::size_t>(std::ceil(end * opt.fps));
-  duet::Progress progress("concert video: rendering");
+  duet::Progress progress("rendering the concert video");
   double refS = 0;
   motion::PoseSequence shown;
   for (std::size_t k = 0; k < frames; ++k) {
