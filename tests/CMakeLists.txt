@@ -24,6 +24,7 @@ endfunction()
 duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp LIBS animator_motion)
 duet_library_tests(animator_io SOURCES unit/animator_io/test_session.cpp LIBS animator_io)
 duet_library_tests(plot SOURCES unit/plot/test_plot.cpp LIBS plot)
+duet_library_tests(configs SOURCES unit/configs/test_config_docs.cpp LIBS tracker_core animator_config animator_motion)
 
 # Realtime safety: the audio callbacks' bodies under a process-wide allocator and mutex
 # interposer (its own executable, so nothing else runs under it).

@@ -1,6 +1,8 @@
 #include "common/config.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -42,8 +44,9 @@ std::string fmt(double v) {
 }
 }  // namespace
 
-void Reader::number(const char* key, double& value, double min, double max, bool minOpen,
-                    bool maxOpen) {
+void Reader::number(const char* key, double& value, Range range, const char*) {
+  const double min = range.lo, max = range.hi;
+  const bool minOpen = range.loOpen, maxOpen = range.hiOpen;
   const auto* j = find(key);
   if (!j) return;
   if (!j->is_number()) {
@@ -60,7 +63,7 @@ void Reader::number(const char* key, double& value, double min, double max, bool
   value = v;
 }
 
-void Reader::integer(const char* key, int& value, int min, int max) {
+void Reader::integer(const char* key, int& value, int min, int max, const char*) {
   const auto* j = find(key);
   if (!j) return;
   if (!j->is_number_integer()) {
@@ -76,7 +79,7 @@ void Reader::integer(const char* key, int& value, int min, int max) {
   value = static_cast<int>(v);
 }
 
-void Reader::boolean(const char* key, bool& value) {
+void Reader::boolean(const char* key, bool& value, const char*) {
   const auto* j = find(key);
   if (!j) return;
   if (!j->is_boolean()) {
@@ -86,7 +89,7 @@ void Reader::boolean(const char* key, bool& value) {
   value = j->get<bool>();
 }
 
-void Reader::string(const char* key, std::string& value, const std::vector<std::string>& allowed) {
+void Reader::string(const char* key, std::string& value, const char*, const std::vector<std::string>& allowed) {
   const auto* j = find(key);
   if (!j) return;
   if (!j->is_string()) {
@@ -119,6 +122,71 @@ void Reader::strings(const char* key, std::vector<std::string>& value) {
     v.push_back((*j)[i].get<std::string>());
   }
   value = std::move(v);
+}
+
+void Reader::section(const char* key, const std::function<void(Visitor&)>& body) {
+  Reader child(find(key), dotted(key), m_errors);
+  body(child);
+  child.finish();
+}
+
+void Writer::section(const char* key, const std::function<void(Visitor&)>& body) {
+  nlohmann::json& node = (*m_out)[key];
+  node = nlohmann::json::object();
+  Writer child(&node, dotted(key));
+  body(child);
+}
+
+namespace {
+// The shortest text that reads back to v: fixed point for everyday sizes (30, 0.0015), an
+// exponent for the rest (1e+15).
+std::string shortest(double v) {
+  char buf[64];
+  const double a = std::fabs(v);
+  if (v == 0 || (a >= 1e-4 && a < 1e7)) {
+    for (int decimals = 0; decimals <= 17; ++decimals) {
+      std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+      if (std::strtod(buf, nullptr) == v) return buf;
+    }
+  }
+  for (int digits = 1; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) return buf;
+  }
+  return buf;
+}
+}  // namespace
+
+void Doc::number(const char* key, double& value, Range r, const char* doc) {
+  m_rows->push_back({dotted(key), shortest(value),
+                     std::string(r.loOpen ? "(" : "[") + shortest(r.lo) + ", " + shortest(r.hi) + (r.hiOpen ? ")" : "]"), doc});
+}
+void Doc::integer(const char* key, int& value, int lo, int hi, const char* doc) {
+  m_rows->push_back({dotted(key), std::to_string(value), "[" + std::to_string(lo) + ", " + std::to_string(hi) + "] integer", doc});
+}
+void Doc::boolean(const char* key, bool& value, const char* doc) {
+  m_rows->push_back({dotted(key), value ? "true" : "false", "true / false", doc});
+}
+void Doc::string(const char* key, std::string& value, const char* doc, const std::vector<std::string>& allowed) {
+  std::string range;
+  for (const auto& a : allowed) range += (range.empty() ? "" : " / ") + ("`" + a + "`");
+  m_rows->push_back({dotted(key), value.empty() ? "\"\"" : "`" + value + "`", range.empty() ? "text" : range, doc});
+}
+void Doc::section(const char* key, const std::function<void(Visitor&)>& body) {
+  Doc child(m_rows, dotted(key));
+  body(child);
+}
+
+std::string markdownTable(const std::vector<DocRow>& rows) {
+  auto cell = [](const std::string& s) {
+    std::string out;
+    for (char c : s) out += c == '|' ? std::string("\\|") : std::string(1, c);
+    return out;
+  };
+  std::string t = "| key | default | range | meaning |\n|---|---|---|---|\n";
+  for (const auto& r : rows)
+    t += "| `" + r.key + "` | " + cell(r.value) + " | " + cell(r.range) + " | " + cell(r.doc) + " |\n";
+  return t;
 }
 
 Reader Reader::child(const char* key) { return Reader(find(key), dotted(key), m_errors); }

@@ -36,17 +36,25 @@ struct NumberKey {
   const char* name;
   double GateConfig::*field;
   double lo, hi;
+  const char* doc;
 };
 constexpr NumberKey kNumbers[] = {
-    {"liveAheadSeconds", &GateConfig::liveAheadSeconds, 0.005, 10},
-    {"liveBehindSeconds", &GateConfig::liveBehindSeconds, 0.05, 60},
-    {"maxPacketsPerSecond", &GateConfig::maxPacketsPerSecond, 1, 100000},
-    {"seqSlack", &GateConfig::seqSlack, 0, 100000},
-    {"positionJumpSeconds", &GateConfig::positionJumpSeconds, 0.05, 1e6},
-    {"tempoStepRatio", &GateConfig::tempoStepRatio, 1.01, 1000},
-    {"confirmSeconds", &GateConfig::confirmSeconds, 0, 10},
-    {"sessionSilenceSeconds", &GateConfig::sessionSilenceSeconds, 0, 60},
-    {"maxLiveSeconds", &GateConfig::maxLiveSeconds, 3600, 1e15},
+    {"liveAheadSeconds", &GateConfig::liveAheadSeconds, 0.005, 10, "a packet whose live time is further ahead of the receive clock's (arrival − fastest "
+     "offset) is `implausible` (`live_ahead`)"},
+    {"liveBehindSeconds", &GateConfig::liveBehindSeconds, 0.05, 60, "... or further behind it (`live_behind`)"},
+    {"maxPacketsPerSecond", &GateConfig::maxPacketsPerSecond, 1, 100000, "`seq` may run ahead of the last accepted one by this per second of receive time since it "
+     "..."},
+    {"seqSlack", &GateConfig::seqSlack, 0, 100000, "... plus this many; further is a `seq_jump`"},
+    {"positionJumpSeconds", &GateConfig::positionJumpSeconds, 0.05, 1e6, "while tracking, a position further than this (+ half the live time since the last packet) "
+     "from the last one extrapolated at its tempo is a `position_jump`; keep it below "
+     "`follower.resyncSeconds`, so a packet that passes never makes the violin seek"},
+    {"tempoStepRatio", &GateConfig::tempoStepRatio, 1.01, 1000, "a tempo that changes by more than this factor from one packet to the next (within 1 s) is "
+     "a `tempo_jump`"},
+    {"confirmSeconds", &GateConfig::confirmSeconds, 0, 10, "... spanning at least this much receive time"},
+    {"sessionSilenceSeconds", &GateConfig::sessionSilenceSeconds, 0, 60, "a new session is followed at once when the current one has sent nothing for this long (a "
+     "tracker that restarted)"},
+    {"maxLiveSeconds", &GateConfig::maxLiveSeconds, 3600, 1e15, "a live time beyond this (31 years: no input stream runs that long) is `live_absurd`, even "
+     "in the first packet of a session"},
 };
 constexpr int kConfirmPacketsMax = 100;
 }  // namespace
@@ -63,18 +71,18 @@ std::vector<std::string> validate(const GateConfig& c) {
   return e;
 }
 
+void fields(duet::config::Visitor& r, GateConfig& c) {
+  for (const auto& k : kNumbers) r.number(k.name, c.*k.field, {k.lo, k.hi}, k.doc);
+  r.integer("confirmPackets", c.confirmPackets, 1, kConfirmPacketsMax, "a change of the stream (a jump, a new session) is followed once this many consecutive "
+          "packets agree with it and none with the old stream ...");
+}
+
 void readConfig(duet::config::Reader& r, GateConfig& c) {
-  for (const auto& k : kNumbers) r.number(k.name, c.*k.field, k.lo, k.hi);
-  r.integer("confirmPackets", c.confirmPackets, 1, kConfirmPacketsMax);
+  fields(r, c);
   r.finish();
 }
 
-nlohmann::json toJson(const GateConfig& c) {
-  nlohmann::json j;
-  for (const auto& k : kNumbers) j[k.name] = c.*k.field;
-  j["confirmPackets"] = c.confirmPackets;
-  return j;
-}
+nlohmann::json toJson(const GateConfig& c) { return duet::config::write(c); }
 
 double Gate::offsetOf(const Position& p, double arrival) noexcept {
   const double latency = p.latencyS > 0 && p.latencyS <= kMaxBelievedLatencyS ? p.latencyS : 0.0;

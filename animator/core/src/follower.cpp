@@ -31,16 +31,25 @@ bool LiveClock::observe(const protocol::v1::Position& p, double arrival, bool re
   return false;
 }
 
+void fields(duet::config::Visitor& r, FollowerConfig& c) {
+  r.number("correctionSeconds", c.correctionSeconds, {0.01, 10}, "time constant for making up small position errors by running slightly faster or slower");
+  r.number("integralSeconds", c.integralSeconds, {0, 60}, "time constant of the learnt rate bias: a persistent gap between the packets' tempo and "
+          "the rate their positions advance at (a tempo that lags an accelerando) is integrated away "
+          "instead of leaving `(rate - tempo) × correctionSeconds` of constant lag; `4 × "
+          "correctionSeconds` is critically damped, 0 turns it off");
+  r.number("maxBiasRatio", c.maxBiasRatio, {0, 1}, "the learnt bias stays within this fraction of the tempo");
+  r.number("integralAfterSeconds", c.integralAfterSeconds, {0, 60}, "the bias learns only from this far into a tracker session (the first seconds' errors are "
+          "the clock settling and lock-on, not a tempo's)");
+  r.number("resyncSeconds", c.resyncSeconds, {0.05, 30}, "errors larger than this jump (all notes released, then playing resumes there)");
+  r.number("holdSeconds", c.holdSeconds, {0, 60}, "keep playing at the last tempo this long when the tracker is lost or packets stop");
+  r.number("maxRateRatio", c.maxRateRatio, {1, 8}, "a correction never runs faster than this times the tempo");
+  r.number("relockAfterSeconds", c.relockAfterSeconds, {0.02, 10}, "no packet for this long (live time), or the tracker back from lost, counts as an outage");
+  r.number("relockToleranceSeconds", c.relockToleranceSeconds, {0, 1}, "after an outage, the first packet closes a larger error at once (re-lock) instead of over "
+          "`correctionSeconds`");
+}
+
 void readConfig(duet::config::Reader& r, FollowerConfig& c) {
-  r.number("correctionSeconds", c.correctionSeconds, 0.01, 10);
-  r.number("integralSeconds", c.integralSeconds, 0, 60);
-  r.number("maxBiasRatio", c.maxBiasRatio, 0, 1);
-  r.number("integralAfterSeconds", c.integralAfterSeconds, 0, 60);
-  r.number("resyncSeconds", c.resyncSeconds, 0.05, 30);
-  r.number("holdSeconds", c.holdSeconds, 0, 60);
-  r.number("maxRateRatio", c.maxRateRatio, 1, 8);
-  r.number("relockAfterSeconds", c.relockAfterSeconds, 0.02, 10);
-  r.number("relockToleranceSeconds", c.relockToleranceSeconds, 0, 1);
+  fields(r, c);
   r.finish();
 }
 

@@ -78,34 +78,33 @@ BeatGrid BeatGrid::regular(double beatSeconds, int beatsPerBar, double untilS) {
   return g;
 }
 
+void fields(duet::config::Visitor& r, GeneratorConfig& c) {
+  r.number("fps", c.fps, {1, 240}, "frames per second of the pose sequence (`--fps` on `duet motion`)");
+  r.number("slurMaxGapSeconds", c.slurMaxGapSeconds, {0, 1}, "short notes this close (or overlapping) share a stroke (a slur group)");
+  r.number("slurMaxNoteSeconds", c.slurMaxNoteSeconds, {0, 10}, "... if each is at most this long");
+  r.integer("slurMaxNotes", c.slurMaxNotes, 1, 64, "... and at most this many in a group");
+  r.number("slurMaxSeconds", c.slurMaxSeconds, {0, 30}, "... lasting at most this long together (notes marked slurred by CC 68 join regardless, up "
+          "to 4× this)");
+  r.number("bowSpeed", c.bowSpeed, {0.01, 20}, "bow travel per second of sound at mezzo-forte, in bow units (the whole bow is 2: frog −1 "
+          "to tip +1)");
+  r.number("dynamicsRange", c.dynamicsRange, {0, 1.5}, "the speed scales by `1 − range/2 + range · velocity/127`: louder, more bow");
+  r.number("minStroke", c.minStroke, {0.01, 2}, "the shortest stroke (bow units)");
+  r.number("restLiftSeconds", c.restLiftSeconds, {0, 10}, "rests at least this long lift the bow off the string");
+  r.number("liftMetres", c.liftMetres, {0, 0.3}, "how far the bow hand rises in a lift");
+  r.number("neckShiftMetres", c.neckShiftMetres, {0, 0.3}, "the left hand's travel along the neck from first position to the highest");
+  r.number("swayMetres", c.swayMetres, {0, 0.2}, "the upper body's lean with the phrase");
+  r.number("phraseBars", c.phraseBars, {0.25, 64}, "one lean to each side per this many bars");
+  r.number("nodMetres", c.nodMetres, {0, 0.1}, "the head's nod on each beat");
+  r.number("crossingSeconds", c.crossingSeconds, {0.001, 1}, "time constant of a string crossing (the bow arm's height per string)");
+  r.number("shiftSeconds", c.shiftSeconds, {0.001, 1}, "time constant of a left-hand shift");
+}
+
 void readConfig(duet::config::Reader& r, GeneratorConfig& c) {
-  r.number("fps", c.fps, 1, 240);
-  r.number("slurMaxGapSeconds", c.slurMaxGapSeconds, 0, 1);
-  r.number("slurMaxNoteSeconds", c.slurMaxNoteSeconds, 0, 10);
-  r.integer("slurMaxNotes", c.slurMaxNotes, 1, 64);
-  r.number("slurMaxSeconds", c.slurMaxSeconds, 0, 30);
-  r.number("bowSpeed", c.bowSpeed, 0.01, 20);
-  r.number("dynamicsRange", c.dynamicsRange, 0, 1.5);
-  r.number("minStroke", c.minStroke, 0.01, 2);
-  r.number("restLiftSeconds", c.restLiftSeconds, 0, 10);
-  r.number("liftMetres", c.liftMetres, 0, 0.3);
-  r.number("neckShiftMetres", c.neckShiftMetres, 0, 0.3);
-  r.number("swayMetres", c.swayMetres, 0, 0.2);
-  r.number("phraseBars", c.phraseBars, 0.25, 64);
-  r.number("nodMetres", c.nodMetres, 0, 0.1);
-  r.number("crossingSeconds", c.crossingSeconds, 0.001, 1);
-  r.number("shiftSeconds", c.shiftSeconds, 0.001, 1);
+  fields(r, c);
   r.finish();
 }
 
-nlohmann::json toJson(const GeneratorConfig& c) {
-  return {{"fps", c.fps}, {"slurMaxGapSeconds", c.slurMaxGapSeconds}, {"slurMaxNoteSeconds", c.slurMaxNoteSeconds},
-          {"slurMaxNotes", c.slurMaxNotes}, {"slurMaxSeconds", c.slurMaxSeconds}, {"bowSpeed", c.bowSpeed},
-          {"dynamicsRange", c.dynamicsRange}, {"minStroke", c.minStroke}, {"restLiftSeconds", c.restLiftSeconds},
-          {"liftMetres", c.liftMetres}, {"neckShiftMetres", c.neckShiftMetres}, {"swayMetres", c.swayMetres},
-          {"phraseBars", c.phraseBars}, {"nodMetres", c.nodMetres}, {"crossingSeconds", c.crossingSeconds},
-          {"shiftSeconds", c.shiftSeconds}};
-}
+nlohmann::json toJson(const GeneratorConfig& c) { return duet::config::write(c); }
 
 std::vector<Stroke> planStrokes(const std::vector<BowNote>& notes, const GeneratorConfig& cfg) {
   std::vector<Stroke> strokes;

@@ -7,36 +7,46 @@
 
 namespace tracker {
 
-void readConfig(duet::config::Reader& r, AlignmentConfig& c) {
-  r.number("transcriptionWeight", c.transcriptionWeight, 0, 1);
-  r.string("transcription", c.transcription);
-  r.number("transcriptionFloor", c.transcriptionFloor, 1e-6, 10);
-  r.number("straightenSeconds", c.straightenSeconds, 0, 60);
-  r.number("anchorThreshold", c.anchorThreshold, 0, 1);
-  r.number("anchorToleranceSeconds", c.anchorToleranceSeconds, 0, 1);
-  r.finish();
-  if (c.transcriptionWeight > 0 && c.transcription.empty())
-    r.error(r.path() + ".transcription must name a model when transcriptionWeight > 0");
+void fields(duet::config::Visitor& r, AlignmentConfig& c) {
+  r.number("transcriptionWeight", c.transcriptionWeight, {0, 1}, "the rehearsal's alignment to the reference (`tracker/alignment.hpp`): the share of "
+          "basic-pitch's windowed onset activations in each frame, the rest the features above; "
+          "offline they come with no delay. 1: the onsets alone (no features); 0: the features "
+          "alone, the model is not loaded. `duet eval tracking` defaults to 0.9: a concert's piano "
+          "microphone hears the violin too. Measured in `tracker/README.md`, \"Offline alignment\"");
+  r.string("transcription", c.transcription, "the model's folder, as `features.transcription`");
+  r.number("transcriptionFloor", c.transcriptionFloor, {1e-6, 10}, "the onset part's \"nothing here\" value");
+  r.number("straightenSeconds", c.straightenSeconds, {0, 60}, "staircases in the path at least this long (one side lingers, then the other catches up) "
+          "become straight lines; 0: off. The anchors do more (0.5 s gave the adagio 63.7 -> 70.7% "
+          "where the anchors gave 100%)");
+  r.number("anchorThreshold", c.anchorThreshold, {0, 1}, "onset anchors: where the path pairs an onset of the one recording (a peak of its "
+          "strongest key's onset activation at least this high) with one of the other within "
+          "`anchorToleranceSeconds`, the two are paired exactly and between anchors the path is a "
+          "straight line (held notes and rests at the music's steady time); 0: the DTW path as it "
+          "is. Needs the transcription (a weight > 0)");
+  r.number("anchorToleranceSeconds", c.anchorToleranceSeconds, {0, 1}, "how far from the path the other side's onset may be");
+  r.check(!(c.transcriptionWeight > 0 && c.transcription.empty()), r.dotted("transcription") + " must name a model when transcriptionWeight > 0");
 }
 
-nlohmann::json toJson(const AlignmentConfig& c) {
-  return {{"transcriptionWeight", c.transcriptionWeight},
-          {"transcription", c.transcription},
-          {"transcriptionFloor", c.transcriptionFloor},
-          {"straightenSeconds", c.straightenSeconds},
-          {"anchorThreshold", c.anchorThreshold},
-          {"anchorToleranceSeconds", c.anchorToleranceSeconds}};
+void readConfig(duet::config::Reader& r, AlignmentConfig& c) {
+  fields(r, c);
+  r.finish();
+}
+
+nlohmann::json toJson(const AlignmentConfig& c) { return duet::config::write(c); }
+
+void fields(duet::config::Visitor& r, DtwConfig& c) {
+  r.integer("radius", c.radius, 1, 1000, "band half-width of the multiscale DTW at each level, frames");
+  int full = static_cast<int>(c.fullBelow);
+  r.integer("fullBelow", full, 4, 20000, "sequences this short are aligned in full");
+  c.fullBelow = static_cast<std::size_t>(full);
 }
 
 void readConfig(duet::config::Reader& r, DtwConfig& c) {
-  r.integer("radius", c.radius, 1, 1000);
-  int full = static_cast<int>(c.fullBelow);
-  r.integer("fullBelow", full, 4, 20000);
-  c.fullBelow = static_cast<std::size_t>(full);
+  fields(r, c);
   r.finish();
 }
 
-nlohmann::json toJson(const DtwConfig& c) { return {{"radius", c.radius}, {"fullBelow", c.fullBelow}}; }
+nlohmann::json toJson(const DtwConfig& c) { return duet::config::write(c); }
 
 int activationRows(const NoteActivations& a, std::size_t rows, const FeatureConfig& fc, double noteWeight,
                    double onsetWeight, double floor, float* out, std::size_t stride) {

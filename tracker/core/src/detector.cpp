@@ -8,11 +8,20 @@
 
 namespace tracker {
 
+void fields(duet::config::Visitor& r, DetectorConfig& c) {
+  r.number("templateSeconds", c.templateSeconds, {0.1, 5}, "the rehearsal's opening the music detector looks for");
+  r.number("threshold", c.threshold, {0, 1, true}, "mean match cost below which the opening is recognised (steps (1,1), (1,2), (2,1): the "
+          "opening at 0.5x to 2x)");
+  r.number("minLevelDb", c.minLevelDb, {-140, 0}, "quieter frames never count as music");
+  r.boolean("squeezedStart", c.squeezedStart, "a match that spans fewer live frames than the template (it fires before the live reaches "
+          "the template's end, a path squeezed through a held chord) starts the tracker at the "
+          "template's first frame plus those live frames, as at the rehearsal's tempo; false: at the "
+          "template's end. An opening truly played at 2x starts half a template behind "
+          "(`tracker/README.md`, sixteenth session)");
+}
+
 void readConfig(duet::config::Reader& r, DetectorConfig& c) {
-  r.number("templateSeconds", c.templateSeconds, 0.1, 5);
-  r.number("threshold", c.threshold, 0, 1, true);
-  r.number("minLevelDb", c.minLevelDb, -140, 0);
-  r.boolean("squeezedStart", c.squeezedStart);
+  fields(r, c);
   r.finish();
 }
 

@@ -6,12 +6,16 @@
 
 namespace tracker {
 
+void fields(duet::config::Visitor& r, EstimatorConfig& c) {
+  r.number("windowSeconds", c.windowSeconds, {0.3, 60}, "live audio the rough position estimator matches against the whole rehearsal");
+  r.number("intervalSeconds", c.intervalSeconds, {0.1, 60}, "a new scan this often; each scan is spread over this much live time");
+  r.integer("poolFrames", c.poolFrames, 1, 50, "20 ms frames per low-resolution (chroma) frame");
+  r.integer("candidates", c.candidates, 1, 16, "candidates per scan");
+  r.number("separationSeconds", c.separationSeconds, {0.1, 600}, "minimum distance between candidates");
+}
+
 void readConfig(duet::config::Reader& r, EstimatorConfig& c) {
-  r.number("windowSeconds", c.windowSeconds, 0.3, 60);
-  r.number("intervalSeconds", c.intervalSeconds, 0.1, 60);
-  r.integer("poolFrames", c.poolFrames, 1, 50);
-  r.integer("candidates", c.candidates, 1, 16);
-  r.number("separationSeconds", c.separationSeconds, 0.1, 600);
+  fields(r, c);
   r.finish();
 }
 

@@ -6,37 +6,54 @@
 #include "common/error.hpp"
 
 namespace tracker {
+void fields(duet::config::Visitor& r, FeatureConfig& c) {
+  r.integer("sampleRate", c.sampleRate, 8000, 96000, "analysis rate; every input is converted to it (the polyphase resampler, "
+          "`common/resampler.hpp`; libsamplerate for odd ratios)");
+  r.integer("hopSamples", c.hopSamples, 32, 8192, "hop: 441 at 22050 Hz = 20 ms, one frame and one packet per hop");
+  r.integer("windowSamples", c.windowSamples, 256, 16384, "FFT window (Hann), 93 ms, ending at the frame time (causal)");
+  r.number("linearBelowHz", c.linearBelowHz, {0, 2000}, "FFT bins below this stay linear; above, one bin per semitone");
+  r.number("maxHz", c.maxHz, {1000, 48000}, "highest frequency used");
+  r.number("compression", c.compression, {0, 1e6, true}, "s = log(1 + compression · power)");
+  r.number("onsetWeight", c.onsetWeight, {0, 1}, "share of the rectified spectral difference (onsets) in the frame cost");
+  r.number("chromaWeight", c.chromaWeight, {0, 1}, "share of a 12-bin chroma of the spectrum (robust to another piano and octave balance); "
+          "the spectrum gets what the other parts leave");
+  r.number("silenceDb", c.silenceDb, {-140, 0}, "frames quieter than this (RMS, dBFS) are silence");
+  r.number("spectrumFloor", c.spectrumFloor, {0, 1e6, true}, "the spectrum part's \"nothing here\" dimension: a silent frame is (0, ..., 0, floor), "
+          "normalised (see `tracker/core/include/tracker/features.hpp`)");
+  r.number("onsetFloor", c.onsetFloor, {0, 1e6, true}, "the onset part's \"nothing here\" dimension, as `spectrumFloor`");
+  r.number("noiseSubtract", c.noiseSubtract, {0, 100}, "stationary noise removal: this times the per-bin minimum power over `noiseWindowSeconds` "
+          "is subtracted before compression (0: off)");
+  r.number("noiseWindowSeconds", c.noiseWindowSeconds, {0.5, 120}, "window of that minimum");
+  r.number("onsetDecaySeconds", c.onsetDecaySeconds, {0, 5}, "onsets decay with this time constant instead of vanishing the next frame, so the frames "
+          "after an onset still say which notes began (0: off)");
+  r.number("embeddingWeight", c.embeddingWeight, {0, 1}, "share of the learned frame embedding (`tracker/embedding.hpp`: the same music on another "
+          "piano, in a hall, with the violin leaking, lands close); 0: none, the model is not "
+          "loaded. A bundle made without this key keeps 0");
+  r.string("embedding", c.embedding, "the embedding's weight file: a name is `models/<name>.bin` in the data folder; a path "
+          "contains `/` or ends in `.bin`. Its analysis (rate, hop, window, bins) must be the "
+          "features'");
+  r.number("transcriptionWeight", c.transcriptionWeight, {0, 1}, "share of the transcription part: basic-pitch's onset activations for the 88 keys, "
+          "streamed (`tracker/transcriber.hpp`); 0: none, the model is not loaded. The network looks "
+          "ahead, so every part of a frame comes out `delayFrames()` late (10 frames, 200 ms, at the "
+          "defaults) on both sides and the tracker carries its position forward by that delay at the "
+          "tempo. Needs `sampleRate` 22050. A bundle made without this key keeps 0");
+  r.string("transcription", c.transcription, "the model's folder: a name is `models/<name>/` in the data folder; a path contains `/`");
+  r.integer("transcriptionLookahead", c.transcriptionLookahead, 0, 16, "frames (11.6 ms) of audio the stream's CQT waits for past a frame's centre; its latency "
+          "is this + 10 frames (the onset head's own look-ahead). Less is sooner and worse: 2 frames "
+          "gave 37.6% within 100 ms offline on a generated piece where 8 gave 64.8% and 16 70.1%");
+  r.number("transcriptionFloor", c.transcriptionFloor, {1e-6, 10}, "the transcription part's \"nothing here\" value: a frame with no onsets is (0, ..., 0, "
+          "floor), normalised");
+  r.check(!(c.transcriptionWeight > 0 && c.transcription.empty()), r.dotted("transcription") + " must name a model when transcriptionWeight > 0");
+  r.check(!(c.transcriptionWeight > 0 && c.sampleRate != TranscriberModel::kSampleRate), r.dotted("sampleRate") + " must be 22050 when transcriptionWeight > 0 (the transcription model's rate)");
+  r.check(!(c.embeddingWeight > 0 && c.embedding.empty()), r.dotted("embedding") + " must name a model when embeddingWeight > 0");
+  r.check(!(c.windowSamples < c.hopSamples), r.dotted("windowSamples") + " must be >= hopSamples");
+  r.check(!(c.maxHz > c.sampleRate / 2.0), r.dotted("maxHz") + " must be <= sampleRate / 2");
+  r.check(!(c.onsetWeight + c.chromaWeight + c.embeddingWeight + c.transcriptionWeight > 1.0), r.dotted("onsetWeight") + " + chromaWeight + embeddingWeight + transcriptionWeight must be <= 1");
+}
+
 void readConfig(duet::config::Reader& r, FeatureConfig& c) {
-  r.integer("sampleRate", c.sampleRate, 8000, 96000);
-  r.integer("hopSamples", c.hopSamples, 32, 8192);
-  r.integer("windowSamples", c.windowSamples, 256, 16384);
-  r.number("linearBelowHz", c.linearBelowHz, 0, 2000);
-  r.number("maxHz", c.maxHz, 1000, 48000);
-  r.number("compression", c.compression, 0, 1e6, true);
-  r.number("onsetWeight", c.onsetWeight, 0, 1);
-  r.number("chromaWeight", c.chromaWeight, 0, 1);
-  r.number("silenceDb", c.silenceDb, -140, 0);
-  r.number("spectrumFloor", c.spectrumFloor, 0, 1e6, true);
-  r.number("onsetFloor", c.onsetFloor, 0, 1e6, true);
-  r.number("noiseSubtract", c.noiseSubtract, 0, 100);
-  r.number("noiseWindowSeconds", c.noiseWindowSeconds, 0.5, 120);
-  r.number("onsetDecaySeconds", c.onsetDecaySeconds, 0, 5);
-  r.number("embeddingWeight", c.embeddingWeight, 0, 1);
-  r.string("embedding", c.embedding);
-  r.number("transcriptionWeight", c.transcriptionWeight, 0, 1);
-  r.string("transcription", c.transcription);
-  r.integer("transcriptionLookahead", c.transcriptionLookahead, 0, 16);
-  r.number("transcriptionFloor", c.transcriptionFloor, 1e-6, 10);
+  fields(r, c);
   r.finish();
-  if (c.transcriptionWeight > 0 && c.transcription.empty())
-    r.error(r.path() + ".transcription must name a model when transcriptionWeight > 0");
-  if (c.transcriptionWeight > 0 && c.sampleRate != TranscriberModel::kSampleRate)
-    r.error(r.path() + ".sampleRate must be 22050 when transcriptionWeight > 0 (the transcription model's rate)");
-  if (c.embeddingWeight > 0 && c.embedding.empty()) r.error(r.path() + ".embedding must name a model when embeddingWeight > 0");
-  if (c.windowSamples < c.hopSamples) r.error(r.path() + ".windowSamples must be >= hopSamples");
-  if (c.maxHz > c.sampleRate / 2.0) r.error(r.path() + ".maxHz must be <= sampleRate / 2");
-  if (c.onsetWeight + c.chromaWeight + c.embeddingWeight + c.transcriptionWeight > 1.0)
-    r.error(r.path() + ".onsetWeight + chromaWeight + embeddingWeight + transcriptionWeight must be <= 1");
 }
 
 void readBundleConfig(const nlohmann::json& featureConfig, duet::config::Reader& r, FeatureConfig& c) {
@@ -48,18 +65,7 @@ void readBundleConfig(const nlohmann::json& featureConfig, duet::config::Reader&
   readConfig(r, c);
 }
 
-nlohmann::json toJson(const FeatureConfig& c) {
-  return {{"sampleRate", c.sampleRate},       {"hopSamples", c.hopSamples},
-          {"windowSamples", c.windowSamples}, {"linearBelowHz", c.linearBelowHz},
-          {"maxHz", c.maxHz},                 {"compression", c.compression},
-          {"onsetWeight", c.onsetWeight}, {"chromaWeight", c.chromaWeight},     {"silenceDb", c.silenceDb},
-          {"spectrumFloor", c.spectrumFloor}, {"onsetFloor", c.onsetFloor},
-          {"noiseSubtract", c.noiseSubtract}, {"noiseWindowSeconds", c.noiseWindowSeconds},
-          {"onsetDecaySeconds", c.onsetDecaySeconds}, {"embeddingWeight", c.embeddingWeight},
-          {"embedding", c.embedding}, {"transcriptionWeight", c.transcriptionWeight},
-          {"transcription", c.transcription}, {"transcriptionLookahead", c.transcriptionLookahead},
-          {"transcriptionFloor", c.transcriptionFloor}};
-}
+nlohmann::json toJson(const FeatureConfig& c) { return duet::config::write(c); }
 
 FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
   const int n = cfg.windowSamples;

@@ -9,16 +9,24 @@
 
 namespace tracker {
 
+void fields(duet::config::Visitor& r, OdtwConfig& c) {
+  r.number("backSeconds", c.backSeconds, {0, 30}, "rehearsal window behind a tracker's position (a tracker hardly moves back; other trackers "
+          "catch restarts)");
+  r.number("aheadSeconds", c.aheadSeconds, {0, 60, true}, "rehearsal window ahead of it");
+  r.integer("maxRun", c.maxRun, 0, 100, "extra rehearsal frames a path may take per live frame (slope ≤ maxRun + 1)");
+  r.number("recentSeconds", c.recentSeconds, {0.1, 60}, "time constant of a tracker's recent cost, which the decision compares");
+  r.number("tempoPull", c.tempoPull, {0, 10}, "tie-break toward the tempo's prediction (cost per second of distance); measured harmful, "
+          "off");
+  r.boolean("liveSteps", c.liveSteps, "step pattern: one cell per live frame, cells compared by summed cost (true); the classic "
+          "symmetric pattern with D / L (false), which stalls on fast takes and another piano");
+  r.number("stallPenalty", c.stallPenalty, {0, 10}, "cost added when the path stays on a rehearsal frame for a live frame (live steps)");
+  r.number("skipPenalty", c.skipPenalty, {0, 10}, "cost added per rehearsal frame skipped beyond one per live frame (live steps)");
+  r.number("tempoBand", c.tempoBand, {0, 10}, "the penalty-free steps follow the tempo: only 1 within this of 1×, 0 and 1 below (a slow "
+          "take), 1 and 2 above (a fast one)");
+}
+
 void readConfig(duet::config::Reader& r, OdtwConfig& c) {
-  r.number("backSeconds", c.backSeconds, 0, 30);
-  r.number("aheadSeconds", c.aheadSeconds, 0, 60, true);
-  r.integer("maxRun", c.maxRun, 0, 100);
-  r.number("recentSeconds", c.recentSeconds, 0.1, 60);
-  r.number("tempoPull", c.tempoPull, 0, 10);
-  r.boolean("liveSteps", c.liveSteps);
-  r.number("stallPenalty", c.stallPenalty, 0, 10);
-  r.number("skipPenalty", c.skipPenalty, 0, 10);
-  r.number("tempoBand", c.tempoBand, 0, 10);
+  fields(r, c);
   r.finish();
 }
 

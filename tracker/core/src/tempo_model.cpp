@@ -5,28 +5,49 @@
 
 namespace tracker {
 
+void fields(duet::config::Visitor& r, TempoModelConfig& c) {
+  r.number("gain", c.gain, {0, 1}, "share of the model–tracker disagreement corrected per frame with a clear onset");
+  r.number("baseWeight", c.baseWeight, {0, 1}, "the same for a frame without onsets");
+  r.number("tempoWindowSeconds", c.tempoWindowSeconds, {0.5, 30}, "live time of the onset-weighted tempo regression");
+  r.number("jumpSeconds", c.jumpSeconds, {0.05, 60}, "a larger disagreement lasting this long (and backed by the evidence) makes the model jump");
+  r.number("jumpHoldSeconds", c.jumpHoldSeconds, {0, 10}, "a larger disagreement lasting this long (and backed by the evidence) makes the model jump");
+  r.number("minTempo", c.minTempo, {0.05, 1}, "bounds of the tempo (rehearsal seconds per live second)");
+  r.number("maxTempo", c.maxTempo, {1, 10}, "bounds of the tempo (rehearsal seconds per live second)");
+  r.number("evidenceScale", c.evidenceScale, {0, 1}, "the pull also needs the audio to match the tracker better than the model by this much "
+          "(recent local costs)");
+  r.number("evidenceSeconds", c.evidenceSeconds, {0.02, 10}, "averaging time of that evidence");
+  r.number("onsetThreshold", c.onsetThreshold, {0, 20}, "a live frame's onset weight counts each bin's onset memory only above this (compressed "
+          "power units): a hall's tail rises by 0.1-0.7 as it decays, a struck note by several units");
+  r.number("onsetEnergy", c.onsetEnergy, {0.01, 1e4}, "the weight is E / (E + mix(this, `onsetEnergyExplained`, rho) + `onsetBackground` × B × "
+          "(1 − rho)), E being the sum of the squared rises above the threshold, B its recent "
+          "background, rho the share of B the reference explains (below)");
+  r.number("onsetBackground", c.onsetBackground, {0, 100}, "B is E's recent background (this time constant, spikes clipped): a hall's tail, held "
+          "against E, does not pull the model. 0: the plain share E / (E + `onsetEnergy`)");
+  r.number("onsetBackgroundSeconds", c.onsetBackgroundSeconds, {0.05, 60}, "B is E's recent background (this time constant, spikes clipped): a hall's tail, held "
+          "against E, does not pull the model. 0: the plain share E / (E + `onsetEnergy`)");
+  r.number("onsetReferenceBackground", c.onsetReferenceBackground, {0, 10}, "the reference's own background at the chosen tracker's place, times this, explains a "
+          "share rho = min(1, that / B) of B: a pedalled passage's sustain is in the reference, a "
+          "hall's tail is not. 0: B is never explained (the fourteenth session's \"reverberant\" "
+          "setting: rendered halls about as good, real pianists' pedalled pairs 2 points worse; "
+          "`tracker/README.md`, sixteenth session)");
+  r.number("onsetEnergyExplained", c.onsetEnergyExplained, {1e-3, 100}, "the weight's floor where the reference explains all of B (the plain share's)");
+  r.number("staleCost", c.staleCost, {0, 2}, "a frame whose local cost at the chosen tracker exceeds the tracker's recent cost by this "
+          "much does not pull the model (an onset the tracker has not matched yet); 0: off");
+  r.number("backwardSeconds", c.backwardSeconds, {0, 5}, "a frame at which the chosen tracker is more than a frame behind its own furthest position "
+          "of this long does not pull the model (a path that turns back at a new chord); 0: off");
+  r.number("referenceOnsetFloor", c.referenceOnsetFloor, {0, 1}, "a live onset's weight where the reference has no onset near the chosen tracker's place, "
+          "as a share of its weight where it has one (a quiet note under a loud chord's sustain the "
+          "tracker has not reached yet); 1: off");
+  r.number("referenceOnsetSeconds", c.referenceOnsetSeconds, {0, 1}, "how far from the tracker's place a reference onset counts (a frame or two off the onset "
+          "is at it)");
+  r.number("referenceOnsetShare", c.referenceOnsetShare, {1e-3, 1}, "a reference frame is an onset (1) when its onset energy is this share of the largest "
+          "within `referenceOnsetWindowSeconds`, less in proportion below it");
+  r.number("referenceOnsetWindowSeconds", c.referenceOnsetWindowSeconds, {0, 10}, "the window, either side, of that largest energy (at least `onsetEnergy`, so a rest's "
+          "noise is no onset)");
+}
+
 void readConfig(duet::config::Reader& r, TempoModelConfig& c) {
-  r.number("gain", c.gain, 0, 1);
-  r.number("baseWeight", c.baseWeight, 0, 1);
-  r.number("tempoWindowSeconds", c.tempoWindowSeconds, 0.5, 30);
-  r.number("jumpSeconds", c.jumpSeconds, 0.05, 60);
-  r.number("jumpHoldSeconds", c.jumpHoldSeconds, 0, 10);
-  r.number("minTempo", c.minTempo, 0.05, 1);
-  r.number("maxTempo", c.maxTempo, 1, 10);
-  r.number("evidenceScale", c.evidenceScale, 0, 1);
-  r.number("evidenceSeconds", c.evidenceSeconds, 0.02, 10);
-  r.number("onsetThreshold", c.onsetThreshold, 0, 20);
-  r.number("onsetEnergy", c.onsetEnergy, 0.01, 1e4);
-  r.number("onsetBackground", c.onsetBackground, 0, 100);
-  r.number("onsetBackgroundSeconds", c.onsetBackgroundSeconds, 0.05, 60);
-  r.number("onsetReferenceBackground", c.onsetReferenceBackground, 0, 10);
-  r.number("onsetEnergyExplained", c.onsetEnergyExplained, 1e-3, 100);
-  r.number("staleCost", c.staleCost, 0, 2);
-  r.number("backwardSeconds", c.backwardSeconds, 0, 5);
-  r.number("referenceOnsetFloor", c.referenceOnsetFloor, 0, 1);
-  r.number("referenceOnsetSeconds", c.referenceOnsetSeconds, 0, 1);
-  r.number("referenceOnsetShare", c.referenceOnsetShare, 1e-3, 1);
-  r.number("referenceOnsetWindowSeconds", c.referenceOnsetWindowSeconds, 0, 10);
+  fields(r, c);
   r.finish();
 }
 

@@ -7,158 +7,121 @@
 
 namespace tracker {
 
+void fields(duet::config::Visitor& r, TrackerConfig& c) {
+  r.integer("trackers", c.trackers, 1, 8, "online-DTW trackers following their own hypotheses");
+  r.section("odtw", [&](duet::config::Visitor& v) { fields(v, c.odtw); });
+  r.boolean("shortScan", c.shortScan, "a second rough estimator over a short window (`tracker.shortEstimator`): after a restart "
+          "or a skip the long window still holds the music before it for seconds. Its candidates "
+          "start trackers only while the chosen tracker is in trouble and at least 60% of its window "
+          "is clearly above the silence level, and they never replace a tracker that has done better "
+          "than the chosen one over the same frames. Its best candidate confirms a tracker within "
+          "half its separation (`tracker/README.md`, fifteenth session)");
+  r.section("shortEstimator", [&](duet::config::Visitor& v) { fields(v, c.shortEstimator); });
+  r.boolean("anchoredScan", c.anchoredScan, "a third rough estimator, used while the chosen tracker is in trouble: it matches all the "
+          "live audio since the trouble began (the end of the chosen tracker's last 0.2 s at its "
+          "normal cost, or the end of the last pause of 0.1 s or more after it) instead of a fixed "
+          "window. After a restart or a skip that is new music only. Its candidates may replace a "
+          "young tracker that has failed (stood still with local costs above the chosen tracker's, "
+          "or started at a candidate worse by `switchMargin`), are covered by a running tracker only "
+          "within `decision.mergeSeconds` either side, and start with `decision.startSpreadSeconds`");
+  r.section("anchoredEstimator", [&](duet::config::Visitor& v) { fields(v, c.anchoredEstimator); });
+  r.number("anchorMinSeconds", c.anchorMinSeconds, {0.3, 60}, "the anchored scan starts once the audio since the anchor is this long (0.8 and 1.0 were "
+          "slower on the demo's and b200's jumps)");
+  r.section("detector", [&](duet::config::Visitor& v) { fields(v, c.detector); });
+  r.section("estimator", [&](duet::config::Visitor& v) { fields(v, c.estimator); });
+  r.section("tempo", [&](duet::config::Visitor& v) { fields(v, c.tempo); });
+  r.section("violin", [&](duet::config::Visitor& v) { fields(v, c.violin); });
+  r.section("decision", [&](duet::config::Visitor& dm) {
+    dm.number("switchMargin", c.decision.switchMargin, {0, 1}, "a nearby tracker must be this much cheaper (recent cost) ...");
+    dm.number("switchHoldSeconds", c.decision.switchHoldSeconds, {0, 10}, "... for this long before the decision switches");
+    dm.number("minAgeSeconds", c.decision.minAgeSeconds, {0, 30}, "a new tracker runs this long before it can be chosen");
+    dm.number("spawnCost", c.decision.spawnCost, {0, 1}, "estimator candidates costlier than this start no tracker");
+    dm.number("startCost", c.decision.startCost, {0, 1}, "while waiting, a candidate this good starts tracking (the pianist began elsewhere)");
+    dm.number("spawnPenalty", c.decision.spawnPenalty, {0, 1}, "a new tracker's recent cost starts at its candidate's cost plus this");
+    dm.number("mergeSeconds", c.decision.mergeSeconds, {0, 30}, "two trackers this close: the costlier one stops");
+    dm.number("startSpreadSeconds", c.decision.startSpreadSeconds, {0, 5}, "a tracker started at an anchored-scan candidate may begin its path this far either side "
+            "of it (a short match's end and its extrapolation are off by a few tenths; a path begun "
+            "ahead of the music can only wait). Applied to every candidate it cost the real pianists "
+            "0.5 points");
+    dm.number("troubleRatio", c.decision.troubleRatio, {0, 10}, "the chosen tracker is only replaced while its recent cost exceeds ratio × reference + "
+            "offset");
+    dm.number("troubleOffset", c.decision.troubleOffset, {-1, 1}, "the chosen tracker is only replaced while its recent cost exceeds ratio × reference + "
+            "offset");
+    dm.number("referenceSeconds", c.decision.referenceSeconds, {1, 600}, "time constant of that reference: the chosen tracker's cost while not in trouble");
+    dm.number("clearMargin", c.decision.clearMargin, {0, 2}, "a tracker cheaper than the chosen one by this much (for the hold) takes over even when "
+            "the chosen one is not in trouble: a wrong lock from the start is its own reference and is "
+            "never \"in trouble\" (0: off)");
+    dm.number("jumpSeconds", c.decision.jumpSeconds, {0, 600}, "a tracker farther than this is a jump (restart, skip, or a look-alike repeat) ...");
+    dm.number("jumpMargin", c.decision.jumpMargin, {0, 1}, "... and needs this margin ...");
+    dm.number("jumpMarginPerSecond", c.decision.jumpMarginPerSecond, {0, 1}, "... growing by this per second of distance, up to this (a jump to the end of the piece "
+            "needs far more evidence than a restart of the phrase) ...");
+    dm.number("jumpMarginMax", c.decision.jumpMarginMax, {0, 1}, "... growing by this per second of distance, up to this (a jump to the end of the piece "
+            "needs far more evidence than a restart of the phrase) ...");
+    dm.number("jumpHoldSeconds", c.decision.jumpHoldSeconds, {0, 30}, "... for this long ...");
+    dm.number("jumpHoldPerSecond", c.decision.jumpHoldPerSecond, {0, 1}, "... plus this per second of distance, up to this in all (a look-alike passage far away "
+            "must win for longer)");
+    dm.number("jumpHoldMax", c.decision.jumpHoldMax, {0, 60}, "... plus this per second of distance, up to this in all (a look-alike passage far away "
+            "must win for longer)");
+    dm.number("protectAfterSeconds", c.decision.protectAfterSeconds, {0, 600}, "a lock earns the growth of the far-jump rules with distance only after this long out of "
+            "trouble since it was chosen; before, a far switch needs only `jumpMargin` for "
+            "`jumpHoldSeconds`. 0 (the default): the growth applies at once. 10 s was measured and not "
+            "kept (`tracker/README.md`)");
+    dm.number("startPriorSeconds", c.decision.startPriorSeconds, {0, 600}, "the pianist starts at the beginning unless the music says otherwise: while waiting, a "
+            "rough estimate more than this past the rehearsal's opening starts tracking only if it "
+            "beats the best match within the opening by `jumpMargin`; otherwise tracking starts at the "
+            "opening and a second tracker at the far estimate (the decision maker may switch later by "
+            "the jump rules). 0: no prior");
+    dm.number("deepTroubleRatio", c.decision.deepTroubleRatio, {0, 100}, "while the chosen tracker's recent cost is above this many times the performance's "
+            "reference level and a far challenger is cheaper by twice `jumpMargin`, the far switch "
+            "needs only a near one's hold (halved): no growth with distance. 0 (the default): off; 1.6 "
+            "and 2.0 were measured (`tracker/README.md`)");
+    dm.number("directMargin", c.decision.directMargin, {0, 1}, "same-frames evidence for a restart or a skip: while the chosen tracker is in trouble, a "
+            "challenger whose mean local cost over the same live frames (the younger tracker's life, "
+            "at least half of `minAgeSeconds`) is lower by this switches as a near one would, whatever "
+            "the distance, if it also passes `directMaxRatio`, moved on at half the tempo or more over "
+            "live audio clearly above the silence level (10 dB) for 90% of its life, and was named by "
+            "a rough-estimator scan since it started. 0: off");
+    dm.number("directMaxRatio", c.decision.directMaxRatio, {0, 100}, "the same-frames challenger's mean local cost may be at most this many times the "
+            "performance's reference level (two lost trackers prove nothing about each other)");
+    dm.number("directAfterSeconds", c.decision.directAfterSeconds, {0, 600}, "the same-frames rule waits this long after tracking began: it is for a lock that lost the "
+            "music, not for a start between look-alikes (the start prior's second tracker)");
+    dm.boolean("farNeedsMotion", c.decision.farNeedsMotion, "every far switch needs a challenger that moved on at half the tempo or more over its life "
+            "(one sitting still on a held chord or a rest proves little)");
+    dm.boolean("healthyChallenger", c.decision.healthyChallenger, "while the chosen tracker is in trouble, a far challenger that moves on at this "
+            "performance's normal level (not in trouble by the same rule) and is cheaper by "
+            "`jumpMargin` needs no growth of the margin with distance (the jump hold still applies). "
+            "Every challenger counts its own hold; the first to reach it takes over unless another one "
+            "on its hold is cheaper");
+  });
+  r.number("lostCost", c.lostCost, {0, 1, true}, "recent cost above which the state becomes `lost` (after `lostHoldSeconds`); confidence = "
+          "1 − cost / lostCost");
+  r.number("lostHoldSeconds", c.lostHoldSeconds, {0, 60}, "the recent cost stays above `lostCost` this long before the state is `lost`");
+  r.number("mapSlopeSeconds", c.mapSlopeSeconds, {0.02, 30}, "half-span used to read the rehearsal→reference slope for the tempo");
+  r.number("tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter, {0, 600}, "once the tempo model has run this long since its last reset or jump (and the chosen "
+          "tracker is not in trouble), the live onset memory decays in rehearsal time (its time "
+          "constant divided by the tempo), so a slow take's onset tails match the rehearsal's; 0: "
+          "never");
+  r.boolean("violinReference", c.violinReference, "when the bundle holds the rehearsal's features with the violin part mixed in (`duet "
+          "prepare --violin-reference DB`, 6 dB under the piano by default), every DTW cell costs "
+          "the cheaper of the two references: a microphone that hears the loudspeakers matches the "
+          "one, one that does not the other. On the bench's concert cases with the violin leaking in "
+          "at -6 dB: 69-80% -> 80-94% within 100 ms (a closed loop, the violin where the tracker "
+          "says: 74 -> 85%); without the leak unchanged (`tracker/README.md`). Not combined with "
+          "`violin.mask`");
+  r.number("violinReferencePenalty", c.violinReferencePenalty, {0, 1}, "the reference with the violin costs this much more, so it takes a cell only where it "
+          "clearly explains the microphone better: without it the restart and skip cases (no leak) "
+          "lost 1.2 points within 100 ms on average (the adagio's restart 87 -> 74%); with it the "
+          "leak cases keep their gain within 0.6 points");
+}
+
 void readConfig(duet::config::Reader& r, TrackerConfig& c) {
-  r.integer("trackers", c.trackers, 1, 8);
-  auto o = r.child("odtw");
-  readConfig(o, c.odtw);
-  r.boolean("shortScan", c.shortScan);
-  auto se = r.child("shortEstimator");
-  readConfig(se, c.shortEstimator);
-  r.boolean("anchoredScan", c.anchoredScan);
-  auto ae = r.child("anchoredEstimator");
-  readConfig(ae, c.anchoredEstimator);
-  r.number("anchorMinSeconds", c.anchorMinSeconds, 0.3, 60);
-  auto d = r.child("detector");
-  readConfig(d, c.detector);
-  auto e = r.child("estimator");
-  readConfig(e, c.estimator);
-  auto t = r.child("tempo");
-  readConfig(t, c.tempo);
-  auto vm = r.child("violin");
-  readConfig(vm, c.violin);
-  auto dm = r.child("decision");
-  dm.number("switchMargin", c.decision.switchMargin, 0, 1);
-  dm.number("switchHoldSeconds", c.decision.switchHoldSeconds, 0, 10);
-  dm.number("minAgeSeconds", c.decision.minAgeSeconds, 0, 30);
-  dm.number("spawnCost", c.decision.spawnCost, 0, 1);
-  dm.number("startCost", c.decision.startCost, 0, 1);
-  dm.number("spawnPenalty", c.decision.spawnPenalty, 0, 1);
-  dm.number("mergeSeconds", c.decision.mergeSeconds, 0, 30);
-  dm.number("startSpreadSeconds", c.decision.startSpreadSeconds, 0, 5);
-  dm.number("troubleRatio", c.decision.troubleRatio, 0, 10);
-  dm.number("troubleOffset", c.decision.troubleOffset, -1, 1);
-  dm.number("referenceSeconds", c.decision.referenceSeconds, 1, 600);
-  dm.number("clearMargin", c.decision.clearMargin, 0, 2);
-  dm.number("jumpSeconds", c.decision.jumpSeconds, 0, 600);
-  dm.number("jumpMargin", c.decision.jumpMargin, 0, 1);
-  dm.number("jumpMarginPerSecond", c.decision.jumpMarginPerSecond, 0, 1);
-  dm.number("jumpMarginMax", c.decision.jumpMarginMax, 0, 1);
-  dm.number("jumpHoldSeconds", c.decision.jumpHoldSeconds, 0, 30);
-  dm.number("jumpHoldPerSecond", c.decision.jumpHoldPerSecond, 0, 1);
-  dm.number("jumpHoldMax", c.decision.jumpHoldMax, 0, 60);
-  dm.number("protectAfterSeconds", c.decision.protectAfterSeconds, 0, 600);
-  dm.number("startPriorSeconds", c.decision.startPriorSeconds, 0, 600);
-  dm.number("deepTroubleRatio", c.decision.deepTroubleRatio, 0, 100);
-  dm.number("directMargin", c.decision.directMargin, 0, 1);
-  dm.number("directMaxRatio", c.decision.directMaxRatio, 0, 100);
-  dm.number("directAfterSeconds", c.decision.directAfterSeconds, 0, 600);
-  dm.boolean("farNeedsMotion", c.decision.farNeedsMotion);
-  dm.boolean("healthyChallenger", c.decision.healthyChallenger);
-  dm.finish();
-  r.number("lostCost", c.lostCost, 0, 1, true);
-  r.number("lostHoldSeconds", c.lostHoldSeconds, 0, 60);
-  r.number("mapSlopeSeconds", c.mapSlopeSeconds, 0.02, 30);
-  r.number("tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter, 0, 600);
-  r.boolean("violinReference", c.violinReference);
-  r.number("violinReferencePenalty", c.violinReferencePenalty, 0, 1);
+  fields(r, c);
   r.finish();
 }
 
-nlohmann::json toJson(const EstimatorConfig& c) {
-  return {{"windowSeconds", c.windowSeconds},
-          {"intervalSeconds", c.intervalSeconds},
-          {"poolFrames", c.poolFrames},
-          {"candidates", c.candidates},
-          {"separationSeconds", c.separationSeconds}};
-}
+nlohmann::json toJson(const EstimatorConfig& c) { return duet::config::write(c); }
 
-nlohmann::json toJson(const TrackerConfig& c) {
-  return {{"trackers", c.trackers},
-          {"violin",
-           {{"mask", c.violin.enabled},
-            {"harmonics", c.violin.harmonics},
-            {"beforeSeconds", c.violin.beforeSeconds},
-            {"afterSeconds", c.violin.afterSeconds},
-            {"onsetsOnly", c.violin.onsetsOnly},
-            {"keepPianoBins", c.violin.keepPianoBins}}},
-          {"odtw",
-           {{"backSeconds", c.odtw.backSeconds},
-            {"aheadSeconds", c.odtw.aheadSeconds},
-            {"maxRun", c.odtw.maxRun},
-            {"recentSeconds", c.odtw.recentSeconds},
-            {"tempoPull", c.odtw.tempoPull},
-            {"liveSteps", c.odtw.liveSteps},
-            {"stallPenalty", c.odtw.stallPenalty},
-            {"skipPenalty", c.odtw.skipPenalty},
-            {"tempoBand", c.odtw.tempoBand}}},
-          {"detector",
-           {{"templateSeconds", c.detector.templateSeconds},
-            {"threshold", c.detector.threshold},
-            {"minLevelDb", c.detector.minLevelDb},
-            {"squeezedStart", c.detector.squeezedStart}}},
-          {"estimator", toJson(c.estimator)},
-          {"shortScan", c.shortScan},
-          {"shortEstimator", toJson(c.shortEstimator)},
-          {"anchoredScan", c.anchoredScan},
-          {"anchoredEstimator", toJson(c.anchoredEstimator)},
-          {"anchorMinSeconds", c.anchorMinSeconds},
-          {"decision",
-           {{"switchMargin", c.decision.switchMargin},
-            {"switchHoldSeconds", c.decision.switchHoldSeconds},
-            {"minAgeSeconds", c.decision.minAgeSeconds},
-            {"spawnCost", c.decision.spawnCost},
-            {"startCost", c.decision.startCost},
-            {"spawnPenalty", c.decision.spawnPenalty},
-            {"mergeSeconds", c.decision.mergeSeconds},
-            {"startSpreadSeconds", c.decision.startSpreadSeconds},
-            {"troubleRatio", c.decision.troubleRatio},
-            {"troubleOffset", c.decision.troubleOffset},
-            {"referenceSeconds", c.decision.referenceSeconds},
-            {"clearMargin", c.decision.clearMargin},
-            {"jumpSeconds", c.decision.jumpSeconds},
-            {"jumpMargin", c.decision.jumpMargin},
-            {"jumpMarginPerSecond", c.decision.jumpMarginPerSecond},
-            {"jumpMarginMax", c.decision.jumpMarginMax},
-            {"jumpHoldSeconds", c.decision.jumpHoldSeconds},
-            {"jumpHoldPerSecond", c.decision.jumpHoldPerSecond},
-            {"jumpHoldMax", c.decision.jumpHoldMax},
-            {"protectAfterSeconds", c.decision.protectAfterSeconds},
-            {"startPriorSeconds", c.decision.startPriorSeconds},
-            {"directMargin", c.decision.directMargin},
-            {"directMaxRatio", c.decision.directMaxRatio},
-            {"directAfterSeconds", c.decision.directAfterSeconds},
-            {"farNeedsMotion", c.decision.farNeedsMotion},
-            {"healthyChallenger", c.decision.healthyChallenger},
-            {"deepTroubleRatio", c.decision.deepTroubleRatio}}},
-          {"tempo",
-           {{"gain", c.tempo.gain},
-            {"baseWeight", c.tempo.baseWeight},
-            {"tempoWindowSeconds", c.tempo.tempoWindowSeconds},
-            {"jumpSeconds", c.tempo.jumpSeconds},
-            {"jumpHoldSeconds", c.tempo.jumpHoldSeconds},
-            {"minTempo", c.tempo.minTempo},
-            {"maxTempo", c.tempo.maxTempo},
-            {"evidenceScale", c.tempo.evidenceScale},
-            {"evidenceSeconds", c.tempo.evidenceSeconds},
-            {"onsetThreshold", c.tempo.onsetThreshold},
-            {"onsetEnergy", c.tempo.onsetEnergy},
-            {"onsetBackground", c.tempo.onsetBackground},
-            {"onsetBackgroundSeconds", c.tempo.onsetBackgroundSeconds},
-            {"onsetReferenceBackground", c.tempo.onsetReferenceBackground},
-            {"onsetEnergyExplained", c.tempo.onsetEnergyExplained},
-            {"staleCost", c.tempo.staleCost},
-            {"backwardSeconds", c.tempo.backwardSeconds},
-            {"referenceOnsetFloor", c.tempo.referenceOnsetFloor},
-            {"referenceOnsetSeconds", c.tempo.referenceOnsetSeconds},
-            {"referenceOnsetShare", c.tempo.referenceOnsetShare},
-            {"referenceOnsetWindowSeconds", c.tempo.referenceOnsetWindowSeconds}}},
-          {"lostCost", c.lostCost},
-          {"lostHoldSeconds", c.lostHoldSeconds},
-          {"mapSlopeSeconds", c.mapSlopeSeconds},
-          {"tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter},
-          {"violinReference", c.violinReference},
-          {"violinReferencePenalty", c.violinReferencePenalty}};
-}
+nlohmann::json toJson(const TrackerConfig& c) { return duet::config::write(c); }
 
 const char* toString(State s) {
   switch (s) {

@@ -5,13 +5,22 @@
 
 namespace tracker {
 
+void fields(duet::config::Visitor& r, ViolinMaskConfig& c) {
+  r.boolean("mask", c.enabled, "opt-in for a piano microphone that hears the loudspeakers: the violin part's bins are "
+          "masked out of the onset features (live: at the reported position, where the animator "
+          "plays; rehearsal: at each frame's own place). Off by default: on the bench's real music "
+          "it gained little and cost the loopback duet's timing in one variant "
+          "(`tracker/README.md`); a bundle without a violin part is never affected");
+  r.integer("harmonics", c.harmonics, 1, 32, "partials masked per violin note");
+  r.number("beforeSeconds", c.beforeSeconds, {0, 2}, "a violin note is masked from this long before its onset (the animator may lead)");
+  r.number("afterSeconds", c.afterSeconds, {0, 2}, "and until this long after its end (release and the analysis window)");
+  r.boolean("onsetsOnly", c.onsetsOnly, "mask the onset part only; false masks the spectrum and chroma too (measured worse)");
+  r.boolean("keepPianoBins", c.keepPianoBins, "bins the piano part sounds in at the same time are not masked (they carry the piano's own "
+          "onsets)");
+}
+
 void readConfig(duet::config::Reader& r, ViolinMaskConfig& c) {
-  r.boolean("mask", c.enabled);
-  r.integer("harmonics", c.harmonics, 1, 32);
-  r.number("beforeSeconds", c.beforeSeconds, 0, 2);
-  r.number("afterSeconds", c.afterSeconds, 0, 2);
-  r.boolean("onsetsOnly", c.onsetsOnly);
-  r.boolean("keepPianoBins", c.keepPianoBins);
+  fields(r, c);
   r.finish();
 }
 

@@ -63,6 +63,8 @@ struct FollowerConfig {
   double relockAfterSeconds = 0.2;       // a silence this long (live time) counts as an outage
   double relockToleranceSeconds = 0.01;  // after an outage, larger errors are jumped at once
 };
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, FollowerConfig& c);
 void readConfig(duet::config::Reader& r, FollowerConfig& c);
 
 class PositionFollower {

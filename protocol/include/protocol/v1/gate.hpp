@@ -73,6 +73,8 @@ struct GateConfig {
 };
 // Named problems (empty = valid).
 std::vector<std::string> validate(const GateConfig& c);
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, GateConfig& c);
 void readConfig(duet::config::Reader& r, GateConfig& c);
 nlohmann::json toJson(const GateConfig& c);  // every key with its value (--dump-config)
 

@@ -47,9 +47,13 @@ struct AlignmentConfig {
   double anchorToleranceSeconds = 0.06;
 };
 // The "alignment" section of a prepare / eval config. Reports errors through the reader.
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, AlignmentConfig& c);
 void readConfig(duet::config::Reader& r, AlignmentConfig& c);
 nlohmann::json toJson(const AlignmentConfig& c);
 // The "dtw" section (radius, fullBelow).
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, DtwConfig& c);
 void readConfig(duet::config::Reader& r, DtwConfig& c);
 nlohmann::json toJson(const DtwConfig& c);
 

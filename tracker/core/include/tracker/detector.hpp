@@ -30,6 +30,8 @@ struct DetectorConfig {
   // the template's end (Kreutzer b200: 0.25 s ahead at the start otherwise).
   bool squeezedStart = true;
 };
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, DetectorConfig& c);
 void readConfig(duet::config::Reader& r, DetectorConfig& c);
 
 // Not thread-safe; process() is realtime-safe.

@@ -31,6 +31,8 @@ struct EstimatorConfig {
   int candidates = 3;            // best local minima reported
   double separationSeconds = 3.0;  // minimum distance between candidates
 };
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, EstimatorConfig& c);
 void readConfig(duet::config::Reader& r, EstimatorConfig& c);
 
 struct Candidate {

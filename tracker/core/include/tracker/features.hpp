@@ -72,6 +72,8 @@ struct FeatureConfig {
   double hopSeconds() const { return double(hopSamples) / sampleRate; }
   double spectrumWeight() const { return 1.0 - onsetWeight - chromaWeight - embeddingWeight - transcriptionWeight; }
 };
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, FeatureConfig& c);
 void readConfig(duet::config::Reader& r, FeatureConfig& c);
 nlohmann::json toJson(const FeatureConfig& c);
 // A bundle manifest's feature config: it holds the complete config of its time, so a key it lacks

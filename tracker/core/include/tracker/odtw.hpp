@@ -53,6 +53,8 @@ struct OdtwConfig {
   // the path is pulled toward slope 1 and a 0.7x take runs ahead.
   double tempoBand = 0.1;
 };
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, OdtwConfig& c);
 void readConfig(duet::config::Reader& r, OdtwConfig& c);
 
 // Not thread-safe. start() and step() are realtime-safe (all buffers sized in the constructor).

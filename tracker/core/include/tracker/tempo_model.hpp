@@ -72,6 +72,8 @@ struct TempoModelConfig {
   double referenceOnsetShare = 0.1;
   double referenceOnsetWindowSeconds = 0.5;
 };
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, TempoModelConfig& c);
 void readConfig(duet::config::Reader& r, TempoModelConfig& c);
 
 // A live frame's onset energy from its feature vector's onset part (`bins` values and the

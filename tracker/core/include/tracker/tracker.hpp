@@ -154,6 +154,8 @@ struct TrackerConfig {
   double violinReferencePenalty = 0.03;
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, TrackerConfig& c);
 void readConfig(duet::config::Reader& r, TrackerConfig& c);
 nlohmann::json toJson(const EstimatorConfig& c);
 nlohmann::json toJson(const TrackerConfig& c);

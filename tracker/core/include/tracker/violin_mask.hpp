@@ -27,6 +27,8 @@ struct ViolinMaskConfig {
   bool onsetsOnly = true;       // mask the onset part only (the spectrum and chroma keep the violin)
   bool keepPianoBins = true;    // bins the piano part sounds in at the same time stay
 };
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, ViolinMaskConfig& c);
 void readConfig(duet::config::Reader& r, ViolinMaskConfig& c);
 
 class ViolinMask {

@@ -24,6 +24,8 @@ struct Config {
   double pacedPeriodSeconds = 0.005;  // without a device: the buffer a paced thread renders
 };
 
+// Every key of the "animator" section, once (common/config.hpp).
+void fields(duet::config::Visitor& v, Config& c);
 // Reads the "animator" section; problems go to the reader's error list.
 void readConfig(duet::config::Reader& r, Config& c);
 // {"animator": {...}}, every field with its effective value.

@@ -69,6 +69,8 @@ struct GeneratorConfig {
   double crossingSeconds = 0.04;
   double shiftSeconds = 0.06;
 };
+// Every key of the section, once: name, range, doc (common/config.hpp).
+void fields(duet::config::Visitor& v, GeneratorConfig& c);
 void readConfig(duet::config::Reader& r, GeneratorConfig& c);
 nlohmann::json toJson(const GeneratorConfig& c);
 
