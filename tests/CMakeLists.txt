@@ -3,13 +3,7 @@ include(GoogleTest)
 add_library(test_support STATIC support/midi_builder.cpp support/alloc_counter.cpp)
 target_include_directories(test_support PUBLIC support)
 
-add_executable(duet_unit_tests
-  unit/test_midi.cpp unit/test_common.cpp unit/test_protocol.cpp unit/test_gate.cpp unit/test_recorder.cpp unit/test_resampler.cpp unit/test_violin_mask.cpp unit/test_embedding.cpp unit/test_features_dtw.cpp
-  unit/test_animator.cpp unit/test_tracking.cpp unit/test_roles.cpp unit/test_anytime.cpp unit/test_sound.cpp unit/test_motion.cpp unit/test_avatar.cpp unit/test_faults.cpp unit/test_vmc.cpp unit/test_eval_motion.cpp unit/test_generator.cpp unit/test_audio_model.cpp unit/test_pose_video.cpp unit/test_sampled_piano.cpp unit/test_transcriber.cpp unit/test_alignment.cpp)
-target_link_libraries(duet_unit_tests PRIVATE test_support animator_io animator_vmc opencv_dnn duet_tools protocol_udp tracker_io animator_motion animator_avatar GTest::gtest_main)
-target_compile_definitions(duet_unit_tests PRIVATE
-  DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(duet_unit_tests DISCOVERY_TIMEOUT 60)
+
 
 # One test binary per library (tests/unit/<library>/), linking only that library and what it
 # depends on, so the build itself enforces the boundaries.
@@ -21,8 +15,24 @@ function(duet_library_tests name)
     DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(duet_${name}_tests DISCOVERY_TIMEOUT 60)
 endfunction()
+duet_library_tests(common SOURCES unit/common/test_common.cpp unit/common/test_midi.cpp unit/common/test_resampler.cpp
+  LIBS common)
+duet_library_tests(protocol SOURCES unit/protocol/test_protocol.cpp unit/protocol/test_gate.cpp LIBS protocol_udp)
+duet_library_tests(tracker_core SOURCES unit/tracker_core/test_embedding.cpp unit/tracker_core/test_violin_mask.cpp
+  LIBS tracker_core)
+duet_library_tests(tracker_io SOURCES unit/tracker_io/test_anytime.cpp unit/tracker_io/test_features_dtw.cpp LIBS tracker_io)
+duet_library_tests(animator_core SOURCES unit/animator_core/test_animator.cpp LIBS animator_core)
 duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp LIBS animator_motion)
-duet_library_tests(animator_io SOURCES unit/animator_io/test_session.cpp LIBS animator_io)
+duet_library_tests(animator_avatar SOURCES unit/animator_avatar/test_avatar.cpp LIBS animator_avatar)
+duet_library_tests(animator_vmc SOURCES unit/animator_vmc/test_vmc.cpp LIBS animator_vmc)
+duet_library_tests(animator_io SOURCES unit/animator_io/test_session.cpp unit/animator_io/test_recorder.cpp LIBS animator_io)
+# The offline tools (tools/duet: render, prepare, eval, relay, motion data, poses) and what they
+# exercise end to end.
+duet_library_tests(tools SOURCES unit/tools/test_alignment.cpp unit/tools/test_audio_model.cpp unit/tools/test_eval_motion.cpp
+  unit/tools/test_generator.cpp unit/tools/test_motion.cpp unit/tools/test_pose_video.cpp unit/tools/test_roles.cpp
+  unit/tools/test_sampled_piano.cpp unit/tools/test_sound.cpp unit/tools/test_tracking.cpp unit/tools/test_transcriber.cpp
+  unit/tools/test_faults.cpp
+  LIBS duet_tools tracker_io animator_synth opencv_dnn)
 duet_library_tests(plot SOURCES unit/plot/test_plot.cpp LIBS plot)
 duet_library_tests(configs SOURCES unit/configs/test_config_docs.cpp LIBS tracker_core animator_config animator_motion)
 
