@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A flood of 100,000 hostile datagrams a second on the animator's port while it plays a duet
 # with the stage window open: random bytes, foreign JSON, another version, oversized, truncated,
-# non-finite and out-of-range packets, and replays of the tracker's own packets. The violin
+# non-finite and out-of-range packets, replays of the tracker's own packets, and well-formed
+# packets of a stranger's session (elsewhere in the piece) while the real stream plays. The violin
 # must keep time, the audio thread and the window must not stall, memory must stay flat, and
 # every rejection must be counted under its reason.
 source "$(dirname "$0")/lib.sh" "$@"
@@ -54,6 +55,7 @@ r = a["rejected_by_reason"]
 for reason in ("not_json", "foreign", "bad_version", "oversized", "out_of_range"):
     check(r[reason] > 1000, f"{reason}: {r[reason]} counted")
 check(a["stale"] > 100 and f["replay"] > 100, f"replayed packets refused as stale ({a['stale']} of {f['replay']})")
+check(f["stranger"] > 150, f"{f['stranger']} well-formed packets of a stranger's session sent while the real stream was live")
 check(a["session_changes"] == 0, "no stranger's packet took over")
 check(a["received"] > 0.5 * f["sent"], f"the animator read {a['received']} of {f['sent']} datagrams")
 check(a["accepted"] > 0.9 * t["packets_sent"], f"{a['accepted']} of {t['packets_sent']} real packets followed")

@@ -2,7 +2,13 @@
 // running animator, cycling through what a stranger or a broken device might send: random
 // bytes, foreign JSON, another protocol version, oversized, truncated and non-finite packets,
 // and replays of real packets (captured on --capture, sent again a second later: old sequence
-// numbers of the current session). Prints one JSON line of what it sent, by kind.
+// numbers of the current session), and, while the real stream is live (a real packet was
+// captured within the last 0.1 s), well-formed, in-range packets of a stranger's session at the
+// real stream's live time but elsewhere in the piece, 20 a second (slower than the real stream,
+// one between real packets: what the gate promises to stop without a key; a sender faster than
+// the tracker is stopped only by --key, protocol/README.md): the forgery that would take the
+// violin elsewhere if the receiver followed it. Prints one JSON line of what it
+// sent, by kind.
 // Usage: duet_flood --to HOST:PORT --rate N --seconds S [--capture-port-file FILE]
 #include <array>
 #include <boost/asio/io_context.hpp>
@@ -60,8 +66,21 @@ int main(int argc, char** argv) {
       R"("rehearsal_s":1.0,"ref_s":1.0,"ref_beats":2.0,"tempo_ratio":1.0,"tempo_bpm":120,"state":"tracking","confidence":0.9})",
       R"({"v":"duet/1","type":"position","seq":9,"session":"0123456789abcdef","sent_ns":1,"live_s":1.0,)"
       R"("rehearsal_s":1.0,"ref_s":-5,"ref_beats":2.0,"tempo_ratio":1.0,"tempo_bpm":120,"state":"tracking","confidence":0.9})"};
-  const char* kinds[] = {"random", "foreign", "other_version", "oversized", "truncated", "infinite", "out_of_range", "replay"};
-  std::array<std::uint64_t, 8> sent{};
+  const char* kinds[] = {"random", "foreign", "other_version", "oversized", "truncated", "infinite", "out_of_range", "replay",
+                         "stranger"};
+  std::array<std::uint64_t, 9> sent{};
+  // The real stream as last captured: its live time and when it came.
+  double realLive = -1, realAt = -1e9;
+  std::uint64_t strangerSeq = 0;
+  auto stranger = [&](double t) {
+    const double live = realLive + (t - realAt);
+    char json[512];
+    std::snprintf(json, sizeof json,
+                  R"({"v":"duet/1","type":"position","seq":%llu,"session":"feedfacefeedface","sent_ns":1,"live_s":%.4f,)"
+                  R"("rehearsal_s":30.0,"ref_s":30.0,"ref_beats":60.0,"tempo_ratio":1.0,"tempo_bpm":120,"state":"tracking","confidence":0.99})",
+                  static_cast<unsigned long long>(++strangerSeq), live);
+    return std::string(json);
+  };
   std::uint64_t failed = 0;
   std::mt19937 rng(1);
   std::array<char, 256> random{};
@@ -75,8 +94,15 @@ int main(int argc, char** argv) {
     // Real packets seen on the capture port, kept for a second, then replayed.
     boost::system::error_code ec;
     udp::endpoint from;
-    for (std::size_t n; (n = capture.receive_from(asio::buffer(buf), from, 0, ec)), !ec;)
+    for (std::size_t n; (n = capture.receive_from(asio::buffer(buf), from, 0, ec)), !ec;) {
       captured.emplace_back(t, std::string(buf.data(), n));
+      const auto& d = captured.back().second;
+      const auto at = d.find("\"live_s\":");
+      if (at != std::string::npos) {
+        realLive = std::strtod(d.c_str() + at + 9, nullptr);
+        realAt = t;
+      }
+    }
     while (!captured.empty() && captured.front().first < t - 1.0) {
       out.send_to(asio::buffer(captured.front().second), target, 0, ec);
       ++sent[7];
@@ -85,6 +111,14 @@ int main(int argc, char** argv) {
     const auto due = static_cast<std::uint64_t>(t * rate);
     for (; total < due; ++total) {
       const std::size_t kind = total % 7;
+      const auto strangerDue = static_cast<std::uint64_t>(t * 20);
+      if (strangerDue > strangerSeq && t - realAt < 0.1) {  // 20 a second
+        const std::string forged = stranger(t);
+        out.send_to(asio::buffer(forged), target, 0, ec);
+        if (ec) ++failed;
+        else ++sent[8];
+        continue;
+      }
       if (kind == 0) {
         const std::size_t len = 1 + rng() % random.size();
         for (std::size_t i = 0; i < len; ++i) random[i] = static_cast<char>(rng());
