@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Live input through a real audio device: a JACK server with the dummy driver, PortAudio on
 # both ends. `duet play` plays a rendered live take into JACK, its ports are connected to
-# duet-tracker's capture ports, and the tracker must follow it as it does from the file.
+# duet-tracker's capture ports, and the tracker must follow it as it does from the file: its
+# trace, placed by one constant start offset, is held to the truth against the file's trace.
 source "$(dirname "$0")/lib.sh" "$@"
 command -v jackd >/dev/null || fail "jackd is not installed (scripts/deps installs jackd2)"
 export JACK_DEFAULT_SERVER="duet-test-$$"
@@ -41,8 +42,9 @@ jack_disconnect system:capture_1 duet-tracker:in_0 || true
 jack_disconnect system:capture_2 duet-tracker:in_1 || true
 wait $PPID2 || fail "duet play failed"
 wait $TPID || fail "duet-tracker --device failed"
+"$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/file.csv" --quiet > /dev/null
 python3 - "$WORK" <<'PY'
-import json, sys, csv, bisect
+import json, sys, csv, bisect, statistics
 w = sys.argv[1]
 s = json.load(open(f"{w}/device.json"))
 assert s["ring_overruns"] == 0, s
@@ -59,6 +61,33 @@ refs = [float(r["reference_s"]) for r in tracking]
 back = sum(1 for a, b in zip(refs, refs[1:]) if b < a - 0.5)
 assert back <= 2, f"{back} large backward jumps"
 print(f"ok: tracked {len(tracking)} frames from the JACK device, final position {final:.1f} of {end_ref:.1f} s")
+# Against the truth: the device's trace starts when the tracker started, the music when `duet
+# play` did; one constant (the median of the frames' offsets) places it on the file's timeline.
+# Then its errors must be those of the same take tracked from the file.
+tl = [float(r["live_s"]) for r in truth]
+tr = [float(r["reference_s"]) for r in truth]
+def live_of(ref):  # the truth's live time of a reference time (it is monotone)
+    i = min(max(bisect.bisect_left(tr, ref), 1), len(tr) - 1)
+    a, b = tr[i - 1], tr[i]
+    return tl[i - 1] + (0 if b == a else (ref - a) / (b - a) * (tl[i] - tl[i - 1]))
+def errors(rows, shift):
+    out = []
+    for r in rows:
+        ref = float(r["reference_s"])
+        if r["state"] == "waiting" or ref < 1.0 or ref > end_ref - 0.5: continue
+        out.append(float(r["live_s"]) - shift - live_of(ref))
+    return out
+dev = [r for r in rows]
+shift = statistics.median(errors(dev, 0.0))
+de = [abs(e) for e in errors(dev, shift)]
+fe = [abs(e) for e in errors(list(csv.DictReader(open(f"{w}/file.csv"))), 0.0)]
+within = lambda es: 100.0 * sum(e <= 0.1 for e in es) / max(1, len(es))
+print(f"device: start offset {shift:.3f} s, median {1000 * statistics.median(de):.1f} ms, {within(de):.1f}% within 100 ms; "
+      f"file: median {1000 * statistics.median(fe):.1f} ms, {within(fe):.1f}% within 100 ms")
+assert len(de) > 200, len(de)
+assert within(de) >= within(fe) - 5, "the device's trace is worse than the file's"
+assert statistics.median(de) <= statistics.median(fe) + 0.015, "the device's trace is worse than the file's"
+print("ok: the device's trace matches the truth as the file's does")
 PY
 
 # The violin out through JACK: the animator's PortAudio callback runs the audio engine.
