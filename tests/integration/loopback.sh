@@ -57,7 +57,8 @@ def interp(xs, ys, v):
 rows = [x for x in csv.DictReader(open(f"{w}/realtime.csv")) if x["state"] != "waiting"]
 errs = sorted(abs(interp(tr, tl, float(x["reference_s"])) - float(x["live_s"])) for x in rows
               if 0.2 < interp(tl, tr, float(x["live_s"])) < tr[-1] - 0.5)
-check(len(errs) > 100 and errs[len(errs)//2] < 0.08, f"median tracking error {1000*errs[len(errs)//2]:.0f} ms < 80 ms")
+# Measured 6 ms (2026-12-21, this 2-core machine); the bound leaves 4x for a loaded machine.
+check(len(errs) > 100 and errs[len(errs)//2] < 0.025, f"median tracking error {1000*errs[len(errs)//2]:.0f} ms < 25 ms")
 refs = [float(x["reference_s"]) for x in rows]
 check(refs[-1] > 0.8 * tr[-1], "position reaches the end of the piece")
 # The violin recording: on the live timeline, not silent, silent before the music starts.
@@ -87,8 +88,9 @@ if lrate == rate:
 check(all(duet[2*i+1] == (data[2*i] + data[2*i+1]) // 2 or abs(duet[2*i+1] - (data[2*i] + data[2*i+1]) / 2) <= 1
           for i in range(int(2.5*rate), int(2.5*rate) + 2000)), "the violin channel is the violin")
 PY
-# When the violin's notes sounded, against the live take's known timing (loose bounds: this is
-# a correctness check on a shared machine; the figures are in scripts/bench loopback).
+# When the violin's notes sounded, against the live take's known timing. Measured (2026-12-21):
+# median 16 ms, 92% within 50 ms; the paper's assessment median 15 ms. The bounds leave about 2x
+# for a loaded machine (the figures themselves: scripts/bench loopback).
 "$BIN/duet" eval onsets --notes "$WORK/notes.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" \
   --plot "$WORK/onsets.png" > "$WORK/onsets.json"
 "$BIN/duet" eval tracking --record "$WORK/duet.wav" --bundle "$WORK/bundle" --soundfont fluid \
@@ -100,11 +102,11 @@ w = sys.argv[1]
 o = json.load(open(f"{w}/onsets.json")); p = json.load(open(f"{w}/paper.json"))
 print("onsets:", o); print("paper:", p)
 assert o["scored"] >= 20 and o["missing"] <= 2, o
-assert o["median_abs_ms"] < 60 and o["within_50ms_pct"] > 50, o
+assert o["median_abs_ms"] < 35 and o["within_50ms_pct"] > 75, o
 # No constant lag: a tempo that lags the positions used to leave every note ~29 ms late (issue
 # 14); now ~13 ms, most of it the first notes while the tracker locks on.
 assert abs(o["signed_median_ms"]) < 25, o
-assert p["violin_onsets"] >= 20 and p["median_abs_latency_ms"] < 80, p
+assert p["violin_onsets"] >= 20 and p["median_abs_latency_ms"] < 35, p
 print("ok: violin onsets on time (note log and the paper's assessment of the recording)")
 PY
 # 20% packet loss through the relay: the violin still plays every note, on time.

@@ -33,10 +33,30 @@ python3 - "$WORK" <<'PY'
 import json, sys
 s = json.load(open(f"{sys.argv[1]}/learned-score.json"))
 print("learned model:", s)
-assert s["l1"] < 0.1 and s["frames"] > 500, s
-# The shipped weights place the bow's turns: above the beat baseline on every axis, by a margin.
-for axis in ("x", "y", "z"):
-    assert s["f1"][axis] > s["baseline_f1"][axis] + 0.1, (axis, s)
+# Measured (deterministic: fixed weights, the same render): L1 0.0135, F1 0.67 / 0.63 / 0.67 on
+# x / y / z against a beat baseline of 0.0-0.11. Bounds: 1.5x the L1, 0.1 under each F1.
+assert s["l1"] < 0.02 and s["frames"] > 500, s
+for axis, measured in (("x", 0.667), ("y", 0.625), ("z", 0.667)):
+    assert s["f1"][axis] > measured - 0.1 and s["f1"][axis] > s["baseline_f1"][axis] + 0.4, (axis, s)
+PY
+# The pose file itself, not only the program's summary: the header, one row per frame at the
+# model's rate, finite values. Its bow arm's amplitude is printed, not bounded: measured
+# (2026-12-21) the regression's right wrist moves 0.4 mm (std of x) where the generator's truth
+# moves 197 mm; the attack F1 above is scored on those small turns (animator/README.md).
+python3 - "$WORK/learned.csv" "$WORK/learned.json" <<'PY'
+import csv, json, math, sys, statistics
+rows = list(csv.reader(open(sys.argv[1])))
+header, data = rows[0], [[float(v) for v in r] for r in rows[1:]]
+joints = ["hips", "r_hip", "r_knee", "l_hip", "l_knee", "spine", "thorax", "neck", "head",
+          "l_shoulder", "l_elbow", "l_wrist", "r_shoulder", "r_elbow", "r_wrist"]
+assert header == ["time_s"] + [f"{j}_{a}" for j in joints for a in "xyz"], header[:4]
+assert len(data) > 500 and all(len(r) == len(header) for r in data), len(data)
+assert all(math.isfinite(v) for r in data for v in r), "a non-finite value"
+dt = [b[0] - a[0] for a, b in zip(data, data[1:])]
+assert all(abs(d - dt[0]) < 1e-3 for d in dt) and abs(1 / dt[0] - 30) < 0.5, dt[:3]
+wrist = header.index("r_wrist_x")
+print(f"ok: learned.csv: {len(data)} frames at {1 / dt[0]:.0f} fps; the bow wrist's x spread "
+      f"{1000 * statistics.pstdev(r[wrist] for r in data):.1f} mm")
 PY
 pass "the learned model predicts a pose sequence from audio, its bow turns above the beat baseline"
 "$BIN/duet" motion --audio "$WORK/data/part-777.wav" --no-stroke-shaping --out "$WORK/regression.csv" > "$WORK/regression.json"

@@ -94,9 +94,11 @@ TEST_F(Tracking, FollowsAnAccelerandoWithAnotherPianoInARoom) {
   RecordProperty("mean_ms", std::to_string(s.meanMs));
   std::cout << "accelerando: mean " << s.meanMs << " ms, median " << s.medianMs << " ms, within 100 ms "
             << 100 * s.within100 << "%\n";
-  EXPECT_LT(s.meanMs, 120.0);
-  EXPECT_LT(s.medianMs, 35.0);
-  EXPECT_GT(s.within100, 0.72);
+  // Measured (offline, deterministic): mean 19.1 ms, median 12.3 ms, 97.6% within 100 ms; the
+  // bounds leave 1.5x (another CPU's vector paths round differently).
+  EXPECT_LT(s.meanMs, 30.0);
+  EXPECT_LT(s.medianMs, 19.0);
+  EXPECT_GT(s.within100, 0.94);
 }
 
 TEST_F(Tracking, FollowsTheRehearsalItself) {
