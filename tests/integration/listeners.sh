@@ -7,14 +7,17 @@ make_piece
 GROUP=239.255.70.$(( $$ % 200 + 20 ))
 PORT=$(( 20000 + $$ % 20000 ))
 for n in 1 2; do
-  "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "$GROUP:$PORT" --idle-exit 1.0 --quiet > "$WORK/group$n.json" &
+  "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "$GROUP:$PORT" --port-file "$WORK/gport$n" --idle-exit 1.0 --quiet > "$WORK/group$n.json" &
   PIDS+=($!)
 done
 "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/uport" --idle-exit 1.0 --quiet > "$WORK/uni.json" &
 UPID=$!
 PIDS+=($UPID)
-for _ in $(seq 50); do [ -s "$WORK/uport" ] && break; sleep 0.1; done
-sleep 0.5  # the group members have joined
+# Ready when every port file is written: an animator writes it once bound (and joined to the group).
+for f in uport gport1 gport2; do
+  for _ in $(seq 100); do [ -s "$WORK/$f" ] && break; sleep 0.1; done
+  [ -s "$WORK/$f" ] || fail "an animator did not start listening ($f)"
+done
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --send "$GROUP:$PORT" \
   --send "127.0.0.1:$(cat "$WORK/uport")" --quiet > "$WORK/tracker.json"
 for pid in "${PIDS[@]}"; do wait "$pid" || fail "an animator failed"; done
@@ -131,8 +134,7 @@ for who in none other same; do
   "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --lead-in 0 --send "127.0.0.1:$(cat "$WORK/kport")" \
     "${KEYARG[@]}" --quiet > /dev/null &
   TPID=$!
-  sleep 8  # long enough for the first violin notes of the test piece
-  kill $TPID; wait $TPID 2>/dev/null || true
+  wait $TPID || true  # the whole test piece (its violin notes included)
   kill -TERM $KPID  # (no accepted packet: the idle exit never starts)
   wait $KPID || fail "the keyed animator failed"
 done

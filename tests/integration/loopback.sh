@@ -142,10 +142,11 @@ APID=$!
 PIDS+=($APID)
 for _ in $(seq 50); do [ -s "$WORK/port2" ] && break; sleep 0.1; done
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --lead-in 0 \
-  --send 127.0.0.1:$(cat "$WORK/port2") --quiet > /dev/null &
+  --send 127.0.0.1:$(cat "$WORK/port2") --trace "$WORK/trace2.csv" --quiet > /dev/null &
 TPID=$!
 PIDS+=($TPID)
-sleep 4
+# Stopped in the middle of the music: once the tracker has sent 4 s of packets (its trace rows).
+for _ in $(seq 200); do [ "$(wc -l < "$WORK/trace2.csv" 2>/dev/null || echo 0)" -gt 200 ] && break; sleep 0.1; done
 kill -TERM $TPID $APID
 wait $APID || fail "animator did not exit 0 on SIGTERM"
 python3 -c "import json,sys; c=json.load(open('$WORK/animator2.json')); assert c['accepted']>100, c; print('ok: SIGTERM counters', c['accepted'])"

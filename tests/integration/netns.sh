@@ -30,14 +30,17 @@ expect_exit 2 "add --allow-network" -- in_t "$BIN/duet-tracker" --bundle "$WORK/
 
 # Unicast through the relay (10% loss, 30 ms jitter), signed.
 in_a "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "$ANIMATOR_IP:9870" --allow-network --key "$WORK/duet.key" \
-  --notes "$WORK/notes.csv" --idle-exit 1.5 --quiet > "$WORK/animator.json" &
+  --notes "$WORK/notes.csv" --idle-exit 1.5 --port-file "$WORK/a.port" --quiet > "$WORK/animator.json" &
 APID=$!
 PIDS+=($APID)
 in_a "$BIN/duet" relay --listen "$ANIMATOR_IP:9871" --forward "$ANIMATOR_IP:9870" --loss 0.1 --jitter 0.03 --seed 4 \
-  --idle-exit 1.0 > "$WORK/relay.json" &
+  --idle-exit 1.0 --port-file "$WORK/r.port" > "$WORK/relay.json" &
 RPID=$!
 PIDS+=($RPID)
-sleep 1
+for f in a.port r.port; do  # both bound
+  for _ in $(seq 100); do [ -s "$WORK/$f" ] && break; sleep 0.1; done
+  [ -s "$WORK/$f" ] || fail "$f: not listening"
+done
 in_t "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --send "$ANIMATOR_IP:9871" \
   --allow-network --key "$WORK/duet.key" --quiet > "$WORK/tracker.json"
 wait $RPID || fail "relay failed"
@@ -47,10 +50,11 @@ wait $APID || fail "animator failed"
 # Multicast across the veth: the tracker sends out of its interface, the animator joins on its own.
 GROUP=239.255.77.$(( $$ % 200 + 20 ))
 in_a "$BIN/duet-animator" --bundle "$WORK/bundle" --listen "$GROUP:9872" --multicast-if "$ANIMATOR_IP" --allow-network \
-  --idle-exit 1.5 --quiet > "$WORK/group.json" &
+  --idle-exit 1.5 --port-file "$WORK/g.port" --quiet > "$WORK/group.json" &
 GPID=$!
 PIDS+=($GPID)
-sleep 1
+for _ in $(seq 100); do [ -s "$WORK/g.port" ] && break; sleep 0.1; done  # bound and joined
+[ -s "$WORK/g.port" ] || fail "the multicast animator is not listening"
 in_t "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --send "$GROUP:9872" \
   --multicast-if "$TRACKER_IP" --allow-network --quiet > "$WORK/tracker2.json"
 wait $GPID || fail "the multicast animator failed"

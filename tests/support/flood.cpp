@@ -9,7 +9,8 @@
 // the tracker is stopped only by --key, protocol/README.md): the forgery that would take the
 // violin elsewhere if the receiver followed it. Prints one JSON line of what it
 // sent, by kind.
-// Usage: duet_flood --to HOST:PORT --rate N --seconds S [--capture-port-file FILE]
+// Usage: duet_flood --to HOST:PORT --rate N --seconds S [--capture-port-file FILE] [--ready-file FILE]
+// (--ready-file is written once the first 100 000 datagrams are out: the flood is on.)
 #include <array>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/udp.hpp>
@@ -27,7 +28,7 @@ namespace asio = boost::asio;
 using asio::ip::udp;
 
 int main(int argc, char** argv) {
-  std::string to, captureFile;
+  std::string to, captureFile, readyFile;
   double rate = 100000, seconds = 10;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
@@ -35,6 +36,7 @@ int main(int argc, char** argv) {
     else if (k == "--rate") rate = std::stod(v);
     else if (k == "--seconds") seconds = std::stod(v);
     else if (k == "--capture-port-file") captureFile = v;
+    else if (k == "--ready-file") readyFile = v;
     else {
       std::cerr << "duet_flood: unknown option " << k << "\n";
       return 2;
@@ -128,6 +130,10 @@ int main(int argc, char** argv) {
       }
       if (ec) ++failed;  // the socket buffer is full: the kernel drops, as a network would
       else ++sent[kind];
+    }
+    if (!readyFile.empty() && total >= 100000) {
+      std::ofstream(readyFile) << total << "\n";
+      readyFile.clear();
     }
     std::this_thread::sleep_for(std::chrono::microseconds(500));
   }

@@ -89,6 +89,7 @@ struct Session::Impl {
   std::unique_ptr<render::Renderer> stage;
   std::unique_ptr<vmc::VmcSender> vmc;
   std::uint64_t stageFrames = 0;
+  double stageLongestGapS = 0;  // between two drawn frames, once the music has begun
   bool windowClosed = false;
 
   // Network.
@@ -281,6 +282,7 @@ void Session::run(const std::function<bool()>& stopRequested, const std::functio
   auto nextStatus = Clock::now() + statusPeriod;
   std::uint64_t lastCallbacks = 0;
   auto lastCallbackAt = Clock::now();
+  Clock::time_point lastDrawn{};
   while (!(stopRequested && stopRequested())) {
     const auto now = Clock::now();
     if (s.device && !s.deferred.deviceLost.load()) {
@@ -314,6 +316,10 @@ void Session::run(const std::function<bool()>& stopRequested, const std::functio
         s.stage->draw(*f.pose, f.instruments);
         s.stage->pollEvents();
         ++s.stageFrames;
+        const auto drawn = Clock::now();
+        if (s.anyPacket && lastDrawn != Clock::time_point{})
+          s.stageLongestGapS = std::max(s.stageLongestGapS, std::chrono::duration<double>(drawn - lastDrawn).count());
+        lastDrawn = drawn;
       }
       if (s.vmc)
         s.vmc->send(vmc::frame(s.avatar->rig, *f.pose, vmc::Instruments{f.instruments.violin, f.instruments.bow},
@@ -392,6 +398,7 @@ nlohmann::json Session::counters() const {
   c["faults"] = s.faults.list();
   if (s.opt.window) {
     c["stage_frames"] = s.stageFrames;
+    c["stage_longest_gap_ms"] = s.stageLongestGapS * 1000;
     c["window_closed"] = s.windowClosed;
   }
   if (s.vmc) {

@@ -44,22 +44,42 @@ double estimateHz(const std::vector<float>& x, int rate) {
 }  // namespace
 
 TEST(Audio, WavFlacOggRoundTripAnyRateAndChannels) {
+  // Every channel its own tone and level (c: 220 (c + 1) Hz at 0.6 / (c + 1)), so a swapped,
+  // dropped or duplicated channel shows.
   for (const char* ext : {".wav", ".flac", ".ogg"}) {
     for (int rate : {8000, 44100, 48000}) {
       for (int ch : {1, 2, 3}) {
         const auto path = tmpDir() / (std::string("t") + std::to_string(rate) + "_" + std::to_string(ch) + ext);
-        const auto b = sine(rate, ch, 440, 0.5);
+        audio::Buffer b{rate, ch, {}};
+        const std::size_t n = static_cast<std::size_t>(rate / 2);
+        b.samples.resize(n * ch);
+        for (std::size_t i = 0; i < n; ++i)
+          for (int c = 0; c < ch; ++c)
+            b.samples[i * ch + c] = static_cast<float>(0.6 / (c + 1) * std::sin(2 * M_PI * 220 * (c + 1) * double(i) / rate));
         audio::write(path, b);
         const auto r = audio::read(path);
         EXPECT_EQ(r.sampleRate, rate);
-        EXPECT_EQ(r.channels, ch);
-        if (std::string(ext) == ".ogg") {  // lossy: compare pitch, not samples
+        ASSERT_EQ(r.channels, ch);
+        auto channel = [&](const audio::Buffer& x, int c) {
+          std::vector<float> v;
+          for (std::size_t i = 0; i < x.frames(); ++i) v.push_back(x.samples[i * x.channels + c]);
+          return v;
+        };
+        if (std::string(ext) == ".ogg") {  // lossy: each channel's pitch and level, not its samples
           EXPECT_NEAR(double(r.frames()), double(b.frames()), b.frames() * 0.02) << path;
-          EXPECT_NEAR(estimateHz(audio::mixToMono(r), rate), 440, 5) << path;
+          for (int c = 0; c < ch; ++c) {
+            const auto v = channel(r, c);
+            EXPECT_NEAR(estimateHz(v, rate), 220.0 * (c + 1), 5) << path << " channel " << c;
+            double peak = 0;
+            for (float s : v) peak = std::max(peak, double(std::abs(s)));
+            EXPECT_NEAR(peak, 0.6 / (c + 1), 0.06) << path << " channel " << c;
+          }
           continue;
         }
         ASSERT_EQ(r.frames(), b.frames()) << path;
-        EXPECT_NEAR(r.samples[100 * ch], b.samples[100 * ch], 1e-3);
+        double worst = 0;
+        for (std::size_t i = 0; i < b.samples.size(); ++i) worst = std::max(worst, double(std::abs(r.samples[i] - b.samples[i])));
+        EXPECT_LT(worst, 1e-4) << path << ": every sample of every channel (16-bit: 3e-5)";
       }
     }
   }
