@@ -56,23 +56,36 @@ std::pair<double, double> compare(const std::vector<std::uint8_t>& a, const std:
 }  // namespace
 
 TEST(Renderer, GoldenImageOfTheDefaultViolinist) {
-  Scene scene(160, 90);
+  // 320x180, and a tolerance that cannot hide an instrument: the share of pixels allowed to
+  // differ is a quarter of what the bow alone covers (measured in this run, the bow removed),
+  // and at most 0.5% (the old 160x90 golden allowed 1%, seven times the bow).
+  constexpr int kW = 320, kH = 180;
+  Scene scene(kW, kH);
   std::cout << "OpenGL: " << scene.renderer->glRenderer() << "\n";
   const auto img = scene.frame(0.0);
-  const fs::path golden = kGolden / "violinist-160x90.png";
+  const fs::path golden = kGolden / "violinist-320x180.png";
   if (std::getenv("DUET_REGENERATE_GOLDEN")) {
     fs::create_directories(kGolden);
-    plot::writeRgbPng(golden, 160, 90, img.data());
+    plot::writeRgbPng(golden, kW, kH, img.data());
     GTEST_SKIP() << "regenerated " << golden;
   }
+  Scene noBow(kW, kH);
+  noBow.avatar.bow.clear();
+  noBow.renderer.reset();  // (its window and context go first: one current context at a time)
+  noBow.renderer = std::make_unique<render::Renderer>(noBow.cfg, noBow.avatar);
+  const auto [bowMean, bowShare] = compare(img, noBow.frame(0.0));
+  std::cout << "the bow covers " << 100 * bowShare << "% of the frame\n";
+  ASSERT_GT(bowShare, 0.0005) << "the bow is not in the picture";  // measured 0.14% (79 pixels): a thin stick
+  const double allowed = std::min(0.005, bowShare / 4);
   int w = 0, h = 0;
   const auto ref = plot::readRgbPng(golden, &w, &h);
-  ASSERT_EQ(w, 160);
-  ASSERT_EQ(h, 90);
+  ASSERT_EQ(w, kW);
+  ASSERT_EQ(h, kH);
   const auto [mean, share] = compare(img, ref);
-  EXPECT_LT(mean, 2.0) << "mean difference per channel";
-  EXPECT_LT(share, 0.01) << "share of pixels off by more than 24";
-  if (mean >= 2.0 || share >= 0.01) plot::writeRgbPng(fs::temp_directory_path() / "violinist-160x90.actual.png", 160, 90, img.data());
+  EXPECT_LT(mean, 1.0) << "mean difference per channel";
+  EXPECT_LT(share, allowed) << "share of pixels off by more than 24";
+  if (mean >= 1.0 || share >= allowed)
+    plot::writeRgbPng(fs::temp_directory_path() / "violinist-320x180.actual.png", kW, kH, img.data());
 }
 
 TEST(Renderer, TheBowArmMovesTheImageAndTheFigureIsInFrame) {

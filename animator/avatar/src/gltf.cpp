@@ -72,7 +72,7 @@ struct Writer {
           hi[c] = std::max(hi[c], double(v.position[c]));
         }
         for (int k = 0; k < 4; ++k) {
-          jts.push_back(v.joints[k]);
+          jts.push_back(v.weights[k] > 0 ? v.joints[k] : 0);  // an unused influence names joint 0 (glTF 2.0 §3.7.3.3)
           wts.push_back(v.weights[k]);
         }
       }
@@ -262,20 +262,25 @@ void writeGltf(const Avatar& av, const std::filesystem::path& path) {
   skin.inverseBindMatrices =
       w.accessor(w.view(ibm.data(), ibm.size() * 4, 0), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, kBoneCount);
   w.m.skins.push_back(skin);
+  // A skinned mesh's node is a root of the scene (its own transform is ignored: the joints place
+  // it); the instruments hang under the avatar's root.
+  std::vector<int> sceneRoots = {0};
   auto meshNode = [&](const std::string& name, int mesh, int skinIndex) {
     tinygltf::Node n;
     n.name = name;
     n.mesh = mesh;
     n.skin = skinIndex;
     w.m.nodes.push_back(n);
-    w.m.nodes[0].children.push_back(static_cast<int>(w.m.nodes.size() - 1));
+    const int index = static_cast<int>(w.m.nodes.size() - 1);
+    if (skinIndex >= 0) sceneRoots.push_back(index);
+    else w.m.nodes[0].children.push_back(index);
   };
   meshNode("body", w.mesh("body", av.body, true), 0);
   meshNode("violin", w.mesh("violin", av.violin, false), -1);
   meshNode("bow", w.mesh("bow", av.bow, false), -1);
   tinygltf::Scene scene;
   scene.name = "duet";
-  scene.nodes = {0};
+  scene.nodes = sceneRoots;
   w.m.scenes.push_back(scene);
   w.m.defaultScene = 0;
   tinygltf::TinyGLTF io;
