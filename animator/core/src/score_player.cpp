@@ -3,6 +3,10 @@
 #include <algorithm>
 
 namespace animator {
+
+void fields(duet::config::Visitor& v, ScorePlayerConfig& c) {
+  v.number("maxGapSeconds", c.maxGapSeconds, {0.01, 60}, "a forward move larger than this is a seek, not playback (skipped notes are not played)");
+}
 using duet::midi::EventKind;
 
 ScorePlayer::ScorePlayer(const ScorePlayerConfig& cfg, std::vector<ScoreEvent> events)

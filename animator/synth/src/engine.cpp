@@ -6,6 +6,17 @@
 
 namespace animator::synth {
 
+void fields(duet::config::Visitor& v, EngineConfig& c) {
+  v.number("subBlockSeconds", c.subBlockSeconds, {0.0005, 0.005}, "a device buffer is rendered in sub-blocks this long: the timing resolution of violin "
+          "events");
+  v.number("extraLeadSeconds", c.extraLeadSeconds, {-1, 1}, "added to the measured lead (output latency + the tracker's reported latency); e.g. a "
+          "known one-way network delay between two laptops, or the distance from the speakers");
+  v.number("clockGain", c.clockGain, {0, 1}, "how fast the output's live clock follows the measured time per buffer (the sample count "
+          "carries it in between)");
+  v.number("clockResyncSeconds", c.clockResyncSeconds, {0.001, 1}, "a measured time further off than this re-bases the output clock (a stalled device, a new "
+          "tracker session)");
+}
+
 double steadySeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }

@@ -8,6 +8,12 @@
 #include "common/error.hpp"
 
 namespace animator::synth {
+
+void fields(duet::config::Visitor& v, SynthConfig& c) {
+  v.integer("sampleRate", c.sampleRate, 8000, 192000, "FluidSynth and file rate without `--device` (with a device, the device's rate)");
+  v.number("gain", c.gain, {0, 10}, "FluidSynth master gain");
+  v.boolean("reverb", c.reverb, "FluidSynth's reverb");
+}
 namespace fs = std::filesystem;
 
 fs::path defaultSoundfont() {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/midi.hpp"
+#include "common/config.hpp"
 
 namespace animator {
 
@@ -29,6 +30,8 @@ class EventSink {
 struct ScorePlayerConfig {
   double maxGapSeconds = 0.5;  // forward moves larger than this are seeks, not playback
 };
+// Its keys, once (common/config.hpp): the animator's "player" section.
+void fields(duet::config::Visitor& v, ScorePlayerConfig& c);
 
 class ScorePlayer {
  public:

@@ -46,6 +46,8 @@ struct EngineConfig {
   double clockGain = 0.02;           // BlockClock
   double clockResyncSeconds = 0.02;  // BlockClock
 };
+// Its keys, once (common/config.hpp): part of the animator's "output" section.
+void fields(duet::config::Visitor& v, EngineConfig& c);
 
 // What the network thread publishes: the newest packet and the clock offset at that moment.
 struct Arrival {

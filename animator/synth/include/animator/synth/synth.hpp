@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/midi.hpp"
+#include "common/config.hpp"
 
 namespace animator::synth {
 
@@ -26,6 +27,8 @@ struct SynthConfig {
   bool chorus = false;
   int polyphony = 128;
 };
+// Its keys, once (common/config.hpp): part of the animator's "synth" section.
+void fields(duet::config::Visitor& v, SynthConfig& c);
 
 class Synth {
  public:
