@@ -1,6 +1,6 @@
 #pragma once
 // The forged packets of the hostile relay (tests/support/hostile.cpp) and of the fault tests
-// (tests/unit/test_faults.cpp): each changes a copy of the newest real packet, already given the
+// (tests/unit/tools/test_faults.cpp): each changes a copy of the newest real packet, already given the
 // next seq, into something that decodes and is in range but lies.
 #include <algorithm>
 #include <cstring>
