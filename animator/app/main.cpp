@@ -39,17 +39,6 @@ struct Extra {
   double fps = 30;
 };
 
-void loadConfig(const std::string& path, animator::io::Config& cfg) {
-  duet::config::Errors errors;
-  const auto json = duet::config::loadJsonFile(path);
-  cfg = animator::io::Config{};
-  duet::config::Reader root(&json, "", errors.sink());
-  auto section = root.child("animator");
-  animator::io::readConfig(section, cfg);
-  root.finish();
-  errors.throwIfErrors(path);
-}
-
 // Every option binds into `o` or `x` through a callback, so parsing again on top of a session
 // file's values applies exactly the flags that were given.
 void declare(CLI::App& app, SessionOptions& o, Extra& x) {
@@ -143,16 +132,9 @@ int run(int argc, char** argv) {
   Extra x;
   declare(app, o, x);
   duet::app::forbidRepeats(app);
-  duet::app::parse(app, argc, argv);
-  if (!x.session.empty()) {
-    // The file first, then the flags again on top of it.
-    SessionOptions fromFile;
-    animator::io::readSessionFile(x.session, fromFile);
-    o = fromFile;
-    duet::app::parse(app, argc, argv);
-  }
+  duet::app::parseWithSession(app, argc, argv, o, x.session, animator::io::readSessionFile);
   if (x.quiet) duet::log::setLevel(duet::log::Level::kWarn);
-  if (!x.config.empty()) loadConfig(x.config, o.config);
+  if (!x.config.empty()) o.config = duet::config::loadSection<animator::io::Config>(x.config, "animator");
   if (!x.soundfont.empty()) o.config.soundfont = x.soundfont;
   if (!x.windowSize.empty())
     std::tie(o.windowWidth, o.windowHeight) = duet::app::parseSize(x.windowSize, "--window-size", 16, 7680);
@@ -165,10 +147,7 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (x.listDevices) {
-    duet::device::PortAudioSession pa("duet-animator");
-    for (const auto& d : pa.devices())
-      std::cout << d.index << ": " << d.name << " (" << d.hostApi << ", " << d.inputs << " in, " << d.outputs
-                << " out, " << d.defaultRate << " Hz)\n";
+    duet::device::PortAudioSession("duet-animator").list(std::cout);
     return 0;
   }
   if (o.bundle.empty()) throw duet::UsageError("--bundle is required (or \"bundle\" in the session file)");

@@ -162,7 +162,9 @@ void Doc::number(const char* key, double& value, Range r, const char* doc) {
                      std::string(r.loOpen ? "(" : "[") + shortest(r.lo) + ", " + shortest(r.hi) + (r.hiOpen ? ")" : "]"), doc});
 }
 void Doc::integer(const char* key, int& value, int lo, int hi, const char* doc) {
-  m_rows->push_back({dotted(key), std::to_string(value), "[" + std::to_string(lo) + ", " + std::to_string(hi) + "] integer", doc});
+  char range[64];
+  std::snprintf(range, sizeof range, "[%d, %d] integer", lo, hi);
+  m_rows->push_back({dotted(key), std::to_string(value), range, doc});
 }
 void Doc::boolean(const char* key, bool& value, const char* doc) {
   m_rows->push_back({dotted(key), value ? "true" : "false", "true / false", doc});
@@ -241,11 +243,13 @@ void configValue(Reader& r, const char* key, const std::filesystem::path& base,
   for (const auto& e : own) r.error(where + ": " + e);
 }
 
-void Errors::throwIfErrors(const std::string& source) const {
-  if (m_list.empty()) return;
+void throwIfAny(const std::vector<std::string>& errors, const std::string& source) {
+  if (errors.empty()) return;
   std::string msg = source + ": invalid configuration:";
-  for (const auto& e : m_list) msg += "\n  " + e;
+  for (const auto& e : errors) msg += "\n  " + e;
   throw Error(msg);
 }
+
+void Errors::throwIfErrors(const std::string& source) const { throwIfAny(m_list, source); }
 
 }  // namespace duet::config

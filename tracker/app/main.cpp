@@ -28,17 +28,6 @@ struct Extra {
   bool realtime = false, dumpConfig = false, dumpSession = false, listDevices = false, quiet = false;
 };
 
-void loadConfig(const std::string& path, tracker::TrackerConfig& cfg) {
-  duet::config::Errors errors;
-  const auto json = duet::config::loadJsonFile(path);
-  cfg = tracker::TrackerConfig{};
-  duet::config::Reader root(&json, "", errors.sink());
-  auto section = root.child("tracker");
-  tracker::readConfig(section, cfg);
-  root.finish();
-  errors.throwIfErrors(path);
-}
-
 // Every option binds through a callback or into `o`/`x`, so parsing again on top of a session
 // file's values applies exactly the flags that were given.
 void declare(CLI::App& app, SessionOptions& o, Extra& x) {
@@ -96,16 +85,10 @@ int run(int argc, char** argv) {
   Extra x;
   declare(app, o, x);
   duet::app::forbidRepeats(app);
-  duet::app::parse(app, argc, argv);
-  if (!x.session.empty()) {
-    SessionOptions fromFile;
-    tracker::io::readSessionFile(x.session, fromFile);
-    o = fromFile;
-    duet::app::parse(app, argc, argv);
-  }
+  duet::app::parseWithSession(app, argc, argv, o, x.session, tracker::io::readSessionFile);
   if (x.realtime) o.offline = false;
   if (x.quiet) duet::log::setLevel(duet::log::Level::kWarn);
-  if (!x.config.empty()) loadConfig(x.config, o.config);
+  if (!x.config.empty()) o.config = duet::config::loadSection<tracker::TrackerConfig>(x.config, "tracker");
   if (x.dumpConfig) {
     std::cout << nlohmann::json{{"tracker", tracker::toJson(o.config)}}.dump(2) << "\n";
     return 0;
@@ -115,10 +98,7 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (x.listDevices) {
-    duet::device::PortAudioSession pa("duet-tracker");
-    for (const auto& d : pa.devices())
-      std::cout << d.index << ": " << d.name << " (" << d.hostApi << ", " << d.inputs << " in, " << d.outputs
-                << " out, " << d.defaultRate << " Hz)\n";
+    duet::device::PortAudioSession("duet-tracker").list(std::cout);
     return 0;
   }
   if (o.bundle.empty()) throw duet::UsageError("--bundle is required (or \"bundle\" in the session file)");

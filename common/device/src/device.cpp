@@ -1,5 +1,7 @@
 #include "common/device/device.hpp"
 
+#include <ostream>
+
 #include <pa_jack.h>
 #include <portaudio.h>
 #include <samplerate.h>
@@ -30,6 +32,12 @@ PortAudioSession::PortAudioSession(const std::string& jackClientName) {
 }
 
 PortAudioSession::~PortAudioSession() { Pa_Terminate(); }
+
+void PortAudioSession::list(std::ostream& out) const {
+  for (const auto& d : devices())
+    out << d.index << ": " << d.name << " (" << d.hostApi << ", " << d.inputs << " in, " << d.outputs << " out, "
+        << d.defaultRate << " Hz)\n";
+}
 
 std::vector<DeviceInfo> PortAudioSession::devices() const {
   std::vector<DeviceInfo> out;

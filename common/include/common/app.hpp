@@ -42,6 +42,20 @@ void parse(CLI::App& app, int argc, char** argv);
 duet::cli::Args parseTable(const std::string& name, const std::string& synopsis,
                            const std::vector<duet::cli::Option>& options, int argc, char** argv, int firstArg);
 
+// Parses, and when a session file was named (`sessionPath`, bound to --session, is set by the
+// first parse) reads it with `readFile` into fresh options and parses again on top of them:
+// the flags given override the file.
+template <class Options, class ReadFile>
+void parseWithSession(CLI::App& app, int argc, char** argv, Options& options, const std::string& sessionPath,
+                      ReadFile readFile) {
+  parse(app, argc, argv);
+  if (sessionPath.empty()) return;
+  Options fromFile;
+  readFile(sessionPath, fromFile);
+  options = fromFile;
+  parse(app, argc, argv);
+}
+
 // "WxH" with both sides in [minSide, maxSide] (and even if `even`); throws UsageError naming `what`.
 std::pair<int, int> parseSize(const std::string& text, const std::string& what, int minSide, int maxSide,
                               bool even = false);

@@ -26,6 +26,7 @@ namespace duet::config {
 
 nlohmann::json loadJsonFile(const std::filesystem::path& path);  // throws with line/column
 
+class Errors;
 // A closed interval [lo, hi] by default; either end may be open.
 struct Range {
   double lo = 0, hi = 0;
@@ -110,6 +111,11 @@ class Writer final : public Visitor {
   std::string m_path;
 };
 
+// A config file's `section` ("tracker", "animator") read onto the defaults; throws duet::Error
+// listing every problem, each with its dotted path.
+template <class T>
+T loadSection(const std::filesystem::path& file, const char* section);
+
 // One row per key: dotted path, default, range, doc (configs/README.md).
 struct DocRow {
   std::string key, value, range, doc;
@@ -166,6 +172,9 @@ void text(Reader& r, const char* key, std::optional<std::string>& value);
 void configValue(Reader& r, const char* key, const std::filesystem::path& base,
                  const std::function<void(Reader& root)>& read);
 
+// Throws one duet::Error listing `errors` (if any), headed by `source`.
+void throwIfAny(const std::vector<std::string>& errors, const std::string& source);
+
 // Collects errors across sections and throws once.
 class Errors {
  public:
@@ -177,5 +186,18 @@ class Errors {
  private:
   std::vector<std::string> m_list;
 };
+
+template <class T>
+T loadSection(const std::filesystem::path& file, const char* section) {
+  std::vector<std::string> errors;
+  const auto json = loadJsonFile(file);
+  T cfg{};
+  Reader root(&json, "", &errors);
+  auto s = root.child(section);
+  read(s, cfg);
+  root.finish();
+  throwIfAny(errors, file.string());
+  return cfg;
+}
 
 }  // namespace duet::config

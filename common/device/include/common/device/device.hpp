@@ -6,6 +6,7 @@
 // the polyphase resampler (libsamplerate for odd rates) and hands out hop-sized blocks.
 #include <atomic>
 #include <memory>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,8 @@ class PortAudioSession {
   PortAudioSession(const PortAudioSession&) = delete;
   PortAudioSession& operator=(const PortAudioSession&) = delete;
   std::vector<DeviceInfo> devices() const;
+  // One line per device ("3: USB Audio (ALSA, 2 in, 2 out, 48000 Hz)"), for --list-devices.
+  void list(std::ostream& out) const;
   // "default" = the default input (or output) device; otherwise the first device whose name
   // contains `name`. Throws duet::Error listing the devices when none matches.
   int find(const std::string& name, bool input) const;
