@@ -58,7 +58,8 @@ void declare(CLI::App& app, SessionOptions& o, Extra& x) {
   text("--multicast-if", o.multicastIf, "ADDR", "interface address to join a multicast group on (default 127.0.0.1)");
   app.add_flag("--allow-network", o.allowNetwork, "allow --listen/--multicast-if/--vmc beyond loopback (other machines)");
   text("--vmc", o.vmc, "HOST:PORT", "send the violinist's pose to VTuber software (VMC protocol; usually port 39539)");
-  app.add_option("--vmc-fps", o.vmcFps, "VMC frames per second, 1..240 (default 60)")->check(duet::app::inRange(1.0, 240.0))->type_name("N");
+  app.add_option("--vmc-fps", o.vmcFps, "VMC frames per second, 1..240 (default 60; needs --vmc)")
+      ->check(duet::app::inRange(1.0, 240.0))->type_name("N");
   path("--key", o.key, "FILE", "accept only packets signed with this shared key (HMAC-SHA256)");
   text("--device", o.device, "NAME|default", "play the violin on this PortAudio output device");
   path("--audio-out", o.audioOut, "FILE", "write the violin as heard, on the live timeline (WAV)");
@@ -134,6 +135,8 @@ int run(int argc, char** argv) {
   duet::app::forbidRepeats(app);
   duet::app::parseWithSession(app, argc, argv, o, x.session, animator::io::readSessionFile);
   if (x.quiet) duet::log::setLevel(duet::log::Level::kWarn);
+  // (After the session file: its "vmc" counts.)
+  if (app.count("--vmc-fps") > 0 && !o.vmc) throw duet::UsageError("--vmc-fps needs --vmc HOST:PORT");
   if (!x.config.empty()) o.config = duet::config::loadSection<animator::io::Config>(x.config, "animator");
   if (!x.soundfont.empty()) o.config.soundfont = x.soundfont;
   if (!x.windowSize.empty())

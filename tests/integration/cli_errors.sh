@@ -26,6 +26,7 @@ expect_exit 2 "--window was given more than once" -- "$BIN/duet-animator" --bund
 "$BIN/duet" mix --out "$WORK/mix.wav" --input "$WORK/live.wav@-0.5" --input "$WORK/rehearsal.wav@0.5" 2>/dev/null \
   || fail "duet mix --input is repeatable"
 expect_exit 2 "--vmc-fps: Value 500 not in range" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --vmc-fps 500
+expect_exit 2 "--vmc-fps needs --vmc HOST:PORT" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --vmc-fps 30
 expect_exit 2 "--threads: Value 0 not in range" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --threads 0
 pass "repeated options and ranges"
 

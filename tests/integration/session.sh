@@ -42,6 +42,9 @@ done
 "$BIN/duet-tracker" --session "$WORK/show/concert.json" --send 127.0.0.1:4321 --dump-session | python3 -c '
 import json, sys; j = json.load(sys.stdin); assert j["tracker"]["send"] == ["127.0.0.1:4321"], j["tracker"]["send"]' \
   || fail "--send does not replace the session's targets"
+"$BIN/duet-tracker" --session "$WORK/show/concert.json" --device default --dump-session | python3 -c '
+import json, sys; t = json.load(sys.stdin)["tracker"]; assert t["device"] == "default" and t["input"] == "", t' \
+  || fail "--device does not replace the session's input file"
 grep -q "\"audioOut\": \"$WORK/show/violin.wav\"" "$WORK/duet-animator.dump.json" || fail "relative paths are not taken from the session file's folder"
 pass "--dump-session round trip, flags override, paths relative to the file"
 

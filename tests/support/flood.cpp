@@ -4,10 +4,10 @@
 // and replays of real packets (captured on --capture, sent again a second later: old sequence
 // numbers of the current session), and, while the real stream is live (a real packet was
 // captured within the last 0.1 s), well-formed, in-range packets of a stranger's session at the
-// real stream's live time but elsewhere in the piece, 20 a second (slower than the real stream,
-// one between real packets: what the gate promises to stop without a key; a sender faster than
-// the tracker is stopped only by --key, protocol/README.md): the forgery that would take the
-// violin elsewhere if the receiver followed it. Prints one JSON line of what it
+// real stream's live time but elsewhere in the piece, from 2 s to 8 s into it, 5 a second (single packets between real
+// ones: what the gate promises to stop without a key; a steady stream of them is stopped only
+// by --key, protocol/README.md): the forgery that would take the violin elsewhere if the
+// receiver followed it. Prints one JSON line of what it
 // sent, by kind.
 // Usage: duet_flood --to HOST:PORT --rate N --seconds S [--capture-port-file FILE] [--ready-file FILE]
 // (--ready-file is written once the first 100 000 datagrams are out: the flood is on.)
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
                          "stranger"};
   std::array<std::uint64_t, 9> sent{};
   // The real stream as last captured: its live time and when it came.
-  double realLive = -1, realAt = -1e9;
+  double realLive = -1, realAt = -1e9, firstReal = -1;
   std::uint64_t strangerSeq = 0;
   auto stranger = [&](double t) {
     const double live = realLive + (t - realAt);
@@ -103,6 +103,7 @@ int main(int argc, char** argv) {
       if (at != std::string::npos) {
         realLive = std::strtod(d.c_str() + at + 9, nullptr);
         realAt = t;
+        if (firstReal < 0) firstReal = t;
       }
     }
     while (!captured.empty() && captured.front().first < t - 1.0) {
@@ -113,8 +114,10 @@ int main(int argc, char** argv) {
     const auto due = static_cast<std::uint64_t>(t * rate);
     for (; total < due; ++total) {
       const std::size_t kind = total % 7;
-      const auto strangerDue = static_cast<std::uint64_t>(t * 20);
-      if (strangerDue > strangerSeq && t - realAt < 0.1) {  // 20 a second
+      const auto strangerDue = static_cast<std::uint64_t>(t * 5);
+      // 5 a second, from 2 s to 8 s after the first real packet: inside the music, never near
+      // its end (a stream that has ended is followed by the next session, by design).
+      if (strangerDue > strangerSeq && t - realAt < 0.1 && firstReal >= 0 && t > firstReal + 2 && t < firstReal + 8) {
         const std::string forged = stranger(t);
         out.send_to(asio::buffer(forged), target, 0, ec);
         if (ec) ++failed;

@@ -86,6 +86,9 @@ int run(int argc, char** argv) {
   declare(app, o, x);
   duet::app::forbidRepeats(app);
   duet::app::parseWithSession(app, argc, argv, o, x.session, tracker::io::readSessionFile);
+  // The input on the command line replaces the session file's, whichever kind it is.
+  if (app.count("--device") > 0) o.input.reset();
+  if (app.count("--input") > 0) o.device.reset();
   if (x.realtime) o.offline = false;
   if (x.quiet) duet::log::setLevel(duet::log::Level::kWarn);
   if (!x.config.empty()) o.config = duet::config::loadSection<tracker::TrackerConfig>(x.config, "tracker");
