@@ -1,6 +1,7 @@
 #pragma once
 // What every Duet program shares around its own wiring: the command line (CLI11) with one
-// policy, the main() error wrapper, and the status line.
+// policy, session-file layering, and the main() error wrapper (the status line:
+// common/status_line.hpp).
 //
 // The command line: `-h`/`--help` everywhere (subcommands too), `--version`; an option given
 // twice is an error unless it is declared repeatable (a vector option such as --send); values
@@ -15,7 +16,7 @@
 
 namespace duet::app {
 
-// An App with the project's policy (see above); `footer` goes under the option list.
+// An App with the project's policy (see above); `versionLine` is what --version prints.
 void configure(CLI::App& app, const std::string& versionLine);
 // Marks every option and flag of `app` and its subcommands that is not a vector non-repeatable.
 void forbidRepeats(CLI::App& app);
