@@ -10,7 +10,7 @@ namespace duet::app {
 
 void configure(CLI::App& app, const std::string& versionLine) {
   app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::Throw);
-  app.set_version_flag("--version", versionLine, "print the version and the protocol version");
+  if (!versionLine.empty()) app.set_version_flag("--version", versionLine, "print the version and the protocol version");
   app.set_help_flag("-h,--help", "show this help and exit");
   app.get_formatter()->column_width(30);
 }
@@ -81,11 +81,8 @@ int runMain(const char* program, const std::function<int()>& body) {
 duet::cli::Args parseTable(const std::string& name, const std::string& synopsis,
                            const std::vector<duet::cli::Option>& options, int argc, char** argv, int firstArg) {
   CLI::App app{synopsis, name};
-  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::Throw);
-  app.set_help_flag("-h,--help", "show this help and exit");
-  app.get_formatter()->column_width(30);
+  configure(app, "");  // (the tool's --version is its own, before any command)
   std::multimap<std::string, std::string> values;
-  std::vector<std::string> positional;
   for (const auto& o : options) {
     if (o.name == "--help" || o.name == "-h") continue;  // CLI11's own
     const std::string key = o.name;
@@ -117,7 +114,7 @@ duet::cli::Args parseTable(const std::string& name, const std::string& synopsis,
   } catch (const CLI::ParseError& e) {
     throw usageFrom(e, app, name + " --help");
   }
-  return duet::cli::Args(std::move(values), std::move(positional));
+  return duet::cli::Args(std::move(values), {});  // a positional is stored under its option's name
 }
 
 std::pair<int, int> parseSize(const std::string& text, const std::string& what, int minSide, int maxSide, bool even) {

@@ -10,6 +10,7 @@
 
 #include "animator/motion/ik.hpp"
 #include "animator/render/renderer.hpp"
+#include "image_compare.hpp"
 #include "plot/plot.hpp"
 
 using namespace animator;
@@ -40,18 +41,7 @@ struct Scene {
 
 // Mean absolute difference per channel (0..255) and the share of pixels off by more than 24.
 std::pair<double, double> compare(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b) {
-  double sum = 0;
-  std::size_t off = 0;
-  for (std::size_t i = 0; i < a.size(); i += 3) {
-    int worst = 0;
-    for (int c = 0; c < 3; ++c) {
-      const int d = std::abs(int(a[i + c]) - int(b[i + c]));
-      sum += d;
-      worst = std::max(worst, d);
-    }
-    off += worst > 24;
-  }
-  return {sum / double(a.size()), double(off) / double(a.size() / 3)};
+  return duet::test::compareRgb(a, b, 24);
 }
 }  // namespace
 

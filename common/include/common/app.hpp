@@ -16,7 +16,8 @@
 
 namespace duet::app {
 
-// An App with the project's policy (see above); `versionLine` is what --version prints.
+// An App with the project's policy (see above); `versionLine` is what --version prints (none
+// if empty).
 void configure(CLI::App& app, const std::string& versionLine);
 // Marks every option and flag of `app` and its subcommands that is not a vector non-repeatable.
 void forbidRepeats(CLI::App& app);

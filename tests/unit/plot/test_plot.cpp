@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "image_compare.hpp"
 #include "plot/plot.hpp"
 #include "temp_dir.hpp"
 
@@ -122,18 +123,8 @@ TEST(Plot, GoldenImage) {
   const auto b = plot::readRgbPng(golden, &gw, &gh);
   ASSERT_EQ(w, gw);
   ASSERT_EQ(h, gh);
-  double sum = 0;
-  std::size_t off = 0;
-  for (std::size_t i = 0; i < a.size(); i += 3) {
-    int worst = 0;
-    for (int c = 0; c < 3; ++c) {
-      const int d = std::abs(int(a[i + c]) - int(b[i + c]));
-      sum += d;
-      worst = std::max(worst, d);
-    }
-    off += worst > 48;
-  }
+  const auto [mean, share] = duet::test::compareRgb(a, b, 48);
   // The same Cairo and DejaVu give the same pixels; a little slack for another version's hinting.
-  EXPECT_LT(sum / double(a.size()), 0.5) << "mean difference per channel";
-  EXPECT_LT(double(off) / double(a.size() / 3), 0.002) << "share of pixels off by more than 48";
+  EXPECT_LT(mean, 0.5) << "mean difference per channel";
+  EXPECT_LT(share, 0.002) << "share of pixels off by more than 48";
 }
