@@ -44,10 +44,21 @@ add_library(animator_vmc STATIC vmc/src/vmc.cpp)
 target_include_directories(animator_vmc PUBLIC vmc/include)
 target_link_libraries(animator_vmc PUBLIC animator_motion protocol Boost::headers)
 
+# The operator's console: HTTP, WebSocket (Boost.Beast) and OSC (liblo) control, the page embedded.
+pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET GLOBAL liblo)
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/console_page.cpp
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/console/web/console.html
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/console_page.cpp -P ${CMAKE_CURRENT_SOURCE_DIR}/console/embed.cmake
+  DEPENDS console/web/console.html console/embed.cmake VERBATIM)
+add_library(animator_console STATIC console/src/command.cpp console/src/server.cpp console/src/osc_control.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/console_page.cpp)
+target_include_directories(animator_console PUBLIC console/include)
+target_link_libraries(animator_console PUBLIC animator_synth Boost::headers Threads::Threads PRIVATE PkgConfig::LIBLO)
+
 # The animator's config (its own library, so the config fuzzer reads it as the program does).
 add_library(animator_config STATIC io/src/config.cpp)
 target_include_directories(animator_config PUBLIC io/include)
-target_link_libraries(animator_config PUBLIC animator_synth)
+target_link_libraries(animator_config PUBLIC animator_synth animator_console)
 
 # The live show and the offline concert as a library (the twin of tracker/io): the Session owns
 # the receiver, the audio engine and its device or paced thread, the recorder, the window and VMC;
@@ -55,7 +66,7 @@ target_link_libraries(animator_config PUBLIC animator_synth)
 add_library(animator_io STATIC io/src/recorder.cpp io/src/session.cpp io/src/session_file.cpp io/src/concert.cpp)
 target_include_directories(animator_io PUBLIC io/include)
 target_link_libraries(animator_io PUBLIC animator_config animator_synth animator_render animator_vmc protocol_udp
-  audio_device PRIVATE opencv_video)
+  audio_device animator_console PRIVATE opencv_video)
 
 add_executable(duet-animator app/main.cpp)
 target_link_libraries(duet-animator PRIVATE animator_io common_app)

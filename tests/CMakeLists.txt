@@ -25,6 +25,7 @@ duet_library_tests(animator_core SOURCES unit/animator_core/test_animator.cpp LI
 duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp LIBS animator_motion)
 duet_library_tests(animator_avatar SOURCES unit/animator_avatar/test_avatar.cpp LIBS animator_avatar)
 duet_library_tests(animator_vmc SOURCES unit/animator_vmc/test_vmc.cpp LIBS animator_vmc)
+duet_library_tests(animator_console SOURCES unit/animator_console/test_console.cpp LIBS animator_console PkgConfig::LIBLO)
 duet_library_tests(animator_io SOURCES unit/animator_io/test_session.cpp unit/animator_io/test_recorder.cpp LIBS animator_io)
 # The offline tools (tools/duet: render, prepare, eval, relay, motion data, poses) and what they
 # exercise end to end.

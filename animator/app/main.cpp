@@ -56,7 +56,12 @@ void declare(CLI::App& app, SessionOptions& o, Extra& x) {
   app.add_option("--listen", o.listen, "address to receive packets on (default 127.0.0.1:9870), or a multicast group")
       ->type_name("HOST:PORT");
   text("--multicast-if", o.multicastIf, "ADDR", "interface address to join a multicast group on (default 127.0.0.1)");
-  app.add_flag("--allow-network", o.allowNetwork, "allow --listen/--multicast-if/--vmc beyond loopback (other machines)");
+  app.add_flag("--allow-network", o.allowNetwork, "allow --listen/--multicast-if/--vmc/--console/--osc-control/--tracker-control beyond loopback (other machines)");
+  text("--console", o.console, "HOST:PORT", "serve the operator's console (a web page, HTTP API, WebSocket) here; prints its URL");
+  text("--console-token", o.consoleToken, "TOKEN", "the console's command token (default: a random one, in the printed URL)");
+  path("--console-url-file", o.consoleUrlFile, "FILE", "write the console's URL (with the token) here once it listens");
+  text("--osc-control", o.oscControl, "HOST:PORT", "take the console's commands as OSC messages here (/duet/hold, /duet/jump i, ...)");
+  text("--tracker-control", o.trackerControl, "HOST:PORT", "send the operator's jumps as cues to duet-tracker --control there");
   text("--vmc", o.vmc, "HOST:PORT", "send the violinist's pose to VTuber software (VMC protocol; usually port 39539)");
   app.add_option("--vmc-fps", o.vmcFps, "VMC frames per second, 1..240 (default 60; needs --vmc)")
       ->check(duet::app::inRange(1.0, 240.0))->type_name("N");

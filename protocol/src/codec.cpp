@@ -28,6 +28,17 @@ std::string_view toString(Reject r) {
   return i < std::size(kNames) ? kNames[i] : "?";
 }
 
+namespace {
+std::string validSession(const std::array<char, kSessionIdLength + 1>& session) {
+  for (std::size_t i = 0; i < kSessionIdLength; ++i) {
+    const char c = session[i];
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return "session must be 16 lowercase hex characters";
+  }
+  if (session[kSessionIdLength] != '\0') return "session must be 16 lowercase hex characters";
+  return {};
+}
+}  // namespace
+
 std::string validate(const Position& p) {
   auto finite = [](double v) { return std::isfinite(v); };
   if (!finite(p.liveS) || p.liveS < 0) return "live_s must be finite and >= 0";
@@ -38,12 +49,14 @@ std::string validate(const Position& p) {
   if (!finite(p.tempoBpm) || p.tempoBpm < 0 || p.tempoBpm > 2000) return "tempo_bpm must be in [0, 2000]";
   if (!finite(p.confidence) || p.confidence < 0 || p.confidence > 1) return "confidence must be in [0, 1]";
   if (!finite(p.latencyS) || p.latencyS < 0 || p.latencyS > 10) return "latency_s must be in [0, 10]";
-  for (std::size_t i = 0; i < kSessionIdLength; ++i) {
-    const char c = p.session[i];
-    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return "session must be 16 lowercase hex characters";
-  }
-  if (p.session[kSessionIdLength] != '\0') return "session must be 16 lowercase hex characters";
-  return {};
+  if (!std::isnan(p.inputDb) && !(p.inputDb >= -200 && p.inputDb <= 20)) return "input_db must be in [-200, 20]";
+  return validSession(p.session);
+}
+
+std::string validate(const Cue& c) {
+  if (!std::isfinite(c.refS) || c.refS < 0 || c.refS > 1e6) return "ref_s must be in [0, 1e6]";
+  if (c.bar < 0 || c.bar > 100000) return "bar must be in [0, 100000]";
+  return validSession(c.session);
 }
 
 std::string encode(const Position& p) {
@@ -62,6 +75,7 @@ std::string encode(const Position& p) {
   int m = n;
   // Optional fields are written only when set, so packets without them stay byte-identical.
   if (p.latencyS > 0) m += std::snprintf(buf + m, sizeof buf - static_cast<std::size_t>(m), ",\"latency_s\":%.6f", p.latencyS);
+  if (!std::isnan(p.inputDb)) m += std::snprintf(buf + m, sizeof buf - static_cast<std::size_t>(m), ",\"input_db\":%.2f", p.inputDb);
   if (m < 0 || static_cast<std::size_t>(m) + 1 >= sizeof buf) throw std::length_error("encode: packet too large");
   buf[m++] = '}';
   return std::string(buf, static_cast<std::size_t>(m));
@@ -76,10 +90,18 @@ DecodeResult fail(Reject r, std::string msg) {
 }
 }  // namespace
 
-DecodeResult decode(std::string_view datagram) {
+namespace {
+// The envelope every duet/1 message shares: size, JSON, object, version, type. Fills `j`.
+template <class Result>
+bool envelope(std::string_view datagram, const char* wanted, nlohmann::json& j, Result& out) {
+  auto failWith = [&](Reject r, std::string msg) {
+    out.reject = r;
+    out.message = std::move(msg);
+    return false;
+  };
   if (datagram.size() > kMaxMessageSize)
-    return fail(Reject::kOversized, "datagram of " + std::to_string(datagram.size()) + " bytes exceeds " +
-                                        std::to_string(kMaxMessageSize));
+    return failWith(Reject::kOversized, "datagram of " + std::to_string(datagram.size()) + " bytes exceeds " +
+                                            std::to_string(kMaxMessageSize));
   // What cannot be JSON is refused before the parser (which builds an error message even when it
   // does not throw): a flood of random bytes or truncated packets costs nanoseconds each. A JSON
   // text starts with a value and ends with that value's last character; whitespace aside.
@@ -88,37 +110,58 @@ DecodeResult decode(std::string_view datagram) {
     std::size_t a = 0, b = datagram.size();
     while (a < b && ws(datagram[a])) ++a;
     while (b > a && ws(datagram[b - 1])) --b;
-    if (a == b) return fail(Reject::kNotJson, "datagram is not valid JSON");
+    if (a == b) return failWith(Reject::kNotJson, "datagram is not valid JSON");
     const char first = datagram[a], last = datagram[b - 1];
     const bool digit = (first >= '0' && first <= '9') || first == '-';
     const bool plausible = (first == '{' && last == '}') || (first == '[' && last == ']') ||
                            (first == '"' && last == '"' && b - a >= 2) || (digit && last >= '0' && last <= '9') ||
                            (first == 't' && last == 'e') || (first == 'f' && last == 'e') || (first == 'n' && last == 'l');
-    if (!plausible) return fail(Reject::kNotJson, "datagram is not valid JSON");
+    if (!plausible) return failWith(Reject::kNotJson, "datagram is not valid JSON");
   }
-  nlohmann::json j = nlohmann::json::parse(datagram.begin(), datagram.end(), nullptr, false);
-  if (j.is_discarded()) return fail(Reject::kNotJson, "datagram is not valid JSON");
-  if (!j.is_object()) return fail(Reject::kNotObject, "packet is not a JSON object");
+  j = nlohmann::json::parse(datagram.begin(), datagram.end(), nullptr, false);
+  if (j.is_discarded()) return failWith(Reject::kNotJson, "datagram is not valid JSON");
+  if (!j.is_object()) return failWith(Reject::kNotObject, "packet is not a JSON object");
   auto v = j.find("v");
-  if (v == j.end() || !v->is_string()) return fail(Reject::kForeign, "no \"v\" version field: not a duet packet");
+  if (v == j.end() || !v->is_string()) return failWith(Reject::kForeign, "no \"v\" version field: not a duet packet");
   const auto& ver = v->get_ref<const std::string&>();
-  if (ver.rfind("duet/", 0) != 0) return fail(Reject::kForeign, "version \"" + ver + "\" is not a duet protocol");
+  if (ver.rfind("duet/", 0) != 0) return failWith(Reject::kForeign, "version \"" + ver + "\" is not a duet protocol");
   {
     const char* first = ver.data() + 5;
     const char* last = ver.data() + ver.size();
     int major = -1;
     auto [ptr, ec] = std::from_chars(first, last, major);
     if (ec != std::errc() || (ptr != last && *ptr != '.'))
-      return fail(Reject::kForeign, "version \"" + ver + "\" is malformed");
+      return failWith(Reject::kForeign, "version \"" + ver + "\" is malformed");
     if (major != kMajor)
-      return fail(Reject::kBadVersion, "protocol version \"" + ver + "\" is not supported (this end speaks duet/1)");
+      return failWith(Reject::kBadVersion, "protocol version \"" + ver + "\" is not supported (this end speaks duet/1)");
   }
   auto type = j.find("type");
-  if (type == j.end()) return fail(Reject::kMissingField, "missing field \"type\"");
-  if (!type->is_string()) return fail(Reject::kBadType, "field \"type\" must be a string");
-  if (type->get_ref<const std::string&>() != "position")
-    return fail(Reject::kUnknownType, "unknown packet type \"" + type->get<std::string>() + "\"");
+  if (type == j.end()) return failWith(Reject::kMissingField, "missing field \"type\"");
+  if (!type->is_string()) return failWith(Reject::kBadType, "field \"type\" must be a string");
+  if (type->get_ref<const std::string&>() != wanted)
+    return failWith(Reject::kUnknownType, "unknown packet type \"" + type->get<std::string>() + "\"");
+  return true;
+}
 
+// The sender's session id field.
+bool sessionField(const nlohmann::json& j, std::array<char, kSessionIdLength + 1>& out, Reject& r, std::string& msg) {
+  auto it = j.find("session");
+  if (it == j.end()) return r = Reject::kMissingField, msg = "missing field \"session\"", false;
+  if (!it->is_string()) return r = Reject::kBadType, msg = "field \"session\" must be a string", false;
+  const auto& s = it->get_ref<const std::string&>();
+  if (s.size() != kSessionIdLength) return r = Reject::kOutOfRange, msg = "session must be 16 lowercase hex characters", false;
+  std::copy(s.begin(), s.end(), out.begin());
+  out[kSessionIdLength] = '\0';
+  return true;
+}
+}  // namespace
+
+DecodeResult decode(std::string_view datagram) {
+  nlohmann::json j;
+  {
+    DecodeResult e;
+    if (!envelope(datagram, "position", j, e)) return e;
+  }
   DecodeResult d;
   Position& p = d.position;
   auto number = [&](const char* key, double& out) -> bool {
@@ -151,13 +194,9 @@ DecodeResult decode(std::string_view datagram) {
   if (!integer("seq", p.seq, false)) return d;
   if (!integer("sent_ns", p.sentNs, true)) return d;
   {
-    auto it = j.find("session");
-    if (it == j.end()) return fail(Reject::kMissingField, "missing field \"session\"");
-    if (!it->is_string()) return fail(Reject::kBadType, "field \"session\" must be a string");
-    const auto& s = it->get_ref<const std::string&>();
-    if (s.size() != kSessionIdLength) return fail(Reject::kOutOfRange, "session must be 16 lowercase hex characters");
-    std::copy(s.begin(), s.end(), p.session.begin());
-    p.session[kSessionIdLength] = '\0';
+    Reject r{};
+    std::string msg;
+    if (!sessionField(j, p.session, r, msg)) return fail(r, msg);
   }
   if (!number("live_s", p.liveS) || !number("rehearsal_s", p.rehearsalS) || !number("ref_s", p.refS) ||
       !number("ref_beats", p.refBeats) || !number("tempo_ratio", p.tempoRatio) ||
@@ -177,7 +216,61 @@ DecodeResult decode(std::string_view datagram) {
     if (!it->is_number()) return fail(Reject::kBadType, "field \"latency_s\" must be a number");
     p.latencyS = it->get<double>();
   }
+  if (auto it = j.find("input_db"); it != j.end()) {  // optional (duet/1.2)
+    if (!it->is_number()) return fail(Reject::kBadType, "field \"input_db\" must be a number");
+    p.inputDb = it->get<double>();
+  }
   if (auto err = validate(p); !err.empty()) return fail(Reject::kOutOfRange, err);
+  return d;
+}
+
+std::string encode(const Cue& c) {
+  if (auto err = validate(c); !err.empty()) throw std::invalid_argument("encode: " + err);
+  char buf[kMaxMessageSize];
+  const int n = std::snprintf(buf, sizeof buf,
+                              "{\"v\":\"duet/1.2\",\"type\":\"cue\",\"seq\":%llu,\"session\":\"%s\",\"sent_ns\":%lld,"
+                              "\"ref_s\":%.6f,\"bar\":%d}",
+                              static_cast<unsigned long long>(c.seq), c.session.data(), static_cast<long long>(c.sentNs),
+                              c.refS, c.bar);
+  if (n < 0 || static_cast<std::size_t>(n) >= sizeof buf) throw std::length_error("encode: cue too large");
+  return std::string(buf, static_cast<std::size_t>(n));
+}
+
+CueResult decodeCue(std::string_view datagram) {
+  CueResult d;
+  nlohmann::json j;
+  if (!envelope(datagram, "cue", j, d)) return d;
+  auto failCue = [](Reject r, std::string msg) {
+    CueResult f;
+    f.reject = r;
+    f.message = std::move(msg);
+    return f;
+  };
+  Cue& c = d.cue;
+  auto seq = j.find("seq");
+  if (seq == j.end()) return failCue(Reject::kMissingField, "missing field \"seq\"");
+  if (!seq->is_number_unsigned()) return failCue(seq->is_number() ? Reject::kOutOfRange : Reject::kBadType, "field \"seq\" must be a non-negative integer");
+  c.seq = seq->get<std::uint64_t>();
+  auto sent = j.find("sent_ns");
+  if (sent == j.end()) return failCue(Reject::kMissingField, "missing field \"sent_ns\"");
+  if (!sent->is_number_integer()) return failCue(Reject::kBadType, "field \"sent_ns\" must be an integer");
+  c.sentNs = sent->get<std::int64_t>();
+  {
+    Reject r{};
+    std::string msg;
+    if (!sessionField(j, c.session, r, msg)) return failCue(r, msg);
+  }
+  auto ref = j.find("ref_s");
+  if (ref == j.end()) return failCue(Reject::kMissingField, "missing field \"ref_s\"");
+  if (!ref->is_number()) return failCue(Reject::kBadType, "field \"ref_s\" must be a number");
+  c.refS = ref->get<double>();
+  if (auto bar = j.find("bar"); bar != j.end()) {
+    if (!bar->is_number_integer()) return failCue(Reject::kBadType, "field \"bar\" must be an integer");
+    const auto b = bar->get<std::int64_t>();
+    if (b < 0 || b > 100000) return failCue(Reject::kOutOfRange, "bar must be in [0, 100000]");
+    c.bar = static_cast<int>(b);
+  }
+  if (auto err = validate(c); !err.empty()) return failCue(Reject::kOutOfRange, err);
   return d;
 }
 

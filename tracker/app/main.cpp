@@ -60,7 +60,10 @@ void declare(CLI::App& app, SessionOptions& o, Extra& x) {
   app.add_option_function<std::string>("--multicast-if", [&o](const std::string& s) { o.multicastIf = s; },
                                        "interface address multicast goes out of (default 127.0.0.1: this machine only)")
       ->type_name("ADDR");
-  app.add_flag("--allow-network", o.allowNetwork, "allow --send/--osc/--multicast-if beyond loopback (other machines)");
+  app.add_option_function<std::string>("--control", [&o](const std::string& s) { o.control = s; },
+                                       "listen here for an operator's cues (duet-animator --tracker-control; signed with --key)")
+      ->type_name("HOST:PORT");
+  app.add_flag("--allow-network", o.allowNetwork, "allow --send/--osc/--multicast-if/--control beyond loopback (other machines)");
   app.add_option("--threads", o.threads, "threads for the online-DTW trackers, 1..16 (default 1: measured fastest, see tracker/README.md)")
       ->check(duet::app::inRange(1, 16))->type_name("N");
   app.add_option("--config", x.config, "tracker config JSON (see configs/tracker.json)")->type_name("FILE");

@@ -64,6 +64,7 @@ void Recorder::drain(double wallS) noexcept {
     synth::SoundedNote n;
     while (m_notes.pop(&n, 1) == 1) {
       ++m_notesLogged;
+      if (m_observer) m_observer(n);
       if (!m_noteLog) continue;
       errno = 0;
       if (std::fprintf(m_noteLog, "%.6f,%.6f,%d,%d,%d\n", std::clamp(n.liveS, -kMaxLiveS, kMaxLiveS), n.refS,

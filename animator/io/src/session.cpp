@@ -4,9 +4,13 @@
 
 #include <algorithm>
 #include <boost/asio/io_context.hpp>
+#include <array>
 #include <cmath>
+#include <ctime>
 #include <fstream>
 
+#include "animator/console/osc_control.hpp"
+#include "animator/console/server.hpp"
 #include "animator/io/recorder.hpp"
 #include "animator/motion/body.hpp"
 #include "animator/render/renderer.hpp"
@@ -20,6 +24,7 @@
 #include "common/log.hpp"
 #include "common/spsc_ring.hpp"
 #include "common/triple_buffer.hpp"
+#include "protocol/udp/cue.hpp"
 #include "protocol/udp/udp.hpp"
 
 namespace animator::io {
@@ -99,6 +104,26 @@ struct Session::Impl {
   std::atomic<double> lastArrivalS{0.0};
   std::atomic<bool> anyPacket{false};
 
+  // The operator: the console, OSC, cues to the tracker.
+  synth::ControlQueue controls;
+  std::unique_ptr<console::Bars> bars;
+  std::unique_ptr<console::Server> console;
+  std::unique_ptr<console::OscControl> osc;
+  std::unique_ptr<protocol::udp::CueSender> cueSender;
+  std::mutex cueMutex;  // the console's and the OSC thread's jumps
+  std::string consoleUrl;
+  duet::TripleBuffer<synth::Arrival> statusLatest;  // the newest packet, for the console
+  struct RecentNote {
+    std::uint64_t seq;
+    synth::SoundedNote note;
+  };
+  std::mutex recentMutex;
+  std::array<RecentNote, 16> recent{};
+  std::uint64_t recentCount = 0;
+
+  std::pair<int, std::string> command(const console::Command& c, const std::string& from);
+  nlohmann::json consoleStatus(const synth::Heard& heard, const synth::ControlState& cs, const synth::Arrival& a);
+
   // Threads.
   std::thread net, paced, drain;
   std::atomic<bool> audioStop{false};
@@ -163,12 +188,14 @@ Session::Session(const SessionOptions& o) {
   }
   s.sr = s.cfg.synth.sampleRate;
   s.synth = std::make_unique<synth::Synth>(s.cfg.synth, s.soundfont);
-  s.performer = std::make_unique<synth::Performer>(s.cfg.follower, s.cfg.player, ScorePlayer::eventsOf(midi, parts), *s.synth);
+  s.performer = std::make_unique<synth::Performer>(s.cfg.follower, s.cfg.player, ScorePlayer::eventsOf(midi, parts), *s.synth,
+                                                   s.cfg.controls);
   s.chunks = std::make_unique<duet::SpscRing<synth::OutputChunk>>(static_cast<std::size_t>(4.0 * s.sr / 64));  // >= 4 s
   s.performer->setNoteLog(&s.notes);
   const bool toFiles = o.audioOut || o.record;
   s.engine = std::make_unique<synth::AudioEngine>(s.cfg.engine, *s.performer, *s.synth, s.sr, s.latest,
                                                   toFiles ? s.chunks.get() : nullptr);
+  s.engine->setControls(&s.controls);
   s.recorder = std::make_unique<Recorder>(RecorderConfig{s.sr, s.cfg.engine.clockResyncSeconds, 1.0}, *s.chunks, s.notes);
   if (o.audioOut) s.recorder->openViolin(*o.audioOut);
   if (o.record) s.recorder->openDuet(*o.record, duet::audio::readMono(*o.recordPiano, s.sr));
@@ -214,9 +241,72 @@ Session::Session(const SessionOptions& o) {
           duet::log::info("tracker session changed: following the new session");
         s.lastArrivalS = d.arrivalS;
         s.anyPacket = true;
+        s.statusLatest.write(synth::Arrival{p, s.publisher->clock().offset(), 0});
       },
       multicastIf, s.cfg.gate);
   if (o.key) s.receiver->setKey(protocol::v1::Key::load(*o.key));
+
+  // The operator's console, OSC and the cues: every address checked and bound before anything runs.
+  if (o.consoleToken && (o.consoleToken->size() < 8 || o.consoleToken->size() > 128 ||
+                         o.consoleToken->find_first_of(" \t\r\n\"'") != std::string::npos))
+    throw duet::UsageError("--console-token must be 8 to 128 characters without spaces or quotes");
+  if ((o.consoleToken || o.consoleUrlFile) && !o.console) throw duet::UsageError("--console-token and --console-url-file need --console HOST:PORT");
+  if (o.console || o.oscControl) s.bars = std::make_unique<console::Bars>(s.score);
+  auto handler = [&s](const console::Command& c, const std::string& from) { return s.command(c, from); };
+  if (o.trackerControl) {
+    auto [chost, cport] = duet::cli::parseEndpoint(*o.trackerControl, "--tracker-control");
+    if (cport == 0) throw duet::UsageError("--tracker-control '" + *o.trackerControl + "': port 0 is not a destination");
+    const auto to = protocol::udp::resolve(s.io, chost, cport);
+    protocol::udp::requireOnMachine(to, multicastIf, o.allowNetwork, "--tracker-control", "--allow-network");
+    s.cueSender = std::make_unique<protocol::udp::CueSender>(s.io, to);
+    if (o.key) s.cueSender->setKey(protocol::v1::Key::load(*o.key));
+  }
+  if (o.oscControl) {
+    auto [ohost, oport] = duet::cli::parseEndpoint(*o.oscControl, "--osc-control");
+    const auto at = protocol::udp::resolve(s.io, ohost, oport);
+    protocol::udp::requireOnMachine(at, multicastIf, o.allowNetwork, "--osc-control", "--allow-network");
+    s.osc = std::make_unique<console::OscControl>(at, *s.bars, handler);
+  }
+  if (o.console) {
+    auto [chost, cport] = duet::cli::parseEndpoint(*o.console, "--console");
+    const auto addr = protocol::udp::resolve(s.io, chost, cport);
+    protocol::udp::requireOnMachine(addr.address().to_string(), o.allowNetwork, "--console", "--allow-network");
+    const std::string token = o.consoleToken.value_or(console::makeToken());
+    nlohmann::json piece;
+    piece["title"] = manifest.title;
+    piece["duration_s"] = s.score.durationSeconds;
+    nlohmann::json barList = nlohmann::json::array();
+    for (int b = 1; b <= s.bars->count(); ++b) barList.push_back(nlohmann::json::array({b, s.bars->seconds(b)}));
+    piece["bars"] = barList;
+    int lo = 127, hi = 0;
+    // Each part's notes as [on_s, off_s, key], sorted by onset (the page finds its window by bisection).
+    auto notesOf = [&](const std::vector<int>& tracks) {
+      std::vector<const duet::midi::Note*> all;
+      for (int t : tracks)
+        if (t >= 0 && t < static_cast<int>(s.score.tracks.size()))
+          for (const auto& n : s.score.tracks[static_cast<std::size_t>(t)].notes) all.push_back(&n);
+      std::stable_sort(all.begin(), all.end(), [](auto* a, auto* b) { return a->onSeconds < b->onSeconds; });
+      nlohmann::json list = nlohmann::json::array();
+      for (const auto* n : all) {
+        list.push_back(nlohmann::json::array({std::round(n->onSeconds * 1000) / 1000, std::round(n->offSeconds * 1000) / 1000, int(n->pitch)}));
+        lo = std::min(lo, int(n->pitch));
+        hi = std::max(hi, int(n->pitch));
+      }
+      return list;
+    };
+    piece["piano"] = notesOf(manifest.roles.pianoTracks);
+    piece["violin"] = notesOf({manifest.roles.violinTrack});
+    piece["key_range"] = nlohmann::json::array({std::min(lo, hi), std::max(lo, hi)});
+    const boost::asio::ip::tcp::endpoint at(addr.address(), addr.port());
+    s.console = std::make_unique<console::Server>(s.cfg.console, at, token, *s.bars, piece.dump(), handler);
+    const std::string host = at.address().is_v6() ? "[" + at.address().to_string() + "]" : at.address().to_string();
+    s.consoleUrl = "http://" + host + ":" + std::to_string(s.console->port()) + "/?token=" + token;
+    if (o.consoleUrlFile) {
+      std::ofstream uf(*o.consoleUrlFile);
+      uf << s.consoleUrl << "\n";
+      if (!uf.flush()) throw duet::Error(o.consoleUrlFile->string() + ": cannot write the console's URL");
+    }
+  }
   if (o.portFile) {
     std::ofstream pf(*o.portFile);
     pf << port() << "\n";
@@ -236,6 +326,92 @@ Session::~Session() {
 }
 
 unsigned short Session::port() const { return m->receiver->localEndpoint().port(); }
+std::string Session::consoleUrl() const { return m->consoleUrl; }
+
+namespace {
+std::string clockTime() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t t = std::chrono::system_clock::to_time_t(now);
+  std::tm tm{};
+  localtime_r(&t, &tm);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%02d:%02d:%02d.%03d", tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
+  return buf;
+}
+}  // namespace
+
+std::pair<int, std::string> Session::Impl::command(const console::Command& c, const std::string& from) {
+  if (!controls.push(c.control)) return {503, "the violin is not taking commands (its audio thread is not running)"};
+  std::string done = c.describe();
+  if (c.control.kind == synth::ControlKind::kJump && cueSender) {
+    std::lock_guard<std::mutex> lock(cueMutex);
+    done += cueSender->send(c.control.value, c.bar) ? "; the tracker was cued" : "; the cue to the tracker could not be sent";
+  }
+  const double wall = started ? std::chrono::duration<double>(Clock::now() - startedAt).count() : 0.0;
+  char at[48];
+  std::snprintf(at, sizeof at, " at %s (%.2f s into the show)", clockTime().c_str(), wall);
+  duet::log::plain("operator: " + done + at + ", from " + from, stderr);  // even with --quiet
+  return {200, done};
+}
+
+nlohmann::json Session::Impl::consoleStatus(const synth::Heard& heard, const synth::ControlState& cs, const synth::Arrival& a) {
+  nlohmann::json st;
+  const double wall = std::chrono::duration<double>(Clock::now() - startedAt).count();
+  st["t"] = wall;
+  const bool any = anyPacket.load();
+  const auto& p = a.packet;
+  const bool tracking = any && p.state == protocol::v1::TrackerState::kTracking;
+  // Live time now on the packets' clock; the pianist's place extrapolated to it (at most 0.5 s:
+  // packets that stop do not carry the cursor on for ever).
+  const double liveNow = synth::steadySeconds() - a.offsetS;
+  const double pianist = p.refS + (tracking ? p.tempoRatio * std::clamp(liveNow - p.liveS, 0.0, 0.5) : 0.0);
+  st["state"] = any ? std::string(protocol::v1::toString(p.state)) : std::string("no packets");
+  st["ref_s"] = pianist;
+  const auto [bar, beat] = score.barBeatAtSeconds(pianist);
+  st["bar"] = bar;
+  st["beat"] = beat;
+  st["tempo_bpm"] = p.tempoBpm;
+  st["tempo_ratio"] = p.tempoRatio;
+  st["confidence"] = p.confidence;
+  st["input_db"] = std::isnan(p.inputDb) ? nlohmann::json(nullptr) : nlohmann::json(p.inputDb);
+  const double violin = heard.playing ? heard.refS + heard.tempo * (liveNow - heard.liveS) : heard.refS;
+  const auto [vbar, vbeat] = score.barBeatAtSeconds(std::max(0.0, violin));
+  nlohmann::json v;
+  v["ref_s"] = std::max(0.0, violin);
+  v["bar"] = vbar;
+  v["beat"] = vbeat;
+  v["playing"] = heard.playing && !cs.held && !cs.waiting;
+  v["lag_ms"] = heard.playing && tracking && !cs.held && !cs.waiting
+                    ? nlohmann::json((pianist - violin) / std::max(p.tempoRatio, 0.05) * 1000.0)
+                    : nlohmann::json(nullptr);
+  st["violin"] = v;
+  st["held"] = cs.held;
+  st["muted"] = cs.muted;
+  st["waiting"] = cs.waiting;
+  st["jump_bar"] = cs.waiting ? score.barBeatAtSeconds(cs.jumpRefS).first : 0;
+  st["volume"] = cs.volume;
+  st["lead_ms"] = engine->lastLeadS() * 1000;
+  st["lead_nudge_ms"] = cs.leadNudgeS * 1000;
+  const auto c = receiver->counters();
+  nlohmann::json rejected = nlohmann::json::object();
+  for (std::size_t i = 1; i < protocol::v1::kRejectCount; ++i)
+    rejected[std::string(protocol::v1::toString(static_cast<protocol::v1::Reject>(i)))] = c.rejected[i];
+  st["counters"] = {{"received", c.received}, {"accepted", c.accepted}, {"lost", c.lostBySeqGap}, {"rejected", rejected}};
+  st["notes_started"] = heard.notesStarted;
+  nlohmann::json notesJson = nlohmann::json::array();
+  {
+    std::lock_guard<std::mutex> lock(recentMutex);
+    const std::size_t n = std::min<std::uint64_t>(recentCount, recent.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& r = recent[(recentCount - n + i) % recent.size()];
+      const auto [nb, nbeat] = score.barBeatAtSeconds(r.note.refS);
+      notesJson.push_back({r.seq, r.note.liveS, r.note.refS, r.note.key, r.note.velocity, nb, nbeat});
+    }
+  }
+  st["notes"] = notesJson;
+  return st;
+}
 int Session::sampleRate() const { return m->sr; }
 const Faults& Session::faults() const { return m->faults; }
 
@@ -257,6 +433,22 @@ void Session::start() {
   const auto bound = s.receiver->localEndpoint();
   duet::log::info("listening on " + bound.address().to_string() + ":" + std::to_string(bound.port()) + ", soundfont " +
                   s.soundfont.string());
+  if (s.console || s.osc) {
+    s.recorder->setNoteObserver([&s](const synth::SoundedNote& n) {
+      std::lock_guard<std::mutex> lock(s.recentMutex);
+      s.recent[s.recentCount % s.recent.size()] = Impl::RecentNote{s.recentCount + 1, n};
+      ++s.recentCount;
+    });
+  }
+  if (s.console) {
+    s.console->publish(s.consoleStatus(synth::Heard{}, synth::ControlState{}, synth::Arrival{}));
+    s.console->start();
+    duet::log::plain("console: " + s.consoleUrl, stderr);  // even with --quiet: the operator needs it
+  }
+  if (s.osc) {
+    s.osc->start();
+    duet::log::info("OSC control on port " + std::to_string(s.osc->port()));
+  }
   const auto recordingStart = Clock::now();
   s.drain = std::thread([&s, recordingStart] {
     s.faults.guard("recorder", [&s, recordingStart] {
@@ -282,6 +474,11 @@ void Session::run(const std::function<bool()>& stopRequested, const std::functio
   auto nextStatus = Clock::now() + statusPeriod;
   std::uint64_t lastCallbacks = 0;
   auto lastCallbackAt = Clock::now();
+  synth::ControlState controlState;
+  synth::Arrival lastArrival;
+  const auto consolePeriod = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(1.0 / s.cfg.console.pushHz));
+  auto nextConsole = Clock::now();
   Clock::time_point lastDrawn{};
   while (!(stopRequested && stopRequested())) {
     const auto now = Clock::now();
@@ -331,6 +528,12 @@ void Session::run(const std::function<bool()>& stopRequested, const std::functio
     } else {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
+    if (s.console && Clock::now() >= nextConsole) {
+      nextConsole = Clock::now() + consolePeriod;
+      s.engine->controls(controlState);  // keeps the last one when nothing changed
+      s.statusLatest.read(lastArrival);
+      s.console->publish(s.consoleStatus(heard, controlState, lastArrival));
+    }
     if (onStatus && Clock::now() >= nextStatus) {
       nextStatus = Clock::now() + statusPeriod;
       const auto c = s.receiver->counters();
@@ -357,6 +560,9 @@ void Session::stop(double tailSeconds, const std::function<bool()>& interrupt) {
   auto& s = *m;
   if (!s.started || s.stopped) return;
   s.stopped = true;
+  // No more commands: the operator's sockets close first.
+  if (s.osc) s.osc->stop();
+  if (s.console) s.console->stop();
   // Every note released; the tails ring out on the same timeline, then everything stops.
   s.engine->requestStop();
   const double tail = s.engine->started() ? tailSeconds : 0.0;
@@ -395,7 +601,22 @@ nlohmann::json Session::counters() const {
   for (const auto& f : s.recorder->failures()) recordingErrors.push_back(f.path + ": " + f.reason);
   c["recording_failed"] = !s.recorder->failures().empty();
   c["recording_errors"] = recordingErrors;
-  c["faults"] = s.faults.list();
+  auto faults = s.faults.list();
+  if (s.console && !s.console->fault().empty()) faults.push_back("console: " + s.console->fault());
+  c["faults"] = faults;
+  {
+    const auto& cs = s.performer->controls();
+    nlohmann::json applied = nlohmann::json::object();
+    std::uint64_t any = 0;
+    for (std::size_t k = 0; k < synth::kControlKinds; ++k) {
+      applied[std::string(synth::toString(static_cast<synth::ControlKind>(k)))] = cs.applied[k];
+      any += cs.applied[k];
+    }
+    if (any > 0 || s.console || s.osc) c["commands_applied"] = applied;
+  }
+  if (s.console) c["console"] = s.console->counters();
+  if (s.osc) c["osc_control"] = s.osc->counters();
+  if (s.cueSender) c["cues_sent"] = s.cueSender->sent();
   if (s.opt.window) {
     c["stage_frames"] = s.stageFrames;
     c["stage_longest_gap_ms"] = s.stageLongestGapS * 1000;

@@ -44,6 +44,11 @@ void readSessionFile(const fs::path& file, SessionOptions& o) {
   a.number("vmcFps", o.vmcFps, 1, 240);
   path(a, "avatar", o.avatar, base);
   path(a, "boneMap", o.boneMap, base);
+  text(a, "console", o.console);
+  text(a, "consoleToken", o.consoleToken);
+  path(a, "consoleUrlFile", o.consoleUrlFile, base);
+  text(a, "oscControl", o.oscControl);
+  text(a, "trackerControl", o.trackerControl);
   a.finish();
   root.finish();
   errors.throwIfErrors(file.string());
@@ -74,7 +79,12 @@ nlohmann::json sessionJson(const SessionOptions& o) {
             {"vmc", t(o.vmc)},
             {"vmcFps", o.vmcFps},
             {"avatar", p(o.avatar)},
-            {"boneMap", p(o.boneMap)}}}};
+            {"boneMap", p(o.boneMap)},
+            {"console", t(o.console)},
+            {"consoleToken", t(o.consoleToken)},
+            {"consoleUrlFile", p(o.consoleUrlFile)},
+            {"oscControl", t(o.oscControl)},
+            {"trackerControl", t(o.trackerControl)}}}};
 }
 
 }  // namespace animator::io

@@ -49,6 +49,15 @@ AudioEngine::AudioEngine(const EngineConfig& cfg, Performer& performer, Synth& s
 
 void AudioEngine::renderAudio(float* out, unsigned long frames, int channels, double dacDelayS) noexcept {
   const double now = m_now();
+  if (m_controls) {
+    Control c;
+    bool any = false;
+    while (m_controls->pop(c)) {
+      m_performer.apply(c);
+      any = true;
+    }
+    if (any) m_controlState.write(m_performer.controls());
+  }
   Arrival a;
   if (m_latest.read(a)) {
     m_arrival = a;
@@ -68,7 +77,7 @@ void AudioEngine::renderAudio(float* out, unsigned long frames, int channels, do
     m_stopped = true;
   }
   const double liveNow = now - m_arrival.offsetS;
-  const double measured = liveNow + dacDelayS + m_cfg.extraLeadSeconds;
+  const double measured = liveNow + dacDelayS + m_cfg.extraLeadSeconds + m_performer.controls().leadNudgeS;
   double live = m_clock.next(measured, double(frames) / m_rate);
   m_resyncs.store(m_clock.resyncs(), std::memory_order_relaxed);
   m_lastLead.store(live - liveNow, std::memory_order_relaxed);

@@ -332,10 +332,18 @@ Piece tonesPiece(const std::vector<float>& reh) {
 // Seconds from a jump at live second `jumpAt` until the tracker stays within 100 ms of the
 // truth (live second + `offset` after the jump) for 2 s; -1: never.
 double recoveryAfterJump(const TrackerConfig& cfg, const Piece& piece, const std::vector<float>& live, double jumpAt,
-                         double offset) {
+                         double offset, double cueDelay = -1) {
   Tracker trk(cfg, piece);
   double goodSince = -1;
+  bool cued = false;
   for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
+    // An operator's cue `cueDelay` after the jump, naming where the pianist went (the reference
+    // = the rehearsal here), at the time it is given.
+    const double t = double(pos + 441) / 22050;
+    if (cueDelay >= 0 && !cued && t > jumpAt + cueDelay) {
+      EXPECT_TRUE(trk.cue(jumpAt + offset));
+      cued = true;
+    }
     const auto& e = trk.process(&live[pos]);
     if (e.liveS <= jumpAt) continue;
     const double truth = e.liveS + offset;
@@ -380,6 +388,42 @@ TEST(Tracker, SameFramesEvidenceFollowsARestartSooner) {
   ASSERT_GT(fast, 0.0);
   EXPECT_LT(fast, slow);
   EXPECT_LT(fast, 4.0);
+}
+
+TEST(Tracker, AnOperatorsCueLocksWhereThePianistRestartedAtOnce) {
+  // The pianist restarts 20 s back; the operator says so 0.3 s later, naming the place where
+  // the restart began (the tracker opens cueSpreadSeconds ahead of it: the pianist is 0.3 s on).
+  const std::vector<float> reh = tones(21, 60.0);
+  std::vector<float> live(reh.begin(), reh.begin() + 30 * 22050);
+  live.insert(live.end(), reh.begin() + 10 * 22050, reh.begin() + 50 * 22050);
+  TrackerConfig cfg;
+  const double byItself = recoveryAfterJump(cfg, tonesPiece(reh), live, 30.0, -20.0);
+  const double cued = recoveryAfterJump(cfg, tonesPiece(reh), live, 30.0, -20.0, 0.3);
+  std::cout << "restart: back after " << byItself << " s by itself, " << cued << " s after a cue at 0.3 s\n";
+  ASSERT_GT(cued, 0.0);
+  EXPECT_LT(cued, 0.3 + 0.5);  // locked within half a second of the cue
+  EXPECT_TRUE(byItself < 0 || cued < byItself);
+}
+
+TEST(Tracker, ACueOutsideThePieceChangesNothingAndACueWhileWaitingStartsTracking) {
+  const std::vector<float> reh = tones(22, 20.0);
+  const Piece piece = tonesPiece(reh);
+  Tracker trk(TrackerConfig{}, piece);
+  std::vector<float> silence(441, 0.0f);
+  for (int i = 0; i < 50; ++i) trk.process(silence.data());
+  ASSERT_EQ(trk.last().state, State::kWaiting);
+  EXPECT_FALSE(trk.cue(-1.0));
+  EXPECT_FALSE(trk.cue(std::nan("")));
+  EXPECT_FALSE(trk.cue(1e6));
+  trk.process(silence.data());
+  EXPECT_EQ(trk.last().state, State::kWaiting);
+  EXPECT_EQ(trk.cues(), 0u);
+  // A cue at 8 s: tracking from there, the music it then hears being the rehearsal's from 8 s.
+  ASSERT_TRUE(trk.cue(8.0));
+  for (std::size_t pos = 8 * 22050; pos + 441 <= 12 * 22050; pos += 441) trk.process(&reh[pos]);
+  EXPECT_EQ(trk.cues(), 1u);
+  EXPECT_EQ(trk.last().state, State::kTracking);
+  EXPECT_NEAR(trk.last().rehearsalS, 12.0, 0.1);
 }
 
 TEST(RoughEstimator, AShortWindowNamesTheNewPlaceASecondAfterASkip) {

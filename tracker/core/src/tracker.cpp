@@ -112,6 +112,8 @@ void fields(duet::config::Visitor& r, TrackerConfig& c) {
           "clearly explains the microphone better: without it the restart and skip cases (no leak) "
           "lost 1.2 points within 100 ms on average (the adagio's restart 87 -> 74%); with it the "
           "leak cases keep their gain within 0.6 points");
+  r.number("cueSpreadSeconds", c.cueSpreadSeconds, {0, 10}, "an operator's cue (`duet-tracker --control`) starts the chosen tracker at the cued place "
+          "with this much open ahead of it (the pianist may be a beat into the bar by then)");
 }
 
 void readConfig(duet::config::Reader& r, TrackerConfig& c) {
@@ -628,6 +630,32 @@ void Tracker::decide() noexcept {
   }
 }
 
+bool Tracker::cue(double refS) noexcept {
+  const auto& map = m_piece.rehearsalToReference;
+  const double hopS = m_piece.features.hopSeconds();
+  const double rows = double(m_piece.rehearsal.rows);
+  if (!std::isfinite(refS) || refS < 0 || map.empty() || refS > map(rows * hopS) + 1e-6) return false;
+  m_cueFrame = std::clamp(map.inverse(refS) / hopS, 0.0, rows - 1);
+  return true;
+}
+
+void Tracker::applyCue() noexcept {
+  const double frame = m_cueFrame;
+  m_cueFrame = -1;
+  ++m_cues;
+  const int slot = std::max(0, m_chosen);
+  const double tempo = m_est.state == State::kTracking ? m_model.tempo() : 1.0;
+  const auto spread = static_cast<std::size_t>(std::lround(m_cfg.cueSpreadSeconds / m_piece.features.hopSeconds()));
+  startTracker(slot, frame, 0.0, -1.0, spread);
+  m_chosen = slot;
+  m_creditFrames = 0;
+  m_model.reset(frame, tempo);
+  m_lostFrames = 0;
+  std::fill(m_challengeFrames.begin(), m_challengeFrames.end(), 0);
+  if (m_est.state != State::kTracking) m_trackingSince = m_est.frame;
+  m_est.state = State::kTracking;
+}
+
 const Estimate& Tracker::process(const float* hop) noexcept {
   const double hopS = m_piece.features.hopSeconds();
   if (m_cfg.tempoScaledOnsetsAfter > 0) {
@@ -661,7 +689,9 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   const bool shortDone = m_cfg.shortScan && m_shortEstimator.process(m_frame.data());
   const bool anchoredDone = m_cfg.anchoredScan && m_anchoredEstimator.process(m_frame.data());
 
-  if (m_est.state == State::kWaiting) {
+  if (m_cueFrame >= 0) {
+    applyCue();  // the operator knows: this frame starts there, the next ones follow
+  } else if (m_est.state == State::kWaiting) {
     if (m_detector.process(m_frame.data(), m_est.levelDb)) {
       startTracker(0, double(m_detector.startFrame()), m_detector.cost());
       m_chosen = 0;

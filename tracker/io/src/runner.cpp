@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "common/error.hpp"
+#include "common/log.hpp"
 #include "common/spsc_ring.hpp"
 
 namespace tracker::io {
@@ -84,6 +85,12 @@ Runner::Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* send
     : m_tracker(tracker), m_trace(trace), m_sender(sender), m_session(protocol::v1::makeSessionId()) {}
 
 void Runner::handleHop(const float* hop, RunStats& stats, double ageS) {
+  if (protocol::v1::Cue c; m_cues && m_cues->read(c)) {
+    char what[96];
+    std::snprintf(what, sizeof what, "%.2f s (bar %d)", c.refS, c.bar);
+    if (m_tracker.cue(c.refS)) duet::log::info(std::string("cue: the pianist is at ") + what + ": tracking from there");
+    else duet::log::warn(std::string("cue: ") + what + " is not within the piece: ignored");
+  }
   const auto t0 = Clock::now();
   const Estimate& e = m_tracker.process(hop);
   const double computeS = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -94,6 +101,7 @@ void Runner::handleHop(const float* hop, RunStats& stats, double ageS) {
     auto packet = toPacket(e, m_session, m_seq++);
     // How long ago the live instant happened: the hop's age when it was taken, plus the work.
     if (ageS >= 0) packet.latencyS = std::clamp(ageS + computeS, 0.0, 10.0);
+    packet.inputDb = std::clamp(e.levelDb, -200.0, 20.0);
     if (m_sender->send(packet)) ++stats.packetsSent;
     else ++stats.sendFailures;
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <boost/asio/io_context.hpp>
 #include <cmath>
+#include <thread>
 
 #include "common/audio_file.hpp"
 #include "common/bundle.hpp"
@@ -12,6 +13,7 @@
 #include "common/error.hpp"
 #include "common/log.hpp"
 #include "common/midi.hpp"
+#include "protocol/udp/cue.hpp"
 #include "protocol/udp/udp.hpp"
 #include "tracker/io/runner.hpp"
 #include "tracker/io/thread_pool.hpp"
@@ -37,6 +39,10 @@ struct Session::Impl {
   std::unique_ptr<TraceWriter> trace;
   std::unique_ptr<ThreadPoolExecutor> pool;
   std::unique_ptr<Tracker> tracker;
+  // Cues: a socket on its own io_context and thread (the tracking thread never waits for it).
+  boost::asio::io_context controlIo;
+  std::unique_ptr<protocol::udp::CueReceiver> cues;
+  duet::TripleBuffer<protocol::v1::Cue> cueSlot;
   explicit Impl(const SessionOptions& o)
       : opt(o), bundle(duet::bundle::Bundle::open(o.bundle)), piece(Piece::load(bundle)),
         score(duet::midi::read(bundle.file(bundle.manifest().midi))) {}
@@ -49,7 +55,7 @@ Session::Session(const SessionOptions& o) {
   if (o.durationSeconds < 0) throw duet::UsageError("--duration must be >= 0");
   if (o.leadInSeconds < 0 || o.leadInSeconds > 600) throw duet::UsageError("--lead-in must be in [0, 600] seconds");
   if (o.threads < 1 || o.threads > 16) throw duet::UsageError("--threads must be 1..16");
-  if (o.key && o.send.empty()) throw duet::UsageError("--key signs packets: add --send HOST:PORT");
+  if (o.key && o.send.empty() && !o.control) throw duet::UsageError("--key signs packets: add --send HOST:PORT");
   m = std::make_unique<Impl>(o);
   auto& s = *m;
   // Sockets before audio: a bad address fails fast.
@@ -70,7 +76,14 @@ Session::Session(const SessionOptions& o) {
   auto oscTargets = resolveAll(o.osc, "--osc");
   if (!targets.empty() || !oscTargets.empty())
     s.sender = std::make_unique<protocol::udp::Sender>(s.io, targets, multicastIf, oscTargets);
-  if (o.key) s.sender->setKey(protocol::v1::Key::load(*o.key));
+  if (o.key && s.sender) s.sender->setKey(protocol::v1::Key::load(*o.key));
+  if (o.control) {
+    auto [host, port] = duet::cli::parseEndpoint(*o.control, "--control");
+    const auto at = protocol::udp::resolve(s.controlIo, host, port);
+    protocol::udp::requireOnMachine(at, multicastIf, allow, "--control", "--allow-network");
+    s.cues = std::make_unique<protocol::udp::CueReceiver>(s.controlIo, at, [&s](const protocol::v1::Cue& c) { s.cueSlot.write(c); });
+    if (o.key) s.cues->setKey(protocol::v1::Key::load(*o.key));
+  }
   if (o.trace) s.trace = std::make_unique<TraceWriter>(*o.trace);
   s.pool = std::make_unique<ThreadPoolExecutor>(o.threads);
   s.tracker = std::make_unique<Tracker>(o.config, s.piece, s.pool.get());
@@ -83,6 +96,29 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
   const auto& o = s.opt;
   const int rate = s.piece.features.sampleRate;
   Runner runner(*s.tracker, s.trace.get(), s.sender.get());
+  std::thread control;
+  if (s.cues) {
+    runner.setCues(&s.cueSlot);
+    s.cues->start();
+    const auto at = s.cues->localEndpoint();
+    duet::log::info("listening for cues on " + at.address().to_string() + ":" + std::to_string(at.port()));
+    control = std::thread([&s] {
+      try {
+        s.controlIo.run();
+      } catch (const std::exception& e) {
+        duet::log::error(std::string("control thread: ") + e.what());
+      }
+    });
+  }
+  struct Joiner {
+    Impl& s;
+    std::thread& t;
+    ~Joiner() {
+      if (!t.joinable()) return;
+      s.controlIo.stop();
+      t.join();
+    }
+  } joiner{s, control};
   if (onStatus) {
     const int every = std::max(1, static_cast<int>(std::lround(0.25 * rate / s.piece.features.hopSamples)));
     runner.setObserver(
@@ -126,7 +162,12 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
     }
   }
   const auto& last = s.tracker->last();
-  return {
+  nlohmann::json cueCounters;
+  if (s.cues) {
+    cueCounters = s.cues->counters();
+    cueCounters["applied"] = s.tracker->cues();
+  }
+  nlohmann::json summary = {
       {"frames", stats.frames},
       {"audio_s", stats.audioSeconds},
       {"wall_s", stats.wallSeconds},
@@ -139,6 +180,8 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
       {"final_state", toString(last.state)},
       {"final_reference_s", last.refS},
   };
+  if (s.cues) summary["cues"] = cueCounters;
+  return summary;
 }
 
 void readSessionFile(const fs::path& file, SessionOptions& o) {
@@ -171,6 +214,7 @@ void readSessionFile(const fs::path& file, SessionOptions& o) {
   text(t, "multicastIf", o.multicastIf);
   t.boolean("allowNetwork", o.allowNetwork);
   t.integer("threads", o.threads, 1, 16);
+  text(t, "control", o.control);
   t.finish();
   root.finish();
   errors.throwIfErrors(file.string());
@@ -194,7 +238,8 @@ nlohmann::json sessionJson(const SessionOptions& o) {
             {"osc", o.osc},
             {"multicastIf", t(o.multicastIf)},
             {"allowNetwork", o.allowNetwork},
-            {"threads", o.threads}}}};
+            {"threads", o.threads},
+            {"control", t(o.control)}}}};
 }
 
 }  // namespace tracker::io

@@ -45,6 +45,17 @@ DecodeResult decode(std::string_view datagram);
 // Checks ranges of an in-memory packet (used by encode and decode). Empty string = valid.
 std::string validate(const Position& p);
 
+// Cues (duet/1.2): the same envelope and rejections; "type" must be "cue".
+struct CueResult {
+  Reject reject = Reject::kNone;
+  std::string message;
+  Cue cue;
+  bool ok() const { return reject == Reject::kNone; }
+};
+std::string encode(const Cue& c);
+CueResult decodeCue(std::string_view datagram);
+std::string validate(const Cue& c);
+
 // Makes a random session id (16 lowercase hex characters).
 std::array<char, kSessionIdLength + 1> makeSessionId();
 

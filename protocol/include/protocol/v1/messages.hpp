@@ -2,6 +2,7 @@
 // Protocol duet/1: one JSON object per UDP datagram. See protocol/README.md for the schema.
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string_view>
 
 namespace protocol::v1 {
@@ -31,6 +32,21 @@ struct Position {
   // Optional (duet/1.1): seconds from the live instant live_s to sending this packet, as far as
   // the sender knows (its input device's latency + processing). 0 = unknown or none; not written.
   double latencyS = 0;
+  // Optional (duet/1.2): the tracker's input level, dBFS of the frame's samples, in [-200, 20].
+  // NaN = not sent; not written.
+  double inputDb = std::numeric_limits<double>::quiet_NaN();
+};
+
+// A cue (duet/1.2), from the animator (its operator) to the tracker: the pianist is at `refS`
+// now (a restart at bar 57, a cut taken). The tracker starts a tracker there at once instead of
+// waiting for its estimator. Absolute, so a lost cue costs only the cue; resent cues are told
+// apart by seq (per sender session, +1 per cue).
+struct Cue {
+  std::uint64_t seq = 0;
+  std::array<char, kSessionIdLength + 1> session{};  // the animator's run
+  std::int64_t sentNs = 0;                           // sender's system clock, ns since the epoch
+  double refS = 0;                                   // reference seconds, >= 0
+  int bar = 0;                                       // the bar as the operator named it (0: none)
 };
 
 }  // namespace protocol::v1

@@ -152,6 +152,10 @@ struct TrackerConfig {
   // ... the reference with the violin costs this much more, so that it takes a cell only where
   // it clearly explains the microphone better.
   double violinReferencePenalty = 0.03;
+  // An operator's cue (Tracker::cue) starts the chosen tracker at the cued place with this much
+  // spread ahead of it: "bar 57" is where the pianist began, who may be a beat into it by the
+  // time the cue arrives.
+  double cueSpreadSeconds = 1.0;
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
 // Every key of the section, once: name, range, doc (common/config.hpp).
@@ -214,6 +218,12 @@ class Tracker {
   // Consumes hopSamples() samples at sampleRate(). Realtime-safe.
   const Estimate& process(const float* hop) noexcept;
   const Estimate& last() const { return m_est; }
+  // An operator's cue: the pianist is at reference seconds `refS` now (a restart at a bar, a cut
+  // taken). At the next frame the chosen tracker starts there (TrackerConfig::cueSpreadSeconds
+  // ahead of it open), the tempo model with it, and the state is tracking. False (and nothing
+  // changes) when refS is not within the piece. Realtime-safe.
+  bool cue(double refS) noexcept;
+  std::uint64_t cues() const { return m_cues; }
   int trackerCount() const { return static_cast<int>(m_odtw.size()); }
   const OnlineDtw& odtw(int i) const { return *m_odtw[static_cast<std::size_t>(i)]; }
   const float* lastFeatures() const { return m_frame.data(); }  // the last live frame's vector
@@ -312,6 +322,9 @@ class Tracker {
   double m_shortConfirmFrames = 0;
   std::vector<std::uint64_t> m_soundingRing;  // m_sounding over the short scan's window, one per frame
   Estimate m_est;
+  double m_cueFrame = -1;  // a cue to apply at the next frame (rehearsal frame), -1: none
+  std::uint64_t m_cues = 0;
+  void applyCue() noexcept;
 };
 
 }  // namespace tracker

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "animator/console/server.hpp"
 #include "animator/follower.hpp"
 #include "animator/score_player.hpp"
 #include "animator/synth/engine.hpp"
@@ -19,6 +20,8 @@ struct Config {
   animator::synth::SynthConfig synth;
   animator::synth::EngineConfig engine;
   protocol::v1::GateConfig gate;     // the receiver's judgement of packets
+  animator::synth::ControlsConfig controls;  // how the violin obeys the operator
+  animator::console::ConsoleConfig console;  // the console's server
   std::string soundfont;
   double tailSeconds = 1.5;          // release tail rendered after the last note
   double pacedPeriodSeconds = 0.005;  // without a device: the buffer a paced thread renders

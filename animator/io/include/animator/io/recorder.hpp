@@ -23,6 +23,7 @@
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -52,6 +53,8 @@ class Recorder {
   // `piano`: mono, at the output rate, live time 0 = sample 0.
   void openDuet(const std::filesystem::path& path, std::vector<float> piano);
   void openNotes(const std::filesystem::path& path);
+  // Every note drained is also shown to this (on the recorder's thread; the console's list).
+  void setNoteObserver(std::function<void(const synth::SoundedNote&)> observer) { m_observer = std::move(observer); }
 
   // Drains both rings into the open outputs; `wallS` is seconds since the recording started on
   // a monotonic clock (it bounds the files). Never throws.
@@ -91,6 +94,7 @@ class Recorder {
   std::uint64_t m_written = 0, m_slips = 0, m_gapsCut = 0, m_notesLogged = 0;
   std::atomic<bool> m_abort{false};
   std::vector<Failure> m_failures;
+  std::function<void(const synth::SoundedNote&)> m_observer;
 };
 
 }  // namespace animator::io

@@ -55,6 +55,14 @@ struct SessionOptions {
   double vmcFps = 60;
   std::optional<std::filesystem::path> avatar;
   std::optional<std::filesystem::path> boneMap;  // JSON {"hips": "NodeName", ...} (avatar::readBoneMap)
+  // The operator's console (animator/console): HTTP + WebSocket at HOST:PORT (port 0: any),
+  // commands with the token (a random one unless given; printed with the URL); the same
+  // commands as OSC; an operator's jump also cues the tracker at trackerControl.
+  std::optional<std::string> console;
+  std::optional<std::string> consoleToken;
+  std::optional<std::filesystem::path> consoleUrlFile;  // the console's URL is written here
+  std::optional<std::string> oscControl;
+  std::optional<std::string> trackerControl;
 };
 
 // What went wrong on a thread: logged as it happens, listed at the end. Thread-safe.
@@ -90,6 +98,7 @@ class Session {
   Session& operator=(const Session&) = delete;
 
   unsigned short port() const;  // the bound UDP port
+  std::string consoleUrl() const;  // with the token; "" without --console
   int sampleRate() const;       // the device's when there is one
   void start();
   // Live figures for a status line.

@@ -104,6 +104,10 @@ class AudioEngine final : public duet::device::AudioRenderer {
   void renderAudio(float* out, unsigned long frames, int channels, double dacDelayS) noexcept override;
   // The local clock the engine reads (steady clock seconds); tests replace it.
   void setClock(double (*now)()) { m_now = now; }
+  // The operator's controls: applied at the start of each buffer (and before the first packet).
+  void setControls(ControlQueue* queue) { m_controls = queue; }
+  // The newest state the controls left (a status reader; one per buffer that applied any).
+  bool controls(ControlState& out) { return m_controlState.read(out); }
   // Asks the engine to release every note at the next buffer and keep rendering the tails.
   void requestStop() noexcept { m_stopRequested.store(true); }
 
@@ -133,6 +137,8 @@ class AudioEngine final : public duet::device::AudioRenderer {
   std::atomic<std::uint64_t> m_chunksDropped{0}, m_resyncs{0};
   std::atomic<double> m_lastLead{0}, m_offsetForViews{0};
   duet::TripleBuffer<Heard> m_heard;
+  ControlQueue* m_controls = nullptr;
+  duet::TripleBuffer<ControlState> m_controlState;
   float m_scratch[2 * OutputChunk::kMaxFrames];
 };
 

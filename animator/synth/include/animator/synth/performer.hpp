@@ -8,6 +8,7 @@
 
 #include "animator/follower.hpp"
 #include "animator/score_player.hpp"
+#include "animator/synth/controls.hpp"
 #include "animator/synth/synth.hpp"
 #include "common/spsc_ring.hpp"
 
@@ -23,12 +24,16 @@ struct SoundedNote {
 class Performer : public EventSink {
  public:
   Performer(const FollowerConfig& follow, const ScorePlayerConfig& play, std::vector<ScoreEvent> events,
-            Synth& synth);
+            Synth& synth, const ControlsConfig& controls = {});
   void onPacket(const protocol::v1::Position& p) noexcept { m_follower.onPacket(p); }
   // Advances the score to where the follower puts live time `liveS`, then renders `frames`.
   void renderBlock(double liveS, float* interleavedStereo, int frames) noexcept;
   // Releases every note (end of the run, or a stop request).
   void stop() noexcept { m_player.stop(*this); }
+  // An operator's control (controls.hpp); kLead is the engine's and is only counted here.
+  // Realtime-safe.
+  void apply(const Control& c) noexcept;
+  const ControlState& controls() const { return m_controls; }
   // Every note-on is also pushed here (if set) with the live time of its block; a full ring
   // drops the entry and counts it.
   void setNoteLog(duet::SpscRing<SoundedNote>* ring) { m_notes = ring; }
@@ -44,6 +49,13 @@ class Performer : public EventSink {
   PositionFollower m_follower;
   ScorePlayer m_player;
   Synth& m_synth;
+  void applyGain(float* stereo, int frames) noexcept;
+  ControlsConfig m_controlsCfg;
+  ControlState m_controls;
+  bool m_holdReleased = false;  // hold: the notes were released
+  bool m_seekOnPlay = false;    // resume: the next playing block seeks (nothing in a burst)
+  double m_lastOut = -1;        // the followed position at the last block (a jump's crossing)
+  double m_gain = 1;            // the applied output gain, ramped toward the target
   bool m_wasPlaying = false;
   double m_blockLive = 0;
   duet::SpscRing<SoundedNote>* m_notes = nullptr;

@@ -20,6 +20,7 @@
 #include "protocol/udp/udp.hpp"
 #include "common/audio_file.hpp"
 #include "common/device/device.hpp"
+#include "common/triple_buffer.hpp"
 #include "tracker/tracker.hpp"
 
 namespace tracker::io {
@@ -51,6 +52,9 @@ class Runner {
  public:
   Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender);
   // Called with every `everyFrames`-th estimate, on the tracking thread (a status line).
+  // Operators' cues (duet-tracker --control): a newer one is given to the tracker before the next
+  // frame (Tracker::cue).
+  void setCues(duet::TripleBuffer<protocol::v1::Cue>* cues) { m_cues = cues; }
   void setObserver(std::function<void(const Estimate&)> observer, int everyFrames) {
     m_observer = std::move(observer);
     m_observeEvery = std::max(1, everyFrames);
@@ -78,6 +82,7 @@ class Runner {
   std::uint64_t m_seq = 0;
   std::function<void(const Estimate&)> m_observer;
   int m_observeEvery = 1;
+  duet::TripleBuffer<protocol::v1::Cue>* m_cues = nullptr;
 };
 
 }  // namespace tracker::io

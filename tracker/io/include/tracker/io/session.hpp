@@ -33,6 +33,9 @@ struct SessionOptions {
   std::optional<std::string> multicastIf;
   bool allowNetwork = false;
   int threads = 1;
+  // HOST:PORT to listen on for an operator's cues (duet/1.2, from duet-animator
+  // --tracker-control); signed with `key` when one is set.
+  std::optional<std::string> control;
 };
 
 // What a status line shows, every quarter second of audio.
