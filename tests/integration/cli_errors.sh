@@ -26,6 +26,13 @@ expect_exit 2 "--window was given more than once" -- "$BIN/duet-animator" --bund
 "$BIN/duet" mix --out "$WORK/mix.wav" --input "$WORK/live.wav@-0.5" --input "$WORK/rehearsal.wav@0.5" 2>/dev/null \
   || fail "duet mix --input is repeatable"
 expect_exit 2 "--vmc-fps: Value 500 not in range" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --vmc-fps 500
+# The console's, OSC's and the cues' addresses and the token.
+expect_exit 2 "--console 0.0.0.0 is not a loopback interface" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --console 0.0.0.0:0
+expect_exit 2 "--console-token must be 8 to 128 characters" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --console 127.0.0.1:0 --console-token abc
+expect_exit 2 "--console-token and --console-url-file need --console" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --console-token abcdefghij
+expect_exit 2 "--osc-control 10.1.2.3:9000 is not on this machine" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --osc-control 10.1.2.3:9000
+expect_exit 2 "--tracker-control '127.0.0.1:0': port 0 is not a destination" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --tracker-control 127.0.0.1:0
+expect_exit 2 "--control 8.8.8.8:1 is not on this machine" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --control 8.8.8.8:1
 expect_exit 2 "--vmc-fps needs --vmc HOST:PORT" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --vmc-fps 30
 expect_exit 2 "--threads: Value 0 not in range" -- "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --threads 0
 pass "repeated options and ranges"

@@ -114,6 +114,64 @@ TEST(Realtime, TheAudioEngineNeverAllocatesFreesOrLocks) {
   EXPECT_EQ(c.locks, 0u);
 }
 
+TEST(Realtime, TheOperatorsCommandsAreAppliedWithoutAllocatingFreeingOrLocking) {
+  const auto sf = defaultSoundfont();
+  ASSERT_FALSE(sf.empty()) << "install fluid-soundfont-gm";
+  SynthConfig sc;
+  sc.sampleRate = 48000;
+  Synth synth(sc, sf);
+  std::vector<ScoreEvent> ev;
+  for (int i = 0; i < 300; ++i) duet::test::addNote(ev, 0.1 * i, 60 + i % 24, 90, 0.15);
+  Performer perf(FollowerConfig{}, ScorePlayerConfig{}, std::move(ev), synth);
+  duet::SpscRing<OutputChunk> chunks(1 << 12);
+  duet::TripleBuffer<Arrival> latest;
+  ControlQueue controls;
+  AudioEngine engine(EngineConfig{}, perf, synth, 48000, latest, &chunks);
+  engine.setClock(&fakeNow);
+  engine.setControls(&controls);
+  std::vector<float> buf(256 * 2);
+  OutputChunk drained;
+  std::uint64_t seq = 0;
+  double t = 0, nextPacket = 0;
+  // Renders until `to` inside an audio section and adds up what the audio thread did; the
+  // commands are pushed between sections (their producer takes a mutex: not the audio thread's).
+  duet::rt::Counts total;
+  auto runTo = [&](double to, bool counted = true) {
+    if (counted) duet::rt::beginAudioSection();
+    for (; t < to; t += 256.0 / 48000) {
+      g_now = t;
+      if (t >= nextPacket) {
+        latest.write(Arrival{packet(seq++, t, t, protocol::v1::TrackerState::kTracking), 0.0, 0});
+        nextPacket += 0.02;
+      }
+      engine.renderAudio(buf.data(), 256, 2, 0.01);
+      while (chunks.pop(&drained, 1) == 1) {
+      }
+    }
+    if (!counted) return;
+    const auto c = duet::rt::endAudioSection();
+    total.allocations += c.allocations;
+    total.frees += c.frees;
+    total.locks += c.locks;
+  };
+  runTo(1.0, false);  // warm-up
+  runTo(2.0);
+  for (const Control& c : {Control{ControlKind::kHold, 0}, Control{ControlKind::kResume, 0}, Control{ControlKind::kMute, 0},
+                           Control{ControlKind::kVolume, 0.5}, Control{ControlKind::kUnmute, 0}, Control{ControlKind::kLead, 0.01},
+                           Control{ControlKind::kJump, 20.0}, Control{ControlKind::kJump, 4.0}, Control{ControlKind::kPanic, 0},
+                           Control{ControlKind::kResume, 0}}) {
+    ASSERT_TRUE(controls.push(c));
+    runTo(t + 0.5);
+  }
+  ControlState state;
+  ASSERT_TRUE(engine.controls(state));
+  EXPECT_EQ(state.applied[static_cast<std::size_t>(ControlKind::kJump)], 2u);
+  EXPECT_DOUBLE_EQ(state.volume, 0.5);
+  EXPECT_EQ(total.allocations, 0u);
+  EXPECT_EQ(total.frees, 0u);
+  EXPECT_EQ(total.locks, 0u);
+}
+
 TEST(Realtime, TheCaptureCallbackNeverAllocatesFreesOrLocks) {
   // DeviceInput::capture is the input callback's whole body; it needs an open stream to exist,
   // so this runs when a device is there (the integration test starts JACK) and is skipped

@@ -270,6 +270,7 @@ http::response<http::string_body> Server::Impl::handle(const http::request<http:
                                        "connect-src 'self'; img-src 'self' data:");
     return res;
   }
+  if (path == "/favicon.ico") return reply(req, http::status::no_content, "", "image/x-icon");
   if (path == "/api/status") {
     if (!get) return refuse(kBadMethod), error(req, http::status::method_not_allowed, "GET /api/status");
     return reply(req, http::status::ok, *latest());

@@ -367,6 +367,7 @@ nlohmann::json Session::Impl::consoleStatus(const synth::Heard& heard, const syn
   const double liveNow = synth::steadySeconds() - a.offsetS;
   const double pianist = p.refS + (tracking ? p.tempoRatio * std::clamp(liveNow - p.liveS, 0.0, 0.5) : 0.0);
   st["state"] = any ? std::string(protocol::v1::toString(p.state)) : std::string("no packets");
+  st["live_s"] = any ? liveNow : 0.0;  // the tracker's live time now (the note log's timeline)
   st["ref_s"] = pianist;
   const auto [bar, beat] = score.barBeatAtSeconds(pianist);
   st["bar"] = bar;
@@ -375,14 +376,15 @@ nlohmann::json Session::Impl::consoleStatus(const synth::Heard& heard, const syn
   st["tempo_ratio"] = p.tempoRatio;
   st["confidence"] = p.confidence;
   st["input_db"] = std::isnan(p.inputDb) ? nlohmann::json(nullptr) : nlohmann::json(p.inputDb);
-  const double violin = heard.playing ? heard.refS + heard.tempo * (liveNow - heard.liveS) : heard.refS;
+  const bool moving = heard.playing && !cs.held && !cs.waiting;
+  const double violin = cs.waiting ? cs.jumpRefS : moving ? heard.refS + heard.tempo * (liveNow - heard.liveS) : heard.refS;
   const auto [vbar, vbeat] = score.barBeatAtSeconds(std::max(0.0, violin));
   nlohmann::json v;
   v["ref_s"] = std::max(0.0, violin);
   v["bar"] = vbar;
   v["beat"] = vbeat;
-  v["playing"] = heard.playing && !cs.held && !cs.waiting;
-  v["lag_ms"] = heard.playing && tracking && !cs.held && !cs.waiting
+  v["playing"] = moving;
+  v["lag_ms"] = moving && tracking
                     ? nlohmann::json((pianist - violin) / std::max(p.tempoRatio, 0.05) * 1000.0)
                     : nlohmann::json(nullptr);
   st["violin"] = v;

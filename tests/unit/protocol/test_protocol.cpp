@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <thread>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -218,4 +220,109 @@ TEST(Auth, AReceiverWithAKeyIgnoresUnsignedPacketsAndCountsThem) {
   const auto c = r.counters();
   EXPECT_EQ(c.rejected[static_cast<std::size_t>(protocol::v1::Reject::kUnauthenticated)], 2u);
   EXPECT_EQ(c.duplicates, 1u);
+}
+
+TEST(Protocol, TheInputLevelIsOptionalAndRangeChecked) {
+  Position p = sample();
+  EXPECT_EQ(encode(p).find("input_db"), std::string::npos);  // not sent: the bytes of duet/1.1
+  EXPECT_TRUE(std::isnan(decode(encode(p)).position.inputDb));
+  p.inputDb = -31.25;
+  const auto d = decode(encode(p));
+  ASSERT_TRUE(d.ok()) << d.message;
+  EXPECT_DOUBLE_EQ(d.position.inputDb, -31.25);
+  std::string bad = encode(sample());
+  bad.insert(bad.size() - 1, ",\"input_db\":400");
+  EXPECT_EQ(decode(bad).reject, Reject::kOutOfRange);
+  bad = encode(sample());
+  bad.insert(bad.size() - 1, ",\"input_db\":\"loud\"");
+  EXPECT_EQ(decode(bad).reject, Reject::kBadType);
+}
+
+#include "protocol/udp/cue.hpp"
+
+namespace {
+Cue sampleCue() {
+  Cue c;
+  c.seq = 3;
+  const char* id = "89abcdef01234567";
+  std::copy(id, id + 16, c.session.begin());
+  c.sentNs = 1765432100123456789LL;
+  c.refS = 62.4;
+  c.bar = 57;
+  return c;
+}
+}  // namespace
+
+TEST(Cue, EncodesAsDocumentedAndRoundTrips) {
+  const std::string bytes = encode(sampleCue());
+  EXPECT_EQ(bytes, R"({"v":"duet/1.2","type":"cue","seq":3,"session":"89abcdef01234567","sent_ns":1765432100123456789,"ref_s":62.400000,"bar":57})");
+  const auto d = decodeCue(bytes);
+  ASSERT_TRUE(d.ok()) << d.message;
+  EXPECT_EQ(d.cue.seq, 3u);
+  EXPECT_DOUBLE_EQ(d.cue.refS, 62.4);
+  EXPECT_EQ(d.cue.bar, 57);
+  EXPECT_EQ(encode(d.cue), bytes);
+  // A position decoder refuses a cue by its type, and a cue decoder a position.
+  EXPECT_EQ(decode(bytes).reject, Reject::kUnknownType);
+  EXPECT_EQ(decodeCue(encode(sample())).reject, Reject::kUnknownType);
+}
+
+TEST(Cue, RejectionsNameTheProblem) {
+  const std::vector<std::pair<std::string, Reject>> bad = {
+      {"nonsense", Reject::kNotJson},
+      {R"({"v":"duet/2","type":"cue"})", Reject::kBadVersion},
+      {R"({"v":"duet/1.2","type":"cue","session":"89abcdef01234567","sent_ns":1,"ref_s":1})", Reject::kMissingField},
+      {R"({"v":"duet/1.2","type":"cue","seq":-1,"session":"89abcdef01234567","sent_ns":1,"ref_s":1})", Reject::kOutOfRange},
+      {R"({"v":"duet/1.2","type":"cue","seq":1,"session":"89abcdef01234567","sent_ns":1})", Reject::kMissingField},
+      {R"({"v":"duet/1.2","type":"cue","seq":1,"session":"89abcdef01234567","sent_ns":1,"ref_s":"62"})", Reject::kBadType},
+      {R"({"v":"duet/1.2","type":"cue","seq":1,"session":"89abcdef01234567","sent_ns":1,"ref_s":-3})", Reject::kOutOfRange},
+      {R"({"v":"duet/1.2","type":"cue","seq":1,"session":"89abcdef01234567","sent_ns":1,"ref_s":3,"bar":-2})", Reject::kOutOfRange},
+      {R"({"v":"duet/1.2","type":"cue","seq":1,"session":"XYZ","sent_ns":1,"ref_s":3})", Reject::kOutOfRange},
+      {R"({"v":"duet/1.2","type":"cue","seq":1,"session":"89ABCDEF01234567","sent_ns":1,"ref_s":3})", Reject::kOutOfRange},
+  };
+  for (const auto& [text, reason] : bad) {
+    const auto d = decodeCue(text);
+    EXPECT_EQ(d.reject, reason) << text << ": " << d.message;
+    EXPECT_FALSE(d.message.empty());
+  }
+}
+
+TEST(Cue, TheReceiverTakesEachCueOnceAndOnlySignedOnesWithAKey) {
+  boost::asio::io_context io;
+  std::vector<Cue> got;
+  protocol::udp::CueReceiver r(io, protocol::udp::resolve(io, "127.0.0.1", 0), [&](const Cue& c) { got.push_back(c); });
+  Cue c = sampleCue();
+  const std::string first = encode(c);
+  r.handleDatagram(first.data(), first.size());
+  r.handleDatagram(first.data(), first.size());  // the resent copy
+  c.seq = 2;                                      // older than the last one taken: a replay
+  const std::string old = encode(c);
+  r.handleDatagram(old.data(), old.size());
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(r.counters()["duplicates"], 2);
+  // With a key: unsigned and badly signed cues are refused, a signed one is taken.
+  Key key{std::vector<unsigned char>(20, 7)};
+  r.setKey(key);
+  c.seq = 10;
+  const std::string unsigned_ = encode(c);
+  r.handleDatagram(unsigned_.data(), unsigned_.size());
+  const std::string forged = sign(encode(c), Key{std::vector<unsigned char>(20, 8)});
+  r.handleDatagram(forged.data(), forged.size());
+  EXPECT_EQ(got.size(), 1u);
+  const std::string good = sign(encode(c), key);
+  r.handleDatagram(good.data(), good.size());
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[1].seq, 10u);
+  EXPECT_EQ(r.counters()["rejected"]["unauthenticated"], 2);
+  // Over a real socket, from the animator's sender.
+  r.start();
+  std::thread t([&] { io.run_for(std::chrono::milliseconds(500)); });
+  protocol::udp::CueSender s(io, r.localEndpoint());
+  s.setKey(key);
+  EXPECT_TRUE(s.send(8.5, 5));
+  t.join();
+  ASSERT_EQ(got.size(), 3u);
+  EXPECT_DOUBLE_EQ(got[2].refS, 8.5);
+  EXPECT_EQ(got[2].bar, 5);
+  EXPECT_EQ(r.counters()["duplicates"], 3);  // its second copy
 }
