@@ -105,6 +105,12 @@ struct Result {
   // (Within 0.5 s, not 100 ms: a raw path's end lags on a held note, which the tempo model
   // covers; the question here is which place, not how precisely.)
   double ceilBackS = std::numeric_limits<double>::quiet_NaN();
+  // Where the violin sounds: the animator's follower (default config) fed this run's packets,
+  // against the exact score time, in live ms (> 0: behind the pianist): its signed median and
+  // the share within 50 ms. What the violin's notes get, as the position columns are what the
+  // packets say. NaN: no exact score time (ASAP).
+  double violinLagMs = std::numeric_limits<double>::quiet_NaN();
+  double violinW50 = std::numeric_limits<double>::quiet_NaN();
   std::size_t scored = 0;
 };
 
@@ -550,6 +556,25 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
   std::unique_ptr<animator::synth::Performer> performer;
   std::vector<float> frame(hop), stereo(2 * hop);
   const std::array<char, 17> session{"00000000000000b1"};
+  animator::PositionFollower follower{animator::FollowerConfig{}};
+  std::vector<double> violinErrs;
+  // DUET_BENCH_FOLLOWERS="Tc:Ti,Tc:Ti,...": more followers (correctionSeconds:integralSeconds) fed
+  // the same packets, each case's figures on stderr ("follower Tc:Ti case lag w50").
+  std::vector<std::pair<std::string, animator::PositionFollower>> extra;
+  std::vector<std::vector<double>> extraErrs;
+  if (const char* list = std::getenv("DUET_BENCH_FOLLOWERS")) {
+    std::string spec(list);
+    for (std::size_t at = 0; at < spec.size();) {
+      const auto end = std::min(spec.find(',', at), spec.size());
+      const std::string one = spec.substr(at, end - at);
+      animator::FollowerConfig fc;
+      if (std::sscanf(one.c_str(), "%lf:%lf", &fc.correctionSeconds, &fc.integralSeconds) == 2) {
+        extra.emplace_back(one, animator::PositionFollower(fc));
+        extraErrs.emplace_back();
+      }
+      at = end + 1;
+    }
+  }
   if (c.loop) {
     animator::synth::SynthConfig sc;
     sc.sampleRate = kRate;
@@ -597,9 +622,25 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       candidates(trk.anchoredEstimator());
       std::fprintf(stderr, "\n");
     }
+    const auto packet = tracker::io::toPacket(e, session, static_cast<std::uint64_t>(e.frame) + 1);
+    follower.onPacket(packet);
+    const auto heard = follower.at(e.liveS);
+    std::vector<animator::PositionFollower::Output> extraHeard;
+    for (auto& [name, f] : extra) {
+      f.onPacket(packet);
+      extraHeard.push_back(f.at(e.liveS));
+    }
     if (!s) continue;
     if (e.liveS > s->liveEnd - 0.5) continue;
     const double r = s->map(e.liveS);
+    if (exactRehearsalToRef && heard.playing) {
+      const double lo = std::max(s->liveStart, e.liveS - 0.5), hi = std::min(s->liveEnd, e.liveS + 0.5);
+      const auto& x = *exactRehearsalToRef;
+      const double slope = std::max(0.2, (x(s->map(hi)) - x(s->map(lo))) / std::max(1e-3, hi - lo));
+      violinErrs.push_back((x(r) - heard.refS) / slope * 1000.0);
+      for (std::size_t k = 0; k < extra.size(); ++k)
+        if (extraHeard[k].playing) extraErrs[k].push_back((x(r) - extraHeard[k].refS) / slope * 1000.0);
+    }
     const double err = e.state == tracker::State::kWaiting ? 1e9 : s->errorMs(e.liveS, e.rehearsalS);
     tt.push_back(e.liveS);
     est.push_back(e.rehearsalS);
@@ -716,6 +757,17 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     res.w100 = 100.0 * std::count_if(errs.begin(), errs.end(), [](double e) { return e <= 100; }) / errs.size();
     if (!scoreErrs.empty())
       res.w100score = 100.0 * std::count_if(scoreErrs.begin(), scoreErrs.end(), [](double e) { return e <= 100; }) / scoreErrs.size();
+  }
+  for (std::size_t k = 0; k < extra.size(); ++k) {
+    const auto& v = extraErrs[k];
+    if (v.empty()) continue;
+    std::fprintf(stderr, "follower %s %s %.1f %.1f\n", extra[k].first.c_str(), c.name.c_str(), pct(v, 0.5),
+                 100.0 * std::count_if(v.begin(), v.end(), [](double e) { return std::abs(e) <= 50; }) / v.size());
+  }
+  if (!violinErrs.empty()) {
+    res.violinLagMs = pct(violinErrs, 0.5);
+    res.violinW50 = 100.0 * std::count_if(violinErrs.begin(), violinErrs.end(), [](double e) { return std::abs(e) <= 50; }) /
+                    violinErrs.size();
   }
   // Lock-on: bars from the first note to the first moment after which the error stays within
   // 100 ms for 3 s (in the first segment; -1: never).
@@ -1082,16 +1134,16 @@ int main(int argc, char** argv) {
         else std::snprintf(out.data(), out.size(), "%6.1f", v);
         return out;
       };
-      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %s %7.0f %7.1f %7.1f %s %s\n", r.name.c_str(), r.mean, r.median, r.p95,
+      std::printf("%-34s %7.0f %7.0f %7.0f %6.1f %6.1f %6.1f %s %7.0f %7.1f %7.1f %s %s %s %s\n", r.name.c_str(), r.mean, r.median, r.p95,
                   r.w50, r.w100, r.lockBars, optional(r.backS).data(), r.rtf, r.p50us, r.p99us, optional(r.w100score).data(),
-                  optional(r.ceilBackS).data());
+                  optional(r.ceilBackS).data(), optional(r.violinLagMs).data(), optional(r.violinW50).data());
       std::fflush(stdout);
       results.push_back(r);
     };
-    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s %6s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
-                "lock", "back", "rtf", "p50us", "p99us", "score", "ceil");
-    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s %6s\n", "", "ms", "ms", "ms", "%", "%", "bars", "s", "x", "", "",
-                "<100ms", "named");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s %6s %6s %6s\n", "case", "mean", "median", "p95", "<50ms", "<100ms",
+                "lock", "back", "rtf", "p50us", "p99us", "score", "ceil", "violin", "violin");
+    std::printf("%-34s %7s %7s %7s %6s %6s %6s %6s %7s %7s %7s %6s %6s %6s %6s\n", "", "ms", "ms", "ms", "%", "%", "bars", "s", "x", "", "",
+                "<100ms", "named", "lag ms", "<50ms");
 
     // Score-based pieces: the demo excerpt, generated pieces, and (shared) other sonata excerpts.
     const auto scores = benchPieces(shared);
@@ -1275,6 +1327,8 @@ int main(int argc, char** argv) {
                        {"rtf", r.rtf}, {"compute_us_p50", r.p50us}, {"compute_us_p99", r.p99us},
                        {"back_s", std::isnan(r.backS) ? nlohmann::json(nullptr) : nlohmann::json(r.backS)},
                        {"ceiling_back_s", std::isnan(r.ceilBackS) ? nlohmann::json(nullptr) : nlohmann::json(r.ceilBackS)},
+                       {"violin_lag_ms", std::isnan(r.violinLagMs) ? nlohmann::json(nullptr) : nlohmann::json(r.violinLagMs)},
+                       {"violin_within_50ms_pct", std::isnan(r.violinW50) ? nlohmann::json(nullptr) : nlohmann::json(r.violinW50)},
                        {"within_100_score_pct", std::isnan(r.w100score) ? nlohmann::json(nullptr) : nlohmann::json(r.w100score)}});
       std::ofstream(*j) << out.dump(2) << "\n";
     }

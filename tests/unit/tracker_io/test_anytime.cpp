@@ -219,6 +219,36 @@ TEST(TempoModel, KeepsTheTempoThroughAHeldChord) {
   EXPECT_NEAR(m.position(), truth, 8.0);
 }
 
+TEST(TempoModel, CarriesAnAccelerandosTempoToNowInsteadOfHalfAWindowAgo) {
+  // An accelerando 0.85 -> 1.0 over 10 s (the loopback test's), onsets every 0.25 s; the
+  // regression's slope alone is the tempo of about 2 s ago.
+  auto run = [](double accelerationSeconds) {
+    TempoModelConfig cfg;
+    cfg.accelerationSeconds = accelerationSeconds;
+    TempoModel m(cfg, 0.02);
+    m.reset(0, 0.85);
+    double pos = 0, worst = 0;
+    for (int i = 0; i < 500; ++i) {
+      const double tempo = 0.85 + 0.15 * std::min(1.0, i / 500.0);
+      pos += tempo;
+      m.update(pos, i % 12 == 0 ? 1.0 : 0.0, 0.1, 0.1);
+      if (i >= 350) worst = std::max(worst, std::abs(m.currentTempo() - tempo) / tempo);  // windows full
+    }
+    return worst;
+  };
+  const double slope = run(0.0), carried = run(2.0);
+  std::cout << "accelerando: tempo error " << 100 * slope << "% by the slope, " << 100 * carried << "% carried\n";
+  EXPECT_GT(slope, 0.02);
+  EXPECT_LT(carried, 0.006);
+  // A steady tempo gains nothing and loses nothing.
+  TempoModel m(TempoModelConfig{}, 0.02);
+  m.reset(0, 1.0);
+  double pos = 0;
+  for (int i = 0; i < 500; ++i) m.update(pos += 0.9, i % 12 == 0 ? 1.0 : 0.0, 0.1, 0.1);
+  EXPECT_NEAR(m.currentTempo(), 0.9, 1e-6);
+  EXPECT_NEAR(m.tempo(), 0.9, 1e-6);
+}
+
 TEST(TempoModel, JumpsWhenTheEvidenceBacksALargeDisagreement) {
   TempoModel m(TempoModelConfig{}, 0.02);
   m.reset(1000, 1.0);

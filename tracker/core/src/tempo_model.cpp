@@ -42,6 +42,10 @@ void fields(duet::config::Visitor& r, TempoModelConfig& c) {
           "is at it)");
   r.number("referenceOnsetShare", c.referenceOnsetShare, {1e-3, 1}, "a reference frame is an onset (1) when its onset energy is this share of the largest "
           "within `referenceOnsetWindowSeconds`, less in proportion below it");
+  r.number("accelerationSeconds", c.accelerationSeconds, {0, 10}, "the regression's slope is the tempo about half a window ago; it is carried forward to now "
+          "by the least-squares trend of this long of slopes (an accelerando's tempo does not lag). "
+          "0: off");
+  r.number("maxAccelerationShare", c.maxAccelerationShare, {0, 0.5}, "that carry is at most this share of the tempo");
   r.number("referenceOnsetWindowSeconds", c.referenceOnsetWindowSeconds, {0, 10}, "the window, either side, of that largest energy (at least `onsetEnergy`, so a rest's "
           "noise is no onset)");
 }
@@ -144,12 +148,18 @@ TempoModel::TempoModel(const TempoModelConfig& cfg, double hopSeconds) : m_cfg(c
   m_m.assign(n, 0);
   m_w.assign(n, 0);
   m_evidenceAlpha = 1.0 - std::exp(-hopSeconds / cfg.evidenceSeconds);
+  const auto a = static_cast<std::size_t>(std::lround(cfg.accelerationSeconds / hopSeconds));
+  if (a >= 4) {
+    m_slopeT.assign(a, 0);
+    m_slopeV.assign(a, 0);
+  }
 }
 
 void TempoModel::reset(double position, double tempo) noexcept {
   m_pos = position;
-  m_tempo = std::clamp(tempo, m_cfg.minTempo, m_cfg.maxTempo);
+  m_tempo = m_current = std::clamp(tempo, m_cfg.minTempo, m_cfg.maxTempo);
   m_count = m_head = 0;
+  m_slopeCount = m_slopeHead = 0;
   m_far = 0;
   m_trackerCost = m_modelCost = 0;
   m_resetClock = m_clock;
@@ -171,7 +181,33 @@ void TempoModel::regress() noexcept {
   }
   // Need at least ~1 s of spread in the weighted points.
   if (stt / sw < 25.0 * 25.0 / 12.0) return;
-  m_tempo = std::clamp(stm / stt, m_cfg.minTempo, m_cfg.maxTempo);
+  const double slope = stm / stt;
+  m_tempo = m_current = std::clamp(slope, m_cfg.minTempo, m_cfg.maxTempo);
+  // The slope is the tempo at the points' weighted mean time mt; carry it to now by the trend
+  // of the recent slopes (each at its own mean time), of full windows only (while the window
+  // fills, after a start or a jump, the slopes' trend is the lock-on's).
+  if (m_slopeT.empty() || m_count < m_t.size()) return;
+  m_slopeT[m_slopeHead] = mt;
+  m_slopeV[m_slopeHead] = slope;
+  m_slopeHead = (m_slopeHead + 1) % m_slopeT.size();
+  m_slopeCount = std::min(m_slopeCount + 1, m_slopeT.size());
+  if (m_slopeCount < m_slopeT.size()) return;  // a full window of slopes first
+  double at = 0, av = 0;
+  for (std::size_t i = 0; i < m_slopeCount; ++i) {
+    at += m_slopeT[i];
+    av += m_slopeV[i];
+  }
+  at /= double(m_slopeCount);
+  av /= double(m_slopeCount);
+  double satt = 0, satv = 0;
+  for (std::size_t i = 0; i < m_slopeCount; ++i) {
+    satt += (m_slopeT[i] - at) * (m_slopeT[i] - at);
+    satv += (m_slopeT[i] - at) * (m_slopeV[i] - av);
+  }
+  if (!(satt > 0)) return;
+  const double limit = m_cfg.maxAccelerationShare * m_tempo;
+  const double carry = std::clamp(satv / satt * (m_clock - mt), -limit, limit);
+  m_current = std::clamp(slope + carry, m_cfg.minTempo, m_cfg.maxTempo);
 }
 
 void TempoModel::update(double measured, double onset, double trackerCost, double modelCost) noexcept {
@@ -191,6 +227,7 @@ void TempoModel::update(double measured, double onset, double trackerCost, doubl
       m_pos = measured;
       m_far = 0;
       m_count = m_head = 0;  // the old regression points belong to another place
+      m_slopeCount = m_slopeHead = 0;
       m_resetClock = m_clock;
     }
   } else {

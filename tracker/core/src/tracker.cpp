@@ -778,7 +778,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   const double h = m_cfg.mapSlopeSeconds;
   const double r0 = std::max(0.0, m_est.rehearsalS - h);
   const double mapSlope = (map(r0 + 2 * h) - map(r0)) / (2 * h);
-  m_est.tempoRatio = std::clamp(m_model.tempo() * mapSlope, 0.0, 16.0);
+  m_est.tempoRatio = std::clamp(m_model.currentTempo() * mapSlope, 0.0, 16.0);
   m_est.tempoBpm = std::clamp(m_est.tempoRatio * m_piece.tempo.bpmAtSeconds(m_est.refS), 0.0, 2000.0);
   m_lostFrames = m_est.cost > m_cfg.lostCost ? m_lostFrames + 1 : 0;
   m_est.state = m_lostFrames > m_lostHoldFrames ? State::kLost : State::kTracking;

@@ -71,6 +71,16 @@ struct TempoModelConfig {
   double referenceOnsetSeconds = 0.06;
   double referenceOnsetShare = 0.1;
   double referenceOnsetWindowSeconds = 0.5;
+  // The regression's slope is the tempo at the points' weighted mean time, about half a window
+  // ago: in an accelerando it lags (0.85 -> 1.0x over 10 s: 3%, every violin note 15 ms late
+  // behind a follower that makes up errors over 0.5 s). The reported tempo (currentTempo(), the
+  // packets') is that slope carried forward to now by the slope's own trend: the least-squares
+  // rate of change of the last accelerationSeconds of full-window slopes, times the
+  // regression's lag, at most maxAccelerationShare of the tempo. The model itself advances at
+  // the slope (carrying its position too cost 1-3 points within 100 ms on the benchmark's
+  // concert cases: the carry is noisier than the slope). 0: off.
+  double accelerationSeconds = 2.0;
+  double maxAccelerationShare = 0.08;
 };
 // Every key of the section, once: name, range, doc (common/config.hpp).
 void fields(duet::config::Visitor& v, TempoModelConfig& c);
@@ -132,14 +142,19 @@ class TempoModel {
   // Where the model expects the next frame (for reading modelCost before update()).
   double predicted() const { return m_pos + m_tempo; }
   double position() const { return m_pos; }
-  double tempo() const { return m_tempo; }
+  double tempo() const { return m_tempo; }  // the regression's slope: what the model advances at
+  // The slope carried forward to now by its trend (accelerationSeconds): what the packets say.
+  double currentTempo() const { return m_current; }
   // Live frames since the last reset or jump (how much evidence the tempo rests on).
   double framesSinceReset() const { return m_clock - m_resetClock; }
 
  private:
   void regress() noexcept;
   TempoModelConfig m_cfg;
-  double m_pos = 0, m_tempo = 1;
+  double m_pos = 0, m_tempo = 1, m_current = 1;
+  // The last accelerationSeconds of the regression's slopes (live frame, slope): a ring.
+  std::vector<double> m_slopeT, m_slopeV;
+  std::size_t m_slopeHead = 0, m_slopeCount = 0;
   std::size_t m_jumpFrames, m_holdFrames, m_far = 0;
   std::vector<double> m_t, m_m, m_w;  // ring
   std::size_t m_head = 0, m_count = 0;
