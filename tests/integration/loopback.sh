@@ -88,8 +88,8 @@ if lrate == rate:
 check(all(duet[2*i+1] == (data[2*i] + data[2*i+1]) // 2 or abs(duet[2*i+1] - (data[2*i] + data[2*i+1]) / 2) <= 1
           for i in range(int(2.5*rate), int(2.5*rate) + 2000)), "the violin channel is the violin")
 PY
-# When the violin's notes sounded, against the live take's known timing. Measured (2026-12-21):
-# median 16 ms, 92% within 50 ms; the paper's assessment median 15 ms. The bounds leave about 2x
+# When the violin's notes sounded, against the live take's known timing. Measured (2026-12-21,
+# the follower's 0.25 s correction): median 7 ms, 100% within 50 ms (16 ms and 92% with 0.5 s). The bounds leave about 2x
 # for a loaded machine (the figures themselves: scripts/bench loopback).
 "$BIN/duet" eval onsets --notes "$WORK/notes.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" \
   --plot "$WORK/onsets.png" > "$WORK/onsets.json"
@@ -104,7 +104,8 @@ print("onsets:", o); print("paper:", p)
 assert o["scored"] >= 20 and o["missing"] <= 2, o
 assert o["median_abs_ms"] < 35 and o["within_50ms_pct"] > 75, o
 # No constant lag: a tempo that lags the positions used to leave every note ~29 ms late (issue
-# 14); now ~13 ms, most of it the first notes while the tracker locks on.
+# 14); 13 ms with the learnt rate bias, 7 ms with the faster correction (the first notes, while
+# the tracker locks on and its tempo still lags this steep accelerando).
 assert abs(o["signed_median_ms"]) < 25, o
 assert p["violin_onsets"] >= 20 and p["median_abs_latency_ms"] < 35, p
 print("ok: violin onsets on time (note log and the paper's assessment of the recording)")

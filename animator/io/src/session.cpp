@@ -299,8 +299,8 @@ Session::Session(const SessionOptions& o) {
     piece["key_range"] = nlohmann::json::array({std::min(lo, hi), std::max(lo, hi)});
     const boost::asio::ip::tcp::endpoint at(addr.address(), addr.port());
     s.console = std::make_unique<console::Server>(s.cfg.console, at, token, *s.bars, piece.dump(), handler);
-    const std::string host = at.address().is_v6() ? "[" + at.address().to_string() + "]" : at.address().to_string();
-    s.consoleUrl = "http://" + host + ":" + std::to_string(s.console->port()) + "/?token=" + token;
+    const std::string urlHost = at.address().is_v6() ? "[" + at.address().to_string() + "]" : at.address().to_string();
+    s.consoleUrl = "http://" + urlHost + ":" + std::to_string(s.console->port()) + "/?token=" + token;
     if (o.consoleUrlFile) {
       std::ofstream uf(*o.consoleUrlFile);
       uf << s.consoleUrl << "\n";

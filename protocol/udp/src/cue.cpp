@@ -1,5 +1,6 @@
 #include "protocol/udp/cue.hpp"
 
+#include <boost/asio/post.hpp>
 #include <chrono>
 #include <cstring>
 #include <thread>
@@ -50,8 +51,10 @@ CueReceiver::CueReceiver(asio::io_context& io, const udp::endpoint& bindTo, Hand
 void CueReceiver::start() { receiveNext(); }
 
 void CueReceiver::stop() {
-  boost::system::error_code ec;
-  m_socket.close(ec);
+  asio::post(m_socket.get_executor(), [this] {  // on the socket's thread (see Receiver::stop)
+    boost::system::error_code ec;
+    m_socket.close(ec);
+  });
 }
 
 void CueReceiver::receiveNext() {

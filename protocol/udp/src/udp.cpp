@@ -7,6 +7,7 @@
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/ip/multicast.hpp>
 #include <boost/asio/ip/udp.hpp>
+#include <boost/asio/post.hpp>
 #include <chrono>
 #include <cstdio>
 
@@ -160,8 +161,13 @@ Receiver::Receiver(asio::io_context& io, const udp::endpoint& bindTo, Handler ha
 void Receiver::start() { receiveNext(); }
 
 void Receiver::stop() {
-  boost::system::error_code ec;
-  m_socket.close(ec);
+  // On the socket's own thread: closing it from another one while a handler runs on it (a
+  // flood keeps one running nearly always) races with Asio's reactor (a SIGINT under a flood
+  // crashed, rarely). If the io_context is stopped first, the destructor closes it.
+  asio::post(m_socket.get_executor(), [this] {
+    boost::system::error_code ec;
+    m_socket.close(ec);
+  });
 }
 
 void Receiver::receiveNext() {

@@ -201,8 +201,8 @@ TEST(ScorePlayer, PlaysInOrderAndReleasesOnSeek) {
 
 // A tracker whose tempo lags its own positions (a regression over seconds in an accelerando
 // says 0.93 while the positions advance at 1.0): the proportional correction alone leaves
-// (1.0 - 0.93) * correctionSeconds = 35 ms of constant lag, every note late; the learnt bias
-// removes it.
+// (1.0 - 0.93) * correctionSeconds of constant lag (17.5 ms at 0.25 s), every note late; the
+// learnt bias removes it.
 TEST(PositionFollower, ATempoThatLagsThePositionsLeavesNoConstantLag) {
   auto lagAfter = [](double integralSeconds) {
     FollowerConfig cfg;
@@ -219,6 +219,6 @@ TEST(PositionFollower, ATempoThatLagsThePositionsLeavesNoConstantLag) {
     }
     return lag;
   };
-  EXPECT_NEAR(lagAfter(0), 0.035, 0.003);  // the old behaviour, for the record
+  EXPECT_NEAR(lagAfter(0), 0.07 * FollowerConfig{}.correctionSeconds, 0.003);  // the old behaviour, for the record
   EXPECT_LT(std::abs(lagAfter(FollowerConfig{}.integralSeconds)), 0.003);
 }

@@ -396,9 +396,10 @@ TEST_F(Faults, ARestartedTrackerIsFollowedAtOnce) {
   for (const auto& s : r.samples)
     if (s.localS >= firstNew + 0.1 && s.localS < firstNew + 2) worst = std::max(worst, std::abs(s.errMs));
   // Followed at once: within milliseconds, where waiting for the old session's silence would be
-  // hundreds. Measured 6.5 ms (6.0 without the follower's learnt rate bias, issue 14).
+  // hundreds. Measured 11.8 ms with the follower's 0.25 s correction (6.5 ms with 0.5 s, which
+  // follows the packets' 60 ms jitter less closely and an accelerando's tempo worse: issue 14).
   std::printf("restart: worst |error| %.2f ms from 0.1 s to 2 s after the new session's first packet\n", worst);
-  EXPECT_LT(worst, 8.0);
+  EXPECT_LT(worst, 15.0);
 }
 
 TEST_F(Faults, ARestartedAnimatorPicksUpThePlaceFromTheNextPacket) {

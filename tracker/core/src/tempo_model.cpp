@@ -44,7 +44,7 @@ void fields(duet::config::Visitor& r, TempoModelConfig& c) {
           "within `referenceOnsetWindowSeconds`, less in proportion below it");
   r.number("accelerationSeconds", c.accelerationSeconds, {0, 10}, "the regression's slope is the tempo about half a window ago; it is carried forward to now "
           "by the least-squares trend of this long of slopes (an accelerando's tempo does not lag). "
-          "0: off");
+          "0: off, the default: measured noisier than the lag it removes (`tracker/README.md`)");
   r.number("maxAccelerationShare", c.maxAccelerationShare, {0, 0.5}, "that carry is at most this share of the tempo");
   r.number("referenceOnsetWindowSeconds", c.referenceOnsetWindowSeconds, {0, 10}, "the window, either side, of that largest energy (at least `onsetEnergy`, so a rest's "
           "noise is no onset)");

@@ -12,13 +12,17 @@
 // PositionFollower: the target at live time t from the latest packet p is
 // p.ref_s + p.tempo_ratio * (t - p.live_s). The output never steps backwards for small errors:
 // it runs at tempo + bias + error / correctionSeconds (never below 0), so a 40 ms lag is made up
-// over ~0.5 s; an error larger than resyncSeconds jumps (a seek). The bias learns a persistent
+// over ~0.25 s; an error larger than resyncSeconds jumps (a seek). The bias learns a persistent
 // difference between the packets' tempo and the rate their positions actually advance at (a
 // tracker whose tempo lags an accelerando, as a regression over seconds does): it integrates the
 // error, bias' = error / (correctionSeconds * integralSeconds), so such a difference leaves no
 // constant lag (with the proportional term alone it left (rate - tempo) * correctionSeconds: ~30 ms
 // on the loopback test's take, every note late). integralSeconds = 4 * correctionSeconds is
-// critically damped; 0 turns the bias off. While the tracker is waiting the
+// critically damped; 0 turns the bias off. The defaults (0.25 s, 2 s) were chosen on the
+// tracking benchmark's 116 cases, where the violin behind the follower was within 50 ms of the
+// exact score time 87.9% of the time with 0.5 s and 4 s, 88.6% with these, 88.7% with 0.15 s
+// (tracker/README.md, twentieth session); on the loopback test's steep accelerando the notes'
+// signed median went 13 -> 4 ms. While the tracker is waiting the
 // output holds; while it is lost, or packets stop, it continues at the last tempo for
 // holdSeconds, then stops. After an outage (no packet for relockAfterSeconds of live time, or
 // the tracker back from being lost for as long) the first packet re-locks at once: an error beyond
@@ -53,8 +57,8 @@ class LiveClock {
 };
 
 struct FollowerConfig {
-  double correctionSeconds = 0.5;  // time constant for making up small errors
-  double integralSeconds = 4.0;    // time constant of the learnt rate bias (0: none)
+  double correctionSeconds = 0.25;  // time constant for making up small errors
+  double integralSeconds = 2.0;     // time constant of the learnt rate bias (0: none)
   double maxBiasRatio = 0.3;       // the bias stays within this fraction of the tempo
   double integralAfterSeconds = 2.0;  // the bias learns from this long into a session on
   double resyncSeconds = 0.4;      // errors larger than this jump

@@ -77,9 +77,12 @@ struct TempoModelConfig {
   // packets') is that slope carried forward to now by the slope's own trend: the least-squares
   // rate of change of the last accelerationSeconds of full-window slopes, times the
   // regression's lag, at most maxAccelerationShare of the tempo. The model itself advances at
-  // the slope (carrying its position too cost 1-3 points within 100 ms on the benchmark's
-  // concert cases: the carry is noisier than the slope). 0: off.
-  double accelerationSeconds = 2.0;
+  // the slope. Off by default, by measurement (tracker/README.md, twentieth session): on the
+  // benchmark's 117 cases the violin behind a follower was within 50 ms 86.7% of the time with
+  // it and 87.9% without (39 cases worse, 6 better; the accelerandos worse too), and carrying
+  // the model's position as well cost 1-3 points within 100 ms: the trend of the slopes is
+  // noisier than the lag it removes. 0: off.
+  double accelerationSeconds = 0.0;
   double maxAccelerationShare = 0.08;
 };
 // Every key of the section, once: name, range, doc (common/config.hpp).

@@ -83,6 +83,8 @@ class Receiver {
   Receiver(boost::asio::io_context& io, const boost::asio::ip::udp::endpoint& bindTo, Handler handler,
            const std::string& multicastInterface = "127.0.0.1", const v1::GateConfig& gate = {});
   void start();
+  // Safe from any thread: the socket is closed on the io_context's thread (or, if that has
+  // stopped by then, by the destructor).
   void stop();
   boost::asio::ip::udp::endpoint localEndpoint() const { return m_socket.local_endpoint(); }
   // Safe from any thread: a snapshot of the counters.
