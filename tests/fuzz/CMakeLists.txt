@@ -3,13 +3,14 @@
 #   CTest replays the seed corpus (corpus/<name>/) through it: the regression test;
 # - a clang build with -DDUET_FUZZ=ON (scripts/fuzz) links them with libFuzzer, ASan and UBSan
 #   into fuzz_<name> for coverage-guided fuzzing.
-set(DUET_FUZZ_TARGETS packet midi audio manifest config stream)
+set(DUET_FUZZ_TARGETS packet midi audio manifest config stream control)
 set(fuzz_libs_packet protocol)
 set(fuzz_libs_midi common)
 set(fuzz_libs_audio common)
 set(fuzz_libs_manifest common)
 set(fuzz_libs_config tracker_core animator_config)
 set(fuzz_libs_stream animator_io protocol)
+set(fuzz_libs_control animator_console protocol)
 
 if(DUET_FUZZ)
   add_custom_target(fuzzers)
