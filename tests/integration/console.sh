@@ -87,6 +87,8 @@ try:
     s = until("the jump", lambda: (lambda s: s if s["waiting"] or s["violin"]["bar"] <= 4 else None)(status()))
     jump_live = s["live_s"]
     until("the log line", lambda: "jump to bar 3" in text("log"))
+    # The tracker, cued to bar 3, takes the violin's position there: the wait ends.
+    until("the wait to end", lambda: not status()["waiting"], timeout=5)
     time.sleep(0.8)
     drv.save_screenshot(f"{art}/jumped.png")
     # A page without the token shows everything and commands nothing.

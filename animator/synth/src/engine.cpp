@@ -51,12 +51,7 @@ void AudioEngine::renderAudio(float* out, unsigned long frames, int channels, do
   const double now = m_now();
   if (m_controls) {
     Control c;
-    bool any = false;
-    while (m_controls->pop(c)) {
-      m_performer.apply(c);
-      any = true;
-    }
-    if (any) m_controlState.write(m_performer.controls());
+    while (m_controls->pop(c)) m_performer.apply(c);
   }
   Arrival a;
   if (m_latest.read(a)) {
@@ -70,6 +65,7 @@ void AudioEngine::renderAudio(float* out, unsigned long frames, int channels, do
   }
   if (!m_have) {  // nothing to follow yet: silence, and no clock
     std::fill(out, out + frames * static_cast<unsigned long>(channels), 0.0f);
+    if (m_controls) m_controlState.write(m_performer.controls());
     return;
   }
   if (m_stopRequested.load(std::memory_order_relaxed) && !m_stopped) {
@@ -113,6 +109,8 @@ void AudioEngine::renderAudio(float* out, unsigned long frames, int channels, do
     live += double(n) / m_rate;
     done += static_cast<unsigned long>(n);
   }
+  // The controls' state as this buffer left it (a jump's wait may have ended in it).
+  if (m_controls) m_controlState.write(m_performer.controls());
 }
 
 }  // namespace animator::synth

@@ -106,7 +106,7 @@ class AudioEngine final : public duet::device::AudioRenderer {
   void setClock(double (*now)()) { m_now = now; }
   // The operator's controls: applied at the start of each buffer (and before the first packet).
   void setControls(ControlQueue* queue) { m_controls = queue; }
-  // The newest state the controls left (a status reader; one per buffer that applied any).
+  // The newest state the controls left (a status reader; published every buffer).
   bool controls(ControlState& out) { return m_controlState.read(out); }
   // Asks the engine to release every note at the next buffer and keep rendering the tails.
   void requestStop() noexcept { m_stopRequested.store(true); }
