@@ -396,10 +396,8 @@ nlohmann::json Session::Impl::consoleStatus(const synth::Heard& heard, const syn
   st["lead_ms"] = engine->lastLeadS() * 1000;
   st["lead_nudge_ms"] = cs.leadNudgeS * 1000;
   const auto c = receiver->counters();
-  nlohmann::json rejected = nlohmann::json::object();
-  for (std::size_t i = 1; i < protocol::v1::kRejectCount; ++i)
-    rejected[std::string(protocol::v1::toString(static_cast<protocol::v1::Reject>(i)))] = c.rejected[i];
-  st["counters"] = {{"received", c.received}, {"accepted", c.accepted}, {"lost", c.lostBySeqGap}, {"rejected", rejected}};
+  st["counters"] = {{"received", c.received}, {"accepted", c.accepted}, {"lost", c.lostBySeqGap},
+                    {"rejected", c.toJson()["rejected_by_reason"]}};
   st["notes_started"] = heard.notesStarted;
   nlohmann::json notesJson = nlohmann::json::array();
   {
