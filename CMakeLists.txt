@@ -35,6 +35,7 @@ pkg_check_modules(SAMPLERATE REQUIRED IMPORTED_TARGET samplerate)
 pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3f)
 pkg_check_modules(FLUIDSYNTH REQUIRED IMPORTED_TARGET fluidsynth)
 pkg_check_modules(PORTAUDIO REQUIRED IMPORTED_TARGET portaudio-2.0)
+pkg_check_modules(JACK REQUIRED IMPORTED_TARGET jack)
 
 # One version string for every binary; the protocol version comes from protocol/.
 configure_file(common/include/common/version.hpp.in

@@ -24,3 +24,6 @@ target_compile_definitions(duet-bench-audio-model PRIVATE DUET_SOURCE_DIR="${PRO
 add_executable(duet-train-embedding train_embedding.cpp)
 target_link_libraries(duet-train-embedding PRIVATE duet_tools)
 target_compile_definitions(duet-train-embedding PRIVATE DUET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(duet-bench-midi midi_bench.cpp)
+target_link_libraries(duet-bench-midi PRIVATE tracker_core common_app)

@@ -21,3 +21,9 @@ target_link_libraries(common_fft PUBLIC common PRIVATE PkgConfig::FFTW)
 find_package(CLI11 2.1 REQUIRED CONFIG)
 add_library(common_app STATIC src/app.cpp)
 target_link_libraries(common_app PUBLIC common CLI11::CLI11)
+
+# MIDI through a native JACK client (common/jack/midi.hpp): MIDI in for the tracker, MIDI out
+# for the animator and `duet play --midi`.
+add_library(duet_jack STATIC jack/src/midi.cpp)
+target_include_directories(duet_jack PUBLIC jack/include)
+target_link_libraries(duet_jack PUBLIC common PRIVATE PkgConfig::JACK)

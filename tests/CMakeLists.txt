@@ -19,6 +19,7 @@ duet_library_tests(common SOURCES unit/common/test_common.cpp unit/common/test_m
   LIBS common)
 duet_library_tests(protocol SOURCES unit/protocol/test_protocol.cpp unit/protocol/test_gate.cpp LIBS protocol_udp)
 duet_library_tests(tracker_core SOURCES unit/tracker_core/test_embedding.cpp unit/tracker_core/test_violin_mask.cpp
+  unit/tracker_core/test_symbolic.cpp
   LIBS tracker_core)
 duet_library_tests(tracker_io SOURCES unit/tracker_io/test_anytime.cpp unit/tracker_io/test_features_dtw.cpp LIBS tracker_io)
 duet_library_tests(animator_core SOURCES unit/animator_core/test_animator.cpp LIBS animator_core)
@@ -53,7 +54,7 @@ add_test(NAME render.xvfb COMMAND xvfb-run -a -s "-screen 0 640x480x24 -noreset"
 set_tests_properties(render.xvfb PROPERTIES TIMEOUT 120)
 
 # Process-level tests: the real binaries, as a user runs them.
-foreach(t cli_errors loopback device video listeners flood netns motion hostile session gltf console)
+foreach(t cli_errors loopback device midi video listeners flood netns motion hostile session gltf console)
   add_test(NAME integration.${t}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${t}.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(integration.${t} PROPERTIES TIMEOUT 300)

@@ -10,7 +10,7 @@ target_link_libraries(duet_tools PUBLIC tracker_core animator_synth animator_mot
   PRIVATE opencv_dnn)
 
 add_executable(duet duet/main.cpp duet/commands.cpp duet/cmd_piece.cpp duet/cmd_motion.cpp duet/cmd_eval.cpp duet/cmd_live.cpp)
-target_link_libraries(duet PRIVATE duet_tools audio_device animator_render common_app)
+target_link_libraries(duet PRIVATE duet_tools audio_device duet_jack animator_render common_app)
 
 pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
 add_library(plot STATIC plot/plot.cpp)

@@ -7,6 +7,7 @@
 #include <thread>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "animator/synth/synth.hpp"
@@ -15,6 +16,8 @@
 #include "common/cli.hpp"
 #include "common/config.hpp"
 #include "common/device/device.hpp"
+#include "common/jack/midi.hpp"
+#include "common/midi.hpp"
 #include "common/data_dir.hpp"
 #include "common/error.hpp"
 #include "common/log.hpp"
@@ -100,12 +103,71 @@ int cmdRelay(int argc, char** argv) {
   return 0;
 }
 
+// duet play --midi: a performance MIDI file to a JACK MIDI port, every event at its frame (a
+// MIDI keyboard stand-in for duet-tracker --midi-in, and for tests).
+int playMidi(const std::string& file, const std::string& client, const std::optional<std::string>& connect) {
+  const auto midi = duet::midi::read(file);
+  std::vector<std::pair<double, duet::jack::MidiEvent>> events;
+  for (const auto& t : midi.tracks)
+    for (const auto& e : t.events) {
+      if (e.kind > duet::midi::EventKind::kPitchBend) continue;
+      static const std::uint8_t status[] = {0x80, 0x90, 0xA0, 0xB0, 0xC0, 0xD0, 0xE0};
+      duet::jack::MidiEvent m;
+      m.data[0] = static_cast<std::uint8_t>(status[static_cast<int>(e.kind)] | (e.channel & 0x0F));
+      if (e.kind == duet::midi::EventKind::kPitchBend) {
+        const int v = std::clamp(e.value + 8192, 0, 16383);
+        m.data[1] = static_cast<std::uint8_t>(v & 0x7F);
+        m.data[2] = static_cast<std::uint8_t>(v >> 7);
+      } else {
+        m.data[1] = e.a;
+        m.data[2] = e.b;
+      }
+      m.size = static_cast<std::uint8_t>(duet::jack::channelMessageSize(m.data[0]));
+      events.emplace_back(e.seconds, m);
+    }
+  std::stable_sort(events.begin(), events.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  if (events.empty()) throw duet::Error(file + ": no MIDI events to play");
+  duet::jack::MidiPortsConfig jc;
+  jc.client = client;
+  jc.outPort = "midi_out";
+  duet::jack::MidiPorts ports(jc);
+  if (connect) ports.connect(ports.outPortName(), *connect);
+  const double rate = ports.sampleRate();
+  // A quarter second from now, so the first events are not late.
+  const std::uint64_t start = ports.now() + static_cast<std::uint64_t>(0.25 * rate);
+  std::cerr << "play: " << file << " (" << events.size() << " events, " << events.back().first << " s) from "
+            << ports.outPortName() << (connect ? " to " + *connect : std::string()) << "\n";
+  std::size_t next = 0;
+  while (next < events.size() && !ports.shutdown()) {
+    // Queue what falls within the next second, then wait a little.
+    const std::uint64_t horizon = ports.now() + static_cast<std::uint64_t>(rate);
+    while (next < events.size()) {
+      auto e = events[next].second;
+      e.frame = start + static_cast<std::uint64_t>(std::llround(events[next].first * rate));
+      if (e.frame > horizon || !ports.send(e)) break;
+      ++next;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  while (ports.pending() > 0 && !ports.shutdown()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  if (ports.shutdown()) throw duet::Error("play: the JACK server shut down");
+  std::cerr << "play: sent " << ports.sent() << " events (" << ports.late() << " late)\n";
+  return 0;
+}
+
 int cmdPlay(int argc, char** argv) {
-  const std::vector<Option> opts = {{"--input", "FILE", "audio file to play (required)"},
+  const std::vector<Option> opts = {{"--input", "FILE", "audio file to play"},
+                                    {"--midi", "FILE", "or a MIDI file, to a JACK MIDI port of our own (CLIENT:midi_out)"},
+                                    {"--connect", "PORT", "with --midi: connect to this JACK MIDI input (e.g. duet-tracker:midi_in)"},
                                     {"--device", "NAME", "output device: 'default' (default) or part of its name"},
                                     {"--client", "NAME", "JACK client name (default duet-play)"},
                                     {"--help", "", "show this help"}};
-  const auto a = duet::app::parseTable("duet play", "Usage: duet play --input live.wav [--device NAME]", opts, argc, argv, 2);
+  const auto a = duet::app::parseTable("duet play", "Usage: duet play --input live.wav [--device NAME] | --midi perf.mid [--connect PORT]",
+                                       opts, argc, argv, 2);
+  if (a.get("--midi") && a.get("--input")) throw duet::UsageError("--input and --midi exclude each other");
+  if (auto m = a.get("--midi")) return playMidi(*m, a.value("--client", "duet-play"), a.get("--connect"));
+  if (a.get("--connect")) throw duet::UsageError("--connect is for --midi (JACK MIDI); audio goes to --device");
   auto b = duet::audio::read(a.require("--input"));
   duet::device::PortAudioSession pa(a.value("--client", "duet-play"));
   const std::string dev = a.value("--device", "default");

@@ -56,6 +56,7 @@ int cmdRender(int argc, char** argv) {
       {"--noise-db", "DBFS", "add white noise at this RMS level (e.g. -50)"},
       {"--seed", "N", "random seed of the room and noise (default 1)"},
       {"--truth", "FILE", "write live_s,reference_s,reference_beats of the render"},
+      {"--midi-out", "FILE", "also write the performance as MIDI: the rendered tracks at the render's timing (duet-tracker --midi-file)"},
       {"--help", "", "show this help"},
   };
   const auto a = duet::app::parseTable("duet render", "Usage: duet render --midi FILE --out FILE [options]", opts, argc, argv, 2);
@@ -85,6 +86,7 @@ int cmdRender(int argc, char** argv) {
   }
   duet::audio::write(outPath, result.audio);
   if (auto t = a.get("--truth")) duet::tools::writeTruth(*t, midi, result);
+  if (auto m = a.get("--midi-out")) duet::midi::write(*m, duet::tools::performedMidi(midi, ro));
   std::cerr << "render: wrote " << outPath << " (" << result.audio.seconds() << " s, soundfont "
             << ro.soundfont.filename().string() << ")\n";
   return 0;

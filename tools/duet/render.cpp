@@ -22,19 +22,9 @@ RenderResult renderMidi(const midi::File& file, const RenderOptions& opt,
     double seconds;
     const midi::Event* event;
   };
-  double endBeat = 0;
-  for (const auto& t : file.tracks)
-    for (const auto& e : t.events) endBeat = std::max(endBeat, e.beats);
-  // Beat -> performance seconds, tabulated every 1/32 beat and interpolated.
-  const auto table = opt.curve.table(file.tempo, endBeat + 1, 1.0 / 32);
-  std::vector<std::pair<double, double>> beatToPerf, perfToRef;
-  for (const auto& s : table) {
-    const double perf = opt.beatToSeconds.empty() ? s.performanceSeconds : opt.beatToSeconds(s.beat);
-    beatToPerf.emplace_back(s.beat, perf + opt.leadInSeconds);
-    perfToRef.emplace_back(perf + opt.leadInSeconds, s.referenceSeconds);
-  }
-  if (opt.leadInSeconds > 0) perfToRef.insert(perfToRef.begin(), {0.0, 0.0});
-  const MonotoneMap perfAt(beatToPerf);
+  const auto timing = performanceTiming(file, opt);
+  const double endBeat = timing.endBeat;
+  const MonotoneMap& perfAt = timing.beatToPerformance;
   std::vector<Item> items;
   for (int t : tracks)
     for (const auto& e : file.tracks[static_cast<std::size_t>(t)].events)
@@ -82,8 +72,57 @@ RenderResult renderMidi(const midi::File& file, const RenderOptions& opt,
       lastReport = frac;
     }
   }
-  r.liveToReference = MonotoneMap(perfToRef);
+  r.liveToReference = timing.performanceToReference;
   return r;
+}
+
+PerformanceTiming performanceTiming(const midi::File& file, const RenderOptions& opt) {
+  PerformanceTiming t;
+  for (const auto& tr : file.tracks)
+    for (const auto& e : tr.events) t.endBeat = std::max(t.endBeat, e.beats);
+  // Beat -> performance seconds, tabulated every 1/32 beat and interpolated.
+  const auto table = opt.curve.table(file.tempo, t.endBeat + 1, 1.0 / 32);
+  std::vector<std::pair<double, double>> beatToPerf, perfToRef;
+  for (const auto& s : table) {
+    const double perf = opt.beatToSeconds.empty() ? s.performanceSeconds : opt.beatToSeconds(s.beat);
+    beatToPerf.emplace_back(s.beat, perf + opt.leadInSeconds);
+    perfToRef.emplace_back(perf + opt.leadInSeconds, s.referenceSeconds);
+  }
+  if (opt.leadInSeconds > 0) perfToRef.insert(perfToRef.begin(), {0.0, 0.0});
+  t.beatToPerformance = MonotoneMap(beatToPerf);
+  t.performanceToReference = MonotoneMap(perfToRef);
+  return t;
+}
+
+midi::File performedMidi(const midi::File& file, const RenderOptions& opt) {
+  const auto timing = performanceTiming(file, opt);
+  std::vector<int> tracks = opt.tracks;
+  if (tracks.empty())
+    for (int i = 0; i < static_cast<int>(file.tracks.size()); ++i) tracks.push_back(i);
+  // 120 bpm at 960 ticks a quarter: a tick is 1/1920 s, the performance's times to half a ms.
+  midi::File out;
+  out.ticksPerQuarter = 960;
+  midi::Track conductor;
+  midi::Event tempo;
+  tempo.kind = midi::EventKind::kTempo;
+  tempo.value = 500000;
+  conductor.events.push_back(tempo);
+  out.tracks.push_back(conductor);
+  for (int ti : tracks) {
+    const auto& src = file.tracks.at(static_cast<std::size_t>(ti));
+    midi::Track t;
+    t.name = src.name;
+    for (const auto& e : src.events) {
+      if (e.kind > midi::EventKind::kPitchBend) continue;
+      midi::Event c = e;
+      c.tick = static_cast<std::uint32_t>(std::llround(timing.beatToPerformance(e.beats) * 1920.0));
+      t.events.push_back(c);
+    }
+    std::stable_sort(t.events.begin(), t.events.end(), [](const midi::Event& a, const midi::Event& b) { return a.tick < b.tick; });
+    out.tracks.push_back(std::move(t));
+  }
+  midi::finalize(out);
+  return out;
 }
 
 void writeTruth(const std::filesystem::path& path, const midi::File& file, const RenderResult& r) {

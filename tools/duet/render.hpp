@@ -35,6 +35,17 @@ struct RenderResult {
 RenderResult renderMidi(const midi::File& file, const RenderOptions& opt,
                         const std::function<void(double)>& progress = {});
 
+// When a render's notes sound: reference beat -> performance seconds (with the lead-in), and
+// performance seconds -> reference seconds (the truth).
+struct PerformanceTiming {
+  MonotoneMap beatToPerformance, performanceToReference;
+  double endBeat = 0;
+};
+PerformanceTiming performanceTiming(const midi::File& file, const RenderOptions& opt);
+// The performance as a MIDI file: the rendered tracks' channel events at the times they sound
+// in the render (120 bpm, 960 ticks a quarter), for MIDI input (duet-tracker --midi-file).
+midi::File performedMidi(const midi::File& file, const RenderOptions& opt);
+
 // Writes "live_s,reference_s,reference_beats" every 1/32 beat (the ground truth of a render).
 void writeTruth(const std::filesystem::path& path, const midi::File& file, const RenderResult& r);
 

@@ -43,7 +43,17 @@ void declare(CLI::App& app, SessionOptions& o, Extra& x) {
   auto* device = app.add_option_function<std::string>("--device", [&o](const std::string& s) { o.device = s; },
                                                       "live audio from a PortAudio input device: 'default' or part of its name")
                      ->type_name("NAME");
-  input->excludes(device);
+  auto* midiFile = path("--midi-file", o.midiFile, "a performance MIDI file, played as if live (the symbolic tracker; --offline: as fast as possible)");
+  auto* midiIn = app.add_option_function<std::string>("--midi-in", [&o](const std::string& s) { o.midiIn = s == "-" ? "" : s; },
+                                                      "follow a MIDI keyboard: JACK MIDI port duet-tracker:midi_in, connected from this "
+                                                      "port (e.g. system:midi_capture_1; '-': connect it yourself)")
+                     ->type_name("PORT");
+  app.add_option_function<int>("--midi-channel", [&o](int c) { o.midiChannel = c - 1; },
+                               "with --midi-file/--midi-in: follow this channel only, 1..16 (default: all)")
+      ->check(duet::app::inRange(1, 16))->type_name("N");
+  for (auto* a : {input, device, midiFile, midiIn})
+    for (auto* b : {input, device, midiFile, midiIn})
+      if (a != b) a->excludes(b);
   app.add_flag("--list-devices", x.listDevices, "list the audio devices PortAudio sees and exit");
   app.add_option("--duration", o.durationSeconds, "with --device: stop after this much audio (default: until SIGINT)")
       ->check(duet::app::inRange(0.0, 1e7))->type_name("SECONDS");
@@ -90,8 +100,14 @@ int run(int argc, char** argv) {
   duet::app::forbidRepeats(app);
   duet::app::parseWithSession(app, argc, argv, o, x.session, tracker::io::readSessionFile);
   // The input on the command line replaces the session file's, whichever kind it is.
-  if (app.count("--device") > 0) o.input.reset();
-  if (app.count("--input") > 0) o.device.reset();
+  auto keepOnly = [&](const char* flag) {
+    if (app.count(flag) == 0) return;
+    if (std::string(flag) != "--input") o.input.reset();
+    if (std::string(flag) != "--device") o.device.reset();
+    if (std::string(flag) != "--midi-file") o.midiFile.reset();
+    if (std::string(flag) != "--midi-in") o.midiIn.reset();
+  };
+  for (const char* f : {"--input", "--device", "--midi-file", "--midi-in"}) keepOnly(f);
   if (x.realtime) o.offline = false;
   if (x.quiet) duet::log::setLevel(duet::log::Level::kWarn);
   if (!x.config.empty()) o.config = duet::config::loadSection<tracker::TrackerConfig>(x.config, "tracker");
@@ -115,6 +131,8 @@ int run(int argc, char** argv) {
   const auto summary = session.run(g_stop, [&](const tracker::io::Status& s) { status.update(statusText(s)); });
   status.finish();
   std::cout << summary.dump() << std::endl;
+  // The input went away (a JACK server that shut down): the run ended, but not as asked.
+  if (summary.contains("midi") && summary["midi"].value("input_lost", false)) return 1;
   return 0;
 }
 }  // namespace

@@ -31,6 +31,7 @@ void fields(duet::config::Visitor& r, TrackerConfig& c) {
   r.section("estimator", [&](duet::config::Visitor& v) { fields(v, c.estimator); });
   r.section("tempo", [&](duet::config::Visitor& v) { fields(v, c.tempo); });
   r.section("violin", [&](duet::config::Visitor& v) { fields(v, c.violin); });
+  r.section("symbolic", [&](duet::config::Visitor& v) { fields(v, c.symbolic); });
   r.section("decision", [&](duet::config::Visitor& dm) {
     dm.number("switchMargin", c.decision.switchMargin, {0, 1}, "a nearby tracker must be this much cheaper (recent cost) ...");
     dm.number("switchHoldSeconds", c.decision.switchHoldSeconds, {0, 10}, "... for this long before the decision switches");

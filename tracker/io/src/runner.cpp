@@ -4,6 +4,7 @@
 #include <charconv>
 #include <chrono>
 #include <string_view>
+#include <array>
 #include <exception>
 #include <thread>
 
@@ -81,19 +82,19 @@ protocol::v1::Position toPacket(const Estimate& e, const std::array<char, 17>& s
   return p;
 }
 
-Runner::Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender)
-    : m_tracker(tracker), m_trace(trace), m_sender(sender), m_session(protocol::v1::makeSessionId()) {}
+Outlet::Outlet(TraceWriter* trace, protocol::udp::Sender* sender)
+    : m_trace(trace), m_sender(sender), m_session(protocol::v1::makeSessionId()) {}
 
-void Runner::handleHop(const float* hop, RunStats& stats, double ageS) {
-  if (protocol::v1::Cue c; m_cues && m_cues->read(c)) {
-    char what[96];
-    std::snprintf(what, sizeof what, "%.2f s (bar %d)", c.refS, c.bar);
-    if (m_tracker.cue(c.refS)) duet::log::info(std::string("cue: the pianist is at ") + what + ": tracking from there");
-    else duet::log::warn(std::string("cue: ") + what + " is not within the piece: ignored");
-  }
-  const auto t0 = Clock::now();
-  const Estimate& e = m_tracker.process(hop);
-  const double computeS = std::chrono::duration<double>(Clock::now() - t0).count();
+void Outlet::takeCue(const std::function<bool(double)>& apply) {
+  protocol::v1::Cue c;
+  if (!m_cues || !m_cues->read(c)) return;
+  char what[96];
+  std::snprintf(what, sizeof what, "%.2f s (bar %d)", c.refS, c.bar);
+  if (apply(c.refS)) duet::log::info(std::string("cue: the pianist is at ") + what + ": tracking from there");
+  else duet::log::warn(std::string("cue: ") + what + " is not within the piece: ignored");
+}
+
+void Outlet::emit(const Estimate& e, RunStats& stats, double ageS, double computeS) {
   stats.computeMicros.push_back(computeS * 1e6);
   ++stats.frames;
   if (m_trace) m_trace->write(e);
@@ -106,6 +107,16 @@ void Runner::handleHop(const float* hop, RunStats& stats, double ageS) {
     else ++stats.sendFailures;
   }
   if (m_observer && stats.frames % static_cast<std::uint64_t>(m_observeEvery) == 0) m_observer(e);
+}
+
+Runner::Runner(Tracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender)
+    : m_tracker(tracker), m_out(trace, sender) {}
+
+void Runner::handleHop(const float* hop, RunStats& stats, double ageS) {
+  m_out.takeCue([this](double refS) { return m_tracker.cue(refS); });
+  const auto t0 = Clock::now();
+  const Estimate& e = m_tracker.process(hop);
+  m_out.emit(e, stats, ageS, std::chrono::duration<double>(Clock::now() - t0).count());
 }
 
 RunStats Runner::runOffline(const std::vector<float>& samples, const std::atomic<bool>& stop) {
@@ -246,6 +257,89 @@ RunStats Runner::runDevice(duet::device::DeviceInput& device, const std::atomic<
   stats.overruns = device.overruns();
   stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
   stats.audioSeconds = double(stats.frames * hop) / rate;
+  return stats;
+}
+
+}  // namespace tracker::io
+
+namespace tracker::io {
+
+std::vector<NoteOn> performanceNotes(const duet::midi::File& f, int channel) {
+  std::vector<NoteOn> out;
+  for (const auto& t : f.tracks) {
+    if (t.playsDrums()) continue;
+    for (const auto& n : t.notes)
+      if (channel < 0 || n.channel == channel) out.push_back({n.onSeconds, n.pitch, n.velocity});
+  }
+  std::stable_sort(out.begin(), out.end(), [](const NoteOn& a, const NoteOn& b) { return a.liveS < b.liveS; });
+  return out;
+}
+
+SymbolicRunner::SymbolicRunner(SymbolicTracker& tracker, TraceWriter* trace, protocol::udp::Sender* sender, double frameSeconds)
+    : m_tracker(tracker), m_out(trace, sender), m_frameSeconds(frameSeconds) {}
+
+void SymbolicRunner::frame(double liveS, RunStats& stats, double ageS) {
+  m_out.takeCue([this](double refS) { return m_tracker.cue(refS); });
+  const auto t0 = Clock::now();
+  const Estimate& e = m_tracker.frame(liveS);
+  m_out.emit(e, stats, ageS, std::chrono::duration<double>(Clock::now() - t0).count());
+}
+
+RunStats SymbolicRunner::runNotes(const std::vector<NoteOn>& notes, double leadInSeconds, bool realtime,
+                                  const std::atomic<bool>& stop) {
+  RunStats stats;
+  const double end = leadInSeconds + (notes.empty() ? 0.0 : notes.back().liveS) + 2.0;
+  stats.computeMicros.reserve(static_cast<std::size_t>(end / m_frameSeconds) + 2);
+  std::size_t next = 0;
+  const auto start = Clock::now();
+  for (std::uint64_t k = 1; !stop; ++k) {
+    const double f = double(k) * m_frameSeconds;
+    if (f > end + 1e-9) break;
+    if (realtime) std::this_thread::sleep_until(start + std::chrono::duration<double>(f));
+    const auto t0 = Clock::now();
+    while (next < notes.size() && notes[next].liveS + leadInSeconds <= f) {
+      m_tracker.noteOn(notes[next].liveS + leadInSeconds, notes[next].pitch, notes[next].velocity);
+      ++next;
+      ++stats.notes;
+    }
+    const double ageS = realtime ? std::chrono::duration<double>(t0 - start).count() - f : -1.0;
+    frame(f, stats, realtime ? std::max(0.0, ageS) : -1.0);
+  }
+  stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  stats.audioSeconds = double(stats.frames) * m_frameSeconds;
+  return stats;
+}
+
+RunStats SymbolicRunner::runJack(duet::jack::MidiPorts& ports, int channel, const std::atomic<bool>& stop, double maxSeconds) {
+  RunStats stats;
+  const double rate = ports.sampleRate();
+  const std::uint64_t first = ports.now();
+  const double inputLatency = ports.inLatency() / rate;
+  const auto start = Clock::now();
+  stats.computeMicros.reserve(maxSeconds > 0 ? static_cast<std::size_t>(maxSeconds / m_frameSeconds) + 2 : 1 << 20);
+  std::array<duet::jack::MidiEvent, 256> events;
+  for (std::uint64_t k = 1; !stop; ++k) {
+    std::this_thread::sleep_until(start + std::chrono::duration<double>(double(k) * m_frameSeconds));
+    if (ports.shutdown()) {
+      stats.inputLost = true;
+      break;
+    }
+    const std::uint64_t now = ports.now();
+    const double liveS = double(now - std::min(now, first)) / rate;
+    for (std::size_t n; (n = ports.read(events.data(), events.size())) > 0;)
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto& e = events[i];
+        const bool on = (e.data[0] & 0xF0) == 0x90 && e.size == 3 && e.data[2] > 0;
+        if (!on || (channel >= 0 && (e.data[0] & 0x0F) != channel)) continue;
+        const double t = e.frame > first ? double(e.frame - first) / rate : 0.0;
+        m_tracker.noteOn(std::min(t, liveS), e.data[1], e.data[2]);
+        ++stats.notes;
+      }
+    frame(liveS, stats, inputLatency);
+    if (maxSeconds > 0 && liveS >= maxSeconds) break;
+  }
+  stats.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  stats.audioSeconds = double(stats.frames) * m_frameSeconds;
   return stats;
 }
 

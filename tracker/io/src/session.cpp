@@ -15,7 +15,9 @@
 #include "common/midi.hpp"
 #include "protocol/udp/cue.hpp"
 #include "protocol/udp/udp.hpp"
+#include "common/jack/midi.hpp"
 #include "tracker/io/runner.hpp"
+#include "tracker/symbolic.hpp"
 #include "tracker/io/thread_pool.hpp"
 
 namespace tracker::io {
@@ -32,26 +34,35 @@ double percentile(std::vector<double> v, double p) {
 struct Session::Impl {
   SessionOptions opt;
   duet::bundle::Bundle bundle;
-  Piece piece;
+  // The audio tracker's piece, or (MIDI input) the symbolic tracker's: no features loaded.
+  std::unique_ptr<Piece> piece;
+  std::unique_ptr<SymbolicPiece> notes;
   duet::midi::File score;
   boost::asio::io_context io;
   std::unique_ptr<protocol::udp::Sender> sender;
   std::unique_ptr<TraceWriter> trace;
   std::unique_ptr<ThreadPoolExecutor> pool;
   std::unique_ptr<Tracker> tracker;
+  std::unique_ptr<SymbolicTracker> symbolic;
+  std::unique_ptr<duet::jack::MidiPorts> jack;
   // Cues: a socket on its own io_context and thread (the tracking thread never waits for it).
   boost::asio::io_context controlIo;
   std::unique_ptr<protocol::udp::CueReceiver> cues;
   duet::TripleBuffer<protocol::v1::Cue> cueSlot;
   explicit Impl(const SessionOptions& o)
-      : opt(o), bundle(duet::bundle::Bundle::open(o.bundle)), piece(Piece::load(bundle)),
-        score(duet::midi::read(bundle.file(bundle.manifest().midi))) {}
+      : opt(o), bundle(duet::bundle::Bundle::open(o.bundle)), score(duet::midi::read(bundle.file(bundle.manifest().midi))) {
+    if (o.midiFile || o.midiIn) notes = std::make_unique<SymbolicPiece>(SymbolicPiece::load(bundle));
+    else piece = std::make_unique<Piece>(Piece::load(bundle));
+  }
 };
 
 Session::Session(const SessionOptions& o) {
-  if (o.device && o.input) throw duet::UsageError("--device and --input exclude each other");
-  if (!o.device && !o.input) throw duet::UsageError("missing required option '--input' or '--device' (see --help)");
-  if (o.offline && o.device) throw duet::UsageError("--offline is for --input files: a device plays at its own pace");
+  const int inputs = int(o.device.has_value()) + int(o.input.has_value()) + int(o.midiFile.has_value()) + int(o.midiIn.has_value());
+  if (inputs > 1) throw duet::UsageError("--input, --device, --midi-file and --midi-in exclude each other: give one");
+  if (inputs == 0) throw duet::UsageError("missing required option '--input', '--device', '--midi-file' or '--midi-in' (see --help)");
+  if (o.offline && (o.device || o.midiIn)) throw duet::UsageError("--offline is for --input and --midi-file: a live input plays at its own pace");
+  if (o.midiChannel < -1 || o.midiChannel > 15) throw duet::UsageError("--midi-channel must be 1..16");
+  if (o.midiChannel >= 0 && !o.midiFile && !o.midiIn) throw duet::UsageError("--midi-channel is for --midi-file and --midi-in");
   if (o.durationSeconds < 0) throw duet::UsageError("--duration must be >= 0");
   if (o.leadInSeconds < 0 || o.leadInSeconds > 600) throw duet::UsageError("--lead-in must be in [0, 600] seconds");
   if (o.threads < 1 || o.threads > 16) throw duet::UsageError("--threads must be 1..16");
@@ -85,8 +96,19 @@ Session::Session(const SessionOptions& o) {
     if (o.key) s.cues->setKey(protocol::v1::Key::load(*o.key));
   }
   if (o.trace) s.trace = std::make_unique<TraceWriter>(*o.trace);
-  s.pool = std::make_unique<ThreadPoolExecutor>(o.threads);
-  s.tracker = std::make_unique<Tracker>(o.config, s.piece, s.pool.get());
+  if (s.piece) {
+    s.pool = std::make_unique<ThreadPoolExecutor>(o.threads);
+    s.tracker = std::make_unique<Tracker>(o.config, *s.piece, s.pool.get());
+  } else {
+    s.symbolic = std::make_unique<SymbolicTracker>(o.config.symbolic, *s.notes);
+  }
+  if (o.midiIn) {
+    duet::jack::MidiPortsConfig jc;
+    jc.client = "duet-tracker";
+    jc.inPort = "midi_in";
+    s.jack = std::make_unique<duet::jack::MidiPorts>(jc);
+    if (!o.midiIn->empty()) s.jack->connect(*o.midiIn, s.jack->inPortName());
+  }
 }
 
 Session::~Session() = default;
@@ -94,11 +116,8 @@ Session::~Session() = default;
 nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<void(const Status&)>& onStatus) {
   auto& s = *m;
   const auto& o = s.opt;
-  const int rate = s.piece.features.sampleRate;
-  Runner runner(*s.tracker, s.trace.get(), s.sender.get());
   std::thread control;
   if (s.cues) {
-    runner.setCues(&s.cueSlot);
     s.cues->start();
     const auto at = s.cues->localEndpoint();
     duet::log::info("listening for cues on " + at.address().to_string() + ":" + std::to_string(at.port()));
@@ -119,8 +138,12 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
       t.join();
     }
   } joiner{s, control};
+  if (s.symbolic) return runSymbolic(stop, onStatus);
+  const int rate = s.piece->features.sampleRate;
+  Runner runner(*s.tracker, s.trace.get(), s.sender.get());
+  if (s.cues) runner.setCues(&s.cueSlot);
   if (onStatus) {
-    const int every = std::max(1, static_cast<int>(std::lround(0.25 * rate / s.piece.features.hopSamples)));
+    const int every = std::max(1, static_cast<int>(std::lround(0.25 * rate / s.piece->features.hopSamples)));
     runner.setObserver(
         [&s, &onStatus](const Estimate& e) {
           Status st;
@@ -154,18 +177,22 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
     } else {
       auto samples = duet::audio::readMono(input, rate);
       samples.insert(samples.begin(), leadIn, 0.0f);
-      if (samples.size() < static_cast<std::size_t>(s.piece.features.hopSamples))
+      if (samples.size() < static_cast<std::size_t>(s.piece->features.hopSamples))
         throw duet::Error(input + ": audio is shorter than one frame");
       duet::log::info("real-time tracking of " + input + " (" + std::to_string(samples.size() / rate) + " s) against " +
                       s.bundle.dir().string());
       stats = runner.runRealtime(samples, stop);
     }
   }
-  const auto& last = s.tracker->last();
+  return summarise(stats, s.tracker->last(), s.tracker->cues());
+}
+
+nlohmann::json Session::summarise(const RunStats& stats, const Estimate& last, std::uint64_t cuesApplied) const {
+  auto& s = *m;
   nlohmann::json cueCounters;
   if (s.cues) {
     cueCounters = s.cues->counters();
-    cueCounters["applied"] = s.tracker->cues();
+    cueCounters["applied"] = cuesApplied;
   }
   nlohmann::json summary = {
       {"frames", stats.frames},
@@ -181,7 +208,51 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
       {"final_reference_s", last.refS},
   };
   if (s.cues) summary["cues"] = cueCounters;
+  if (s.symbolic) {
+    summary["midi"] = {{"notes", stats.notes}, {"events", s.symbolic->events()}};
+    if (s.jack)
+      summary["midi"].update({{"received", s.jack->received()}, {"dropped", s.jack->dropped()}, {"xruns", s.jack->xruns()},
+                              {"input_lost", stats.inputLost}});
+  }
   return summary;
+}
+
+nlohmann::json Session::runSymbolic(const std::atomic<bool>& stop, const std::function<void(const Status&)>& onStatus) {
+  auto& s = *m;
+  const auto& o = s.opt;
+  SymbolicRunner runner(*s.symbolic, s.trace.get(), s.sender.get());
+  if (s.cues) runner.setCues(&s.cueSlot);
+  if (onStatus)
+    runner.setObserver(
+        [&s, &onStatus](const Estimate& e) {
+          Status st;
+          st.liveS = e.liveS;
+          std::tie(st.bar, st.beat) = s.score.barBeatAtSeconds(e.refS);
+          st.bpm = e.tempoBpm;
+          st.state = e.state;
+          st.confidence = e.confidence;
+          st.levelDb = e.levelDb;
+          onStatus(st);
+        },
+        12);
+  RunStats stats;
+  if (s.jack) {
+    duet::log::info("following MIDI from JACK port " + s.jack->inPortName() +
+                    (o.midiIn->empty() ? std::string(" (not connected: jack_connect it)") : " <- " + *o.midiIn) + " against " +
+                    s.bundle.dir().string());
+    stats = runner.runJack(*s.jack, o.midiChannel, stop, o.durationSeconds);
+    if (stats.inputLost) duet::log::error("the JACK server shut down: MIDI input lost after " + std::to_string(stats.audioSeconds) + " s");
+  } else {
+    const auto file = duet::midi::read(*o.midiFile);
+    const auto notes = performanceNotes(file, o.midiChannel);
+    if (notes.empty())
+      throw duet::Error(o.midiFile->string() + ": no notes to follow" +
+                        (o.midiChannel >= 0 ? " on channel " + std::to_string(o.midiChannel + 1) : std::string()));
+    duet::log::info(std::string(o.offline ? "offline" : "real-time") + " tracking of " + o.midiFile->string() + " (" +
+                    std::to_string(notes.size()) + " notes) against " + s.bundle.dir().string());
+    stats = runner.runNotes(notes, o.leadInSeconds, !o.offline, stop);
+  }
+  return summarise(stats, s.symbolic->last(), s.symbolic->cues());
 }
 
 void readSessionFile(const fs::path& file, SessionOptions& o) {
@@ -205,6 +276,16 @@ void readSessionFile(const fs::path& file, SessionOptions& o) {
   });
   path(t, "input", o.input, base);
   text(t, "device", o.device);
+  path(t, "midiFile", o.midiFile, base);
+  // "" or absent: no MIDI input; "-": our port, connected by hand; otherwise the port to connect.
+  std::optional<std::string> midiIn;
+  text(t, "midiIn", midiIn);
+  if (midiIn && !midiIn->empty()) o.midiIn = *midiIn == "-" ? "" : *midiIn;
+  if (const auto* ch = t.raw("midiChannel"); ch && !ch->is_null()) {
+    int c = 0;
+    t.integer("midiChannel", c, 1, 16);
+    o.midiChannel = c - 1;
+  }
   t.boolean("offline", o.offline);
   t.number("duration", o.durationSeconds, 0, 1e7);
   t.number("leadIn", o.leadInSeconds, 0, 600);
@@ -230,6 +311,9 @@ nlohmann::json sessionJson(const SessionOptions& o) {
            {{"config", nlohmann::json{{"tracker", toJson(o.config)}}},
             {"input", p(o.input)},
             {"device", t(o.device)},
+            {"midiFile", p(o.midiFile)},
+            {"midiIn", o.midiIn ? (o.midiIn->empty() ? "-" : *o.midiIn) : std::string()},
+            {"midiChannel", o.midiChannel >= 0 ? nlohmann::json(o.midiChannel + 1) : nlohmann::json(nullptr)},
             {"offline", o.offline},
             {"duration", o.durationSeconds},
             {"leadIn", o.leadInSeconds},

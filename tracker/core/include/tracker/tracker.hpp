@@ -32,6 +32,7 @@
 #include "tracker/estimator.hpp"
 #include "tracker/features.hpp"
 #include "tracker/odtw.hpp"
+#include "tracker/symbolic_config.hpp"
 #include "tracker/tempo_model.hpp"
 #include "tracker/violin_mask.hpp"
 
@@ -156,6 +157,8 @@ struct TrackerConfig {
   // spread ahead of it: "bar 57" is where the pianist began, who may be a beat into it by the
   // time the cue arrives.
   double cueSpreadSeconds = 1.0;
+  // The symbolic tracker's (MIDI input: duet-tracker --midi-in / --midi-file).
+  SymbolicConfig symbolic;
 };
 // Reads the "tracker" section (features come from the bundle, not from here).
 // Every key of the section, once: name, range, doc (common/config.hpp).

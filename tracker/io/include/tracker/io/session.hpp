@@ -24,6 +24,12 @@ struct SessionOptions {
   // The input: a file (played at the live pace, or as fast as the CPU allows) or a device.
   std::optional<std::filesystem::path> input;
   std::optional<std::string> device;  // PortAudio: "default" or part of a name
+  // MIDI input, followed by the symbolic tracker (tracker/symbolic.hpp): a performance MIDI
+  // file (offline or at the live pace, as `input`), or a JACK MIDI port of our own
+  // (duet-tracker:midi_in) connected from `midiIn` ("" : connected by hand, e.g. jack_connect).
+  std::optional<std::filesystem::path> midiFile;
+  std::optional<std::string> midiIn;
+  int midiChannel = -1;  // 0..15: follow one channel only (-1: all)
   bool offline = false;
   double durationSeconds = 0;  // with a device: stop after this much audio (0: until stopped)
   double leadInSeconds = 0;    // silence before the file
@@ -49,6 +55,8 @@ struct Status {
   double levelDb = -120;
 };
 
+struct RunStats;
+
 class Session {
  public:
   // Throws duet::UsageError (a bad option) or duet::Error (a file, an address) naming it.
@@ -61,6 +69,8 @@ class Session {
   nlohmann::json run(const std::atomic<bool>& stop, const std::function<void(const Status&)>& onStatus = {});
 
  private:
+  nlohmann::json runSymbolic(const std::atomic<bool>& stop, const std::function<void(const Status&)>& onStatus);
+  nlohmann::json summarise(const RunStats& stats, const Estimate& last, std::uint64_t cuesApplied) const;
   struct Impl;
   std::unique_ptr<Impl> m;
 };
