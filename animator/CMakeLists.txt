@@ -2,7 +2,7 @@ add_library(animator_core STATIC core/src/follower.cpp core/src/score_player.cpp
 target_include_directories(animator_core PUBLIC core/include)
 target_link_libraries(animator_core PUBLIC common protocol)
 
-add_library(animator_synth STATIC synth/src/synth.cpp synth/src/performer.cpp synth/src/engine.cpp)
+add_library(animator_synth STATIC synth/src/synth.cpp synth/src/performer.cpp synth/src/engine.cpp synth/src/midi_out.cpp)
 target_include_directories(animator_synth PUBLIC synth/include)
 target_link_libraries(animator_synth PUBLIC animator_core audio_device PRIVATE PkgConfig::FLUIDSYNTH)
 
@@ -63,10 +63,10 @@ target_link_libraries(animator_config PUBLIC animator_synth animator_console)
 # The live show and the offline concert as a library (the twin of tracker/io): the Session owns
 # the receiver, the audio engine and its device or paced thread, the recorder, the window and VMC;
 # the recorder writes the outputs off the audio thread.
-add_library(animator_io STATIC io/src/recorder.cpp io/src/session.cpp io/src/session_file.cpp io/src/concert.cpp)
+add_library(animator_io STATIC io/src/recorder.cpp io/src/session.cpp io/src/session_file.cpp io/src/concert.cpp io/src/midi_output.cpp)
 target_include_directories(animator_io PUBLIC io/include)
 target_link_libraries(animator_io PUBLIC animator_config animator_synth animator_render animator_vmc protocol_udp
-  audio_device animator_console PRIVATE opencv_video)
+  audio_device animator_console duet_jack PRIVATE opencv_video)
 
 add_executable(duet-animator app/main.cpp)
 target_link_libraries(duet-animator PRIVATE animator_io common_app)

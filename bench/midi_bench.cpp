@@ -8,7 +8,7 @@
 // Prints one row per case and the groups' summaries. Errors are in reference seconds, at every
 // beat of the live performance, from the last 20 ms estimate before the beat carried to it at
 // its tempo (what the animator does between packets: strictly causal). The pieces are split in
-// two: the tuning set (Bach, Mozart, Beethoven Op. 2/1... 5-1, Chopin) and the held-out set
+// two: the tuning set (Bach, Mozart, Beethoven Op. 10/1, Chopin) and the held-out set
 // (Schubert, Debussy, Rachmaninoff, Pathetique), reported separately.
 #include <algorithm>
 #include <chrono>
@@ -164,6 +164,7 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
     for (double b : liveBeats) queries.push_back(b + take.splice.offset[seg]);
   std::sort(queries.begin(), queries.end());
   std::map<double, double> nowMap;
+  std::vector<std::pair<double, double>> noteErr;  // after a jump: (live time of a note, error just after it)
   const auto t0 = std::chrono::steady_clock::now();
   {
     tracker::SymbolicTracker tr(cfg, ref);
@@ -178,6 +179,13 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
           ++q;
         } else if (nt <= f) {
           tr.noteOn(nt, take.notes[next].pitch, take.notes[next].velocity);
+          // The estimate just after each played note, against the note's own truth.
+          if (take.notes[next].original >= 0 && take.jumpAt > 0 && nt >= take.jumpAt - 1e-9) {
+            const auto& e = tr.frame(nt);
+            const double orig = take.notes[next].original;
+            if (orig >= liveToRef.xs().front() && orig <= liveToRef.xs().back())
+              noteErr.emplace_back(nt, e.state == tracker::State::kWaiting ? 1e3 : std::abs(e.refS - liveToRef(orig)));
+          }
           ++next;
         } else {
           break;
@@ -261,16 +269,18 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
     }
     return 1e9;
   };
-  // Back after a jump: from the first note after it to the first beat from which three beats in a
-  // row are within 100 ms (the beats' truth is exact; the frames' is interpolated between beats).
+  // Back after a jump: from the first note after it to the first note from which five notes in
+  // a row are placed within 100 ms of their truth (the estimate just after each).
   if (take.jumpAt > 0) {
     r.backS = 1e9;
-    for (std::size_t i = 0; i + 2 < beatErr.size(); ++i)
-      if (beatErr[i].first >= take.jumpAt && beatErr[i].second <= 0.1 && beatErr[i + 1].second <= 0.1 &&
-          beatErr[i + 2].second <= 0.1) {
-        r.backS = beatErr[i].first - take.jumpAt;
+    for (std::size_t i = 0; i + 4 < noteErr.size(); ++i) {
+      bool ok = true;
+      for (std::size_t k = i; k < i + 5; ++k) ok = ok && noteErr[k].second <= 0.1;
+      if (ok) {
+        r.backS = noteErr[i].first - take.jumpAt;
         break;
       }
+    }
   }
   {
     const double first = take.notes.front().t;

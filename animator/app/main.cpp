@@ -62,6 +62,8 @@ void declare(CLI::App& app, SessionOptions& o, Extra& x) {
   path("--console-url-file", o.consoleUrlFile, "FILE", "write the console's URL (with the token) here once it listens");
   text("--osc-control", o.oscControl, "HOST:PORT", "take the console's commands as OSC messages here (/duet/hold, /duet/jump i, ...)");
   text("--tracker-control", o.trackerControl, "HOST:PORT", "send the operator's jumps as cues to duet-tracker --control there");
+  text("--midi-out", o.midiOut, "PORT", "also send the violin as MIDI from JACK port duet-animator:violin_midi, connected to this "
+       "port ('-': connect it yourself); output.midiLatencyMs declares the synth's latency");
   text("--vmc", o.vmc, "HOST:PORT", "send the violinist's pose to VTuber software (VMC protocol; usually port 39539)");
   app.add_option("--vmc-fps", o.vmcFps, "VMC frames per second, 1..240 (default 60; needs --vmc)")
       ->check(duet::app::inRange(1.0, 240.0))->type_name("N");

@@ -649,4 +649,19 @@ const char* gmProgramName(int p) {
   return p >= 0 && p < 128 ? kNames[p] : "(none)";
 }
 
+int channelBytes(const Event& e, std::uint8_t out[3]) noexcept {
+  static const std::uint8_t status[] = {0x80, 0x90, 0xA0, 0xB0, 0xC0, 0xD0, 0xE0};
+  if (e.kind > EventKind::kPitchBend) return 0;
+  out[0] = static_cast<std::uint8_t>(status[static_cast<int>(e.kind)] | (e.channel & 0x0F));
+  if (e.kind == EventKind::kPitchBend) {
+    const int v = std::clamp(e.value + 8192, 0, 16383);
+    out[1] = static_cast<std::uint8_t>(v & 0x7F);
+    out[2] = static_cast<std::uint8_t>(v >> 7);
+    return 3;
+  }
+  out[1] = e.a & 0x7F;
+  out[2] = e.b & 0x7F;
+  return e.kind == EventKind::kProgramChange || e.kind == EventKind::kChannelPressure ? 2 : 3;
+}
+
 }  // namespace duet::midi

@@ -15,6 +15,7 @@ T="$BIN/duet-tracker"
 # Bad input, each with a clear message (no JACK server yet).
 export JACK_DEFAULT_SERVER="duet-test-$$"
 expect_exit 1 "no JACK server" -- "$T" --bundle "$WORK/bundle" --midi-in system:midi_capture_1 --duration 1
+expect_exit 1 "no JACK server" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --midi-out - --idle-exit 1
 expect_exit 1 "missing.mid" -- "$T" --bundle "$WORK/bundle" --midi-file "$WORK/missing.mid" --offline
 expect_exit 2 "--midi-channel" -- "$T" --bundle "$WORK/bundle" --midi-file "$WORK/live.mid" --midi-channel 17
 expect_exit 2 "exclude" -- "$T" --bundle "$WORK/bundle" --midi-file "$WORK/live.mid" --input "$WORK/live.wav"
@@ -92,6 +93,67 @@ assert m["dropped"] == 0 and not m["input_lost"], m
 assert m["notes"] == o["midi"]["notes"], f"{m['notes']} notes arrived, the file has {o['midi']['notes']}"
 assert m["received"] >= 2 * m["notes"], m  # note-ons, note-offs and the rest
 print("ok: every note arrived through JACK:", m)
+PY
+
+# MIDI out: the animator plays the violin part followed from the MIDI tracker's packets as
+# JACK MIDI too (frame-accurate, output.midiLatencyMs ahead), recorded by jack_midi_dump. Every
+# violin note the audio path sounded is sent once, its note-on at the audio path's time less the
+# declared latency (one constant for the clocks' origins), each note-on paired with a note-off.
+printf '{"animator": {"output": {"midiLatencyMs": 15}}}' > "$WORK/animator-config.json"
+jack_midi_dump -a > "$WORK/dump.txt" 2>/dev/null &
+DPID=$!
+PIDS+=($DPID)
+for _ in $(seq 50); do jack_lsp | grep -q "midi-monitor:input" && break; sleep 0.1; done
+"$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port" --config "$WORK/animator-config.json" \
+  --midi-out midi-monitor:input --notes "$WORK/notes.csv" --idle-exit 1.0 --quiet > "$WORK/animator.json" &
+APID=$!
+PIDS+=($APID)
+for _ in $(seq 100); do [ -s "$WORK/port" ] && break; sleep 0.05; done
+[ -s "$WORK/port" ] || fail "the animator did not start"
+"$T" --bundle "$WORK/bundle" --midi-file "$WORK/live.mid" --realtime --send "127.0.0.1:$(cat "$WORK/port")" --quiet > /dev/null
+wait $APID || fail "duet-animator --midi-out failed"
+sleep 0.3
+kill $DPID 2>/dev/null || true
+python3 - "$WORK" <<'PY'
+import csv, json, sys, statistics
+w = sys.argv[1]
+a = json.load(open(f"{w}/animator.json"))
+m = a["midi_out"]
+assert m["dropped"] == 0 and m["tap_dropped"] == 0 and not m["server_lost"], m
+assert m["sounding_at_end"] == 0 or m["released"] >= m["sounding_at_end"], m
+audio = [r for r in csv.DictReader(open(f"{w}/notes.csv"))]
+assert len(audio) > 20, f"only {len(audio)} violin notes sounded"
+ons, offs = [], {}
+sounding = {}
+for line in open(f"{w}/dump.txt"):
+    parts = line.split(":", 1)
+    if len(parts) < 2: continue
+    frame = int(parts[0]); b = [int(x, 16) for x in parts[1].split()[:3] if len(x) == 2]
+    if len(b) < 3: continue
+    kind, key = b[0] & 0xF0, (b[0] & 0x0F, b[1])
+    if kind == 0x90 and b[2] > 0:
+        ons.append((frame / 48000.0, b[1])); sounding[key] = sounding.get(key, 0) + 1
+    elif kind in (0x80, 0x90):
+        assert sounding.get(key, 0) > 0, f"a note-off without its note-on: {line.strip()}"
+        sounding[key] -= 1
+assert all(v == 0 for v in sounding.values()), f"notes left sounding: {sounding}"
+assert len(ons) == len(audio), f"{len(ons)} MIDI note-ons for {len(audio)} notes the audio path sounded"
+# The notes of a chord leave at one frame in any order: compare chord by chord (1 ms apart).
+def chords(seq):
+    out, group, last = [], [], None
+    for t, k in seq:
+        if last is not None and t - last > 0.001: out.append(sorted(group)); group = []
+        group.append(k); last = t
+    return out + [sorted(group)]
+assert chords(ons) == chords([(float(r["live_s"]), int(r["key"])) for r in audio]), "the MIDI notes are not the audio path's"
+ons = sorted(ons)
+audio = sorted(audio, key=lambda r: (float(r["live_s"]), int(r["key"])))
+d = [t - (float(r["live_s"]) - 0.015) for (t, _), r in zip(ons, audio)]
+c = statistics.median(d)
+res = sorted(abs(x - c) for x in d)
+assert res[-1] <= 0.002, f"MIDI times off the audio path's by up to {1e3*res[-1]:.2f} ms"
+print(f"ok: {len(ons)} violin notes as MIDI, each once, paired, none hanging; times within "
+      f"{1e3*res[-1]:.2f} ms of the audio path's (median {1e3*res[len(res)//2]:.3f} ms), {m['late']} late")
 PY
 
 # The server goes away under a running tracker: it says so and ends, nothing hangs.

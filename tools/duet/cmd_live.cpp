@@ -110,19 +110,9 @@ int playMidi(const std::string& file, const std::string& client, const std::opti
   std::vector<std::pair<double, duet::jack::MidiEvent>> events;
   for (const auto& t : midi.tracks)
     for (const auto& e : t.events) {
-      if (e.kind > duet::midi::EventKind::kPitchBend) continue;
-      static const std::uint8_t status[] = {0x80, 0x90, 0xA0, 0xB0, 0xC0, 0xD0, 0xE0};
       duet::jack::MidiEvent m;
-      m.data[0] = static_cast<std::uint8_t>(status[static_cast<int>(e.kind)] | (e.channel & 0x0F));
-      if (e.kind == duet::midi::EventKind::kPitchBend) {
-        const int v = std::clamp(e.value + 8192, 0, 16383);
-        m.data[1] = static_cast<std::uint8_t>(v & 0x7F);
-        m.data[2] = static_cast<std::uint8_t>(v >> 7);
-      } else {
-        m.data[1] = e.a;
-        m.data[2] = e.b;
-      }
-      m.size = static_cast<std::uint8_t>(duet::jack::channelMessageSize(m.data[0]));
+      m.size = static_cast<std::uint8_t>(duet::midi::channelBytes(e, m.data));
+      if (m.size == 0) continue;
       events.emplace_back(e.seconds, m);
     }
   std::stable_sort(events.begin(), events.end(), [](const auto& x, const auto& y) { return x.first < y.first; });

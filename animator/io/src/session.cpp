@@ -14,6 +14,7 @@
 #include "animator/io/recorder.hpp"
 #include "animator/motion/body.hpp"
 #include "animator/render/renderer.hpp"
+#include "animator/io/midi_output.hpp"
 #include "animator/synth/engine.hpp"
 #include "animator/vmc/vmc.hpp"
 #include "common/audio_file.hpp"
@@ -86,6 +87,7 @@ struct Session::Impl {
   duet::SpscRing<synth::SoundedNote> notes{1 << 14};
   duet::TripleBuffer<synth::Arrival> latest;
   std::unique_ptr<synth::AudioEngine> engine;
+  std::unique_ptr<MidiOutput> midi;  // --midi-out
   std::unique_ptr<Recorder> recorder;
 
   // The stage and VMC.
@@ -128,6 +130,10 @@ struct Session::Impl {
   std::thread net, paced, drain;
   std::atomic<bool> audioStop{false};
   std::atomic<std::uint64_t> pacedBuffers{0}, pacedLate{0};
+  // Without a device nothing is heard from the paced output, and with --midi-out the MIDI is
+  // what sounds: the engine renders this much further ahead, so every event can leave
+  // output.midiLatencyMs before it is heard (the violin's file is placed by live time anyway).
+  double pacedAheadS = 0;
   Clock::time_point startedAt{};
   bool started = false, stopped = false;
 
@@ -152,7 +158,7 @@ struct Session::Impl {
             pacedLate.fetch_add(1, std::memory_order_relaxed);
           }
           pacedBuffers.fetch_add(1, std::memory_order_relaxed);
-          const double heardIn = seconds(next) + periodS - seconds(now);
+          const double heardIn = seconds(next) + periodS - seconds(now) + pacedAheadS;
           deferred.render(buf.data(), static_cast<unsigned long>(period), 2, std::max(0.0, heardIn), true);
           next += step;
           std::this_thread::sleep_until(next);
@@ -196,6 +202,21 @@ Session::Session(const SessionOptions& o) {
   s.engine = std::make_unique<synth::AudioEngine>(s.cfg.engine, *s.performer, *s.synth, s.sr, s.latest,
                                                   toFiles ? s.chunks.get() : nullptr);
   s.engine->setControls(&s.controls);
+  if (o.midiOut) {
+    auto* engine = s.engine.get();
+    s.midi = std::make_unique<MidiOutput>(*o.midiOut == "-" ? std::string() : *o.midiOut, s.cfg.engine.midiLatencyMs / 1000.0,
+                                          [engine] { return engine->liveNow(); });
+    s.performer->setMidiTap(&s.midi->tap());
+    // The engine's lead must cover the declared latency, a JACK period and the drain's wake-up.
+    const double needed = s.cfg.engine.midiLatencyMs / 1000.0 + s.midi->periodSeconds() + 0.003;
+    if (!s.device) s.pacedAheadS = needed;
+    else if (s.device->outputLatency() < needed)
+      duet::log::warn("midi-out: the audio device plays " + std::to_string(std::lround(s.device->outputLatency() * 1000)) +
+                      " ms ahead, less than the " + std::to_string(std::lround(needed * 1000)) +
+                      " ms the MIDI needs: its events go out late (without --device the engine plays far enough ahead)");
+    duet::log::info("violin MIDI on " + s.midi->portName() + (*o.midiOut == "-" ? std::string(" (not connected)") : " -> " + *o.midiOut) +
+                    ", " + std::to_string(s.cfg.engine.midiLatencyMs) + " ms ahead");
+  }
   s.recorder = std::make_unique<Recorder>(RecorderConfig{s.sr, s.cfg.engine.clockResyncSeconds, 1.0}, *s.chunks, s.notes);
   if (o.audioOut) s.recorder->openViolin(*o.audioOut);
   if (o.record) s.recorder->openDuet(*o.record, duet::audio::readMono(*o.recordPiano, s.sr));
@@ -423,6 +444,7 @@ void Session::start() {
   s.receiver->start();
   s.net = std::thread([&s] { s.faults.guard("network", [&s] { s.io.run(); }); });
   s.deferred.target = s.engine.get();
+  if (s.midi) s.midi->start();
   if (s.device) {
     s.device->start();
     duet::log::info("playing on '" + s.device->deviceName() + "' at " + std::to_string(s.sr) + " Hz, output latency " +
@@ -575,6 +597,7 @@ void Session::stop(double tailSeconds, const std::function<bool()>& interrupt) {
   s.io.stop();
   if (s.paced.joinable()) s.paced.join();
   if (s.device && !s.deferred.deviceLost) s.device->stop();
+  if (s.midi) s.midi->finish();
   s.drain.join();
   s.recorder->close();
   s.net.join();
@@ -591,6 +614,10 @@ nlohmann::json Session::counters() const {
   c["lead_ms"] = s.engine->lastLeadS() * 1000;
   c["chunks_dropped"] = s.engine->chunksDropped();
   c["notes_dropped"] = s.performer->notesDropped();
+  if (s.midi) {
+    c["midi_out"] = s.midi->stats();
+    c["midi_out"]["tap_dropped"] = s.performer->midiDropped();
+  }
   c["timeline_slips"] = s.recorder->slips();
   c["timeline_shift_ms"] = s.recorder->shiftS() * 1000;
   c["timeline_gaps_cut"] = s.recorder->gapsCut();

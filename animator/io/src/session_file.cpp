@@ -49,6 +49,7 @@ void readSessionFile(const fs::path& file, SessionOptions& o) {
   path(a, "consoleUrlFile", o.consoleUrlFile, base);
   text(a, "oscControl", o.oscControl);
   text(a, "trackerControl", o.trackerControl);
+  text(a, "midiOut", o.midiOut);
   a.finish();
   root.finish();
   errors.throwIfErrors(file.string());
@@ -84,7 +85,8 @@ nlohmann::json sessionJson(const SessionOptions& o) {
             {"consoleToken", t(o.consoleToken)},
             {"consoleUrlFile", p(o.consoleUrlFile)},
             {"oscControl", t(o.oscControl)},
-            {"trackerControl", t(o.trackerControl)}}}};
+            {"trackerControl", t(o.trackerControl)},
+            {"midiOut", t(o.midiOut)}}}};
 }
 
 }  // namespace animator::io

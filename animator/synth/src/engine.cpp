@@ -15,6 +15,9 @@ void fields(duet::config::Visitor& v, EngineConfig& c) {
           "carries it in between)");
   v.number("clockResyncSeconds", c.clockResyncSeconds, {0.001, 1}, "a measured time further off than this re-bases the output clock (a stalled device, a new "
           "tracker session)");
+  v.number("midiLatencyMs", c.midiLatencyMs, {0, 1000}, "with --midi-out: the external synth's latency from MIDI in to sound out, declared; each "
+          "event is sent this much before the live time it is heard at (events that cannot be "
+          "are sent at once and counted as late)");
 }
 
 double steadySeconds() {

@@ -35,10 +35,25 @@ Performer::Performer(const FollowerConfig& follow, const ScorePlayerConfig& play
 
 void Performer::send(const duet::midi::Event& e) noexcept {
   m_synth.send(e);
+  if (m_midi) {
+    MidiOutEvent m;
+    m.liveS = m_blockLive;
+    m.size = static_cast<std::uint8_t>(duet::midi::channelBytes(e, m.data));
+    if (m.size > 0 && !m_midi->push(m)) ++m_midiDropped;
+  }
   if (m_notes && e.kind == duet::midi::EventKind::kNoteOn && e.b > 0) {
     const SoundedNote n{m_blockLive, e.seconds, static_cast<std::uint8_t>(e.channel),
                         static_cast<std::uint8_t>(e.a), static_cast<std::uint8_t>(e.b)};
     if (!m_notes->push(n)) ++m_notesDropped;
+  }
+}
+
+void Performer::allNotesOff() noexcept {
+  m_synth.allNotesOff();
+  if (m_midi) {
+    MidiOutEvent m;
+    m.liveS = m_blockLive;
+    if (!m_midi->push(m)) ++m_midiDropped;
   }
 }
 

@@ -139,6 +139,10 @@ File repeat(const File& file, int times);
 // Re-derives seconds, beats, notes and the tempo map from the events' ticks.
 void finalize(File& file);
 
-const char* gmProgramName(int program);  // "Violin" for 40, "Acoustic Grand Piano" for 0
+const char* gmProgramName(int program);
+
+// A channel event as MIDI bytes (status with channel, then data): returns 2 or 3, or 0 for
+// anything else (meta events, sysex). Pitch bend takes `value` (-8192 .. 8191).
+int channelBytes(const Event& e, std::uint8_t out[3]) noexcept;  // "Violin" for 40, "Acoustic Grand Piano" for 0
 
 }  // namespace duet::midi

@@ -19,6 +19,7 @@
 #include "animator/console/command.hpp"
 #include "animator/console/osc_control.hpp"
 #include "animator/console/server.hpp"
+#include "animator/synth/midi_out.hpp"
 #include "animator/synth/performer.hpp"
 #include "common/midi.hpp"
 #include "midi_builder.hpp"
@@ -243,6 +244,74 @@ TEST(ConsoleControls, MuteAndVolumeRampTheOutputAndPanicSilencesAtOnce) {
   EXPECT_GE(v.notesBetween(5.1, 6.0), 3u);  // and the violin plays on
   for (int i = 0; i < 400; ++i) v.perf.apply({ControlKind::kLead, 0.005});
   EXPECT_DOUBLE_EQ(v.perf.controls().leadNudgeS, 0.5);
+}
+
+// --midi-out: the Performer's MIDI tap through the scheduler (no JACK here: a frame clock of our
+// own). Every note the audio path sounds is one note-on, at the block's live time less the
+// declared latency; a hold, a jump, a panic and the end release everything sounding.
+TEST(ConsoleControls, TheMidiTapSendsEveryNoteOnceAndReleasesOnHoldJumpPanicAndStop) {
+  Violin v;
+  duet::SpscRing<synth::MidiOutEvent> tap(8192);
+  v.perf.setMidiTap(&tap);
+  synth::MidiScheduler sched(0.010);
+  const double rate = 48000;
+  std::vector<synth::ScheduledMidi> out;
+  // The output clock: frame = live time x rate + 1000 (any origin); "now" is the block just rendered.
+  auto drain = [&] {
+    synth::MidiOutEvent e;
+    while (tap.pop(&e, 1) == 1) {
+      const double now = e.liveS - 0.030;  // the engine renders 30 ms ahead
+      sched.take(e, now, static_cast<std::uint64_t>(std::llround(now * rate)) + 1000, rate,
+                 [&](const synth::ScheduledMidi& m) { out.push_back(m); });
+    }
+  };
+  auto ons = [&] {
+    std::size_t n = 0;
+    for (const auto& m : out) n += (m.data[0] & 0xF0) == 0x90 && m.data[2] > 0;
+    return n;
+  };
+  v.play(3.0);
+  drain();
+  EXPECT_EQ(ons(), v.heard.size());
+  EXPECT_GE(ons(), 9u);
+  // Each note-on 10 ms before the live time it is heard at, to the frame.
+  std::size_t k = 0;
+  for (const auto& m : out) {
+    if ((m.data[0] & 0xF0) != 0x90 || m.data[2] == 0) continue;
+    const double heardAt = v.heard[k++].liveS;
+    EXPECT_EQ(m.frame, static_cast<std::uint64_t>(std::llround((heardAt - 0.030) * rate)) + 1000 +
+                           static_cast<std::uint64_t>(std::llround(0.020 * rate)));
+  }
+  EXPECT_EQ(sched.late(), 0u);
+  v.perf.apply({ControlKind::kHold, 0});
+  v.play(3.5);
+  drain();
+  EXPECT_EQ(sched.sounding(), 0) << "a hold left notes sounding";
+  v.perf.apply({ControlKind::kResume, 0});
+  v.play(4.5);
+  v.perf.apply({ControlKind::kJump, 8.0});
+  v.play(8.6);
+  drain();
+  EXPECT_GT(sched.released() + sched.noteOffs(), 0u);
+  v.perf.apply({ControlKind::kPanic, 0});
+  v.play(8.61);
+  drain();
+  EXPECT_EQ(sched.sounding(), 0) << "a panic left notes sounding";
+  v.play(9.6);
+  v.perf.stop();
+  drain();
+  EXPECT_EQ(sched.sounding(), 0) << "the end left notes sounding";
+  EXPECT_EQ(sched.noteOns(), sched.noteOffs());
+  EXPECT_EQ(ons(), v.heard.size());
+  EXPECT_EQ(v.perf.midiDropped(), 0u);
+  // A late event goes out at once and is counted; a note-off for a released note is not sent.
+  const std::size_t before = out.size();
+  sched.take(synth::MidiOutEvent{1.0, 3, {0x80, 60, 0}}, 2.0, 5000, rate, [&](const synth::ScheduledMidi& m) { out.push_back(m); });
+  EXPECT_EQ(out.size(), before);
+  sched.take(synth::MidiOutEvent{1.0, 3, {0x90, 61, 80}}, 2.0, 5000, rate, [&](const synth::ScheduledMidi& m) { out.push_back(m); });
+  ASSERT_EQ(out.size(), before + 1);
+  EXPECT_EQ(out.back().frame, 5000u);
+  EXPECT_EQ(sched.late(), 1u);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -63,6 +63,9 @@ struct SessionOptions {
   std::optional<std::filesystem::path> consoleUrlFile;  // the console's URL is written here
   std::optional<std::string> oscControl;
   std::optional<std::string> trackerControl;
+  // The violin part also as MIDI, through JACK port duet-animator:violin_midi, connected to this
+  // port ("-": connected by hand); sent output.midiLatencyMs ahead (animator/io/midi_output.hpp).
+  std::optional<std::string> midiOut;
 };
 
 // What went wrong on a thread: logged as it happens, listed at the end. Thread-safe.

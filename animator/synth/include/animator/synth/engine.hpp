@@ -45,6 +45,9 @@ struct EngineConfig {
   double extraLeadSeconds = 0.0;     // added to the measured lead (e.g. a known network delay)
   double clockGain = 0.02;           // BlockClock
   double clockResyncSeconds = 0.02;  // BlockClock
+  // --midi-out: the external synth's own latency (MIDI in to sound out); its events are sent
+  // this much before the live time they are heard at.
+  double midiLatencyMs = 0.0;
 };
 // Its keys, once (common/config.hpp): part of the animator's "output" section.
 void fields(duet::config::Visitor& v, EngineConfig& c);

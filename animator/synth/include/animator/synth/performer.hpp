@@ -21,6 +21,15 @@ struct SoundedNote {
   std::uint8_t channel = 0, key = 0, velocity = 0;
 };
 
+// A violin MIDI event as it is sent to the synth, for an external one (duet-animator
+// --midi-out): the live time its block is heard at and its bytes. size 0 is "release everything
+// sounding" (a seek, a hold, a stop, a panic), which the MIDI side turns into note-offs.
+struct MidiOutEvent {
+  double liveS = 0;
+  std::uint8_t size = 0;
+  std::uint8_t data[3] = {0, 0, 0};
+};
+
 class Performer : public EventSink {
  public:
   Performer(const FollowerConfig& follow, const ScorePlayerConfig& play, std::vector<ScoreEvent> events,
@@ -38,12 +47,16 @@ class Performer : public EventSink {
   // drops the entry and counts it.
   void setNoteLog(duet::SpscRing<SoundedNote>* ring) { m_notes = ring; }
   std::uint64_t notesDropped() const { return m_notesDropped; }
+  // Every channel event, and every release of all notes, is also pushed here (if set); a full
+  // ring drops it and counts it.
+  void setMidiTap(duet::SpscRing<MidiOutEvent>* ring) { m_midi = ring; }
+  std::uint64_t midiDropped() const { return m_midiDropped; }
 
   const ScorePlayer& player() const { return m_player; }
   const PositionFollower& follower() const { return m_follower; }
 
   void send(const duet::midi::Event& e) noexcept override;
-  void allNotesOff() noexcept override { m_synth.allNotesOff(); }
+  void allNotesOff() noexcept override;
 
  private:
   PositionFollower m_follower;
@@ -60,6 +73,8 @@ class Performer : public EventSink {
   double m_blockLive = 0;
   duet::SpscRing<SoundedNote>* m_notes = nullptr;
   std::uint64_t m_notesDropped = 0;
+  duet::SpscRing<MidiOutEvent>* m_midi = nullptr;
+  std::uint64_t m_midiDropped = 0;
 };
 
 }  // namespace animator::synth
