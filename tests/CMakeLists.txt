@@ -54,7 +54,7 @@ add_test(NAME render.xvfb COMMAND xvfb-run -a -s "-screen 0 640x480x24 -noreset"
 set_tests_properties(render.xvfb PROPERTIES TIMEOUT 120)
 
 # Process-level tests: the real binaries, as a user runs them.
-foreach(t cli_errors loopback device midi video listeners flood netns motion hostile session gltf console)
+foreach(t cli_errors loopback device midi jack video listeners flood netns motion hostile session gltf console)
   add_test(NAME integration.${t}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${t}.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(integration.${t} PROPERTIES TIMEOUT 300)

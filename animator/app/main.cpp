@@ -62,6 +62,9 @@ void declare(CLI::App& app, SessionOptions& o, Extra& x) {
   path("--console-url-file", o.consoleUrlFile, "FILE", "write the console's URL (with the token) here once it listens");
   text("--osc-control", o.oscControl, "HOST:PORT", "take the console's commands as OSC messages here (/duet/hold, /duet/jump i, ...)");
   text("--tracker-control", o.trackerControl, "HOST:PORT", "send the operator's jumps as cues to duet-tracker --control there");
+  app.add_flag("--jack", o.jack, "play through a native JACK client: ports duet-animator:violin_out_L/R (instead of --device)");
+  app.add_option("--connect", o.connect, "with --jack: connect violin_out_L (and _R) to this port (repeat for the right; e.g. system:playback_1)")
+      ->type_name("PORT");
   text("--midi-out", o.midiOut, "PORT", "also send the violin as MIDI from JACK port duet-animator:violin_midi, connected to this "
        "port ('-': connect it yourself); output.midiLatencyMs declares the synth's latency");
   text("--vmc", o.vmc, "HOST:PORT", "send the violinist's pose to VTuber software (VMC protocol; usually port 39539)");

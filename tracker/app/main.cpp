@@ -51,8 +51,12 @@ void declare(CLI::App& app, SessionOptions& o, Extra& x) {
   app.add_option_function<int>("--midi-channel", [&o](int c) { o.midiChannel = c - 1; },
                                "with --midi-file/--midi-in: follow this channel only, 1..16 (default: all)")
       ->check(duet::app::inRange(1, 16))->type_name("N");
-  for (auto* a : {input, device, midiFile, midiIn})
-    for (auto* b : {input, device, midiFile, midiIn})
+  auto* jack = app.add_flag("--jack", o.jack, "live audio from a native JACK client: port duet-tracker:piano_in");
+  app.add_option_function<std::string>("--connect", [&o](const std::string& s) { o.connect = s; },
+                                       "with --jack: connect piano_in from this port (the input channel: e.g. system:capture_1)")
+      ->type_name("PORT");
+  for (auto* a : {input, device, midiFile, midiIn, jack})
+    for (auto* b : {input, device, midiFile, midiIn, jack})
       if (a != b) a->excludes(b);
   app.add_flag("--list-devices", x.listDevices, "list the audio devices PortAudio sees and exit");
   app.add_option("--duration", o.durationSeconds, "with --device: stop after this much audio (default: until SIGINT)")
@@ -106,8 +110,9 @@ int run(int argc, char** argv) {
     if (std::string(flag) != "--device") o.device.reset();
     if (std::string(flag) != "--midi-file") o.midiFile.reset();
     if (std::string(flag) != "--midi-in") o.midiIn.reset();
+    if (std::string(flag) != "--jack") o.jack = false;
   };
-  for (const char* f : {"--input", "--device", "--midi-file", "--midi-in"}) keepOnly(f);
+  for (const char* f : {"--input", "--device", "--midi-file", "--midi-in", "--jack"}) keepOnly(f);
   if (x.realtime) o.offline = false;
   if (x.quiet) duet::log::setLevel(duet::log::Level::kWarn);
   if (!x.config.empty()) o.config = duet::config::loadSection<tracker::TrackerConfig>(x.config, "tracker");
@@ -132,7 +137,8 @@ int run(int argc, char** argv) {
   status.finish();
   std::cout << summary.dump() << std::endl;
   // The input went away (a JACK server that shut down): the run ended, but not as asked.
-  if (summary.contains("midi") && summary["midi"].value("input_lost", false)) return 1;
+  for (const char* k : {"midi", "jack"})
+    if (summary.contains(k) && summary[k].value("input_lost", false)) return 1;
   return 0;
 }
 }  // namespace

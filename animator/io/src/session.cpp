@@ -15,6 +15,7 @@
 #include "animator/motion/body.hpp"
 #include "animator/render/renderer.hpp"
 #include "animator/io/midi_output.hpp"
+#include "common/jack/audio.hpp"
 #include "animator/synth/engine.hpp"
 #include "animator/vmc/vmc.hpp"
 #include "common/audio_file.hpp"
@@ -88,6 +89,8 @@ struct Session::Impl {
   duet::TripleBuffer<synth::Arrival> latest;
   std::unique_ptr<synth::AudioEngine> engine;
   std::unique_ptr<MidiOutput> midi;  // --midi-out
+  std::unique_ptr<duet::jack::AudioPorts> jackOut;  // --jack (destroyed before the engine)
+  nlohmann::json jackStats;                         // its counters, kept when it closes
   std::unique_ptr<Recorder> recorder;
 
   // The stage and VMC.
@@ -187,6 +190,17 @@ Session::Session(const SessionOptions& o) {
   s.soundfont = synth::resolveSoundfont(s.cfg.soundfont);
 
   // The device decides the sample rate (a JACK server runs at one rate); open it first.
+  if (o.jack && o.device) throw duet::UsageError("--device and --jack exclude each other: give one output");
+  if (!o.connect.empty() && !o.jack) throw duet::UsageError("--connect is for --jack (the MIDI output connects with --midi-out PORT)");
+  if (o.connect.size() > 2) throw duet::UsageError("--connect takes at most two ports (left, right)");
+  if (o.jack) {
+    s.jackOut = std::make_unique<duet::jack::AudioPorts>("duet-animator", "", "violin_out_L", "violin_out_R", &s.deferred);
+    s.cfg.synth.sampleRate = static_cast<int>(s.jackOut->sampleRate());
+    if (!o.connect.empty()) {
+      s.jackOut->connect(s.jackOut->portName(1), o.connect[0]);
+      s.jackOut->connect(s.jackOut->portName(2), o.connect.size() > 1 ? o.connect[1] : o.connect[0]);
+    }
+  }
   if (o.device) {
     s.pa = std::make_unique<duet::device::PortAudioSession>("duet-animator");
     s.device = std::make_unique<duet::device::DeviceOutput>(*s.pa, *o.device, s.deferred);
@@ -209,9 +223,10 @@ Session::Session(const SessionOptions& o) {
     s.performer->setMidiTap(&s.midi->tap());
     // The engine's lead must cover the declared latency, a JACK period and the drain's wake-up.
     const double needed = s.cfg.engine.midiLatencyMs / 1000.0 + s.midi->periodSeconds() + 0.003;
-    if (!s.device) s.pacedAheadS = needed;
-    else if (s.device->outputLatency() < needed)
-      duet::log::warn("midi-out: the audio device plays " + std::to_string(std::lround(s.device->outputLatency() * 1000)) +
+    const double outLatency = s.device ? s.device->outputLatency() : s.jackOut ? s.jackOut->outputLatency() : 0.0;
+    if (!s.device && !s.jackOut) s.pacedAheadS = needed;
+    else if (outLatency < needed)
+      duet::log::warn("midi-out: the audio output plays " + std::to_string(std::lround(outLatency * 1000)) +
                       " ms ahead, less than the " + std::to_string(std::lround(needed * 1000)) +
                       " ms the MIDI needs: its events go out late (without --device the engine plays far enough ahead)");
     duet::log::info("violin MIDI on " + s.midi->portName() + (*o.midiOut == "-" ? std::string(" (not connected)") : " -> " + *o.midiOut) +
@@ -449,6 +464,10 @@ void Session::start() {
     s.device->start();
     duet::log::info("playing on '" + s.device->deviceName() + "' at " + std::to_string(s.sr) + " Hz, output latency " +
                     std::to_string(std::lround(s.device->outputLatency() * 1000)) + " ms");
+  } else if (s.jackOut) {
+    duet::log::info("playing on JACK ports " + s.jackOut->portName(1) + ", " + s.jackOut->portName(2) + " at " + std::to_string(s.sr) +
+                    " Hz, output latency " + std::to_string(std::lround(s.jackOut->outputLatency() * 1000)) + " ms" +
+                    (s.opt.connect.empty() ? std::string(" (not connected)") : std::string()));
   } else {
     s.startPaced();
   }
@@ -517,6 +536,11 @@ void Session::run(const std::function<bool()>& stopRequested, const std::functio
         s.deferred.deviceLost = true;
         s.startPaced();
       }
+    }
+    if (s.jackOut && !s.deferred.deviceLost.load() && s.jackOut->shutdown()) {
+      duet::log::error("the JACK server shut down: the violin goes on in the recordings, the window and VMC");
+      s.deferred.deviceLost = true;
+      s.startPaced();
     }
     if (s.stage && s.stage->windowClosed()) {
       // The picture is gone; the violin is not: report it and play on.
@@ -597,6 +621,15 @@ void Session::stop(double tailSeconds, const std::function<bool()>& interrupt) {
   s.io.stop();
   if (s.paced.joinable()) s.paced.join();
   if (s.device && !s.deferred.deviceLost) s.device->stop();
+  if (s.jackOut) {
+    s.jackStats = {{"ports", {s.jackOut->portName(1), s.jackOut->portName(2)}},
+                   {"rate", s.jackOut->sampleRate()},
+                   {"output_latency_ms", s.jackOut->outputLatency() * 1000},
+                   {"cycles", s.jackOut->cycles()},
+                   {"xruns", s.jackOut->xruns()},
+                   {"server_lost", s.jackOut->shutdown()}};
+    s.jackOut.reset();
+  }
   if (s.midi) s.midi->finish();
   s.drain.join();
   s.recorder->close();
@@ -653,7 +686,8 @@ nlohmann::json Session::counters() const {
     c["vmc_frames"] = s.vmc->frames();
     c["vmc_failures"] = s.vmc->failures();
   }
-  if (!s.device || s.deferred.deviceLost) {
+  if (!s.jackStats.is_null()) c["jack"] = s.jackStats;
+  if ((!s.device && s.jackStats.is_null()) || s.deferred.deviceLost) {
     c["paced_buffers"] = s.pacedBuffers.load();
     c["paced_late"] = s.pacedLate.load();  // woken over a buffer late: a device would have underflowed
   }

@@ -50,6 +50,8 @@ void readSessionFile(const fs::path& file, SessionOptions& o) {
   text(a, "oscControl", o.oscControl);
   text(a, "trackerControl", o.trackerControl);
   text(a, "midiOut", o.midiOut);
+  a.boolean("jack", o.jack);
+  a.strings("connect", o.connect);
   a.finish();
   root.finish();
   errors.throwIfErrors(file.string());
@@ -86,7 +88,9 @@ nlohmann::json sessionJson(const SessionOptions& o) {
             {"consoleUrlFile", p(o.consoleUrlFile)},
             {"oscControl", t(o.oscControl)},
             {"trackerControl", t(o.trackerControl)},
-            {"midiOut", t(o.midiOut)}}}};
+            {"midiOut", t(o.midiOut)},
+            {"jack", o.jack},
+            {"connect", o.connect}}}};
 }
 
 }  // namespace animator::io

@@ -233,6 +233,15 @@ RunStats Runner::runRealtime(const std::vector<float>& samples, const std::atomi
 }
 
 RunStats Runner::runDevice(duet::device::DeviceInput& device, const std::atomic<bool>& stop, double maxSeconds) {
+  return runLive(device, stop, maxSeconds);
+}
+
+RunStats Runner::runDevice(duet::jack::JackInput& input, const std::atomic<bool>& stop, double maxSeconds) {
+  return runLive(input, stop, maxSeconds);
+}
+
+template <class Input>
+RunStats Runner::runLive(Input& device, const std::atomic<bool>& stop, double maxSeconds) {
   RunStats stats;
   const std::size_t hop = static_cast<std::size_t>(m_tracker.hopSamples());
   const double rate = m_tracker.sampleRate();
@@ -244,6 +253,12 @@ RunStats Runner::runDevice(duet::device::DeviceInput& device, const std::atomic<
   device.start();
   const double inputLatency = device.inputLatency();
   while (!stop && (maxFrames == 0 || stats.frames < maxFrames)) {
+    if constexpr (requires { device.lost(); }) {
+      if (device.lost()) {
+        stats.inputLost = true;
+        break;
+      }
+    }
     have += device.read(buf.data() + have, hop - have);
     if (have == hop) {
       // The device delivered this hop's last sample its input latency after it sounded.

@@ -15,6 +15,7 @@
 #include "common/midi.hpp"
 #include "protocol/udp/cue.hpp"
 #include "protocol/udp/udp.hpp"
+#include "common/jack/audio.hpp"
 #include "common/jack/midi.hpp"
 #include "tracker/io/runner.hpp"
 #include "tracker/symbolic.hpp"
@@ -57,10 +58,12 @@ struct Session::Impl {
 };
 
 Session::Session(const SessionOptions& o) {
-  const int inputs = int(o.device.has_value()) + int(o.input.has_value()) + int(o.midiFile.has_value()) + int(o.midiIn.has_value());
-  if (inputs > 1) throw duet::UsageError("--input, --device, --midi-file and --midi-in exclude each other: give one");
-  if (inputs == 0) throw duet::UsageError("missing required option '--input', '--device', '--midi-file' or '--midi-in' (see --help)");
-  if (o.offline && (o.device || o.midiIn)) throw duet::UsageError("--offline is for --input and --midi-file: a live input plays at its own pace");
+  const int inputs = int(o.device.has_value()) + int(o.input.has_value()) + int(o.midiFile.has_value()) +
+                     int(o.midiIn.has_value()) + int(o.jack);
+  if (inputs > 1) throw duet::UsageError("--input, --device, --jack, --midi-file and --midi-in exclude each other: give one");
+  if (inputs == 0) throw duet::UsageError("missing required option '--input', '--device', '--jack', '--midi-file' or '--midi-in' (see --help)");
+  if (o.connect && !o.jack) throw duet::UsageError("--connect is for --jack (the MIDI input connects with --midi-in PORT)");
+  if (o.offline && (o.device || o.midiIn || o.jack)) throw duet::UsageError("--offline is for --input and --midi-file: a live input plays at its own pace");
   if (o.midiChannel < -1 || o.midiChannel > 15) throw duet::UsageError("--midi-channel must be 1..16");
   if (o.midiChannel >= 0 && !o.midiFile && !o.midiIn) throw duet::UsageError("--midi-channel is for --midi-file and --midi-in");
   if (o.durationSeconds < 0) throw duet::UsageError("--duration must be >= 0");
@@ -158,7 +161,16 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
         every);
   }
   RunStats stats;
-  if (o.device) {
+  nlohmann::json jackJson;
+  if (o.jack) {
+    duet::jack::JackInput input(o.connect.value_or(""), rate);
+    duet::log::info("live tracking from JACK port " + input.deviceName() + (o.connect ? " <- " + *o.connect : std::string(" (not connected)")) +
+                    " (" + std::to_string(int(input.deviceRate())) + " Hz) against " + s.bundle.dir().string());
+    stats = runner.runDevice(input, stop, o.durationSeconds);
+    if (stats.inputLost) duet::log::error("the JACK server shut down: input lost after " + std::to_string(stats.audioSeconds) + " s");
+    jackJson = {{"port", input.deviceName()}, {"rate", input.deviceRate()}, {"xruns", input.xruns()},
+                {"input_latency_ms", input.inputLatency() * 1000}, {"input_lost", stats.inputLost}};
+  } else if (o.device) {
     duet::device::PortAudioSession pa("duet-tracker");
     duet::device::DeviceInput input(pa, *o.device, rate);
     duet::log::info("live tracking from '" + input.deviceName() + "' (" + std::to_string(int(input.deviceRate())) +
@@ -184,7 +196,9 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
       stats = runner.runRealtime(samples, stop);
     }
   }
-  return summarise(stats, s.tracker->last(), s.tracker->cues());
+  auto summary = summarise(stats, s.tracker->last(), s.tracker->cues());
+  if (!jackJson.is_null()) summary["jack"] = jackJson;
+  return summary;
 }
 
 nlohmann::json Session::summarise(const RunStats& stats, const Estimate& last, std::uint64_t cuesApplied) const {
@@ -276,6 +290,8 @@ void readSessionFile(const fs::path& file, SessionOptions& o) {
   });
   path(t, "input", o.input, base);
   text(t, "device", o.device);
+  t.boolean("jack", o.jack);
+  text(t, "connect", o.connect);
   path(t, "midiFile", o.midiFile, base);
   // "" or absent: no MIDI input; "-": our port, connected by hand; otherwise the port to connect.
   std::optional<std::string> midiIn;
@@ -311,6 +327,8 @@ nlohmann::json sessionJson(const SessionOptions& o) {
            {{"config", nlohmann::json{{"tracker", toJson(o.config)}}},
             {"input", p(o.input)},
             {"device", t(o.device)},
+            {"jack", o.jack},
+            {"connect", t(o.connect)},
             {"midiFile", p(o.midiFile)},
             {"midiIn", o.midiIn ? (o.midiIn->empty() ? "-" : *o.midiIn) : std::string()},
             {"midiChannel", o.midiChannel >= 0 ? nlohmann::json(o.midiChannel + 1) : nlohmann::json(nullptr)},

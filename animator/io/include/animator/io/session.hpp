@@ -66,6 +66,10 @@ struct SessionOptions {
   // The violin part also as MIDI, through JACK port duet-animator:violin_midi, connected to this
   // port ("-": connected by hand); sent output.midiLatencyMs ahead (animator/io/midi_output.hpp).
   std::optional<std::string> midiOut;
+  // Audio out through a native JACK client: ports duet-animator:violin_out_L/R, connected to
+  // connect[0] and connect[1] (one port: both to it; none: by hand). Excludes `device`.
+  bool jack = false;
+  std::vector<std::string> connect;
 };
 
 // What went wrong on a thread: logged as it happens, listed at the end. Thread-safe.

@@ -21,6 +21,7 @@
 #include "common/audio_file.hpp"
 #include "common/device/device.hpp"
 #include "common/triple_buffer.hpp"
+#include "common/jack/audio.hpp"
 #include "common/jack/midi.hpp"
 #include "common/midi.hpp"
 #include "tracker/symbolic.hpp"
@@ -100,11 +101,16 @@ class Runner {
   RunStats runRealtime(const std::vector<float>& samples, const std::atomic<bool>& stop);
   // Live: from a started device until `stop` (or `maxSeconds` of audio, if > 0).
   RunStats runDevice(duet::device::DeviceInput& device, const std::atomic<bool>& stop, double maxSeconds);
+  // The same from a native JACK port (--jack); ends early when the server shuts down
+  // (stats.inputLost).
+  RunStats runDevice(duet::jack::JackInput& input, const std::atomic<bool>& stop, double maxSeconds);
 
  private:
   // ageS: how long ago (wall clock) the hop's last sample sounded when it was taken; < 0: not a
   // live run (no latency_s in the packets).
   void handleHop(const float* hop, RunStats& stats, double ageS);
+  template <class Input>
+  RunStats runLive(Input& input, const std::atomic<bool>& stop, double maxSeconds);
   Tracker& m_tracker;
   Outlet m_out;
 };

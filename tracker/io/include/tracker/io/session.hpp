@@ -30,6 +30,10 @@ struct SessionOptions {
   std::optional<std::filesystem::path> midiFile;
   std::optional<std::string> midiIn;
   int midiChannel = -1;  // 0..15: follow one channel only (-1: all)
+  // Audio from a native JACK client: port duet-tracker:piano_in, connected from `connect` (one
+  // capture port: the input channel chosen; none: by hand).
+  bool jack = false;
+  std::optional<std::string> connect;
   bool offline = false;
   double durationSeconds = 0;  // with a device: stop after this much audio (0: until stopped)
   double leadInSeconds = 0;    // silence before the file
