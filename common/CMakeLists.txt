@@ -24,6 +24,6 @@ target_link_libraries(common_app PUBLIC common CLI11::CLI11)
 
 # MIDI through a native JACK client (common/jack/midi.hpp): MIDI in for the tracker, MIDI out
 # for the animator and `duet play --midi`.
-add_library(duet_jack STATIC jack/src/midi.cpp jack/src/audio.cpp)
+add_library(duet_jack STATIC jack/src/client.cpp jack/src/midi.cpp jack/src/audio.cpp)
 target_include_directories(duet_jack PUBLIC jack/include)
 target_link_libraries(duet_jack PUBLIC common audio_device PRIVATE PkgConfig::JACK)

@@ -5,9 +5,13 @@ make_piece
 
 for b in duet duet-tracker duet-animator; do
   for h in --help -h; do
-    "$BIN/$b" $h | grep -q "Usage" || fail "$b $h"
+    # Captured whole: `| grep -q` closes the pipe at the first match, and a long help written
+    # after that dies of SIGPIPE (a race, under pipefail).
+    out=$("$BIN/$b" $h) || fail "$b $h exited $?"
+    grep -q "Usage" <<<"$out" || fail "$b $h printed no usage"
   done
-  "$BIN/$b" --version | grep -q "protocol duet/1" || fail "$b --version lacks the protocol version"
+  out=$("$BIN/$b" --version) || fail "$b --version exited $?"
+  grep -q "protocol duet/1" <<<"$out" || fail "$b --version lacks the protocol version"
 done
 # Every command of the tool has its own help, with -h too, and exits 0.
 for c in render prepare mix excerpt inspect "eval trace" "eval onsets" "eval tracking" "eval motion" eval play relay motion motion-data pose avatar; do

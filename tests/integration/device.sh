@@ -12,7 +12,7 @@ for _ in $(seq 50); do jack_lsp > /dev/null 2>&1 && break; sleep 0.1; done
 jack_lsp > /dev/null 2>&1 || fail "the JACK server did not start: $(cat "$WORK/jackd.log")"
 make_piece
 
-"$BIN/duet-tracker" --list-devices | grep -q "JACK" || fail "PortAudio does not see the JACK device"
+grep -q "JACK" <<<"$("$BIN/duet-tracker" --list-devices)" || fail "PortAudio does not see the JACK device"
 # Silence from the dummy driver: the tracker keeps waiting, at the live pace, with no overruns.
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --device system --duration 2 --trace "$WORK/silence.csv" --quiet > "$WORK/silence.json"
 python3 - "$WORK" <<'PY'
@@ -31,11 +31,11 @@ DUR=$(python3 -c "import wave; f=wave.open('$WORK/live.wav'); print(f.getnframes
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --device system --duration "$DUR" --trace "$WORK/device.csv" --quiet > "$WORK/device.json" &
 TPID=$!
 PIDS+=($TPID)
-for _ in $(seq 50); do jack_lsp | grep -q "duet-tracker:in_0" && break; sleep 0.1; done
+for _ in $(seq 50); do grep -q "duet-tracker:in_0" <<<"$(jack_lsp 2>/dev/null)" && break; sleep 0.1; done
 "$BIN/duet" play --input "$WORK/live.wav" --device system --client duet-play 2>/dev/null &
 PPID2=$!
 PIDS+=($PPID2)
-for _ in $(seq 50); do jack_lsp | grep -q "duet-play:out_0" && break; sleep 0.02; done
+for _ in $(seq 50); do grep -q "duet-play:out_0" <<<"$(jack_lsp 2>/dev/null)" && break; sleep 0.02; done
 jack_connect duet-play:out_0 duet-tracker:in_0
 jack_connect duet-play:out_1 duet-tracker:in_1
 jack_disconnect system:capture_1 duet-tracker:in_0 || true
@@ -98,7 +98,7 @@ APID=$!
 PIDS+=($APID)
 for _ in $(seq 50); do [ -s "$WORK/aport" ] && break; sleep 0.1; done
 [ -s "$WORK/aport" ] || fail "the animator did not start on the JACK device"
-jack_lsp | grep -q "duet-animator:out_0" || fail "the animator has no JACK output port"
+grep -q "duet-animator:out_0" <<<"$(jack_lsp 2>/dev/null)" || fail "the animator has no JACK output port"
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --realtime --send "127.0.0.1:$(cat "$WORK/aport")" --quiet > /dev/null
 wait $APID || fail "duet-animator --device failed"
 "$BIN/duet" eval onsets --notes "$WORK/dnotes.csv" --truth "$WORK/live.truth.csv" --midi "$WORK/score.mid" > "$WORK/donsets.json"

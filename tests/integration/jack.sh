@@ -29,19 +29,19 @@ APID=$!
 PIDS+=($APID)
 for _ in $(seq 100); do [ -s "$WORK/port" ] && break; sleep 0.05; done
 [ -s "$WORK/port" ] || fail "the animator did not start"
-jack_lsp -c duet-animator:violin_out_L | grep -q "system:playback_1" || fail "violin_out_L is not connected to system:playback_1"
-jack_lsp -c duet-animator:violin_out_R | grep -q "system:playback_2" || fail "violin_out_R is not connected to system:playback_2"
+grep -q "system:playback_1" <<<"$(jack_lsp -c duet-animator:violin_out_L 2>/dev/null)" || fail "violin_out_L is not connected to system:playback_1"
+grep -q "system:playback_2" <<<"$(jack_lsp -c duet-animator:violin_out_R 2>/dev/null)" || fail "violin_out_R is not connected to system:playback_2"
 DUR=$(python3 -c "import wave; f=wave.open('$WORK/live.wav'); print(f.getnframes()/f.getframerate())")
 "$T" --bundle "$WORK/bundle" --jack --duration "$DUR" --trace "$WORK/jack.csv" --send "127.0.0.1:$(cat "$WORK/port")" \
   --quiet > "$WORK/tracker.json" &
 TPID=$!
 PIDS+=($TPID)
-for _ in $(seq 50); do jack_lsp | grep -q "duet-tracker:piano_in" && break; sleep 0.1; done
-jack_lsp -c duet-tracker:piano_in | grep -q "system:capture" && fail "piano_in was connected without --connect"
+for _ in $(seq 50); do grep -q "duet-tracker:piano_in" <<<"$(jack_lsp 2>/dev/null)" && break; sleep 0.1; done
+grep -q "system:capture" <<<"$(jack_lsp -c duet-tracker:piano_in 2>/dev/null)" && fail "piano_in was connected without --connect"
 "$BIN/duet" play --input "$WORK/live.wav" --device system --client duet-play 2>/dev/null &
 PLAY=$!
 PIDS+=($PLAY)
-for _ in $(seq 50); do jack_lsp | grep -q "duet-play:out_0" && break; sleep 0.02; done
+for _ in $(seq 50); do grep -q "duet-play:out_0" <<<"$(jack_lsp 2>/dev/null)" && break; sleep 0.02; done
 jack_connect duet-play:out_0 duet-tracker:piano_in
 wait $PLAY || fail "duet play failed"
 wait $TPID || fail "duet-tracker --jack failed"

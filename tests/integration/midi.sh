@@ -78,8 +78,8 @@ DUR=$(python3 -c "import csv; r=list(csv.DictReader(open('$WORK/live.truth.csv')
 "$T" --bundle "$WORK/bundle" --midi-in - --duration "$DUR" --trace "$WORK/jack.csv" --quiet > "$WORK/jack.json" &
 TPID=$!
 PIDS+=($TPID)
-for _ in $(seq 50); do jack_lsp | grep -q "duet-tracker:midi_in" && break; sleep 0.1; done
-jack_lsp | grep -q "duet-tracker:midi_in" || fail "duet-tracker made no MIDI port"
+for _ in $(seq 50); do grep -q "duet-tracker:midi_in" <<<"$(jack_lsp 2>/dev/null)" && break; sleep 0.1; done
+grep -q "duet-tracker:midi_in" <<<"$(jack_lsp 2>/dev/null)" || fail "duet-tracker made no MIDI port"
 "$BIN/duet" play --midi "$WORK/live.mid" --connect duet-tracker:midi_in 2> "$WORK/play.log" || fail "duet play --midi failed: $(cat "$WORK/play.log")"
 wait $TPID || fail "duet-tracker --midi-in failed"
 grep -q "(0 late)" "$WORK/play.log" || fail "the player sent events late: $(cat "$WORK/play.log")"
@@ -103,7 +103,7 @@ printf '{"animator": {"output": {"midiLatencyMs": 15}}}' > "$WORK/animator-confi
 jack_midi_dump -a > "$WORK/dump.txt" 2>/dev/null &
 DPID=$!
 PIDS+=($DPID)
-for _ in $(seq 50); do jack_lsp | grep -q "midi-monitor:input" && break; sleep 0.1; done
+for _ in $(seq 50); do grep -q "midi-monitor:input" <<<"$(jack_lsp 2>/dev/null)" && break; sleep 0.1; done
 "$BIN/duet-animator" --bundle "$WORK/bundle" --listen 127.0.0.1:0 --port-file "$WORK/port" --config "$WORK/animator-config.json" \
   --midi-out midi-monitor:input --notes "$WORK/notes.csv" --idle-exit 1.0 --quiet > "$WORK/animator.json" &
 APID=$!
@@ -159,7 +159,7 @@ PY
 # The server goes away under a running tracker: it says so and ends, nothing hangs.
 "$T" --bundle "$WORK/bundle" --midi-in - --quiet > "$WORK/lost.json" 2> "$WORK/lost.err" &
 TPID=$!
-for _ in $(seq 50); do jack_lsp 2>/dev/null | grep -q "duet-tracker:midi_in" && break; sleep 0.1; done
+for _ in $(seq 50); do grep -q "duet-tracker:midi_in" <<<"$(jack_lsp 2>/dev/null)" && break; sleep 0.1; done
 kill $JPID
 for _ in $(seq 50); do kill -0 $TPID 2>/dev/null || break; sleep 0.1; done
 kill -0 $TPID 2>/dev/null && { kill $TPID; fail "the tracker did not end when the JACK server went away"; }

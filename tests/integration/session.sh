@@ -37,7 +37,7 @@ for b in duet-tracker duet-animator; do
   "$BIN/$b" --session "$WORK/show/concert.json" --dump-session > "$WORK/$b.dump.json" || fail "$b --dump-session"
   "$BIN/$b" --session "$WORK/$b.dump.json" --dump-session | diff - "$WORK/$b.dump.json" || fail "$b: the dumped session does not read back to itself"
 done
-"$BIN/duet-animator" --session "$WORK/show/concert.json" --listen 127.0.0.1:4321 --dump-session | grep -q '"listen": "127.0.0.1:4321"' \
+grep -q '"listen": "127.0.0.1:4321"' <<<"$("$BIN/duet-animator" --session "$WORK/show/concert.json" --listen 127.0.0.1:4321 --dump-session)" \
   || fail "a flag does not override the session file"
 "$BIN/duet-tracker" --session "$WORK/show/concert.json" --send 127.0.0.1:4321 --dump-session | python3 -c '
 import json, sys; j = json.load(sys.stdin); assert j["tracker"]["send"] == ["127.0.0.1:4321"], j["tracker"]["send"]' \

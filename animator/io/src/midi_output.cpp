@@ -35,6 +35,15 @@ void MidiOutput::start() {
   });
 }
 
+void MidiOutput::queue(const synth::ScheduledMidi& m) noexcept {
+  duet::jack::MidiEvent j;
+  j.frame = m.frame;
+  j.size = m.size;
+  for (int i = 0; i < 3; ++i) j.data[i] = m.data[i];
+  ++m_events;
+  if (!m_ports.send(j)) ++m_queueFull;
+}
+
 void MidiOutput::drain() noexcept {
   synth::MidiOutEvent e;
   const double rate = m_ports.sampleRate();
@@ -43,14 +52,7 @@ void MidiOutput::drain() noexcept {
   const double liveNow = m_liveNow();
   const std::uint64_t frameNow = m_ports.now();
   while (m_tap.pop(&e, 1) == 1) {
-    m_scheduler.take(e, liveNow, frameNow, rate, [this](const synth::ScheduledMidi& m) {
-      duet::jack::MidiEvent j;
-      j.frame = m.frame;
-      j.size = m.size;
-      for (int i = 0; i < 3; ++i) j.data[i] = m.data[i];
-      ++m_events;
-      if (!m_ports.send(j)) ++m_queueFull;
-    });
+    m_scheduler.take(e, liveNow, frameNow, rate, [this](const synth::ScheduledMidi& m) { queue(m); });
   }
 }
 
@@ -59,14 +61,7 @@ void MidiOutput::finish(double timeoutS) {
   if (m_thread.joinable()) m_thread.join();
   drain();
   m_hangingAtEnd = m_scheduler.sounding();
-  m_scheduler.releaseAll(m_ports.now(), [this](const synth::ScheduledMidi& m) {
-    duet::jack::MidiEvent j;
-    j.frame = m.frame;
-    j.size = m.size;
-    for (int i = 0; i < 3; ++i) j.data[i] = m.data[i];
-    ++m_events;
-    if (!m_ports.send(j)) ++m_queueFull;
-  });
+  m_scheduler.releaseAll(m_ports.now(), [this](const synth::ScheduledMidi& m) { queue(m); });
   const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeoutS);
   while (m_ports.pending() > 0 && !m_ports.shutdown() && std::chrono::steady_clock::now() < until)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));

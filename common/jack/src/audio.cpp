@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "client.hpp"
 #include "common/error.hpp"
 
 namespace duet::jack {
@@ -20,39 +21,18 @@ constexpr std::size_t kMaxFrames = 8192;  // the largest JACK buffer the output 
 AudioPorts::AudioPorts(const std::string& client, const std::string& inPort, const std::string& outL, const std::string& outR,
                        device::AudioRenderer* renderer)
     : m_renderer(renderer), m_ring(std::size_t(1) << 19), m_stereo(2 * kMaxFrames, 0.0f) {
-  jack_status_t status{};
-  m_client = jack_client_open(client.c_str(), JackNoStartServer, &status);
-  if (!m_client) {
-    const char* server = std::getenv("JACK_DEFAULT_SERVER");
-    throw duet::Error(std::string("no JACK server to connect to (") + (server ? std::string("server '") + server + "'" : "the default server") +
-                      "): start one (jackd -d alsa, or -d dummy for a test)");
-  }
-  jack_set_process_callback(C(m_client), &AudioPorts::process, this);
-  jack_set_xrun_callback(C(m_client), &AudioPorts::xrun, this);
-  jack_on_shutdown(C(m_client), &AudioPorts::onShutdown, this);
-  auto reg = [&](const std::string& name, unsigned long flags) {
-    jack_port_t* p = jack_port_register(C(m_client), name.c_str(), JACK_DEFAULT_AUDIO_TYPE, flags, 0);
-    if (!p) {
-      jack_client_close(C(m_client));
-      m_client = nullptr;
-      throw duet::Error("JACK: cannot register the audio port '" + client + ":" + name + "'");
-    }
-    return p;
-  };
-  if (!inPort.empty()) m_in = reg(inPort, JackPortIsInput);
-  if (!outL.empty()) m_outL = reg(outL, JackPortIsOutput);
-  if (!outR.empty()) m_outR = reg(outR, JackPortIsOutput);
+  auto* c = detail::openClient(client, &AudioPorts::process, &AudioPorts::xrun, &AudioPorts::onShutdown, this);
+  if (!inPort.empty()) m_in = detail::registerPort(c, client, inPort, JACK_DEFAULT_AUDIO_TYPE, JackPortIsInput);
+  if (!outL.empty()) m_outL = detail::registerPort(c, client, outL, JACK_DEFAULT_AUDIO_TYPE, JackPortIsOutput);
+  if (!outR.empty()) m_outR = detail::registerPort(c, client, outR, JACK_DEFAULT_AUDIO_TYPE, JackPortIsOutput);
+  m_client = c;
   if (const std::uint32_t buffer = jack_get_buffer_size(C(m_client)); buffer > kMaxFrames) {
     jack_client_close(C(m_client));
     m_client = nullptr;
     throw duet::Error("JACK: the server's buffer of " + std::to_string(buffer) + " frames is larger than " +
                       std::to_string(kMaxFrames));
   }
-  if (jack_activate(C(m_client)) != 0) {
-    jack_client_close(C(m_client));
-    m_client = nullptr;
-    throw duet::Error("JACK: cannot activate the client '" + client + "'");
-  }
+  detail::activate(c, client);  // the process callback may run from here on: m_client is set
 }
 
 AudioPorts::~AudioPorts() {
@@ -68,11 +48,7 @@ std::string AudioPorts::portName(int which) const {
   return p ? jack_port_name(P(p)) : "";
 }
 
-void AudioPorts::connect(const std::string& from, const std::string& to) {
-  const int rc = jack_connect(C(m_client), from.c_str(), to.c_str());
-  if (rc != 0 && rc != EEXIST)
-    throw duet::Error("JACK: cannot connect '" + from + "' to '" + to + "' (is the port's name right? jack_lsp lists them)");
-}
+void AudioPorts::connect(const std::string& from, const std::string& to) { detail::connect(C(m_client), from, to); }
 
 double AudioPorts::inputLatency() const {
   if (!m_in) return 0;

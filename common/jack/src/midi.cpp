@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdlib>
 
+#include "client.hpp"
 #include "common/error.hpp"
 
 namespace duet::jack {
@@ -26,32 +27,12 @@ jack_port_t* P(void* p) { return static_cast<jack_port_t*>(p); }
 
 MidiPorts::MidiPorts(const MidiPortsConfig& cfg)
     : m_inRing(cfg.ringEvents), m_outRing(cfg.ringEvents), m_waiting(cfg.ringEvents) {
-  jack_status_t status{};
-  const char* server = std::getenv("JACK_DEFAULT_SERVER");
-  m_client = jack_client_open(cfg.client.c_str(), JackNoStartServer, &status);
-  if (!m_client)
-    throw duet::Error(std::string("no JACK server to connect to (") + (server ? std::string("server '") + server + "'" : "the default server") +
-                      "): start one (jackd -d alsa, or -d dummy for a test)");
-  jack_set_process_callback(C(m_client), &MidiPorts::process, this);
-  jack_set_xrun_callback(C(m_client), &MidiPorts::xrun, this);
-  jack_on_shutdown(C(m_client), &MidiPorts::onShutdown, this);
-  auto reg = [&](const std::string& name, unsigned long flags) {
-    jack_port_t* p = jack_port_register(C(m_client), name.c_str(), JACK_DEFAULT_MIDI_TYPE, flags, 0);
-    if (!p) {
-      jack_client_close(C(m_client));
-      m_client = nullptr;
-      throw duet::Error("JACK: cannot register the MIDI port '" + cfg.client + ":" + name + "'");
-    }
-    return p;
-  };
-  if (!cfg.inPort.empty()) m_in = reg(cfg.inPort, JackPortIsInput);
-  if (!cfg.outPort.empty()) m_out = reg(cfg.outPort, JackPortIsOutput);
+  auto* c = detail::openClient(cfg.client, &MidiPorts::process, &MidiPorts::xrun, &MidiPorts::onShutdown, this);
+  if (!cfg.inPort.empty()) m_in = detail::registerPort(c, cfg.client, cfg.inPort, JACK_DEFAULT_MIDI_TYPE, JackPortIsInput);
+  if (!cfg.outPort.empty()) m_out = detail::registerPort(c, cfg.client, cfg.outPort, JACK_DEFAULT_MIDI_TYPE, JackPortIsOutput);
+  m_client = c;
   m_epochFrames.store(jack_frame_time(C(m_client)), std::memory_order_release);
-  if (jack_activate(C(m_client)) != 0) {
-    jack_client_close(C(m_client));
-    m_client = nullptr;
-    throw duet::Error("JACK: cannot activate the client '" + cfg.client + "'");
-  }
+  detail::activate(c, cfg.client);  // the process callback may run from here on: m_client is set
 }
 
 MidiPorts::~MidiPorts() {
@@ -93,11 +74,7 @@ std::uint32_t MidiPorts::outLatency() const {
   return r.max;
 }
 
-void MidiPorts::connect(const std::string& from, const std::string& to) {
-  const int rc = jack_connect(C(m_client), from.c_str(), to.c_str());
-  if (rc != 0 && rc != EEXIST)
-    throw duet::Error("JACK: cannot connect '" + from + "' to '" + to + "' (is the port's name right? jack_lsp lists them)");
-}
+void MidiPorts::connect(const std::string& from, const std::string& to) { detail::connect(C(m_client), from, to); }
 
 std::size_t MidiPorts::read(MidiEvent* out, std::size_t max) noexcept { return m_inRing.pop(out, max); }
 

@@ -25,6 +25,18 @@ namespace tracker::io {
 namespace fs = std::filesystem;
 
 namespace {
+// What a status line shows of an estimate (bar and beat from the score).
+Status statusOf(const Estimate& e, const duet::midi::File& score) {
+  Status st;
+  st.liveS = e.liveS;
+  std::tie(st.bar, st.beat) = score.barBeatAtSeconds(e.refS);
+  st.bpm = e.tempoBpm;
+  st.state = e.state;
+  st.confidence = e.confidence;
+  st.levelDb = e.levelDb;
+  return st;
+}
+
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -148,16 +160,7 @@ nlohmann::json Session::run(const std::atomic<bool>& stop, const std::function<v
   if (onStatus) {
     const int every = std::max(1, static_cast<int>(std::lround(0.25 * rate / s.piece->features.hopSamples)));
     runner.setObserver(
-        [&s, &onStatus](const Estimate& e) {
-          Status st;
-          st.liveS = e.liveS;
-          std::tie(st.bar, st.beat) = s.score.barBeatAtSeconds(e.refS);
-          st.bpm = e.tempoBpm;
-          st.state = e.state;
-          st.confidence = e.confidence;
-          st.levelDb = e.levelDb;
-          onStatus(st);
-        },
+        [&s, &onStatus](const Estimate& e) { onStatus(statusOf(e, s.score)); },
         every);
   }
   RunStats stats;
@@ -238,16 +241,7 @@ nlohmann::json Session::runSymbolic(const std::atomic<bool>& stop, const std::fu
   if (s.cues) runner.setCues(&s.cueSlot);
   if (onStatus)
     runner.setObserver(
-        [&s, &onStatus](const Estimate& e) {
-          Status st;
-          st.liveS = e.liveS;
-          std::tie(st.bar, st.beat) = s.score.barBeatAtSeconds(e.refS);
-          st.bpm = e.tempoBpm;
-          st.state = e.state;
-          st.confidence = e.confidence;
-          st.levelDb = e.levelDb;
-          onStatus(st);
-        },
+        [&s, &onStatus](const Estimate& e) { onStatus(statusOf(e, s.score)); },
         12);
   RunStats stats;
   if (s.jack) {

@@ -36,6 +36,7 @@ class MidiOutput {
 
  private:
   void drain() noexcept;
+  void queue(const synth::ScheduledMidi& m) noexcept;  // to the port's ring
   duet::jack::MidiPorts m_ports;
   duet::SpscRing<synth::MidiOutEvent> m_tap;
   synth::MidiScheduler m_scheduler;
