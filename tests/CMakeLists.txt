@@ -71,4 +71,7 @@ add_executable(duet_hostile support/hostile.cpp)
 target_link_libraries(duet_hostile PRIVATE duet_tools protocol_udp)
 # The flood measures the audio thread and the window under load: alone, not beside other tests.
 set_tests_properties(integration.flood integration.hostile PROPERTIES RUN_SERIAL TRUE)
+# The JACK dummy driver is not realtime: starved of the CPU by tests beside it, it skips cycles
+# and its frame clock leaves the wall clock, which the MIDI timing checks compare with.
+set_tests_properties(integration.midi integration.jack PROPERTIES RUN_SERIAL TRUE)
 set_tests_properties(integration.netns PROPERTIES SKIP_RETURN_CODE 77)

@@ -46,11 +46,18 @@ void MidiOutput::queue(const synth::ScheduledMidi& m) noexcept {
 
 void MidiOutput::drain() noexcept {
   synth::MidiOutEvent e;
-  const double rate = m_ports.sampleRate();
   // Both clocks read once, at one instant, for all the events taken now: notes of one chord
-  // keep one frame and their order.
-  const double liveNow = m_liveNow();
-  const std::uint64_t frameNow = m_ports.now();
+  // keep one frame and their order. The pair is read again if the thread was preempted between
+  // the two reads (the JACK clock moved on by more than 0.2 ms): a late pair shifts every event.
+  const double rate = m_ports.sampleRate();
+  double liveNow = 0;
+  std::uint64_t frameNow = 0;
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    const std::uint64_t before = m_ports.now();
+    liveNow = m_liveNow();
+    frameNow = m_ports.now();
+    if (frameNow - before <= static_cast<std::uint64_t>(0.0002 * rate)) break;
+  }
   while (m_tap.pop(&e, 1) == 1) {
     m_scheduler.take(e, liveNow, frameNow, rate, [this](const synth::ScheduledMidi& m) { queue(m); });
   }

@@ -221,8 +221,9 @@ Session::Session(const SessionOptions& o) {
     s.midi = std::make_unique<MidiOutput>(*o.midiOut == "-" ? std::string() : *o.midiOut, s.cfg.engine.midiLatencyMs / 1000.0,
                                           [engine] { return engine->liveNow(); });
     s.performer->setMidiTap(&s.midi->tap());
-    // The engine's lead must cover the declared latency, a JACK period and the drain's wake-up.
-    const double needed = s.cfg.engine.midiLatencyMs / 1000.0 + s.midi->periodSeconds() + 0.003;
+    // The engine's lead must cover the declared latency, a JACK period and the drain thread's
+    // wake-up (output.midiMarginMs: a loaded machine wakes it late).
+    const double needed = s.cfg.engine.midiLatencyMs / 1000.0 + s.midi->periodSeconds() + s.cfg.engine.midiMarginMs / 1000.0;
     const double outLatency = s.device ? s.device->outputLatency() : s.jackOut ? s.jackOut->outputLatency() : 0.0;
     if (!s.device && !s.jackOut) s.pacedAheadS = needed;
     else if (outLatency < needed)

@@ -18,6 +18,9 @@ void fields(duet::config::Visitor& v, EngineConfig& c) {
   v.number("midiLatencyMs", c.midiLatencyMs, {0, 1000}, "with --midi-out: the external synth's latency from MIDI in to sound out, declared; each "
           "event is sent this much before the live time it is heard at (events that cannot be "
           "are sent at once and counted as late)");
+  v.number("midiMarginMs", c.midiMarginMs, {0, 1000}, "with --midi-out and no --device: the engine renders this much further ahead than the "
+          "latency and a JACK period need, so that the thread handing the events to JACK may wake "
+          "up late (a loaded machine) without any event going out late");
 }
 
 double steadySeconds() {

@@ -48,6 +48,9 @@ struct EngineConfig {
   // --midi-out: the external synth's own latency (MIDI in to sound out); its events are sent
   // this much before the live time they are heard at.
   double midiLatencyMs = 0.0;
+  // ... and without a device the engine renders this much earlier still than the latency and a
+  // JACK period need, for the thread that hands the events to JACK to wake up late.
+  double midiMarginMs = 20.0;
 };
 // Its keys, once (common/config.hpp): part of the animator's "output" section.
 void fields(duet::config::Visitor& v, EngineConfig& c);
