@@ -165,6 +165,13 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
   std::sort(queries.begin(), queries.end());
   std::map<double, double> nowMap;
   std::vector<std::pair<double, double>> noteErr;  // after a jump: (live time of a note, error just after it)
+  std::ofstream notesOut;
+  if (!g_traceDir.empty()) {
+    std::string file = name;
+    std::replace(file.begin(), file.end(), ' ', '_');
+    notesOut.open(fs::path(g_traceDir) / (file + ".notes.csv"));
+    notesOut << "live_s,pitch,estimate_s,chosen_event_s,truth_s\n";
+  }
   const auto t0 = std::chrono::steady_clock::now();
   {
     tracker::SymbolicTracker tr(cfg, ref);
@@ -179,6 +186,14 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
           ++q;
         } else if (nt <= f) {
           tr.noteOn(nt, take.notes[next].pitch, take.notes[next].velocity);
+          if (notesOut) {
+            const auto& e = tr.frame(nt);
+            const double orig = take.notes[next].original;
+            const bool known = orig >= liveToRef.xs().front() && orig <= liveToRef.xs().back();
+            notesOut << nt << "," << take.notes[next].pitch << "," << (e.state == tracker::State::kWaiting ? -1.0 : e.refS) << ","
+                     << (tr.chosenEvent() >= 0 ? tr.eventTime(static_cast<std::size_t>(tr.chosenEvent())) : -1.0) << ","
+                     << (known ? liveToRef(orig) : -1.0) << "\n";
+          }
           // The estimate just after each played note, against the note's own truth.
           if (take.notes[next].original >= 0 && take.jumpAt > 0 && nt >= take.jumpAt - 1e-9) {
             const auto& e = tr.frame(nt);
@@ -210,6 +225,13 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
   // Beats of the live take: each original beat at its live time(s).
   std::vector<double> err, errAfter;
   std::vector<std::pair<double, double>> beatErr;  // live time, error
+  std::ofstream beatsOut;
+  if (!g_traceDir.empty()) {
+    std::string file = name;
+    std::replace(file.begin(), file.end(), ' ', '_');
+    beatsOut.open(fs::path(g_traceDir) / (file + ".beats.csv"));
+    beatsOut << "live_s,truth_s,estimate_s,error_ms,since_note_s,ahead_error_ms\n";
+  }
   for (std::size_t seg = 0; seg < take.splice.liveStart.size(); ++seg) {
     const double lo = take.splice.liveStart[seg];
     const double hi = seg + 1 < take.splice.liveStart.size() ? take.splice.liveStart[seg + 1] : 1e18;
@@ -226,6 +248,14 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
       const double en = now == nowMap.end() || now->second < -1e5 ? 1e3 : std::abs(now->second - truth);
       errAfter.push_back(e);
       err.push_back(en);
+      if (beatsOut) {
+        // Seconds since the last live note at or before the beat.
+        const auto it = std::upper_bound(take.notes.begin(), take.notes.end(), live + 1e-9,
+                                         [](double t, const LiveNote& n) { return t < n.t; });
+        const double since = it == take.notes.begin() ? -1 : live - std::prev(it)->t;
+        beatsOut << live << "," << truth << "," << (now == nowMap.end() ? -1.0 : now->second) << "," << 1e3 * en << ","
+                 << since << "," << 1e3 * e << "\n";
+      }
       beatErr.emplace_back(live, en);
     }
   }
@@ -304,8 +334,9 @@ int main(int argc, char** argv) {
     app.add_option("--filter", filter, "only cases whose name contains this");
     std::string set = "all";
     app.add_option("--set", set, "tuning, held-out or all (default)")->check(CLI::IsMember({"tuning", "held-out", "all"}));
-    app.add_option("--trace", g_traceDir, "write each case's 20 ms estimates and the truth here (CSV)");
+    app.add_option("--trace", g_traceDir, "write each case's 20 ms estimates and the truth (NAME.csv), and its beats (NAME.beats.csv), here");
     app.parse(argc, argv);
+    if (!g_traceDir.empty()) fs::create_directories(g_traceDir);
     tracker::TrackerConfig tc;
     if (!config.empty()) tc = duet::config::loadSection<tracker::TrackerConfig>(config, "tracker");
     const auto& cfg = tc.symbolic;

@@ -1,5 +1,6 @@
 // The symbolic tracker (tracker/symbolic.hpp) on generated performances of a generated piece:
-// tempo and rubato, chords in any order, wrong, missed and extra notes, a restart, a start
+// tempo and rubato, chords in any order, an early chord note, wrong, missed and extra notes, a
+// restart (and how soon a path in trouble gives way), a start
 // elsewhere, a repeated section, a cue, nonsense, and no allocation per note or frame.
 #include <gtest/gtest.h>
 
@@ -186,37 +187,56 @@ TEST(Symbolic, SurvivesWrongMissedAndExtraNotes) {
   EXPECT_EQ(run.states.back(), State::kTracking);
 }
 
-TEST(Symbolic, FindsARestartWithinASecond) {
+// Played up to 30 s, then a pause of 0.5 s and back to 14 s, at `tempo`: the seconds from the
+// first note after the restart until right (within 100 ms of the truth's line), and the error at
+// the last 40 notes' 90th percentile. `cfg` as given.
+std::pair<double, double> restartAt(double tempo, const SymbolicConfig& cfg) {
   const auto piece = makePiece({0, 1, 2, 3, 4, 5});
-  // Up to 30 s, then a pause of 0.5 s and back to 14 s.
-  auto first = perform(piece, 1.0, 1);
+  auto first = perform(piece, tempo, 1);
   std::vector<LiveNote> live;
   for (const auto& n : first)
     if (n.truth < 30.0) live.push_back(n);
   const double restartLive = live.back().t + 0.5;
-  const auto second = perform(piece, 1.0, 2, 14.0, restartLive);
+  const auto second = perform(piece, tempo, 2, 14.0, restartLive);
   live.insert(live.end(), second.begin(), second.end());
-  SymbolicTracker tr({}, piece);
+  SymbolicTracker tr(cfg, piece);
   const auto run = follow(tr, live);
-  // From the first note after the restart: right (within 100 ms of the truth's line) within 1 s.
-  // The truth at a frame: the last note's reference time plus the time since it (tempo about 1).
+  // The truth at a frame: the last note's reference time plus the time since it at the tempo.
   double back = -1;
   for (const auto& [t, ref] : run.frames) {
     if (t < restartLive) continue;
     auto it = std::lower_bound(second.begin(), second.end(), t, [](const LiveNote& n, double v) { return n.t < v; });
     if (it == second.begin() || it == second.end()) continue;
     const auto& a = *(it - 1);
-    const double truth = a.truth + (t - a.t);
+    const double truth = a.truth + tempo * (t - a.t);
     if (std::abs(ref - truth) < 0.1) {
       back = t - restartLive;
       break;
     }
   }
-  ASSERT_GE(back, 0) << "never found the restart";
-  EXPECT_LT(back, 1.0);
-  // And it stays there: the last notes are right.
   std::vector<double> tail(run.errAtNotes.end() - 40, run.errAtNotes.end());
-  EXPECT_LT(quantile(tail, 0.9), 0.03);
+  return {back, quantile(tail, 0.9)};
+}
+
+TEST(Symbolic, FindsARestartWithinASecond) {
+  // At the piece's tempo (8 notes a second) and slower (4.8 a second: fewer notes of evidence a
+  // second, which a fixed evidence threshold turns into a slower find).
+  for (double tempo : {1.0, 0.6}) {
+    const auto [back, tail] = restartAt(tempo, {});
+    ASSERT_GE(back, 0) << "never found the restart, tempo " << tempo;
+    EXPECT_LT(back, 1.0) << "tempo " << tempo;
+    EXPECT_LT(tail, 0.03) << "tempo " << tempo;  // and it stays there
+  }
+}
+
+TEST(Symbolic, APathInTroubleGivesWayToAFarPlaceSooner) {
+  // troubleDiscount: the far place need not earn back its whole entry once the chosen path has
+  // stopped being played. Without it the slow restart takes longer.
+  SymbolicConfig without;
+  without.troubleDiscount = 0;
+  const double with = restartAt(0.6, {}).first, slower = restartAt(0.6, without).first;
+  ASSERT_GE(with, 0);
+  EXPECT_LT(with, slower);
 }
 
 TEST(Symbolic, APianistWhoStartsElsewhereIsFound) {
@@ -239,6 +259,25 @@ TEST(Symbolic, ARepeatedSectionIsNotALookAlikeJump) {
   SymbolicTracker tr({}, piece);
   const auto run = follow(tr, live);
   EXPECT_LT(*std::max_element(run.errAtNotes.begin() + 8, run.errAtNotes.end()), 0.3);
+}
+
+TEST(Symbolic, AnEarlyNoteOfAChordDoesNotPushThePositionAhead) {
+  // A bass note, then a chord whose top note the pianist played 120 ms before the rest (the path
+  // entered the chord with it): when the rest of the chord is heard the position is at the chord
+  // (at most memberSeconds past it), not 120 ms past it.
+  SymbolicPiece p;
+  p.piano = {note(0.5, 48), note(1.0, 60), note(1.0, 64), note(1.0, 67), note(1.5, 72), note(2.0, 48)};
+  SymbolicTracker tr({}, p);
+  tr.noteOn(10.00, 48, 80);
+  tr.noteOn(10.38, 67, 80);
+  tr.noteOn(10.50, 60, 80);
+  tr.noteOn(10.50, 64, 80);
+  EXPECT_EQ(tr.chosenEvent(), 1);
+  const double at = tr.frame(10.50).refS;
+  EXPECT_GE(at, 1.0 - 1e-9);
+  EXPECT_LE(at, 1.0 + SymbolicConfig{}.memberSeconds + 1e-9);
+  // And on from there at the tempo.
+  EXPECT_GT(tr.frame(10.60).refS, at + 0.05);
 }
 
 TEST(Symbolic, ACueMovesItAndItFollowsOnFromThere) {

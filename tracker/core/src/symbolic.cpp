@@ -33,9 +33,14 @@ void fields(duet::config::Visitor& r, SymbolicConfig& c) {
   r.number("switchHoldSeconds", c.switchHoldSeconds, {0, 60}, "... and for this long");
   r.integer("troubleNotes", c.troubleNotes, 1, 256, "a path's own-note rate: the share of about this many recent notes that were its own ...");
   r.number("troubleShare", c.troubleShare, {0, 1}, "... and a far place takes over only from a path whose rate is below this");
+  r.number("troubleDiscount", c.troubleDiscount, {0, 100}, "a path in trouble also gives way to a far place that is at most this less "
+           "`switchMargin` dearer ...");
+  r.integer("troubleRunNotes", c.troubleRunNotes, 1, 256, "... and whose last this many notes were all its own");
   r.number("tempoWindowSeconds", c.tempoWindowSeconds, {0.2, 60}, "the tempo: a line through the chosen path's events over this much live time");
   r.number("minTempo", c.minTempo, {0.05, 1}, "bounds of the tempo (reference seconds per live second)");
   r.number("maxTempo", c.maxTempo, {1, 10}, "bounds of the tempo (reference seconds per live second)");
+  r.number("memberSeconds", c.memberSeconds, {0, 60}, "a note of the chosen event places the position at most this past the event "
+           "(from its entry at the tempo otherwise: the entry may have been an early note)");
   r.number("aheadSeconds", c.aheadSeconds, {0, 60}, "between notes the position runs on at the tempo, at most this past the next event not yet played");
   r.integer("confidenceNotes", c.confidenceNotes, 1, 256, "the confidence: the share of the last this many notes that were the chosen path's own");
   r.number("lostShare", c.lostShare, {0, 1}, "below this confidence the state is lost (the position runs on at the tempo)");
@@ -114,10 +119,14 @@ SymbolicTracker::SymbolicTracker(const SymbolicConfig& cfg, const SymbolicPiece&
   m_prev.assign(states, ~std::uint64_t(0));
   m_nextPrev.assign(states, ~std::uint64_t(0));
   m_entered.assign(states, kUnseen);
+  m_heard.assign(states, kUnseen);
+  m_nextHeard.assign(states, kUnseen);
   m_tempo.assign(states, 1.0);
   m_own.assign(states, 0);
   m_rate.assign(states, 1.0f);
   m_nextRate.assign(states, 1.0f);
+  m_run.assign(states, 0);
+  m_nextRun.assign(states, 0);
   m_nextCost.assign(states, m_cap);
   m_nextMask.assign(states, 0);
   m_nextEntered.assign(states, kUnseen);
@@ -182,8 +191,9 @@ void SymbolicTracker::noteOn(double liveS, int pitch, int velocity) noexcept {
   };
   const double a = 1.0 / std::max(1, m_cfg.troubleNotes);
   int from = 0;  // the state an offer extends (its own-note rate carries on)
-  auto offer = [&](int s, double cost, std::uint64_t mask, std::uint64_t prev, double entered, double tempo, bool own,
-                   double inst = 0.0) {
+  bool seeding = false;  // the offers are jumps: a new path's run of own notes starts
+  auto offer = [&](int s, double cost, std::uint64_t mask, std::uint64_t prev, double entered, double heard, double tempo,
+                   bool own, double inst = 0.0) {
     const auto i = static_cast<std::size_t>(s);
     touch(s);
     // Ties go to the later entry: two paths that meet here, the one that arrived now is the news.
@@ -192,10 +202,12 @@ void SymbolicTracker::noteOn(double liveS, int pitch, int velocity) noexcept {
       m_nextMask[i] = mask;
       m_nextPrev[i] = prev;
       m_nextEntered[i] = entered;
+      m_nextHeard[i] = heard;
       m_nextTempo[i] = tempo;
       m_nextInst[i] = inst;
       m_nextOwn[i] = own ? 1 : 0;
       m_nextRate[i] = static_cast<float>((1 - a) * m_rate[static_cast<std::size_t>(from)] + (own ? a : 0.0));
+      m_nextRun[i] = seeding ? 1 : own ? std::min<std::uint32_t>(m_run[static_cast<std::size_t>(from)] + 1, 1u << 30) : 0;
     }
   };
   const double nowTempo = outputTempo();
@@ -204,15 +216,15 @@ void SymbolicTracker::noteOn(double liveS, int pitch, int velocity) noexcept {
     const double ck = m_cost[ki];
     from = k;
     // Stay: a free note of this chord, or an extra note.
-    offer(k, ck + m_cfg.extraCost, m_mask[ki], m_prev[ki], m_entered[ki], m_tempo[ki], false);
+    offer(k, ck + m_cfg.extraCost, m_mask[ki], m_prev[ki], m_entered[ki], m_heard[ki], m_tempo[ki], false);
     if (k >= 1) {
       const int mi = member(k, pitch, m_mask[ki]);
       if (mi >= 0) {
         if (m_entered[ki] == kCued) {
-          offer(k, ck, std::uint64_t(1) << mi, m_prev[ki], t, m_tempo[ki], true);
+          offer(k, ck, std::uint64_t(1) << mi, m_prev[ki], t, t, m_tempo[ki], true);
         } else if (m_entered[ki] >= 0) {
           const double late = std::max(0.0, t - m_entered[ki] - m_cfg.lateSeconds) * m_cfg.latePerSecond;
-          offer(k, ck + std::min(late, m_cfg.extraCost), m_mask[ki] | (std::uint64_t(1) << mi), m_prev[ki], m_entered[ki],
+          offer(k, ck + std::min(late, m_cfg.extraCost), m_mask[ki] | (std::uint64_t(1) << mi), m_prev[ki], m_entered[ki], t,
                 m_tempo[ki], true);
         }
       }
@@ -221,7 +233,7 @@ void SymbolicTracker::noteOn(double liveS, int pitch, int velocity) noexcept {
         const int pi = member(k - 1, pitch, m_prev[ki]);
         if (pi >= 0)
           offer(k, ck - m_cfg.missCost + m_cfg.orderCost, m_mask[ki], m_prev[ki] | (std::uint64_t(1) << pi), m_entered[ki],
-                m_tempo[ki], true);
+                m_heard[ki], m_tempo[ki], true);
       }
     }
     if (m_entered[ki] == kUnseen) continue;
@@ -243,16 +255,17 @@ void SymbolicTracker::noteOn(double liveS, int pitch, int velocity) noexcept {
       const double tempo = k == 0 ? nowTempo : m_tempo[ki];
       // The event before the new one: what of it was charged as missed may still come.
       const std::uint64_t prev = s == k + 1 && !virtualStart ? m_mask[ki] : 0;
-      offer(s, c, mi >= 0 ? (std::uint64_t(1) << mi) : 0, prev, t, tempo, mi >= 0, inst);
+      offer(s, c, mi >= 0 ? (std::uint64_t(1) << mi) : 0, prev, t, t, tempo, mi >= 0, inst);
     }
   }
   // Jump: from the best path anywhere to any event this note belongs to.
   const double here = stateTime(m_chosen);
   from = m_chosen;  // a jump starts with the chosen path's record
+  seeding = true;
   for (int s : m_byPitch[static_cast<std::size_t>(pitch)]) {
     const int mi = member(s, pitch, 0);
     const double extra = std::min(m_cfg.jumpMaxExtra, m_cfg.jumpPerSecond * std::abs(stateTime(s) - here));
-    offer(s, m_cfg.jumpCost + extra, std::uint64_t(1) << mi, ~std::uint64_t(0), t, nowTempo, true);
+    offer(s, m_cfg.jumpCost + extra, std::uint64_t(1) << mi, ~std::uint64_t(0), t, t, nowTempo, true);
   }
   // Normalise (the best costs 0), keep what can still matter, and forget the rest.
   double best = m_cap;
@@ -273,11 +286,13 @@ void SymbolicTracker::noteOn(double liveS, int pitch, int velocity) noexcept {
     m_mask[i] = m_nextMask[i];
     m_prev[i] = m_nextPrev[i];
     m_entered[i] = m_nextEntered[i];
+    m_heard[i] = m_nextHeard[i];
     double tempo = m_nextTempo[i];
     if (m_nextInst[i] > 0) tempo *= std::pow(m_nextInst[i] / tempo, m_cfg.tempoGain);
     m_tempo[i] = std::clamp(tempo, m_cfg.minTempo, m_cfg.maxTempo);
     m_own[i] = m_nextOwn[i];
     m_rate[i] = m_nextRate[i];
+    m_run[i] = m_nextRun[i];
     m_nextActive.push_back(s);
   }
   std::swap(m_active, m_nextActive);
@@ -307,23 +322,47 @@ void SymbolicTracker::decide() noexcept {
   int local = m_chosen;
   for (int s = m_chosen; s < std::min(states, m_chosen + std::max(1, m_cfg.window) + 1); ++s)
     if (m_cost[static_cast<std::size_t>(s)] < m_cost[static_cast<std::size_t>(local)]) local = s;
-  const bool near = (best >= m_chosen && best <= m_chosen + m_cfg.window) ||
-                    std::abs(stateTime(best) - stateTime(local)) <= m_cfg.farSeconds;
-  if (near) {
-    m_chosen = best;
-    m_challengeNotes = 0;
-    return;
+  auto isNear = [&](int s) {
+    return (s >= m_chosen && s <= m_chosen + m_cfg.window) || std::abs(stateTime(s) - stateTime(local)) <= m_cfg.farSeconds;
+  };
+  const bool trouble = m_chosen == 0 || m_rate[static_cast<std::size_t>(local)] < m_cfg.troubleShare;
+  int target = best;
+  double margin = m_cfg.switchMargin;
+  if (isNear(best)) {
+    // The best place is the chosen path's own. But a path in trouble (its recent notes were not
+    // its own: a restart, a skip) gives way to a far place that has played its last notes in a
+    // row and is nearly as cheap: the far place's entry, paid at once, need not be earned back.
+    // Not when a place near the chosen one has played as many notes in a row: the same music
+    // nearby is the likelier (a look-alike passage far away is not a restart).
+    target = -1;
+    if (trouble && m_chosen > 0 && m_cfg.troubleDiscount > 0) {
+      std::uint32_t nearRun = 0;
+      for (int s : m_active) {
+        const auto i = static_cast<std::size_t>(s);
+        if (isNear(s))
+          nearRun = std::max(nearRun, m_run[i]);
+        else if (m_run[i] >= static_cast<std::uint32_t>(m_cfg.troubleRunNotes) &&
+                 (target < 0 || m_cost[i] < m_cost[static_cast<std::size_t>(target)]))
+          target = s;
+      }
+      if (target >= 0 && nearRun >= m_run[static_cast<std::size_t>(target)]) target = -1;
+      margin -= m_cfg.troubleDiscount;
+    }
+    if (target < 0) {
+      m_chosen = best;
+      m_challengeNotes = 0;
+      return;
+    }
   }
   // A far place takes over only from a path in trouble: one whose recent notes were not its own
   // (a restart, a skip). Look-alike music elsewhere, fitting the timing a little better, does not.
-  const bool trouble = m_chosen == 0 || m_rate[static_cast<std::size_t>(local)] < m_cfg.troubleShare;
-  if (trouble && m_cost[static_cast<std::size_t>(local)] - m_cost[static_cast<std::size_t>(best)] >= m_cfg.switchMargin) {
-    const bool same = m_challenger > 0 && std::abs(stateTime(m_challenger) - stateTime(best)) <= m_cfg.farSeconds;
+  if (trouble && m_cost[static_cast<std::size_t>(local)] - m_cost[static_cast<std::size_t>(target)] >= margin) {
+    const bool same = m_challenger > 0 && std::abs(stateTime(m_challenger) - stateTime(target)) <= m_cfg.farSeconds;
     m_challengeNotes = same ? m_challengeNotes + 1 : 1;
     if (!same) m_challengeSince = m_lastLive;
-    m_challenger = best;
+    m_challenger = target;
     if (m_challengeNotes >= m_cfg.switchHoldNotes && m_lastLive - m_challengeSince >= m_cfg.switchHoldSeconds) {
-      m_chosen = best;
+      m_chosen = target;
       m_challengeNotes = 0;
       m_challenger = -1;
       m_lineCount = 0;  // a new place: its tempo line starts afresh
@@ -332,7 +371,7 @@ void SymbolicTracker::decide() noexcept {
   } else {
     m_challengeNotes = 0;
   }
-  m_chosen = local;
+  m_chosen = isNear(best) ? best : local;
 }
 
 double SymbolicTracker::outputTempo() const noexcept {
@@ -387,7 +426,10 @@ const Estimate& SymbolicTracker::frame(double liveS) noexcept {
     e.chosen = -1;
   } else {
     const double r = outputTempo();
-    double pos = stateTime(m_chosen) + r * (t - m_entered[c]);
+    // From the event's entry at the tempo; but a note of the event just heard places the
+    // position at most memberSeconds past it (the event's first note may have come early).
+    const double anchor = std::max(m_entered[c], m_heard[c] - m_cfg.memberSeconds / r);
+    double pos = stateTime(m_chosen) + r * (t - anchor);
     if (m_chosen + 1 < static_cast<int>(m_cost.size())) pos = std::min(pos, stateTime(m_chosen + 1) + m_cfg.aheadSeconds);
     e.refS = pos;
     e.tempoRatio = r;
@@ -423,9 +465,11 @@ bool SymbolicTracker::cue(double refS) noexcept {
     m_mask[i] = 0;
     m_prev[i] = ~std::uint64_t(0);
     m_entered[i] = kCued;
+    m_heard[i] = kCued;
     m_tempo[i] = tempo;
     m_own[i] = 0;
     m_rate[i] = 1.0f;
+    m_run[i] = 0;
     m_active.push_back(s);
   }
   m_chosen = first;

@@ -100,10 +100,12 @@ class SymbolicTracker {
   std::vector<std::uint64_t> m_mask, m_nextMask;
   std::vector<std::uint64_t> m_prev, m_nextPrev;  // the event before's members not charged as missed
   std::vector<double> m_entered, m_nextEntered;
+  std::vector<double> m_heard, m_nextHeard;  // the live time of the path's last note of its event
   std::vector<double> m_tempo, m_nextTempo;
   std::vector<double> m_nextInst;  // the winning advance's own tempo (0: none), applied after the note
   std::vector<std::uint8_t> m_own, m_nextOwn;
   std::vector<float> m_rate, m_nextRate;  // the path's recent own-note rate (troubleNotes)
+  std::vector<std::uint32_t> m_run, m_nextRun;  // the path's own notes in a row (a jump's seed: 1)
   // The states worth extending (cost below m_prune), and those a note reached (m_stamp: the
   // note's round), so a note costs the paths alive, not the whole piece.
   std::vector<int> m_active, m_nextActive, m_touched;

@@ -34,8 +34,11 @@ struct SymbolicConfig {
   double switchHoldSeconds = 0.15;  // ... and this long, ...
   int troubleNotes = 6;         // ... and only from a path whose own-note rate over about this many
   double troubleShare = 0.6;    // notes is below this (a restart; not look-alike music elsewhere)
+  double troubleDiscount = 2.0;  // a path in trouble gives way to a far place up to this less switchMargin dearer ...
+  int troubleRunNotes = 3;        // ... whose last this many notes were its own
   double tempoWindowSeconds = 3.0;
   double minTempo = 0.3, maxTempo = 3.0;  // reference seconds per live second
+  double memberSeconds = 0.05;  // a note of the chosen event places the position at most this past it
   double aheadSeconds = 0.2;    // between notes, at most this past the next event not yet played
   int confidenceNotes = 12;
   double lostShare = 0.35;
