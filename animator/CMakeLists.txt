@@ -18,7 +18,7 @@ target_link_libraries(opencv_video INTERFACE ${OPENCV_VIDEOIO_LIB} ${OPENCV_CORE
 # the instruments' binding and the Body that chains them (Eigen, pure).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 add_library(animator_motion STATIC motion/src/pose.cpp motion/src/ik.cpp motion/src/generator.cpp
-  motion/src/motion_source.cpp motion/src/binding.cpp motion/src/body.cpp)
+  motion/src/motion_source.cpp motion/src/binding.cpp motion/src/body.cpp motion/src/fingering.cpp motion/src/hands.cpp)
 target_include_directories(animator_motion PUBLIC motion/include)
 target_link_libraries(animator_motion PUBLIC common Eigen3::Eigen)
 

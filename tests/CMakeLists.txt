@@ -23,7 +23,7 @@ duet_library_tests(tracker_core SOURCES unit/tracker_core/test_embedding.cpp uni
   LIBS tracker_core)
 duet_library_tests(tracker_io SOURCES unit/tracker_io/test_anytime.cpp unit/tracker_io/test_features_dtw.cpp LIBS tracker_io)
 duet_library_tests(animator_core SOURCES unit/animator_core/test_animator.cpp LIBS animator_core)
-duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp LIBS animator_motion)
+duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp unit/animator_motion/test_hands.cpp LIBS animator_motion)
 duet_library_tests(animator_avatar SOURCES unit/animator_avatar/test_avatar.cpp LIBS animator_avatar)
 duet_library_tests(animator_vmc SOURCES unit/animator_vmc/test_vmc.cpp LIBS animator_vmc)
 duet_library_tests(animator_console SOURCES unit/animator_console/test_console.cpp LIBS animator_console PkgConfig::LIBLO)

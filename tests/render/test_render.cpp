@@ -5,6 +5,8 @@
 // and look at the new images before committing them.
 #include <gtest/gtest.h>
 
+#include "animator/motion/body.hpp"
+
 #include <cstdlib>
 #include <filesystem>
 
@@ -21,7 +23,7 @@ const fs::path kGolden = DUET_TEST_DATA "/golden";
 
 struct Scene {
   avatar::Avatar avatar = avatar::makeDefaultAvatar();
-  motion::IkSolver ik{avatar.rig};
+  motion::Body body{avatar.rig};  // IK, the instruments and the hands on them
   render::RendererConfig cfg;
   std::unique_ptr<render::Renderer> renderer;
   explicit Scene(int w, int h) {
@@ -30,9 +32,9 @@ struct Scene {
     renderer = std::make_unique<render::Renderer>(cfg, avatar);
   }
   std::vector<std::uint8_t> frame(double bow, int string = 2) {
-    ik.reset();
-    const auto& pose = ik.solve(motion::playingPose(bow), 1.0);
-    renderer->draw(pose, motion::bindInstruments(pose, string));
+    body.reset();
+    const auto& f = body.still(motion::playingPose(bow), string, 1.0);
+    renderer->draw(*f.pose, f.instruments);
     std::vector<std::uint8_t> rgb;
     renderer->readPixels(rgb);
     return rgb;

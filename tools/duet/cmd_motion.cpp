@@ -207,6 +207,7 @@ int cmdAvatar(int argc, char** argv) {
       {"--bow", "X", "without --poses: the bow arm from -1 (frog) to 1 (tip) (default 0)"},
       {"--string", "N", "the string bowed: 0 G, 1 D, 2 A, 3 E (default 2)"},
       {"--size", "WxH", "image size for --png (default 640x360)"},
+      {"--close-up", "HAND", "frame the left hand (on the neck) or the right (on the bow) instead of the whole player"},
       {"--help", "", "show this help"}};
   const std::string synopsis = "Usage: duet avatar --out avatar.glb | --png frame.png [--avatar FILE] [--poses poses.csv --time T]";
   const auto a = duet::app::parseTable("duet avatar", synopsis, opts, argc, argv, 2);
@@ -236,6 +237,15 @@ int cmdAvatar(int argc, char** argv) {
     animator::render::RendererConfig rc;
     rc.width = w;
     rc.height = h;
+    if (auto hand = a.get("--close-up")) {
+      if (*hand != "left" && *hand != "right") throw duet::UsageError("--close-up must be left or right");
+      // From in front, a little above and to the side: the hand and what it holds.
+      const bool left = *hand == "left";
+      rc.target = f.pose->head[left ? animator::motion::kBLHand : animator::motion::kBRHand];
+      if (left) rc.target = 0.5 * (rc.target + f.instruments.violin * Eigen::Vector3d(0, 0.42, 0.05));
+      rc.eye = rc.target + Eigen::Vector3d(left ? 0.20 : -0.20, 0.12, 0.38);
+      rc.fovDegrees = 30;
+    }
     animator::render::Renderer r(rc, av);
     r.draw(*f.pose, f.instruments);
     std::vector<std::uint8_t> rgb;

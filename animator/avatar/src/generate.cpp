@@ -110,11 +110,30 @@ Avatar makeDefaultAvatar() {
                lo = side ? kBRLowerArm : kBLLowerArm, ha = side ? kBRHand : kBLHand,
                ul = side ? kBRUpperLeg : kBLUpperLeg, ll = side ? kBRLowerLeg : kBLLowerLeg,
                ft = side ? kBRFoot : kBLFoot;
-    const Vector3d handTail = side ? av.rig.rightHandTail : av.rig.leftHandTail;
     tube(shirt, R[sh], R[up], 0.06, 0.06, sh, kBChest, 0.3);
     tube(shirt, R[up], R[lo], 0.055, 0.045, up, sh, 0.25);
     tube(shirt, R[lo], R[ha] - 0.02 * (R[ha] - R[lo]).normalized(), 0.045, 0.035, lo, up, 0.2);
-    tube(skin, R[ha] - 0.02 * (R[ha] - R[lo]).normalized(), handTail, 0.03, 0.025, ha, lo, 0.25, 0.45, Vector3d::UnitY());
+    // The hand: a flat palm from the wrist to the knuckles, wide across them, and a tube per
+    // phalanx (bending with its bone, blending into the one before), rounded at the tips.
+    const Vector3d wristIn = R[ha] - 0.02 * (R[ha] - R[lo]).normalized();
+    Vector3d knuckles = Vector3d::Zero();
+    for (int f = 1; f < kFingers; ++f) knuckles += R[fingerBone(side, f, 0)] / 4.0;
+    tube(skin, wristIn, knuckles, 0.028, 0.036, ha, lo, 0.25, 0.38, Vector3d::UnitZ(), 12, 4);
+    static const double radius[kFingers][3] = {
+        {0.013, 0.0105, 0.0095}, {0.0095, 0.0085, 0.0078}, {0.0098, 0.0088, 0.008}, {0.0093, 0.0083, 0.0076}, {0.0083, 0.0074, 0.0068}};
+    for (int f = 0; f < kFingers; ++f) {
+      for (int j = 0; j < 3; ++j) {
+        const Bone b = fingerBone(side, f, j);
+        const Vector3d from = R[b];
+        const Vector3d to = j < 2 ? R[fingerBone(side, f, j + 1)] : av.rig.fingerTip[static_cast<std::size_t>(side * kFingers + f)];
+        const double r1 = j < 2 ? radius[f][j + 1] : 0.85 * radius[f][j];
+        tube(skin, from, to, radius[f][j], r1, b, j == 0 ? static_cast<int>(ha) : static_cast<int>(fingerBone(side, f, j - 1)), 0.3,
+             0.85, Vector3d::UnitZ(), 8, 3);
+      }
+      const Vector3d tip = av.rig.fingerTip[static_cast<std::size_t>(side * kFingers + f)];
+      const double rt = 0.85 * radius[f][2];
+      ellipsoid(skin, tip, Vector3d(rt, 0.85 * rt, rt), fingerBone(side, f, 2), 5, 8);
+    }
     tube(trousers, R[ul], R[ll], 0.075, 0.055, ul, kBHips, 0.2);
     tube(trousers, R[ll], R[ft], 0.055, 0.04, ll, ul, 0.2);
     tube(shirt, R[ft] + Vector3d(0, -0.04, -0.03), R[ft] + Vector3d(0, -0.05, 0.17), 0.04, 0.035, ft, ll, 0.0, 0.6,

@@ -342,7 +342,11 @@ Avatar loadGltf(const std::filesystem::path& path, const BoneMap& boneMap) {
     vrm0 = true;
     const auto& hb = it0->second.Get("humanoid").Get("humanBones");
     for (std::size_t i = 0; i < hb.ArrayLen(); ++i) {
-      const int b = boneByName(hb.Get(static_cast<int>(i)).Get("bone").Get<std::string>());
+      // VRM 0.x's thumb is Proximal, Intermediate, Distal; 1.0's (ours) Metacarpal, Proximal, Distal.
+      std::string name = hb.Get(static_cast<int>(i)).Get("bone").Get<std::string>();
+      if (name.ends_with("ThumbProximal")) name.replace(name.size() - 8, 8, "Metacarpal");
+      else if (name.ends_with("ThumbIntermediate")) name.replace(name.size() - 12, 12, "Proximal");
+      const int b = boneByName(name);
       if (b >= 0) nodeBone[hb.Get(static_cast<int>(i)).Get("node").GetNumberAsInt()] = b;
     }
   } else {
@@ -381,7 +385,8 @@ Avatar loadGltf(const std::filesystem::path& path, const BoneMap& boneMap) {
   std::string missing;
   using namespace motion;
   for (int b = 0; b < kBoneCount; ++b) {
-    const bool optional = b == kBLShoulder || b == kBRShoulder || b == kBLFoot || b == kBRFoot || b == kBChest;
+    const bool optional =
+        b == kBLShoulder || b == kBRShoulder || b == kBLFoot || b == kBRFoot || b == kBChest || b >= kBodyBoneCount;
     if (!have[static_cast<std::size_t>(b)] && !optional) missing += std::string(missing.empty() ? "" : ", ") + kBoneNames[static_cast<std::size_t>(b)];
   }
   if (!missing.empty())
@@ -396,6 +401,27 @@ Avatar loadGltf(const std::filesystem::path& path, const BoneMap& boneMap) {
   av.rig.leftHandTail = R[kBLHand] + 0.7 * (R[kBLHand] - R[kBLLowerArm]);
   av.rig.rightHandTail = R[kBRHand] + 0.7 * (R[kBRHand] - R[kBRLowerArm]);
   av.rig.headTail = R[kBHead] + Vector3d(0, 0.18, 0);
+  // Fingers the avatar lacks (many VRMs have no thumbs or no distal bones) stand where the
+  // project's own hand has them, from their nearest present ancestor, scaled to the forearm;
+  // their vertices follow that ancestor. Each tip continues its distal bone.
+  for (int side = 0; side < 2; ++side) {
+    const Bone hand = side == 0 ? kBLHand : kBRHand, lower = side == 0 ? kBLLowerArm : kBRLowerArm;
+    const double k = (R[hand] - R[lower]).norm() / std::max(1e-6, (standard.rest[hand] - standard.rest[lower]).norm());
+    for (int f = 0; f < kFingers; ++f) {
+      for (int j = 0; j < 3; ++j) {
+        const auto b = static_cast<std::size_t>(fingerBone(side, f, j));
+        if (have[b]) continue;
+        const auto anc = static_cast<std::size_t>(standard.parent[b]);
+        R[b] = R[anc] + k * (standard.rest[b] - standard.rest[anc]);
+      }
+      const auto d = static_cast<std::size_t>(fingerBone(side, f, 2)), m1 = static_cast<std::size_t>(fingerBone(side, f, 1));
+      const double tipLength = k * (standard.fingerTip[static_cast<std::size_t>(side * kFingers + f)] - standard.rest[d]).norm();
+      const Vector3d dir = R[d] - R[m1];
+      av.rig.fingerTip[static_cast<std::size_t>(side * kFingers + f)] =
+          dir.norm() > 1e-6 ? Vector3d(R[d] + tipLength * dir.normalized())
+                            : Vector3d(R[d] + k * (standard.fingerTip[static_cast<std::size_t>(side * kFingers + f)] - standard.rest[d]));
+    }
+  }
   // Skin joint -> bone: its own, else its nearest mapped ancestor's (fingers follow the hand).
   std::vector<int> jointToBone;
   for (int j : skin.joints) {

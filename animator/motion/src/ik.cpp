@@ -71,6 +71,31 @@ Rig Rig::standard() {
   }
   r.leftHandTail = Vector3d(0.89, 1.40, 0);
   r.rightHandTail = Vector3d(-0.89, 1.40, 0);
+  // The fingers, palms down (-y) and thumbs forward (+z): the knuckles 8-9 cm from the wrist,
+  // across the palm in z; phalanges of an adult's hand (the middle finger's tip at the hand's
+  // tail). The thumb leaves the wrist forward and out.
+  struct F { double x, z, l0, l1, l2; };
+  static const F fingers[4] = {{0.085, 0.027, 0.039, 0.023, 0.019}, {0.090, 0.008, 0.044, 0.026, 0.020},
+                               {0.086, -0.011, 0.041, 0.025, 0.019}, {0.078, -0.028, 0.031, 0.019, 0.017}};
+  for (int side = 0; side < 2; ++side) {
+    const double s = side == 0 ? 1.0 : -1.0;
+    const Bone hand = side == 0 ? kBLHand : kBRHand;
+    const Vector3d w = r.rest[hand];
+    const Vector3d thumb[4] = {w + Vector3d(s * 0.015, -0.010, 0.020), w + Vector3d(s * 0.050, -0.014, 0.043),
+                               w + Vector3d(s * 0.078, -0.016, 0.056), w + Vector3d(s * 0.101, -0.017, 0.065)};
+    for (int j = 0; j < 3; ++j) set(fingerBone(side, 0, j), j == 0 ? hand : fingerBone(side, 0, j - 1), thumb[j].x(), thumb[j].y(), thumb[j].z());
+    r.fingerTip[static_cast<std::size_t>(side * kFingers)] = thumb[3];
+    for (int f = 1; f < kFingers; ++f) {
+      const F& d = fingers[f - 1];
+      double x = d.x;
+      const double len[3] = {d.l0, d.l1, d.l2};
+      for (int j = 0; j < 3; ++j) {
+        set(fingerBone(side, f, j), j == 0 ? hand : fingerBone(side, f, j - 1), w.x() + s * x, w.y(), d.z);
+        x += len[j];
+      }
+      r.fingerTip[static_cast<std::size_t>(side * kFingers + f)] = Vector3d(w.x() + s * x, w.y(), d.z);
+    }
+  }
   r.headTail = Vector3d(0, 1.72, 0.01);
   return r;
 }
@@ -110,6 +135,37 @@ TwoBone solveTwoBone(const Vector3d& S, const Vector3d& target, const Vector3d& 
   out.wrist = S + reach * u;
   out.hinge = unitOr(u.cross(v), anyPerpendicular(u));
   return out;
+}
+
+void forwardKinematics(const Rig& rig, RigPose& pose, int first) noexcept {
+  for (int b = std::max(1, first); b < kBoneCount; ++b) {
+    const int par = rig.parent[b];
+    if (par < 0) continue;
+    pose.head[b] = pose.head[par] + pose.rotation[par] * (rig.rest[b] - rig.rest[par]);
+  }
+}
+
+void placeArm(const Rig& R, RigPose& pose, int side, const Vector3d& wrist, const Vector3d& pole, const Quaterniond& hand,
+              const IkConfig& cfg) noexcept {
+  const Bone up = side == 0 ? kBLUpperArm : kBRUpperArm, lo = side == 0 ? kBLLowerArm : kBRLowerArm,
+             ha = side == 0 ? kBLHand : kBRHand;
+  const double a = R.length(lo, up), b = R.length(ha, lo);
+  const Vector3d S = pose.head[up];
+  const Vector3d defaultPole = S + pose.rotation[kBChest] * Vector3d(0, -1, -0.5) * a;
+  const TwoBone tb = solveTwoBone(S, wrist, pole, defaultPole, a, b, cfg);
+  const Vector3d restAxisU = R.rest[lo] - R.rest[up], restAxisL = R.rest[ha] - R.rest[lo];
+  const Vector3d restHinge = unitOr(restAxisU.cross(Vector3d(0, -1, -0.5)), anyPerpendicular(restAxisU));
+  const Quaterniond qu = between(frame(tb.elbow - S, tb.hinge), frame(restAxisU, restHinge));
+  const Quaterniond ql = between(frame(tb.wrist - tb.elbow, tb.hinge), frame(restAxisL, restHinge));
+  if (!qu.coeffs().allFinite() || !ql.coeffs().allFinite() || !hand.coeffs().allFinite()) return;
+  pose.rotation[up] = qu;
+  pose.rotation[lo] = ql;
+  pose.rotation[ha] = hand.normalized();
+  for (int f = 0; f < kFingers; ++f)
+    for (int j = 0; j < 3; ++j) pose.rotation[fingerBone(side, f, j)] = pose.rotation[ha];
+  pose.head[lo] = pose.head[up] + qu * (R.rest[lo] - R.rest[up]);
+  pose.head[ha] = pose.head[lo] + ql * (R.rest[ha] - R.rest[lo]);
+  forwardKinematics(R, pose, fingerBone(side, 0, 0));
 }
 
 IkSolver::IkSolver(const Rig& rig, const IkConfig& cfg) : m_rig(rig), m_cfg(cfg) {
@@ -180,6 +236,9 @@ const RigPose& IkSolver::solve(const PoseFrame& src, double sourceScale) noexcep
     q[up] = between(frame(tb.elbow - S, tb.hinge), frame(restAxisU, restHinge));
     q[lo] = between(frame(tb.wrist - tb.elbow, tb.hinge), frame(restAxisL, restHinge));
     q[ha] = q[lo];
+    // The fingers move with the hand here (a HandPoser bends them afterwards).
+    for (int f = 0; f < kFingers; ++f)
+      for (int j = 0; j < 3; ++j) q[fingerBone(side, f, j)] = q[ha];
   }
   // Legs: thighs along the source, shins hanging.
   for (int side = 0; side < 2; ++side) {

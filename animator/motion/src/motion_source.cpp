@@ -7,7 +7,12 @@ namespace animator::motion {
 
 MotionSource::MotionSource(const std::vector<BowNote>& notes, const BeatGrid& grid,
                            std::optional<PoseSequence> poses, const GeneratorConfig& cfg)
-    : m_notes(notes), m_generated(generateMotion(notes, grid, cfg)), m_poses(std::move(poses)) {}
+    : m_notes(notes), m_generated(generateMotion(notes, grid, cfg)), m_poses(std::move(poses)) {
+  std::vector<int> keys;
+  keys.reserve(m_notes.size());
+  for (const auto& n : m_notes) keys.push_back(n.key);
+  m_stops = planFingering(keys);
+}
 
 MotionSource::MotionSource(const duet::midi::File& f, int violinTrack, std::optional<PoseSequence> poses,
                            const GeneratorConfig& cfg)
@@ -28,6 +33,32 @@ MotionSource::Frame MotionSource::at(double t) const {
   }
   const auto it = std::upper_bound(m_notes.begin(), m_notes.end(), t, [](double v, const BowNote& n) { return v < n.start; });
   f.sounding = it != m_notes.begin() && t < (it - 1)->end;
+  // The left hand: the note sounding, else the last one (lifted), and from just before the next
+  // onset the next one; the hand slides to a new position over the shift before it.
+  if (!m_notes.empty()) {
+    const double lead = m_hand.pressLeadSeconds, shift = 0.08;
+    const auto next = std::upper_bound(m_notes.begin(), m_notes.end(), t + lead, [](double v, const BowNote& n) { return v < n.start; });
+    const std::size_t i = next == m_notes.begin() ? 0 : static_cast<std::size_t>(next - m_notes.begin()) - 1;
+    const auto& n = m_notes[i];
+    const Stop& st = m_stops[i];
+    f.left.stop = st;
+    f.left.pressed = t >= n.start - lead && t < n.end && st.finger > 0;
+    f.left.handSemitones = positionBase(st.position);
+    if (i + 1 < m_notes.size() && m_stops[i + 1].position != st.position) {
+      const double until = m_notes[i + 1].start - lead;
+      const double a = std::clamp(1.0 - (until - t) / shift, 0.0, 1.0);
+      const double e = a * a * (3 - 2 * a);
+      f.left.handSemitones += e * (positionBase(m_stops[i + 1].position) - positionBase(st.position));
+    }
+    if (f.left.pressed && n.end - n.start >= m_hand.vibratoMinSeconds && t - n.start >= m_hand.vibratoDelaySeconds)
+      f.left.vibrato = m_hand.vibratoMetres * std::sin(2 * M_PI * m_hand.vibratoHz * (t - n.start));
+  }
+  // A bow change: the nearest stroke boundary.
+  double nearest = 1e9;
+  auto st = std::lower_bound(g.strokes.begin(), g.strokes.end(), t - 0.1, [](const Stroke& s, double v) { return s.end < v; });
+  for (int k = 0; k < 3 && st != g.strokes.end(); ++k, ++st)
+    nearest = std::min({nearest, std::abs(t - st->start), std::abs(t - st->end)});
+  f.bowChange = std::clamp(1.0 - nearest / 0.1, 0.0, 1.0);
   if (m_poses) f.pose = m_poses->at(t);
   return f;
 }

@@ -11,6 +11,8 @@
 
 namespace animator::render {
 namespace {
+constexpr int kMaxJoints = 64;  // the shader's joint array (uJoint[64] below)
+static_assert(motion::kBoneCount <= kMaxJoints, "the shader's joint array is too small for the rig");
 using Eigen::Matrix4f;
 using Eigen::Vector3f;
 
@@ -19,7 +21,7 @@ layout(location = 0) in vec3 aPos;
 layout(location = 1) in vec3 aNormal;
 layout(location = 2) in uvec4 aJoints;
 layout(location = 3) in vec4 aWeights;
-layout(std140) uniform Joints { mat4 uJoint[32]; };
+layout(std140) uniform Joints { mat4 uJoint[64]; };
 uniform mat4 uViewProj;
 uniform mat4 uModel;
 uniform int uSkinned;
@@ -195,7 +197,7 @@ Renderer::Renderer(const RendererConfig& cfg, const avatar::Avatar& avatar)
   glUniformBlockBinding(g.program, glGetUniformBlockIndex(g.program, "Joints"), 0);
   glGenBuffers(1, &g.ubo);
   glBindBuffer(GL_UNIFORM_BUFFER, g.ubo);
-  glBufferData(GL_UNIFORM_BUFFER, 32 * 64, nullptr, GL_DYNAMIC_DRAW);
+  glBufferData(GL_UNIFORM_BUFFER, kMaxJoints * 64, nullptr, GL_DYNAMIC_DRAW);
   glBindBufferBase(GL_UNIFORM_BUFFER, 0, g.ubo);
   // The off-screen target, exactly the requested size.
   glGenFramebuffers(1, &g.fbo);
@@ -247,7 +249,7 @@ void Renderer::draw(const motion::RigPose& pose, const motion::InstrumentPose& i
   auto& g = *m_gl;
   glfwMakeContextCurrent(g.window);
   // Joint matrices: head * rotation * (v - rest).
-  std::array<Matrix4f, 32> joints;
+  std::array<Matrix4f, kMaxJoints> joints;
   for (auto& j : joints) j.setIdentity();
   for (int b = 0; b < motion::kBoneCount; ++b) {
     Eigen::Affine3d a = Eigen::Translation3d(pose.head[static_cast<std::size_t>(b)]) *

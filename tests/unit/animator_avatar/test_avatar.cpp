@@ -164,7 +164,13 @@ nlohmann::json asVrm(const fs::path& gltf, bool vrm0) {
     for (int b = 0; b < motion::kBoneCount; ++b)
       if (name == motion::kBoneNames[b]) {
         j["nodes"][n]["name"] = "J_Bip_" + std::to_string(b);
-        if (vrm0) bones.push_back({{"bone", name}, {"node", n}});
+        if (vrm0) {
+          // VRM 0.x names the thumb's bones Proximal, Intermediate, Distal.
+          std::string v0 = name;
+          if (v0.ends_with("ThumbProximal")) v0.replace(v0.size() - 8, 8, "Intermediate");
+          else if (v0.ends_with("ThumbMetacarpal")) v0.replace(v0.size() - 10, 10, "Proximal");
+          bones.push_back({{"bone", v0}, {"node", n}});
+        }
         else bones[name] = {{"node", n}};
       }
   }

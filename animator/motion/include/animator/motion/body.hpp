@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "animator/motion/binding.hpp"
+#include "animator/motion/hands.hpp"
 #include "animator/motion/ik.hpp"
 #include "animator/motion/motion_source.hpp"
 #include "common/midi.hpp"
@@ -34,6 +35,7 @@ class Body {
     int string = 2;
     double bow = 0;
     bool sounding = false;
+    LeftHand left;  // what the left hand plays
   };
   // The body at reference time `refS` (IK keeps state between frames: call in time order).
   const Frame& at(double refS) noexcept;
@@ -47,6 +49,8 @@ class Body {
  private:
   std::optional<MotionSource> m_source;
   IkSolver m_ik;
+  HandPoser m_hands;
+  RigPose m_posed;  // the solver's pose with the hands on the instruments
   BindingConfig m_binding;
   Frame m_frame;
 };

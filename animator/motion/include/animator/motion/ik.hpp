@@ -27,18 +27,49 @@
 
 namespace animator::motion {
 
-// The humanoid bones the binder drives, named as VRM's humanoid map names them.
+// The humanoid bones the binder drives, named as VRM 1.0's humanoid map names them (VRM 0.x's
+// thumb is Proximal, Intermediate, Distal where 1.0's is Metacarpal, Proximal, Distal). The
+// fingers follow the body: each hand's thumb, index, middle, ring and little finger, three
+// joints each, from the hand out; a bone's parent always comes before it.
 enum Bone : int {
   kBHips, kBSpine, kBChest, kBNeck, kBHead,
   kBLShoulder, kBLUpperArm, kBLLowerArm, kBLHand,
   kBRShoulder, kBRUpperArm, kBRLowerArm, kBRHand,
-  kBLUpperLeg, kBLLowerLeg, kBLFoot, kBRUpperLeg, kBRLowerLeg, kBRFoot, kBoneCount
+  kBLUpperLeg, kBLLowerLeg, kBLFoot, kBRUpperLeg, kBRLowerLeg, kBRFoot,
+  kBLThumbMetacarpal, kBLThumbProximal, kBLThumbDistal,
+  kBLIndexProximal, kBLIndexIntermediate, kBLIndexDistal,
+  kBLMiddleProximal, kBLMiddleIntermediate, kBLMiddleDistal,
+  kBLRingProximal, kBLRingIntermediate, kBLRingDistal,
+  kBLLittleProximal, kBLLittleIntermediate, kBLLittleDistal,
+  kBRThumbMetacarpal, kBRThumbProximal, kBRThumbDistal,
+  kBRIndexProximal, kBRIndexIntermediate, kBRIndexDistal,
+  kBRMiddleProximal, kBRMiddleIntermediate, kBRMiddleDistal,
+  kBRRingProximal, kBRRingIntermediate, kBRRingDistal,
+  kBRLittleProximal, kBRLittleIntermediate, kBRLittleDistal,
+  kBoneCount
 };
+inline constexpr int kBodyBoneCount = kBLThumbMetacarpal;  // the bones before the fingers
 inline constexpr std::array<const char*, kBoneCount> kBoneNames = {
     "hips", "spine", "chest", "neck", "head",
     "leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand",
     "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",
-    "leftUpperLeg", "leftLowerLeg", "leftFoot", "rightUpperLeg", "rightLowerLeg", "rightFoot"};
+    "leftUpperLeg", "leftLowerLeg", "leftFoot", "rightUpperLeg", "rightLowerLeg", "rightFoot",
+    "leftThumbMetacarpal", "leftThumbProximal", "leftThumbDistal",
+    "leftIndexProximal", "leftIndexIntermediate", "leftIndexDistal",
+    "leftMiddleProximal", "leftMiddleIntermediate", "leftMiddleDistal",
+    "leftRingProximal", "leftRingIntermediate", "leftRingDistal",
+    "leftLittleProximal", "leftLittleIntermediate", "leftLittleDistal",
+    "rightThumbMetacarpal", "rightThumbProximal", "rightThumbDistal",
+    "rightIndexProximal", "rightIndexIntermediate", "rightIndexDistal",
+    "rightMiddleProximal", "rightMiddleIntermediate", "rightMiddleDistal",
+    "rightRingProximal", "rightRingIntermediate", "rightRingDistal",
+    "rightLittleProximal", "rightLittleIntermediate", "rightLittleDistal"};
+
+// Fingers: 0 thumb, 1 index, 2 middle, 3 ring, 4 little; joints 0..2 from the hand out.
+inline constexpr int kFingers = 5;
+constexpr Bone fingerBone(int side, int finger, int joint) {  // side 0 left, 1 right
+  return static_cast<Bone>((side == 0 ? kBLThumbMetacarpal : kBRThumbMetacarpal) + 3 * finger + joint);
+}
 
 // An avatar's skeleton in its rest pose: each bone's head (joint) position in the avatar's
 // space (metres, y up, facing +z, its left at +x) and its parent. A bone's tail is its child's
@@ -47,7 +78,9 @@ struct Rig {
   std::array<int, kBoneCount> parent{};
   std::array<Eigen::Vector3d, kBoneCount> rest{};
   Eigen::Vector3d leftHandTail, rightHandTail, headTail;
-  // The project's own avatar: an adult of 1.72 m in a T-pose.
+  // Each finger's tip in the rest pose (the distal bone's tail): [side * kFingers + finger].
+  std::array<Eigen::Vector3d, 2 * kFingers> fingerTip{};
+  // The project's own avatar: an adult of 1.72 m in a T-pose, palms down, thumbs forward.
   static Rig standard();
   double length(Bone child, Bone parentBone) const { return (rest[child] - rest[parentBone]).norm(); }
 };
@@ -78,6 +111,15 @@ struct TwoBone {
 // toward `pole` (else toward `defaultPole`). Never returns NaN, whatever the input.
 TwoBone solveTwoBone(const Eigen::Vector3d& shoulder, const Eigen::Vector3d& target, const Eigen::Vector3d& pole,
                      const Eigen::Vector3d& defaultPole, double a, double b, const IkConfig& cfg);
+
+// Every bone's head from its parent's head and rotation (the rest offsets), bones from `first`
+// on (a bone's parent comes before it).
+void forwardKinematics(const Rig& rig, RigPose& pose, int first = 1) noexcept;
+// Re-aims one arm of a solved pose (side 0 left, 1 right): the wrist at `wrist` (as near as the
+// arm reaches), the elbow bending toward `pole`, the hand turned to `hand` (global, relative to
+// the rest pose) and its fingers with it; the arm's and fingers' heads by forward kinematics.
+void placeArm(const Rig& rig, RigPose& pose, int side, const Eigen::Vector3d& wrist, const Eigen::Vector3d& pole,
+              const Eigen::Quaterniond& hand, const IkConfig& cfg = {}) noexcept;
 
 class IkSolver {
  public:

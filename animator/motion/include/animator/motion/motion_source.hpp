@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "animator/motion/generator.hpp"
+#include "animator/motion/hands.hpp"
 #include "animator/motion/pose.hpp"
 #include "common/midi.hpp"
 
@@ -24,12 +25,16 @@ class MotionSource {
     int string = 2;        // 0 G .. 3 E
     double bow = 0;        // -1 frog .. +1 tip (the generator's; a pose file has its own)
     bool sounding = false;
+    LeftHand left;          // the left hand's note and place (hands.hpp)
+    double bowChange = 0;   // 1 at a bow change, 0 from 0.1 s away
   };
   Frame at(double refS) const;
   bool hasPoseFile() const { return m_poses.has_value(); }
 
  private:
   std::vector<BowNote> m_notes;
+  std::vector<Stop> m_stops;  // the notes' fingering
+  HandConfig m_hand;
   GeneratedMotion m_generated;
   std::optional<PoseSequence> m_poses;
 };

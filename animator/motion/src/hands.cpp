@@ -1,0 +1,158 @@
+#include "animator/motion/hands.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace animator::motion {
+using Eigen::AngleAxisd;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+namespace {
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+// Joint limits (degrees): the knuckle, the middle and the last joint; the thumb's own.
+constexpr double kFlexMin[2][3] = {{-15, 0, 0}, {-20, 0, 0}};
+constexpr double kFlexMax[2][3] = {{90, 105, 80}, {60, 70, 80}};
+constexpr double kSpreadMax = 25;
+constexpr int kIterations = 16;
+
+// The signed angle about `axis` from a to b, both projected onto the plane normal to it.
+double angleAbout(const Vector3d& axis, const Vector3d& a, const Vector3d& b) {
+  const Vector3d pa = a - a.dot(axis) * axis, pb = b - b.dot(axis) * axis;
+  if (pa.norm() < 1e-9 || pb.norm() < 1e-9) return 0;
+  return std::atan2(axis.dot(pa.cross(pb)), pa.dot(pb));
+}
+}  // namespace
+
+Vector3d ViolinGeometry::stringPoint(int string, double fromBridge) const {
+  const double u = std::clamp(fromBridge, 0.0, 1.0);
+  const double across = (1.5 - std::clamp(string, 0, 3)) / 1.5;  // G +1 .. E -1
+  const double spread = bridgeSpread + u * (nutSpread - bridgeSpread);
+  return Vector3d(across * spread, bridgeY + u * (nutY - bridgeY), bridgeZ + u * (nutZ - bridgeZ));
+}
+
+double ViolinGeometry::fingerboardTop(double y) const {
+  const double u = std::clamp((y - bridgeY) / (nutY - bridgeY), 0.0, 1.0);
+  return bridgeZ + u * (nutZ - bridgeZ) - fingerboardClearance;
+}
+
+HandPoser::HandPoser(const Rig& rig, const HandConfig& cfg, const ViolinGeometry& geo) : m_rig(rig), m_cfg(cfg), m_geo(geo) {}
+
+Vector3d HandPoser::fingertip(const RigPose& pose, int side, int finger) const {
+  const auto d = static_cast<std::size_t>(fingerBone(side, finger, 2));
+  return pose.head[d] + pose.rotation[d] * (m_rig.fingerTip[static_cast<std::size_t>(side * kFingers + finger)] - m_rig.rest[d]);
+}
+
+void HandPoser::solveFinger(RigPose& pose, int side, int finger, const Vector3d& target) const noexcept {
+  const Bone hand = side == 0 ? kBLHand : kBRHand;
+  const Quaterniond qh = pose.rotation[hand];
+  std::array<std::size_t, 3> b{};
+  for (int j = 0; j < 3; ++j) b[static_cast<std::size_t>(j)] = static_cast<std::size_t>(fingerBone(side, finger, j));
+  const Vector3d tipRest = m_rig.fingerTip[static_cast<std::size_t>(side * kFingers + finger)];
+  // The finger's hinge in the hand's rest frame: across its direction and the palm's normal.
+  const Vector3d palm(0, -1, 0);
+  const Vector3d dir = (tipRest - m_rig.rest[b[0]]).normalized();
+  const Vector3d hinge = dir.cross(palm).normalized();
+  const int kind = finger == 0 ? 1 : 0;
+  double flex[3] = {0, 0, 0}, spread = 0;
+  auto pose3 = [&] {
+    Quaterniond q = qh * Quaterniond(AngleAxisd(spread, palm)) * Quaterniond(AngleAxisd(flex[0], hinge));
+    pose.rotation[b[0]] = q;
+    for (int j = 1; j < 3; ++j) {
+      pose.head[b[static_cast<std::size_t>(j)]] =
+          pose.head[b[static_cast<std::size_t>(j - 1)]] + q * (m_rig.rest[b[static_cast<std::size_t>(j)]] - m_rig.rest[b[static_cast<std::size_t>(j - 1)]]);
+      q = q * Quaterniond(AngleAxisd(flex[j], hinge));
+      pose.rotation[b[static_cast<std::size_t>(j)]] = q;
+    }
+  };
+  auto tip = [&] { return Vector3d(pose.head[b[2]] + pose.rotation[b[2]] * (tipRest - m_rig.rest[b[2]])); };
+  // Start curled (a natural hand), then descend.
+  flex[0] = 25 * kDeg;
+  flex[1] = 35 * kDeg;
+  flex[2] = 20 * kDeg;
+  pose3();
+  if (!target.allFinite()) return;
+  for (int it = 0; it < kIterations; ++it) {
+    for (int j = 2; j >= 0; --j) {
+      const auto bj = b[static_cast<std::size_t>(j)];
+      // The hinge in the world: turned by the bones before this joint.
+      const Quaterniond parent = j == 0 ? Quaterniond(qh * Quaterniond(AngleAxisd(spread, palm))) : pose.rotation[b[static_cast<std::size_t>(j - 1)]];
+      const Vector3d axis = (parent * hinge).normalized();
+      flex[j] = std::clamp(flex[j] + angleAbout(axis, tip() - pose.head[bj], target - pose.head[bj]), kFlexMin[kind][j] * kDeg,
+                           kFlexMax[kind][j] * kDeg);
+      pose3();
+    }
+    const Vector3d axis = (qh * palm).normalized();
+    spread = std::clamp(spread + angleAbout(axis, tip() - pose.head[b[0]], target - pose.head[b[0]]), -kSpreadMax * kDeg,
+                        kSpreadMax * kDeg);
+    pose3();
+  }
+}
+
+void HandPoser::apply(RigPose& pose, const InstrumentPose& inst, const LeftHand& left, double bowChange) const noexcept {
+  const auto& V = inst.violin;
+  const Eigen::Matrix3d rv = V.rotation();
+  // The left hand: its rest axes (x wrist -> knuckles, y the back of the hand, z toward the
+  // index) to the violin's z (up out of the top), x (the G side) and y (the scroll).
+  Eigen::Matrix3d m;
+  m.col(0) = Vector3d::UnitZ();
+  m.col(1) = Vector3d::UnitX();
+  m.col(2) = Vector3d::UnitY();
+  const Quaterniond qHand = Quaterniond(rv * m).normalized();
+  const int s = std::clamp(left.stop.string, 0, 3);
+  // The middle of the position's stops, continuous in the hand's (eased) semitones.
+  const double yMid = m_geo.bridgeY + (m_geo.nutY - m_geo.bridgeY) * std::pow(2.0, -(left.handSemitones + 2.5) / 12.0);
+  Vector3d knucklesRest = Vector3d::Zero();
+  for (int f = 1; f < kFingers; ++f) knucklesRest += m_rig.rest[fingerBone(0, f, 0)] / 4.0;
+  // The hand leans toward the playing finger: its knuckle toward its stop (the stops of a
+  // position span more of the neck than the knuckles do).
+  double yKnuckles = yMid + m_cfg.knuckleAlong;
+  if (left.stop.finger > 0 && left.stop.finger < kFingers) {
+    const double offset = (m_rig.rest[fingerBone(0, left.stop.finger, 0)] - knucklesRest).z();  // rest z: along the neck
+    const double toward = m_geo.stop(std::clamp(left.stop.string, 0, 3), left.stop.semitones).y() - offset;
+    yKnuckles += std::clamp(m_cfg.handFollow, 0.0, 1.0) * (toward - yKnuckles);
+  }
+  const Vector3d knucklesV(m_cfg.knuckleOut, yKnuckles, m_cfg.knuckleUp);
+  const Vector3d wrist = V * knucklesV - qHand * (knucklesRest - m_rig.rest[kBLHand]);
+  placeArm(m_rig, pose, 0, wrist, pose.head[kBLLowerArm], qHand);
+  // The fingers: the playing one to its stop (pressed, rocking on a long note), the others
+  // above their places on the same string, the thumb under the neck.
+  const Vector3d alongString = (V.linear() * Vector3d::UnitY()).normalized();
+  const Vector3d up = (V.linear() * Vector3d::UnitZ()).normalized();
+  static const int nominal[kFingers] = {0, 0, 2, 3, 5};
+  const int base = static_cast<int>(std::lround(left.handSemitones));
+  for (int f = 1; f < kFingers; ++f) {
+    const bool playing = left.stop.finger == f;
+    const int n = playing ? left.stop.semitones : base + nominal[f];
+    Vector3d target = V * m_geo.stop(s, n);
+    if (playing && left.pressed) target += -m_cfg.pressMetres * up - left.vibrato * alongString;
+    else target += m_cfg.hoverMetres * up;
+    solveFinger(pose, 0, f, target);
+  }
+  const Vector3d thumbV(0.013, m_geo.stop(s, base + 1).y(), m_geo.nutZ - 0.030);
+  solveFinger(pose, 0, 0, V * thumbV);
+  // The right hand: the bow grip, a little more curled at a bow change.
+  const double extra = std::clamp(bowChange, 0.0, 1.0) * m_cfg.bowChangeFlexDegrees * kDeg;
+  static const double grip[kFingers][3] = {{20, 35, 30}, {40, 55, 25}, {45, 70, 30}, {45, 75, 35}, {60, 60, 20}};
+  const Bone rh = kBRHand;
+  const Vector3d palm(0, -1, 0);
+  for (int f = 0; f < kFingers; ++f) {
+    const auto b0 = static_cast<std::size_t>(fingerBone(1, f, 0));
+    const Vector3d tipRest = m_rig.fingerTip[static_cast<std::size_t>(kFingers + f)];
+    const Vector3d hinge = (tipRest - m_rig.rest[b0]).normalized().cross(palm).normalized();
+    Quaterniond q = pose.rotation[rh];
+    for (int j = 0; j < 3; ++j) {
+      const auto bj = static_cast<std::size_t>(fingerBone(1, f, j));
+      if (j > 0) {
+        const auto bp = static_cast<std::size_t>(fingerBone(1, f, j - 1));
+        pose.head[bj] = pose.head[bp] + q * (m_rig.rest[bj] - m_rig.rest[bp]);
+      } else {
+        pose.head[bj] = pose.head[rh] + pose.rotation[rh] * (m_rig.rest[bj] - m_rig.rest[rh]);
+      }
+      q = q * Quaterniond(AngleAxisd(grip[f][j] * kDeg + (j == 0 && f > 0 ? extra : 0.0), hinge));
+      pose.rotation[bj] = q;
+    }
+  }
+}
+
+}  // namespace animator::motion

@@ -1,0 +1,179 @@
+// animator_motion: the fingering (string, position, finger per note) and the hands that play it
+// (hands.hpp): the left fingertips on the stops of a passage, nothing through the neck, the hand
+// sliding on shifts, vibrato, the bow grip; the rig's 15 finger joints per hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "alloc_counter.hpp"
+#include "animator/motion/body.hpp"
+
+using namespace animator;
+using motion::Stop;
+
+TEST(Fingering, OpenStringsFirstPositionAndShiftsOnlyWhereNeeded) {
+  // A D major scale from D4 to D5 lies in first position: D open, E 1, F# 2, G 3, A open (or 4
+  // on D), B 1, C# 2, D 3 on the A string.
+  const std::vector<int> scale = {62, 64, 66, 67, 69, 71, 73, 74};
+  const auto f = motion::planFingering(scale);
+  ASSERT_EQ(f.size(), scale.size());
+  for (const auto& s : f) EXPECT_EQ(s.position, 1);
+  EXPECT_EQ(f[0].finger, 0);
+  EXPECT_EQ(f[0].string, 1);
+  EXPECT_EQ(f[1].finger, 1);
+  EXPECT_EQ(f[2].finger, 2);
+  EXPECT_EQ(f[3].finger, 3);
+  EXPECT_EQ(f[5].string, 2);
+  EXPECT_EQ(f[5].finger, 1);
+  EXPECT_EQ(f[7].finger, 3);
+  // Every stop is the pitch: open string + semitones.
+  for (std::size_t i = 0; i < f.size(); ++i)
+    EXPECT_EQ(motion::kOpenStrings[static_cast<std::size_t>(f[i].string)] + f[i].semitones, scale[i]);
+  // High on the E string: the hand goes up, and once there it stays for a passage there.
+  const std::vector<int> high = {86, 88, 86, 84, 86, 88, 89, 88};
+  const auto h = motion::planFingering(high);
+  for (const auto& s : h) {
+    EXPECT_GE(s.position, 3);
+    EXPECT_EQ(s.string, 3);
+  }
+  std::set<int> positions;
+  for (const auto& s : h) positions.insert(s.position);
+  EXPECT_EQ(positions.size(), 1u) << "no needless shifts within one hand's reach";
+  // Out of range either way: flagged, not a crash.
+  const auto o = motion::planFingering({40, 110});
+  EXPECT_TRUE(o[0].outOfRange);
+  EXPECT_TRUE(o[1].outOfRange);
+  EXPECT_TRUE(motion::planFingering({}).empty());
+  // 12-TET: the octave's stop halves the string; a fifth leaves two thirds.
+  EXPECT_NEAR(motion::stopFromBridge(12), 0.5, 1e-12);
+  EXPECT_NEAR(motion::stopFromBridge(7), 2.0 / 3.0, 2e-3);
+}
+
+TEST(Hands, TheRigHasFifteenFingerJointsPerHandNamedAsVrm) {
+  const auto rig = motion::Rig::standard();
+  int named = 0;
+  for (int side = 0; side < 2; ++side)
+    for (int f = 0; f < motion::kFingers; ++f)
+      for (int j = 0; j < 3; ++j) {
+        const auto b = motion::fingerBone(side, f, j);
+        const std::string name = motion::kBoneNames[static_cast<std::size_t>(b)];
+        EXPECT_EQ(name.rfind(side == 0 ? "left" : "right", 0), 0u) << name;
+        EXPECT_LT(rig.parent[b], b);  // parents first
+        EXPECT_GT((rig.rest[b] - rig.rest[rig.parent[b]]).norm(), 0.005) << name;
+        ++named;
+      }
+  EXPECT_EQ(named, 30);
+}
+
+namespace {
+// A passage across the strings and positions, one note every 0.4 s.
+std::vector<motion::BowNote> passage() {
+  const int keys[] = {62, 64, 66, 67, 69, 71, 73, 74, 76, 78, 79, 81, 83, 85, 86, 79, 71, 64, 57, 60, 72, 84};
+  std::vector<motion::BowNote> out;
+  double t = 0.5;
+  for (int k : keys) {
+    out.push_back({t, t + 0.36, k, 80, false});
+    t += 0.4;
+  }
+  return out;
+}
+}  // namespace
+
+TEST(Hands, LeftFingertipsReachTheStopsAndNothingPassesThroughTheNeck) {
+  const auto rig = motion::Rig::standard();
+  const auto notes = passage();
+  motion::Body body(rig, motion::MotionSource(notes, motion::BeatGrid::regular(0.5, 4, 12), std::nullopt));
+  const motion::HandPoser hands(rig);
+  const auto& geo = hands.geometry();
+  int stopped = 0;
+  double worst = 0;
+  for (const auto& n : notes) {
+    const double t = n.start + 0.1;  // the finger is down
+    const auto& fr = body.at(t);
+    const auto& left = fr.left;
+    const Eigen::Affine3d toViolin = fr.instruments.violin.inverse();
+    // Nothing goes through the fingerboard: every left fingertip and finger joint above it.
+    for (int f = 1; f < motion::kFingers; ++f) {
+      for (int j = 0; j < 3; ++j) {
+        const Eigen::Vector3d p = toViolin * fr.pose->head[motion::fingerBone(0, f, j)];
+        if (std::abs(p.x()) < 0.02 && p.y() > geo.fingerboardEndY && p.y() < geo.nutY) {
+          EXPECT_GE(p.z(), geo.fingerboardTop(p.y()) - 0.003) << "finger " << f << " joint " << j << " at t " << t;
+        }
+      }
+      const Eigen::Vector3d tip = toViolin * hands.fingertip(*fr.pose, 0, f);
+      if (std::abs(tip.x()) < 0.02 && tip.y() > geo.fingerboardEndY && tip.y() < geo.nutY) {
+        EXPECT_GE(tip.z(), geo.fingerboardTop(tip.y()) - 0.003) << "fingertip " << f << " at t " << t;
+      }
+    }
+    if (left.stop.finger == 0) continue;
+    ASSERT_TRUE(left.pressed) << t;
+    ++stopped;
+    // The playing fingertip on its string at the pitch's stop (12-TET from the bridge).
+    const Eigen::Vector3d tip = toViolin * hands.fingertip(*fr.pose, 0, left.stop.finger);
+    const Eigen::Vector3d stop = geo.stop(left.stop.string, left.stop.semitones);
+    const double d = (tip - stop).norm();
+    worst = std::max(worst, d);
+    EXPECT_LT(d, 0.005) << "key " << n.key << " string " << left.stop.string << " finger " << left.stop.finger
+                        << " position " << left.stop.position;
+  }
+  EXPECT_GE(stopped, 12);
+  std::printf("[ figures ] %d stopped notes: the playing fingertip at most %.1f mm from its stop\n", stopped, 1e3 * worst);
+}
+
+TEST(Hands, TheHandSlidesOnAShiftAndRocksOnALongNote) {
+  // A D major scale in first position (short notes), then a long E6 high on the E string (a
+  // shift), held 1.5 s.
+  std::vector<motion::BowNote> notes;
+  double t = 0.5;
+  for (int k : {62, 64, 66, 67, 69, 71, 73, 74}) {
+    notes.push_back({t, t + 0.25, k, 80, false});
+    t += 0.3;
+  }
+  const double high = t;
+  notes.push_back({high, high + 1.5, 88, 80, false});
+  motion::MotionSource src(notes, motion::BeatGrid::regular(0.5, 4, 6), std::nullopt);
+  const auto a = src.at(high - 0.3 + 0.05), b = src.at(high + 0.5);
+  EXPECT_EQ(a.left.stop.position, 1);
+  EXPECT_GE(b.left.stop.position, 4);
+  EXPECT_LT(a.left.handSemitones, b.left.handSemitones);
+  // Mid-shift (it ends as the finger lands, pressLeadSeconds before the onset): in between.
+  const auto m = src.at(high - 0.03 - 0.04);
+  EXPECT_GT(m.left.handSemitones, a.left.handSemitones);
+  EXPECT_LT(m.left.handSemitones, b.left.handSemitones);
+  // Vibrato on the long note, none on the short ones.
+  double lo = 1, hi = -1;
+  for (double x = high + 0.2; x < high + 1.4; x += 0.01) {
+    const double v = src.at(x).left.vibrato;
+    lo = std::min(lo, v), hi = std::max(hi, v);
+  }
+  EXPECT_GT(hi - lo, 0.003);
+  EXPECT_EQ(src.at(0.65).left.vibrato, 0.0);
+  // Between notes the finger lifts.
+  EXPECT_FALSE(src.at(0.5 + 0.26).left.pressed);
+}
+
+TEST(Hands, TheBowHandCurlsAroundTheStickAndMoreAtABowChange) {
+  const auto rig = motion::Rig::standard();
+  motion::IkSolver ik(rig);
+  const auto solved = ik.solve(motion::playingPose(0.2), 1.0);
+  const auto inst = motion::bindInstruments(solved, 2);
+  const motion::HandPoser hands(rig);
+  motion::LeftHand left;
+  auto open = solved, change = solved;
+  hands.apply(open, inst, left, 0.0);
+  hands.apply(change, inst, left, 1.0);
+  // The right fingertips are nearer the palm than a flat hand's, and nearer still at a change.
+  const Eigen::Vector3d wrist = solved.head[motion::kBRHand];
+  for (int f = 1; f < motion::kFingers; ++f) {
+    const double flat = (rig.fingerTip[static_cast<std::size_t>(motion::kFingers + f)] - rig.rest[motion::kBRHand]).norm();
+    const double curled = (hands.fingertip(open, 1, f) - wrist).norm();
+    EXPECT_LT(curled, 0.85 * flat) << f;
+    EXPECT_LT((hands.fingertip(change, 1, f) - wrist).norm(), curled) << f;
+  }
+  // No allocation per frame.
+  auto p = solved;
+  const std::size_t before = duet::test::allocationsOnThisThread();
+  for (int i = 0; i < 10; ++i) hands.apply(p, inst, left, 0.5);
+  EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}
