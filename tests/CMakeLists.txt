@@ -49,7 +49,8 @@ gtest_discover_tests(duet_rt_tests DISCOVERY_TIMEOUT 60)
 add_executable(duet_render_tests render/test_render.cpp)
 target_link_libraries(duet_render_tests PRIVATE animator_render plot GTest::gtest_main)
 target_include_directories(duet_render_tests PRIVATE support)
-target_compile_definitions(duet_render_tests PRIVATE DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+target_compile_definitions(duet_render_tests PRIVATE DUET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  DUET_TEST_ARTEFACTS="${PROJECT_BINARY_DIR}/test-artefacts")
 add_test(NAME render.xvfb COMMAND xvfb-run -a -s "-screen 0 640x480x24 -noreset" $<TARGET_FILE:duet_render_tests>)
 set_tests_properties(render.xvfb PROPERTIES TIMEOUT 120)
 

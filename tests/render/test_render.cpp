@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "animator/motion/hands.hpp"
 #include "animator/motion/ik.hpp"
 #include "animator/render/renderer.hpp"
 #include "image_compare.hpp"
@@ -93,4 +94,59 @@ TEST(Renderer, TheBowArmMovesTheImageAndTheFigureIsInFrame) {
     figure += (p[0] + p[1] + p[2]) > 3 * 40;
   }
   EXPECT_GT(figure, 60u);
+}
+
+TEST(Renderer, GoldenCloseUpsOfBothHands) {
+  // The left hand on a held note (first finger down on the A string, first position) and the
+  // right hand at a bow change, framed close; kept as artefacts (build/test-artefacts/hands) and
+  // compared with their goldens. Each must differ from the same hand unposed (fingers straight,
+  // the bow bound to the wrist): the hands are what the picture shows.
+  constexpr int kW = 240, kH = 160;
+  const auto av = avatar::makeDefaultAvatar();
+  motion::IkSolver ik(av.rig);
+  const auto solved = ik.solve(motion::playingPose(0.0), 1.0);
+  const auto bound = motion::bindInstruments(solved, 2);
+  const motion::HandPoser hands(av.rig);
+  motion::LeftHand left;
+  left.stop = {2, 1, 1, motion::positionBase(1), false};
+  left.handSemitones = motion::positionBase(1);
+  left.pressed = true;
+  auto posed = solved;
+  auto inst = bound;
+  hands.apply(posed, inst, left, 1.0);
+  const fs::path art = fs::path(DUET_TEST_ARTEFACTS) / "hands";
+  fs::create_directories(art);
+  for (int side = 0; side < 2; ++side) {
+    render::RendererConfig cfg;
+    cfg.width = kW;
+    cfg.height = kH;
+    cfg.fovDegrees = 30;
+    cfg.target = posed.head[side == 0 ? motion::kBLHand : motion::kBRHand];
+    if (side == 0) cfg.target = 0.5 * (cfg.target + inst.violin * Eigen::Vector3d(0, 0.42, 0.05));
+    cfg.eye = cfg.target + Eigen::Vector3d(side == 0 ? 0.20 : -0.20, 0.12, 0.38);
+    std::vector<std::uint8_t> img, plain;
+    {
+      render::Renderer r(cfg, av);
+      r.draw(posed, inst);
+      r.readPixels(img);
+      r.draw(solved, bound);
+      r.readPixels(plain);
+    }
+    const std::string name = side == 0 ? "left-hand-held-note" : "right-hand-bow-change";
+    plot::writeRgbPng(art / (name + ".png"), kW, kH, img.data());
+    const auto [dm, ds] = compare(img, plain);
+    EXPECT_GT(ds, 0.03) << name << ": the posed hand looks like the unposed one";
+    const fs::path golden = kGolden / (name + "-240x160.png");
+    if (std::getenv("DUET_REGENERATE_GOLDEN")) {
+      plot::writeRgbPng(golden, kW, kH, img.data());
+      continue;
+    }
+    int w = 0, h = 0;
+    const auto ref = plot::readRgbPng(golden, &w, &h);
+    ASSERT_EQ(w, kW);
+    ASSERT_EQ(h, kH);
+    const auto [mean, share] = compare(img, ref);
+    EXPECT_LT(mean, 2.0) << name;
+    EXPECT_LT(share, 0.01) << name;
+  }
 }

@@ -30,8 +30,9 @@ InstrumentPose bindInstruments(const RigPose& pose, int string, const BindingCon
   out.contact = out.violin * Vector3d(-across, cfg.contactAlong, cfg.stringHeight);
   const Vector3d frog = pose.head[kBRHand] + 0.05 * unitOr(pose.head[kBRHand] - pose.head[kBRLowerArm], Vector3d::UnitX());
   const Vector3d by = unitOr(out.contact - frog, Vector3d::UnitX());
-  // The hair faces the string: the bow's x toward the violin's top (its z), made perpendicular.
-  Vector3d bx = unitOr(z - z.dot(by) * by, unitOr(by.cross(Vector3d::UnitY()), Vector3d::UnitZ()));
+  // The hair faces the string: the bow's x toward the top plate (against its normal z), made
+  // perpendicular to the stick.
+  Vector3d bx = unitOr(-(z - z.dot(by) * by), unitOr(by.cross(Vector3d::UnitY()), Vector3d::UnitZ()));
   Eigen::Matrix3d br;
   br.col(0) = bx;
   br.col(1) = by;

@@ -13,7 +13,7 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 // Joint limits (degrees): the knuckle, the middle and the last joint; the thumb's own.
 constexpr double kFlexMin[2][3] = {{-15, 0, 0}, {-20, 0, 0}};
 constexpr double kFlexMax[2][3] = {{90, 105, 80}, {60, 70, 80}};
-constexpr double kSpreadMax = 25;
+constexpr double kSpreadMax = 40;
 constexpr int kIterations = 16;
 
 // The signed angle about `axis` from a to b, both projected onto the plane normal to it.
@@ -89,7 +89,7 @@ void HandPoser::solveFinger(RigPose& pose, int side, int finger, const Vector3d&
   }
 }
 
-void HandPoser::apply(RigPose& pose, const InstrumentPose& inst, const LeftHand& left, double bowChange) const noexcept {
+void HandPoser::apply(RigPose& pose, InstrumentPose& inst, const LeftHand& left, double bowChange) const noexcept {
   const auto& V = inst.violin;
   const Eigen::Matrix3d rv = V.rotation();
   // The left hand: its rest axes (x wrist -> knuckles, y the back of the hand, z toward the
@@ -106,12 +106,19 @@ void HandPoser::apply(RigPose& pose, const InstrumentPose& inst, const LeftHand&
   for (int f = 1; f < kFingers; ++f) knucklesRest += m_rig.rest[fingerBone(0, f, 0)] / 4.0;
   // The hand leans toward the playing finger: its knuckle toward its stop (the stops of a
   // position span more of the neck than the knuckles do).
-  double yKnuckles = yMid + m_cfg.knuckleAlong;
-  if (left.stop.finger > 0 && left.stop.finger < kFingers) {
-    const double offset = (m_rig.rest[fingerBone(0, left.stop.finger, 0)] - knucklesRest).z();  // rest z: along the neck
-    const double toward = m_geo.stop(std::clamp(left.stop.string, 0, 3), left.stop.semitones).y() - offset;
-    yKnuckles += std::clamp(m_cfg.handFollow, 0.0, 1.0) * (toward - yKnuckles);
-  }
+  const double y0 = yMid + m_cfg.knuckleAlong;
+  // The lean toward a note's finger, from the middle of that note's own position.
+  auto leanFor = [&](const Stop& st) {
+    if (st.finger <= 0 || st.finger >= kFingers) return 0.0;
+    const double offset = (m_rig.rest[fingerBone(0, st.finger, 0)] - knucklesRest).z();  // rest z: along the neck
+    const double toward = m_geo.stop(std::clamp(st.string, 0, 3), st.semitones).y() - offset;
+    const double own = m_geo.bridgeY + (m_geo.nutY - m_geo.bridgeY) * std::pow(2.0, -(positionBase(st.position) + 2.5) / 12.0) +
+                       m_cfg.knuckleAlong;
+    return std::clamp(m_cfg.handFollow, 0.0, 1.0) * (toward - own);
+  };
+  // Eased toward the next note's finger before it lands.
+  const double w = std::clamp(left.toNext, 0.0, 1.0);
+  const double yKnuckles = y0 + (1 - w) * leanFor(left.stop) + w * leanFor(left.next);
   const Vector3d knucklesV(m_cfg.knuckleOut, yKnuckles, m_cfg.knuckleUp);
   const Vector3d wrist = V * knucklesV - qHand * (knucklesRest - m_rig.rest[kBLHand]);
   placeArm(m_rig, pose, 0, wrist, pose.head[kBLLowerArm], qHand);
@@ -131,11 +138,54 @@ void HandPoser::apply(RigPose& pose, const InstrumentPose& inst, const LeftHand&
   }
   const Vector3d thumbV(0.013, m_geo.stop(s, base + 1).y(), m_geo.nutZ - 0.030);
   solveFinger(pose, 0, 0, V * thumbV);
-  // The right hand: the bow grip, a little more curled at a bow change.
+  // The right hand: over the stick at the frog, pronated toward the tip; the bow re-bound
+  // through the grip (the hand and the stick's aim at the contact depend on each other: twice).
   const double extra = std::clamp(bowChange, 0.0, 1.0) * m_cfg.bowChangeFlexDegrees * kDeg;
-  static const double grip[kFingers][3] = {{20, 35, 30}, {40, 55, 25}, {45, 70, 30}, {45, 75, 35}, {60, 60, 20}};
-  const Bone rh = kBRHand;
+  static const double curl[kFingers][3] = {{20, 35, 30}, {40, 55, 25}, {45, 70, 30}, {45, 75, 35}, {60, 60, 20}};
   const Vector3d palm(0, -1, 0);
+  {
+    // The grip in the hand's frame: under the middle finger's middle joint, its knuckle bent.
+    const Vector3d k = m_rig.rest[kBRMiddleProximal] - m_rig.rest[kBRHand];
+    const Vector3d tipRest = m_rig.fingerTip[static_cast<std::size_t>(kFingers + 2)];
+    const Vector3d hinge = (tipRest - m_rig.rest[kBRMiddleProximal]).normalized().cross(palm).normalized();
+    const AngleAxisd bend(curl[2][0] * kDeg + extra, hinge);
+    const Vector3d gripLocal = k + bend * (m_rig.rest[kBRMiddleIntermediate] - m_rig.rest[kBRMiddleProximal]) + bend * (m_cfg.gripDepth * palm);
+    const Vector3d vz = (V.linear() * Vector3d::UnitZ()).normalized();
+    Vector3d by = (inst.bow.linear() * Vector3d::UnitY()).normalized();
+    Vector3d grip = inst.bow.translation();
+    const double tilt = m_cfg.bowPronationDegrees * kDeg;
+    // The bow's x (its hair's side) toward the strings: against the top plate's normal.
+    auto hairSide = [&](const Vector3d& y) {
+      const Vector3d x = -(vz - vz.dot(y) * y);
+      return x.norm() > 1e-9 ? Vector3d(x.normalized()) : Vector3d(y.unitOrthogonal());
+    };
+    for (int it = 0; it < 3; ++it) {
+      const Vector3d bx = hairSide(by);
+      const Vector3d bz = bx.cross(by);
+      // The back of the hand away from the strings (the palm on the stick), the index toward
+      // the tip, the fingers over the stick's far side, leaning toward the tip.
+      const Vector3d fingers = std::cos(tilt) * bz + std::sin(tilt) * by;
+      const Vector3d index = std::cos(tilt) * by - std::sin(tilt) * bz;
+      Eigen::Matrix3d r;
+      r.col(0) = -fingers;  // the right hand's rest x runs from the knuckles to the wrist
+      r.col(1) = -bx;       // the back of the hand
+      r.col(2) = index;
+      const Quaterniond q = Quaterniond(r).normalized();
+      if (!q.coeffs().allFinite()) break;
+      pose.rotation[kBRHand] = q;
+      grip = pose.head[kBRHand] + q * gripLocal;
+      const Vector3d toContact = inst.contact - grip;
+      if (toContact.norm() < 1e-6) break;
+      by = toContact.normalized();
+    }
+    const Vector3d bx = hairSide(by);
+    Eigen::Matrix3d br;
+    br.col(0) = bx;
+    br.col(1) = by;
+    br.col(2) = bx.cross(by);
+    inst.bow = Eigen::Translation3d(grip - m_cfg.gripAlong * by) * Quaterniond(br).normalized();
+  }
+  const Bone rh = kBRHand;
   for (int f = 0; f < kFingers; ++f) {
     const auto b0 = static_cast<std::size_t>(fingerBone(1, f, 0));
     const Vector3d tipRest = m_rig.fingerTip[static_cast<std::size_t>(kFingers + f)];
@@ -149,7 +199,7 @@ void HandPoser::apply(RigPose& pose, const InstrumentPose& inst, const LeftHand&
       } else {
         pose.head[bj] = pose.head[rh] + pose.rotation[rh] * (m_rig.rest[bj] - m_rig.rest[rh]);
       }
-      q = q * Quaterniond(AngleAxisd(grip[f][j] * kDeg + (j == 0 && f > 0 ? extra : 0.0), hinge));
+      q = q * Quaterniond(AngleAxisd(curl[f][j] * kDeg + (j == 0 && f > 0 ? extra : 0.0), hinge));
       pose.rotation[bj] = q;
     }
   }

@@ -44,6 +44,13 @@ MotionSource::Frame MotionSource::at(double t) const {
     f.left.stop = st;
     f.left.pressed = t >= n.start - lead && t < n.end && st.finger > 0;
     f.left.handSemitones = positionBase(st.position);
+    // The hand's lean toward the playing finger eases to the next note's over the 150 ms before
+    // that finger lands (the finger down keeps to its stop meanwhile, as far as it reaches).
+    f.left.next = i + 1 < m_notes.size() ? m_stops[i + 1] : st;
+    if (i + 1 < m_notes.size()) {
+      const double a = std::clamp(1.0 - (m_notes[i + 1].start - lead - t) / 0.15, 0.0, 1.0);
+      f.left.toNext = a * a * (3 - 2 * a);
+    }
     if (i + 1 < m_notes.size() && m_stops[i + 1].position != st.position) {
       const double until = m_notes[i + 1].start - lead;
       const double a = std::clamp(1.0 - (until - t) / shift, 0.0, 1.0);

@@ -1,5 +1,5 @@
 // animator_motion: the instruments' binding, the motion source and the Body that chains
-// source -> IK -> binding (pure: no window, no clock).
+// source -> IK -> binding -> hands (pure: no window, no clock).
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
@@ -66,11 +66,13 @@ TEST(Body, IsTheSourceThroughIkAndTheBindingAndDoesNotAllocate) {
   // The same chain by hand.
   const motion::MotionSource src(notes, grid, std::nullopt);
   motion::IkSolver ik(rig);
+  const motion::HandPoser hands(rig);
   for (double t = 0; t < 3.5; t += 0.1) {
     const auto& f = body.at(t);
     const auto s = src.at(t);
-    const auto& pose = ik.solve(s.pose);
-    const auto inst = motion::bindInstruments(pose, s.string);
+    auto pose = ik.solve(s.pose);
+    auto inst = motion::bindInstruments(pose, s.string);
+    hands.apply(pose, inst, s.left, s.bowChange);  // and the hands on them (the bow into the grip)
     ASSERT_NE(f.pose, nullptr);
     EXPECT_EQ(f.string, s.string) << t;
     EXPECT_EQ(f.sounding, s.sounding) << t;

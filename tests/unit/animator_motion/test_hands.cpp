@@ -87,9 +87,11 @@ TEST(Hands, LeftFingertipsReachTheStopsAndNothingPassesThroughTheNeck) {
   const motion::HandPoser hands(rig);
   const auto& geo = hands.geometry();
   int stopped = 0;
-  double worst = 0;
-  for (const auto& n : notes) {
-    const double t = n.start + 0.1;  // the finger is down
+  double worst = 0, worstEnd = 0;
+  for (const auto& n : notes)
+  for (const double t : {n.start + 0.1, n.end - 0.02}) {  // the finger is down; and as the hand leans to the next
+    // (Before a shift the finger slides with the hand: its end is not a stop.)
+    if (t > n.start + 0.2 && body.at(t).left.next.position != body.at(t).left.stop.position) continue;
     const auto& fr = body.at(t);
     const auto& left = fr.left;
     const Eigen::Affine3d toViolin = fr.instruments.violin.inverse();
@@ -113,12 +115,16 @@ TEST(Hands, LeftFingertipsReachTheStopsAndNothingPassesThroughTheNeck) {
     const Eigen::Vector3d tip = toViolin * hands.fingertip(*fr.pose, 0, left.stop.finger);
     const Eigen::Vector3d stop = geo.stop(left.stop.string, left.stop.semitones);
     const double d = (tip - stop).norm();
-    worst = std::max(worst, d);
-    EXPECT_LT(d, 0.005) << "key " << n.key << " string " << left.stop.string << " finger " << left.stop.finger
-                        << " position " << left.stop.position;
+    const bool onset = t < n.start + 0.2;
+    (onset ? worst : worstEnd) = std::max(onset ? worst : worstEnd, d);
+    // At the onset within a few mm; at the note's end, as the hand already leans toward the next
+    // finger, within a centimetre.
+    EXPECT_LT(d, onset ? 0.005 : 0.010) << "key " << n.key << " string " << left.stop.string << " finger " << left.stop.finger
+                                        << " position " << left.stop.position << (onset ? " onset" : " end");
   }
-  EXPECT_GE(stopped, 12);
-  std::printf("[ figures ] %d stopped notes: the playing fingertip at most %.1f mm from its stop\n", stopped, 1e3 * worst);
+  EXPECT_GE(stopped, 24);
+  std::printf("[ figures ] %d stopped instants: the playing fingertip at most %.1f mm from its stop at the onsets, %.1f mm at the ends\n",
+              stopped, 1e3 * worst, 1e3 * worstEnd);
 }
 
 TEST(Hands, TheHandSlidesOnAShiftAndRocksOnALongNote) {
@@ -157,12 +163,22 @@ TEST(Hands, TheBowHandCurlsAroundTheStickAndMoreAtABowChange) {
   const auto rig = motion::Rig::standard();
   motion::IkSolver ik(rig);
   const auto solved = ik.solve(motion::playingPose(0.2), 1.0);
-  const auto inst = motion::bindInstruments(solved, 2);
+  const auto bound = motion::bindInstruments(solved, 2);
   const motion::HandPoser hands(rig);
   motion::LeftHand left;
   auto open = solved, change = solved;
+  auto inst = bound, inst2 = bound;
   hands.apply(open, inst, left, 0.0);
-  hands.apply(change, inst, left, 1.0);
+  hands.apply(change, inst2, left, 1.0);
+  // The stick passes under the middle finger's middle joint, and still through the contact point.
+  const Eigen::Vector3d origin = inst.bow.translation(), stick = inst.bow.linear().col(1);
+  auto fromStick = [&](const Eigen::Vector3d& p) { return ((p - origin) - (p - origin).dot(stick) * stick).norm(); };
+  EXPECT_LT(fromStick(open.head[motion::kBRMiddleIntermediate]), 0.016 + 0.004);
+  EXPECT_GT(stick.dot((inst.contact - origin).normalized()), 0.999);
+  EXPECT_LT((inst.contact - origin).norm(), 0.75);  // the contact lies on the bow
+  // The hand is over the stick, on the side away from the strings (the hair faces them).
+  const Eigen::Vector3d hairSide = inst.bow.linear().col(0);
+  EXPECT_LT((open.head[motion::kBRHand] - origin).dot(hairSide), 0.0);
   // The right fingertips are nearer the palm than a flat hand's, and nearer still at a change.
   const Eigen::Vector3d wrist = solved.head[motion::kBRHand];
   for (int f = 1; f < motion::kFingers; ++f) {
@@ -174,6 +190,32 @@ TEST(Hands, TheBowHandCurlsAroundTheStickAndMoreAtABowChange) {
   // No allocation per frame.
   auto p = solved;
   const std::size_t before = duet::test::allocationsOnThisThread();
-  for (int i = 0; i < 10; ++i) hands.apply(p, inst, left, 0.5);
+  for (int i = 0; i < 10; ++i) hands.apply(p, inst2, left, 0.5);
   EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+}
+
+TEST(Hands, TheLeftHandMovesSmoothlyBetweenFingersAndShifts) {
+  // At 100 frames a second over the passage, the left wrist never jumps: within a position it
+  // eases toward each next finger (at most 4 mm in 10 ms), and a shift slides over 80 ms (a
+  // violinist's fast shift: about 1 m/s at its peak).
+  const auto rig = motion::Rig::standard();
+  const auto notes = passage();
+  motion::Body body(rig, motion::MotionSource(notes, motion::BeatGrid::regular(0.5, 4, 12), std::nullopt));
+  const auto& first = body.at(0.4);
+  Eigen::Vector3d last = first.pose->head[motion::kBLHand];
+  double lastSemitones = first.left.handSemitones;
+  double worst = 0, worstStill = 0, at = 0;
+  for (double t = 0.41; t < notes.back().end; t += 0.01) {
+    const auto& f = body.at(t);
+    const Eigen::Vector3d w = f.pose->head[motion::kBLHand];
+    const double d = (w - last).norm();
+    if (d > worst) worst = d, at = t;
+    if (std::abs(f.left.handSemitones - lastSemitones) < 1e-9) worstStill = std::max(worstStill, d);
+    last = w;
+    lastSemitones = f.left.handSemitones;
+  }
+  std::printf("[ figures ] the left wrist moves at most %.1f mm in 10 ms within a position, %.1f mm in a shift (at %.2f s)\n",
+              1e3 * worstStill, 1e3 * worst, at);
+  EXPECT_LT(worstStill, 0.004);
+  EXPECT_LT(worst, 0.012);
 }

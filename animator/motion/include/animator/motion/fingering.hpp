@@ -35,7 +35,7 @@ struct FingeringConfig {
   double crossCost = 0.3;        // per string crossed
   double positionCost = 0.25;    // per position above the first
   double openCost = 0.15;        // an open string instead of a stopped one
-  double extensionCost = 0.4;    // the fourth finger's extension (six above the first finger's base)
+  double extensionCost = 1.5;    // the fourth finger's extension (six above the first finger's base): a shift is likelier
   double sameFingerCost = 0.6;   // the same finger on two different stopped notes in a row
 };
 

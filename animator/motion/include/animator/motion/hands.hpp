@@ -7,8 +7,9 @@
 //    place on the string by the 12-TET rule from the bridge) from just before the onset to the
 //    note's end, the others hovering above their places; on long notes the hand rocks along the
 //    string (vibrato);
-//  - the right hand holds the bow: thumb bent under the frog, fingers curled over the stick,
-//    the fingers flexing a little more at a bow change;
+//  - the right hand holds the bow: over the stick at the frog, pronated toward the tip, the
+//    stick under the fingers' middle joints (the bow is re-bound through that grip, still aimed
+//    at the contact point), thumb bent, fingers curled, a little more at a bow change;
 //  - fingers are solved per finger by cyclic coordinate descent over their three flexion hinges
 //    and the knuckle's spread, within joint limits.
 // Pure (Eigen); apply() does not allocate.
@@ -43,13 +44,16 @@ struct HandConfig {
   double knuckleOut = 0.030;      // the knuckle line: this far beside the neck's centre (toward G) ...
   double knuckleUp = 0.066;       // ... at this height in the violin's frame ...
   double knuckleAlong = 0.0;      // ... and this far along the neck from the position's middle stop,
-  double handFollow = 0.8;        // ... moved this share of the way to put the playing finger's knuckle at its stop
+  double handFollow = 0.45;        // ... moved this share of the way to put the playing finger's knuckle at its stop
   //                                 (the stops of a position span more of the neck than the knuckles)
   double vibratoMinSeconds = 0.35;  // notes at least this long get vibrato ...
   double vibratoMetres = 0.0025;  // ... rocking this far along the string ...
   double vibratoHz = 5.5;         // ... at this rate, after ...
   double vibratoDelaySeconds = 0.12;  // ... this long into the note
   double bowChangeFlexDegrees = 12;   // the bow fingers' extra flexion at a bow change
+  double bowPronationDegrees = 30;    // the bow hand's fingers lean this far toward the tip
+  double gripDepth = 0.016;           // the stick passes this far under the middle finger's middle joint ...
+  double gripAlong = 0.02;            // ... this far up the stick from the frog
 };
 
 // What the left hand does at an instant: the note it plays (or is about to), how far into it.
@@ -58,13 +62,16 @@ struct LeftHand {
   double handSemitones = 2; // where the hand is along the neck (its first finger's semitone), eased on shifts
   bool pressed = false;    // the finger is down
   double vibrato = 0;      // metres along the string toward the bridge (+) or the nut (-)
+  Stop next;               // the note after: the hand's lean toward the playing finger eases ...
+  double toNext = 0;       // ... this far toward the next note's finger (0: this note's, 1: the next's)
 };
 
 class HandPoser {
  public:
   HandPoser(const Rig& rig, const HandConfig& cfg = {}, const ViolinGeometry& geo = {});
-  // Both hands on `pose` (in place). `bowChange`: 0..1, how near a bow change is.
-  void apply(RigPose& pose, const InstrumentPose& inst, const LeftHand& left, double bowChange = 0) const noexcept;
+  // Both hands on `pose` (in place), and the bow re-bound into the right hand's grip (its stick
+  // still aimed at the contact point). `bowChange`: 0..1, how near a bow change is.
+  void apply(RigPose& pose, InstrumentPose& inst, const LeftHand& left, double bowChange = 0) const noexcept;
   // The tip of finger `finger` (0 thumb .. 4 little) of hand `side` in a pose (world).
   Eigen::Vector3d fingertip(const RigPose& pose, int side, int finger) const;
   const ViolinGeometry& geometry() const { return m_geo; }
