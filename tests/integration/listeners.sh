@@ -96,7 +96,8 @@ try:
             if addr == "/VMC/Ext/Bone/Pos":
                 bones.add(args[0])
                 assert abs(sum(x * x for x in args[4:8]) - 1) < 1e-4, args
-                if args[0] in ("RightUpperArm", "RightLowerArm"): forearm.append((args[0], args[4:8]))
+                if args[0] in ("RightUpperArm", "RightLowerArm", "LeftIndexIntermediate", "LeftLittleIntermediate"):
+                    forearm.append((args[0], args[4:8]))
 except socket.timeout:
     pass
 elapsed = time.time() - t0 - 4
@@ -106,6 +107,9 @@ print("vmc:", frames, "frames in", round(elapsed, 1), "s;", len(bones), "bones; 
 want = {"Hips", "Spine", "Chest", "Neck", "Head", "LeftShoulder", "LeftUpperArm", "LeftLowerArm", "LeftHand",
         "RightShoulder", "RightUpperArm", "RightLowerArm", "RightHand", "LeftUpperLeg", "LeftLowerLeg", "LeftFoot",
         "RightUpperLeg", "RightLowerLeg", "RightFoot"}
+# And the fingers, under Unity's HumanBodyBones names (the thumb's three: Proximal, Intermediate, Distal).
+want |= {f"{side}{finger}{joint}" for side in ("Left", "Right") for finger in ("Thumb", "Index", "Middle", "Ring", "Little")
+         for joint in ("Proximal", "Intermediate", "Distal")}
 assert bones == want, bones ^ want
 # Every frame the animator sent arrived (loopback: none lost); the rate itself is printed.
 assert frames >= 0.95 * a["vmc_frames"] and a["vmc_failures"] == 0 and frames > 100, (frames, a)
@@ -117,8 +121,14 @@ turn = {}
 for name in ("RightUpperArm", "RightLowerArm"):
     qs = [q for n, q in forearm if n == name][::10]
     turn[name] = max(angle(qs[0], q) for q in qs)
-assert max(turn.values()) > 15, turn
-print(f"ok: VMC bones at {frames / elapsed:.0f} fps, every humanoid bone, the bow arm moving ({turn})")
+assert max(turn["RightUpperArm"], turn["RightLowerArm"]) > 15, turn
+# The left fingers play: their middle joints bend and straighten as the notes change fingers
+# (local rotations: relative to the joint before).
+for name in ("LeftIndexIntermediate", "LeftLittleIntermediate"):
+    qs = [q for n, q in forearm if n == name][::5]
+    turn[name] = max(angle(qs[0], q) for q in qs)
+assert max(turn["LeftIndexIntermediate"], turn["LeftLittleIntermediate"]) > 10, turn
+print(f"ok: VMC bones at {frames / elapsed:.0f} fps, every humanoid bone and finger, the bow arm and the left fingers moving ({turn})")
 PY
 # A shared key: unsigned or wrongly signed packets never move the animator; signed ones do.
 head -c 32 /dev/urandom | base64 > "$WORK/duet.key"

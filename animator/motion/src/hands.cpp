@@ -139,7 +139,8 @@ void HandPoser::apply(RigPose& pose, InstrumentPose& inst, const LeftHand& left,
   const Vector3d thumbV(0.013, m_geo.stop(s, base + 1).y(), m_geo.nutZ - 0.030);
   solveFinger(pose, 0, 0, V * thumbV);
   // The right hand: over the stick at the frog, pronated toward the tip; the bow re-bound
-  // through the grip (the hand and the stick's aim at the contact depend on each other: twice).
+  // through the grip (the hand and the stick's aim at the contact depend on each other: three
+  // passes).
   const double extra = std::clamp(bowChange, 0.0, 1.0) * m_cfg.bowChangeFlexDegrees * kDeg;
   static const double curl[kFingers][3] = {{20, 35, 30}, {40, 55, 25}, {45, 70, 30}, {45, 75, 35}, {60, 60, 20}};
   const Vector3d palm(0, -1, 0);

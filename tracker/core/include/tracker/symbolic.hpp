@@ -18,11 +18,16 @@
 //  - The decision: the chosen event follows its own path onward (the best event within the
 //    window ahead of it). A far event (more than `farSeconds` away) takes over only while it is
 //    cheaper by `switchMargin` for `switchHoldNotes` notes in a row: the hysteresis of the audio
-//    tracker's decision maker, counted in notes.
+//    tracker's decision maker, counted in notes. Only from a path in trouble (under
+//    `troubleShare` of its recent notes its own); such a path also gives way to a far place up
+//    to `troubleDiscount` less `switchMargin` dearer whose last `troubleRunNotes` notes were its
+//    own, unless a near place has as long a run.
 //  - The tempo model: a least-squares line through the chosen path's events over the last
 //    `tempoWindowSeconds` of live time. Between notes the position runs on at that tempo from the
 //    last event played, at most `aheadSeconds` of reference time past the next event (a
-//    ritardando or a held note: the position waits there for the pianist).
+//    ritardando or a held note: the position waits there for the pianist), and at most
+//    `memberSeconds` past the event when one of its notes was just heard (its first note may
+//    have come early).
 //  - The state: waiting until the first note is placed; lost while less than `lostShare` of the
 //    last `confidenceNotes` notes were the chosen path's own (the position runs on at the tempo).
 //
