@@ -137,6 +137,13 @@ double pct(std::vector<double> v, double p) {
 
 std::string g_traceDir;
 
+// A case's trace file: its name with underscores for spaces, and the suffix.
+fs::path tracePath(const std::string& name, const char* suffix) {
+  std::string file = name;
+  std::replace(file.begin(), file.end(), ' ', '_');
+  return fs::path(g_traceDir) / (file + suffix);
+}
+
 Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref, const Take& take,
            const MonotoneMap& liveToRef, const std::vector<double>& liveBeats, const std::string& name) {
   struct Row { double live, ref, tempo; tracker::State state; };
@@ -167,9 +174,7 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
   std::vector<std::pair<double, double>> noteErr;  // after a jump: (live time of a note, error just after it)
   std::ofstream notesOut;
   if (!g_traceDir.empty()) {
-    std::string file = name;
-    std::replace(file.begin(), file.end(), ' ', '_');
-    notesOut.open(fs::path(g_traceDir) / (file + ".notes.csv"));
+    notesOut.open(tracePath(name, ".notes.csv"));
     notesOut << "live_s,pitch,estimate_s,chosen_event_s,truth_s\n";
   }
   const auto t0 = std::chrono::steady_clock::now();
@@ -211,9 +216,7 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!g_traceDir.empty()) {
-    std::string file = name;
-    std::replace(file.begin(), file.end(), ' ', '_');
-    std::ofstream out(fs::path(g_traceDir) / (file + ".csv"));
+    std::ofstream out(tracePath(name, ".csv"));
     out << "live_s,reference_s,truth_s,tempo,state\n";
     for (const auto& row : rows) {
       const double orig = take.splice.original(row.live);
@@ -227,9 +230,7 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
   std::vector<std::pair<double, double>> beatErr;  // live time, error
   std::ofstream beatsOut;
   if (!g_traceDir.empty()) {
-    std::string file = name;
-    std::replace(file.begin(), file.end(), ' ', '_');
-    beatsOut.open(fs::path(g_traceDir) / (file + ".beats.csv"));
+    beatsOut.open(tracePath(name, ".beats.csv"));
     beatsOut << "live_s,truth_s,estimate_s,error_ms,since_note_s,ahead_error_ms\n";
   }
   for (std::size_t seg = 0; seg < take.splice.liveStart.size(); ++seg) {
