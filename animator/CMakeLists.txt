@@ -35,9 +35,13 @@ target_link_libraries(animator_avatar PUBLIC animator_motion PRIVATE TinyGLTF::T
 # The renderer: OpenGL 3.3 core through GLFW (Mesa's libGL exports the core entry points).
 find_package(OpenGL REQUIRED)
 pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
+# The stage's props, the quality setting and the camera director: pure, no OpenGL.
+add_library(animator_stage STATIC render/src/stage.cpp render/src/camera.cpp)
+target_include_directories(animator_stage PUBLIC render/include)
+target_link_libraries(animator_stage PUBLIC animator_avatar animator_motion)
 add_library(animator_render STATIC render/src/renderer.cpp)
 target_include_directories(animator_render PUBLIC render/include)
-target_link_libraries(animator_render PUBLIC animator_avatar PRIVATE PkgConfig::GLFW OpenGL::GL)
+target_link_libraries(animator_render PUBLIC animator_avatar animator_stage PRIVATE PkgConfig::GLFW OpenGL::GL)
 
 # VMC protocol output (OSC bones for VTuber software).
 add_library(animator_vmc STATIC vmc/src/vmc.cpp)
@@ -58,7 +62,7 @@ target_link_libraries(animator_console PUBLIC animator_synth Boost::headers Thre
 # The animator's config (its own library, so the config fuzzer reads it as the program does).
 add_library(animator_config STATIC io/src/config.cpp)
 target_include_directories(animator_config PUBLIC io/include)
-target_link_libraries(animator_config PUBLIC animator_synth animator_console)
+target_link_libraries(animator_config PUBLIC animator_synth animator_console animator_stage)
 
 # The live show and the offline concert as a library (the twin of tracker/io): the Session owns
 # the receiver, the audio engine and its device or paced thread, the recorder, the window and VMC;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "animator/motion/ik.hpp"
@@ -15,10 +16,11 @@ using namespace animator;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-double run(bool window, bool readBack, int frames, std::vector<double>* ikUs) {
+double run(bool window, bool readBack, int frames, std::vector<double>* ikUs, const std::string& quality) {
   const auto av = avatar::makeDefaultAvatar();
   render::RendererConfig rc;
   rc.window = window;
+  rc.stage.quality = quality;
   render::Renderer r(rc, av);
   motion::IkSolver ik(av.rig);
   std::vector<motion::BowNote> notes;
@@ -43,11 +45,15 @@ double run(bool window, bool readBack, int frames, std::vector<double>* ikUs) {
 
 int main() {
   std::vector<double> ik;
-  const double win = run(true, false, 300, &ik);
-  const double off = run(false, true, 150, nullptr);
+  // The stage, the avatar and the piano at each quality (stage.hpp): the window, then the
+  // off-screen path with read-back.
+  for (const char* q : {"low", "medium", "high"}) {
+    std::vector<double>* keep = std::string(q) == "high" ? &ik : nullptr;
+    const double win = run(true, false, 240, keep, q);
+    const double off = run(false, true, 120, nullptr, q);
+    std::printf("render: quality %-6s window 1280x720: %.1f fps (target >= 60); off-screen with read-back: %.1f fps\n", q, win, off);
+  }
   std::sort(ik.begin(), ik.end());
-  std::printf("render: window 1280x720: %.1f fps (target >= 60)\n", win);
-  std::printf("render: off-screen 1280x720 with read-back: %.1f fps (the video export's upper bound)\n", off);
   std::printf("render: IK + instrument binding per frame: p50 %.1f us, p99 %.1f us (target <= 50 us)\n",
               ik[ik.size() / 2], ik[static_cast<std::size_t>(0.99 * ik.size())]);
   return 0;

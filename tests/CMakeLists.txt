@@ -25,6 +25,7 @@ duet_library_tests(tracker_io SOURCES unit/tracker_io/test_anytime.cpp unit/trac
 duet_library_tests(animator_core SOURCES unit/animator_core/test_animator.cpp LIBS animator_core)
 duet_library_tests(animator_motion SOURCES unit/animator_motion/test_body.cpp unit/animator_motion/test_hands.cpp LIBS animator_motion)
 duet_library_tests(animator_avatar SOURCES unit/animator_avatar/test_avatar.cpp LIBS animator_avatar)
+duet_library_tests(animator_stage SOURCES unit/animator_stage/test_stage.cpp LIBS animator_stage)
 duet_library_tests(animator_vmc SOURCES unit/animator_vmc/test_vmc.cpp LIBS animator_vmc)
 duet_library_tests(animator_console SOURCES unit/animator_console/test_console.cpp LIBS animator_console PkgConfig::LIBLO)
 duet_library_tests(animator_io SOURCES unit/animator_io/test_session.cpp unit/animator_io/test_recorder.cpp LIBS animator_io)

@@ -5,7 +5,11 @@ source "$(dirname "$0")/lib.sh" "$@"
 command -v xvfb-run >/dev/null || fail "xvfb-run is not installed (scripts/deps test installs xvfb)"
 make_piece
 "$BIN/duet-tracker" --bundle "$WORK/bundle" --input "$WORK/live.wav" --offline --trace "$WORK/trace.csv" --quiet >/dev/null
+# A fixed camera here, so that what moves between frames is the player (the directed camera's
+# contact sheet is below).
+echo '{"animator": {"stage": {"camera": "fixed"}}}' > "$WORK/fixed.json"
 xvfb-run -a -s "-screen 0 640x480x24 -noreset" "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --record-piano "$WORK/live.wav" \
+  --config "$WORK/fixed.json" \
   --video-out "$WORK/concert.mp4" --video-size 320x180 --soundfont fluid --motion-out "$WORK/shown.csv" \
   --notes "$WORK/vnotes.csv" \
   2>/dev/null > "$WORK/video.json" \
@@ -56,6 +60,29 @@ hit = sum(1 for o in onsets if any(abs(o - t) <= 0.1 for t in turns))
 print(f"ok: the bow turns with {hit} of {len(onsets)} violin notes (±100 ms), {len(turns)} turns in all")
 assert hit >= 0.8 * len(onsets), (hit, len(onsets))
 PY
+# The directed camera (the default): a contact sheet of the concert, a frame every 2 s, kept as
+# a test artefact (build/test-artefacts/concert-contact-sheet.png); the framings change.
+xvfb-run -a -s "-screen 0 640x480x24 -noreset" "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" \
+  --video-out "$WORK/directed.mp4" --video-size 320x180 --soundfont fluid > /dev/null 2>&1 || fail "the directed concert video failed"
+ART="$BIN/../test-artefacts"
+mkdir -p "$ART"
+ffmpeg -v error -y -i "$WORK/directed.mp4" -vf "fps=1/2,tile=4x2" -frames:v 1 "$ART/concert-contact-sheet.png" \
+  || fail "no contact sheet"
+python3 - "$WORK" <<'PY'
+import subprocess, sys
+w = sys.argv[1]
+def frame(path, t):
+    return subprocess.run(["ffmpeg", "-v", "error", "-ss", str(t), "-i", path, "-frames:v", "1", "-f", "rawvideo",
+                           "-pix_fmt", "rgb24", "-"], capture_output=True, check=True).stdout
+def differ(a, b):
+    return sum(1 for i in range(0, len(a), 3) if abs(a[i] - b[i]) + abs(a[i+1] - b[i+1]) + abs(a[i+2] - b[i+2]) > 30) / (len(a) / 3)
+# The fixed and the directed camera frame the same instant differently once the director has
+# cut away from the opening shot; a framing is not the fixed one at every instant.
+shares = [differ(frame(f"{w}/concert.mp4", t), frame(f"{w}/directed.mp4", t)) for t in (1.0, 6.0, 12.0)]
+print("directed vs fixed, share of pixels differing at 1, 6, 12 s:", [round(s, 3) for s in shares])
+assert max(shares) > 0.3, shares
+PY
+pass "the directed camera: a contact sheet in test-artefacts, framings that change"
 expect_exit 2 "--video-out requires --from-trace" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --video-out "$WORK/x.mp4"
 expect_exit 2 "--video-size '321x180' must be WxH with even sides" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/trace.csv" --video-out "$WORK/x.mp4" --video-size 321x180
 expect_exit 1 "live.truth.csv: no column 'tempo' (make it with duet-tracker --trace)" -- "$BIN/duet-animator" --bundle "$WORK/bundle" --from-trace "$WORK/live.truth.csv" --video-out "$WORK/x.mp4"

@@ -8,6 +8,7 @@
 #include "animator/motion/body.hpp"
 
 #include <cstdlib>
+#include <string>
 #include <filesystem>
 
 #include "animator/motion/hands.hpp"
@@ -27,9 +28,10 @@ struct Scene {
   motion::Body body{avatar.rig};  // IK, the instruments and the hands on them
   render::RendererConfig cfg;
   std::unique_ptr<render::Renderer> renderer;
-  explicit Scene(int w, int h) {
+  explicit Scene(int w, int h, const std::string& quality = "high") {
     cfg.width = w;
     cfg.height = h;
+    cfg.stage.quality = quality;  // the goldens hold the full look
     renderer = std::make_unique<render::Renderer>(cfg, avatar);
   }
   std::vector<std::uint8_t> frame(double bow, int string = 2) {
@@ -86,14 +88,47 @@ TEST(Renderer, TheBowArmMovesTheImageAndTheFigureIsInFrame) {
   const auto a = scene.frame(-1.0), b = scene.frame(1.0);
   const auto [mean, share] = compare(a, b);
   EXPECT_GT(share, 0.005) << "the bow stroke changes the picture";
-  // The figure is framed: the background colour is not everywhere, and the centre column holds
-  // the player.
+  // The figure is framed: against the empty stage (no player, no instruments), the centre
+  // column holds the player over a third of the frame's height.
+  Scene empty(320, 180);
+  empty.avatar.body.clear();
+  empty.avatar.violin.clear();
+  empty.avatar.bow.clear();
+  empty.renderer.reset();
+  empty.renderer = std::make_unique<render::Renderer>(empty.cfg, empty.avatar);
+  const auto stage = empty.frame(-1.0);
   std::size_t figure = 0;
   for (int y = 0; y < 180; ++y) {
-    const auto* p = &a[(static_cast<std::size_t>(y) * 320 + 160) * 3];
-    figure += (p[0] + p[1] + p[2]) > 3 * 40;
+    const std::size_t at = (static_cast<std::size_t>(y) * 320 + 160) * 3;
+    figure += std::abs(int(a[at]) - int(stage[at])) + std::abs(int(a[at + 1]) - int(stage[at + 1])) +
+                  std::abs(int(a[at + 2]) - int(stage[at + 2])) > 30;
   }
   EXPECT_GT(figure, 60u);
+}
+
+TEST(Renderer, EveryQualityDrawsTheSameStageAndTheShadowsDarkenTheFloor) {
+  // The three settings draw the same scene (the player, the piano, the curtain): each within
+  // a small mean difference of the full look. Shadows fall: with the key light's shadow map the
+  // picture is darker than without it (the player's and the piano's shadows on the boards).
+  constexpr int kW = 320, kH = 180;
+  std::vector<std::vector<std::uint8_t>> img;
+  fs::create_directories(DUET_TEST_ARTEFACTS);
+  for (const char* q : {"low", "medium", "high"}) {
+    Scene s(kW, kH, q);
+    img.push_back(s.frame(0.0));
+    plot::writeRgbPng(fs::path(DUET_TEST_ARTEFACTS) / (std::string("stage-") + q + ".png"), kW, kH, img.back().data());
+  }
+  auto brightness = [](const std::vector<std::uint8_t>& v) {
+    double sum = 0;
+    for (auto c : v) sum += c;
+    return sum / double(v.size());
+  };
+  const auto [lowMean, lowShare] = compare(img[0], img[2]);
+  const auto [midMean, midShare] = compare(img[1], img[2]);
+  EXPECT_LT(lowMean, 12.0) << "low draws another scene";
+  EXPECT_LT(midMean, 6.0) << "medium draws another scene";
+  EXPECT_GT(lowMean, 0.5) << "low looks the same as high: are the shadows there?";
+  EXPECT_LT(brightness(img[2]), brightness(img[0]) - 0.5) << "the shadows darken nothing";
 }
 
 TEST(Renderer, GoldenCloseUpsOfBothHands) {
@@ -120,6 +155,7 @@ TEST(Renderer, GoldenCloseUpsOfBothHands) {
     render::RendererConfig cfg;
     cfg.width = kW;
     cfg.height = kH;
+    cfg.stage.quality = "high";
     cfg.fovDegrees = 30;
     cfg.target = posed.head[side == 0 ? motion::kBLHand : motion::kBRHand];
     if (side == 0) cfg.target = 0.5 * (cfg.target + inst.violin * Eigen::Vector3d(0, 0.42, 0.05));

@@ -208,6 +208,9 @@ int cmdAvatar(int argc, char** argv) {
       {"--string", "N", "the string bowed: 0 G, 1 D, 2 A, 3 E (default 2)"},
       {"--size", "WxH", "image size for --png (default 640x360)"},
       {"--close-up", "HAND", "frame the left hand (on the neck) or the right (on the bow) instead of the whole player"},
+      {"--framing", "NAME", "one of the directed camera's framings: full (default), wide, medium, close, bow-side"},
+      {"--quality", "Q", "low, medium or high (default): shadows and anti-aliasing"},
+      {"--no-stage", "", "the plain floor instead of the stage and the piano"},
       {"--help", "", "show this help"}};
   const std::string synopsis = "Usage: duet avatar --out avatar.glb | --png frame.png [--avatar FILE] [--poses poses.csv --time T]";
   const auto a = duet::app::parseTable("duet avatar", synopsis, opts, argc, argv, 2);
@@ -237,6 +240,22 @@ int cmdAvatar(int argc, char** argv) {
     animator::render::RendererConfig rc;
     rc.width = w;
     rc.height = h;
+    rc.stage.quality = a.value("--quality", "high");
+    animator::render::qualityByName(rc.stage.quality);
+    rc.stage.stage = !a.has("--no-stage");
+    if (auto framing = a.get("--framing")) {
+      bool found = false;
+      for (int i = 0; i < animator::render::kFramings; ++i) {
+        const auto fr = static_cast<animator::render::Framing>(i);
+        if (*framing != animator::render::framingName(fr)) continue;
+        const auto shot = animator::render::shotOf(fr, 0.0);
+        rc.eye = shot.eye;
+        rc.target = shot.target;
+        rc.fovDegrees = shot.fovDegrees;
+        found = true;
+      }
+      if (!found) throw duet::UsageError("--framing '" + *framing + "': expected full, wide, medium, close or bow-side");
+    }
     if (auto hand = a.get("--close-up")) {
       if (*hand != "left" && *hand != "right") throw duet::UsageError("--close-up must be left or right");
       // From in front, a little above and to the side: the hand and what it holds.

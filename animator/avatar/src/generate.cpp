@@ -94,25 +94,55 @@ Avatar makeDefaultAvatar() {
   Avatar av;
   av.rig = Rig::standard();
   const auto& R = av.rig.rest;
-  Primitive skin{"skin", {0.87f, 0.67f, 0.55f, 1}, {}, {}};
-  Primitive shirt{"shirt", {0.10f, 0.10f, 0.12f, 1}, {}, {}};  // a concert black
-  Primitive trousers{"trousers", {0.06f, 0.06f, 0.07f, 1}, {}, {}};
-  Primitive hair{"hair", {0.18f, 0.11f, 0.07f, 1}, {}, {}};
-  // Torso: hips -> spine -> chest -> neck, wider across (x) than deep (z).
+  Primitive skin{"skin", {0.80f, 0.55f, 0.42f, 1}, {}, {}};
+  Primitive coat{"coat", {0.018f, 0.018f, 0.022f, 1}, {}, {}};  // a black tailcoat
+  Primitive shirt{"shirt", {0.80f, 0.80f, 0.78f, 1}, {}, {}};   // its white front, collar and cuffs
+  Primitive trousers{"trousers", {0.015f, 0.015f, 0.018f, 1}, {}, {}};
+  Primitive shoes{"shoes", {0.01f, 0.01f, 0.01f, 1}, {}, {}};
+  Primitive hair{"hair", {0.09f, 0.055f, 0.035f, 1}, {}, {}};
+  Primitive eyeWhite{"eyewhite", {0.78f, 0.76f, 0.72f, 1}, {}, {}};
+  Primitive iris{"eye", {0.05f, 0.03f, 0.02f, 1}, {}, {}};
+  Primitive lips{"skin", {0.45f, 0.20f, 0.18f, 1}, {}, {}};
+  // Torso: hips -> spine -> chest -> neck, wider across (x) than deep (z); the coat over it.
   tube(trousers, R[kBHips] + Vector3d(0, -0.08, 0), R[kBSpine], 0.16, 0.15, kBHips, -1, 0, 0.62, Vector3d::UnitX());
-  tube(shirt, R[kBSpine], R[kBChest], 0.15, 0.17, kBSpine, kBHips, 0.3, 0.62, Vector3d::UnitX());
-  tube(shirt, R[kBChest], R[kBNeck] + Vector3d(0, -0.03, 0), 0.17, 0.13, kBChest, kBSpine, 0.3, 0.62, Vector3d::UnitX());
+  tube(coat, R[kBSpine], R[kBChest], 0.15, 0.175, kBSpine, kBHips, 0.3, 0.62, Vector3d::UnitX());
+  tube(coat, R[kBChest], R[kBNeck] + Vector3d(0, -0.03, 0), 0.175, 0.12, kBChest, kBSpine, 0.3, 0.62, Vector3d::UnitX());
+  // The shirt's front between the lapels, the collar and a bow tie.
+  ellipsoid(shirt, 0.5 * (R[kBChest] + R[kBNeck]) + Vector3d(0, -0.02, 0.085), Vector3d(0.045, 0.11, 0.025), kBChest, 8, 12);
+  tube(shirt, R[kBNeck] + Vector3d(0, -0.035, 0), R[kBNeck] + Vector3d(0, 0.005, 0), 0.058, 0.054, kBNeck, kBChest, 0.3);
+  for (double side : {-1.0, 1.0})
+    ellipsoid(coat, R[kBNeck] + Vector3d(side * 0.018, -0.02, 0.058), Vector3d(0.017, 0.011, 0.008), kBNeck, 6, 8);
+  // The tails: two flaps behind, from the waist to the backs of the knees.
+  for (double side : {-1.0, 1.0}) {
+    const Vector3d top = R[kBHips] + Vector3d(side * 0.07, 0.04, -0.07);
+    const Vector3d bottom = 0.5 * (R[kBLLowerLeg] + R[kBRLowerLeg]) + Vector3d(side * 0.07, 0.02, -0.1);
+    tube(coat, top, bottom, 0.075, 0.05, kBHips, -1, 0, 0.2, Vector3d::UnitX(), 10, 4);
+  }
   tube(skin, R[kBNeck] + Vector3d(0, -0.03, 0), R[kBHead] + Vector3d(0, 0.02, 0), 0.05, 0.05, kBNeck, kBChest, 0.3);
-  ellipsoid(skin, R[kBHead] + Vector3d(0, 0.10, 0.01), Vector3d(0.085, 0.11, 0.095), kBHead);
-  ellipsoid(hair, R[kBHead] + Vector3d(0, 0.14, -0.01), Vector3d(0.09, 0.085, 0.095), kBHead);
+  // The head, and a face on it: eyes, brows, nose, mouth, ears; the hair over the top and back.
+  const Vector3d H = R[kBHead] + Vector3d(0, 0.10, 0.01);
+  ellipsoid(skin, H, Vector3d(0.082, 0.11, 0.095), kBHead);
+  ellipsoid(skin, H + Vector3d(0, -0.058, 0.035), Vector3d(0.055, 0.045, 0.055), kBHead, 8, 12);  // the jaw and chin
+  for (double side : {-1.0, 1.0}) {
+    ellipsoid(eyeWhite, H + Vector3d(side * 0.031, 0.012, 0.081), Vector3d(0.0125, 0.0075, 0.007), kBHead, 6, 10);
+    ellipsoid(iris, H + Vector3d(side * 0.031, 0.012, 0.0875), Vector3d(0.0055, 0.0055, 0.0025), kBHead, 5, 8);
+    ellipsoid(hair, H + Vector3d(side * 0.032, 0.034, 0.083), Vector3d(0.017, 0.0038, 0.006), kBHead, 4, 8);  // the brows
+    ellipsoid(skin, H + Vector3d(side * 0.081, 0.0, -0.005), Vector3d(0.011, 0.028, 0.018), kBHead, 6, 8);   // the ears
+  }
+  ellipsoid(skin, H + Vector3d(0, -0.01, 0.097), Vector3d(0.010, 0.021, 0.014), kBHead, 6, 8);     // the nose
+  ellipsoid(lips, H + Vector3d(0, -0.05, 0.087), Vector3d(0.018, 0.0045, 0.006), kBHead, 4, 10);    // the mouth
+  ellipsoid(hair, H + Vector3d(0, 0.045, -0.028), Vector3d(0.09, 0.086, 0.1), kBHead);
+  ellipsoid(hair, H + Vector3d(0, 0.078, 0.035), Vector3d(0.072, 0.04, 0.06), kBHead, 6, 12);    // the front, swept up
   for (int side = 0; side < 2; ++side) {
     const Bone sh = side ? kBRShoulder : kBLShoulder, up = side ? kBRUpperArm : kBLUpperArm,
                lo = side ? kBRLowerArm : kBLLowerArm, ha = side ? kBRHand : kBLHand,
                ul = side ? kBRUpperLeg : kBLUpperLeg, ll = side ? kBRLowerLeg : kBLLowerLeg,
                ft = side ? kBRFoot : kBLFoot;
-    tube(shirt, R[sh], R[up], 0.06, 0.06, sh, kBChest, 0.3);
-    tube(shirt, R[up], R[lo], 0.055, 0.045, up, sh, 0.25);
-    tube(shirt, R[lo], R[ha] - 0.02 * (R[ha] - R[lo]).normalized(), 0.045, 0.035, lo, up, 0.2);
+    tube(coat, R[sh], R[up], 0.065, 0.062, sh, kBChest, 0.3);
+    tube(coat, R[up], R[lo], 0.056, 0.046, up, sh, 0.25);
+    tube(coat, R[lo], R[ha] - 0.045 * (R[ha] - R[lo]).normalized(), 0.046, 0.038, lo, up, 0.2);
+    tube(shirt, R[ha] - 0.05 * (R[ha] - R[lo]).normalized(), R[ha] - 0.02 * (R[ha] - R[lo]).normalized(), 0.037, 0.036, lo, up, 0.0, 1.0,
+         Vector3d::Zero(), 10, 1);  // the cuff
     // The hand: a flat palm from the wrist to the knuckles, wide across them, and a tube per
     // phalanx (bending with its bone, blending into the one before), rounded at the tips.
     const Vector3d wristIn = R[ha] - 0.02 * (R[ha] - R[lo]).normalized();
@@ -134,15 +164,15 @@ Avatar makeDefaultAvatar() {
       const double rt = 0.85 * radius[f][2];
       ellipsoid(skin, tip, Vector3d(rt, 0.85 * rt, rt), fingerBone(side, f, 2), 5, 8);
     }
-    tube(trousers, R[ul], R[ll], 0.075, 0.055, ul, kBHips, 0.2);
-    tube(trousers, R[ll], R[ft], 0.055, 0.04, ll, ul, 0.2);
-    tube(shirt, R[ft] + Vector3d(0, -0.04, -0.03), R[ft] + Vector3d(0, -0.05, 0.17), 0.04, 0.035, ft, ll, 0.0, 0.6,
+    tube(trousers, R[ul], R[ll], 0.075, 0.058, ul, kBHips, 0.2);
+    tube(trousers, R[ll], R[ft], 0.058, 0.045, ll, ul, 0.2);
+    tube(shoes, R[ft] + Vector3d(0, -0.04, -0.03), R[ft] + Vector3d(0, -0.05, 0.17), 0.042, 0.036, ft, ll, 0.0, 0.6,
          Vector3d::UnitX());
   }
-  av.body = {skin, shirt, trousers, hair};
+  av.body = {skin, coat, shirt, trousers, shoes, hair, eyeWhite, iris, lips};
   // The violin, in its frame: y toward the scroll, x across the top plate, z out of the top.
   Primitive wood{"wood", {0.55f, 0.25f, 0.08f, 1}, {}, {}};
-  Primitive ebony{"ebony", {0.05f, 0.04f, 0.04f, 1}, {}, {}};
+  Primitive ebony{"ebony", {0.012f, 0.010f, 0.010f, 1}, {}, {}};
   ellipsoid(wood, Vector3d(0, 0.09, 0.02), Vector3d(0.10, 0.09, 0.02), kBHips);    // lower bout
   ellipsoid(wood, Vector3d(0, 0.26, 0.02), Vector3d(0.085, 0.08, 0.02), kBHips);   // upper bout
   tube(wood, Vector3d(0, 0.17, 0.02), Vector3d(0, 0.19, 0.02), 0.07, 0.07, kBHips, -1, 0, 0.3, Vector3d::UnitX());
@@ -155,11 +185,11 @@ Avatar makeDefaultAvatar() {
   Primitive stick{"bow", {0.35f, 0.16f, 0.06f, 1}, {}, {}};
   Primitive hairB{"bowhair", {0.93f, 0.92f, 0.86f, 1}, {}, {}};
   tube(stick, Vector3d(0, 0, 0), Vector3d(0, av.bowLength, 0), 0.005, 0.003, kBHips, -1, 0, 1, Vector3d::UnitX(), 8, 2);
-  tube(ebony, Vector3d(0.012, -0.01, 0), Vector3d(0.012, 0.04, 0), 0.01, 0.01, kBHips, -1, 0, 0.5, Vector3d::UnitX(), 8, 1);
+  Primitive frog{"frog", {0.012f, 0.010f, 0.010f, 1}, {}, {}};  // the frog alone (not the violin's fingerboard too)
+  tube(frog, Vector3d(0.012, -0.01, 0), Vector3d(0.012, 0.04, 0), 0.01, 0.01, kBHips, -1, 0, 0.5, Vector3d::UnitX(), 8, 1);
   tube(hairB, Vector3d(0.015, 0.03, 0), Vector3d(0.008, av.bowLength - 0.01, 0), 0.004, 0.004, kBHips, -1, 0, 0.3,
        Vector3d::UnitZ(), 6, 2);
-  av.bow = {stick, hairB, ebony};
-  av.bow.back().material = "frog";
+  av.bow = {stick, hairB, frog};
   return av;
 }
 

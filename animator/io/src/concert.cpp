@@ -113,7 +113,11 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   render::RendererConfig rc;
   rc.width = opt.width;
   rc.height = opt.height;
+  rc.stage = opt.stage;
   render::Renderer renderer(rc, avatar);
+  const render::CameraDirector director(opt.stage, render::phraseStarts(m.roles.violinTrack >= 0 ? motion::bowNotes(midi, m.roles.violinTrack)
+                                                                                                  : std::vector<motion::BowNote>{},
+                                                                         opt.stage.minRestSeconds));
   rep.renderer = renderer.glRenderer();
   const fs::path silent = fs::path(opt.videoOut).replace_extension(".video.mp4");
   cv::VideoWriter video(silent.string(), cv::VideoWriter::fourcc('a', 'v', 'c', '1'), opt.fps, cv::Size(opt.width, opt.height));
@@ -137,6 +141,7 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
       shown.times.push_back(t);
       shown.frames.push_back(bf.source);
     }
+    renderer.setCamera(director.at(refS));
     renderer.draw(*bf.pose, bf.instruments);
     renderer.readPixels(rgb);
     // RGB -> OpenCV's BGR, straight through the (continuous) frame buffer.

@@ -97,6 +97,7 @@ struct Session::Impl {
   std::unique_ptr<avatar::Avatar> avatar;
   std::unique_ptr<motion::Body> body;
   std::unique_ptr<render::Renderer> stage;
+  std::unique_ptr<render::CameraDirector> camera;  // the stage window's (phrase boundaries of the violin part)
   std::unique_ptr<vmc::VmcSender> vmc;
   std::uint64_t stageFrames = 0;
   double stageLongestGapS = 0;  // between two drawn frames, once the music has begun
@@ -253,7 +254,12 @@ Session::Session(const SessionOptions& o) {
     rc.window = true;
     rc.vsync = true;
     rc.title = "Duet: " + manifest.title;
+    rc.stage = s.cfg.stage;
     s.stage = std::make_unique<render::Renderer>(rc, *s.avatar);
+    s.camera = std::make_unique<render::CameraDirector>(
+        s.cfg.stage, render::phraseStarts(manifest.roles.violinTrack >= 0 ? motion::bowNotes(midi, manifest.roles.violinTrack)
+                                                                          : std::vector<motion::BowNote>{},
+                                          s.cfg.stage.minRestSeconds));
     duet::log::info("stage window open (" + s.stage->glRenderer() + ")");
   }
 
@@ -557,6 +563,7 @@ void Session::run(const std::function<bool()>& stopRequested, const std::functio
       const double ref = heard.playing ? heard.refS + heard.tempo * std::max(0.0, liveNow - heard.liveS) : heard.refS;
       const auto& f = s.body->at(ref);
       if (s.stage) {
+        s.stage->setCamera(s.camera->at(ref));
         s.stage->draw(*f.pose, f.instruments);
         s.stage->pollEvents();
         ++s.stageFrames;

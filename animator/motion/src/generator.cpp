@@ -95,6 +95,13 @@ void fields(duet::config::Visitor& r, GeneratorConfig& c) {
   r.number("swayMetres", c.swayMetres, {0, 0.2}, "the upper body's lean with the phrase");
   r.number("phraseBars", c.phraseBars, {0.25, 64}, "one lean to each side per this many bars");
   r.number("nodMetres", c.nodMetres, {0, 0.1}, "the head's nod on each beat");
+  r.number("breathSeconds", c.breathSeconds, {1, 20}, "a breath every this long (the chest and shoulders rise and fall)");
+  r.number("breathMetres", c.breathMetres, {0, 0.05}, "the chest's rise with a breath in a rest (half of it while playing)");
+  r.number("headTiltMetres", c.headTiltMetres, {0, 0.1}, "the head down and toward the violin (onto the chin rest) while playing");
+  r.number("restIdleSeconds", c.restIdleSeconds, {0.2, 60}, "a rest this long lifts the head off the chin rest and shifts the weight ...");
+  r.number("restRampSeconds", c.restRampSeconds, {0.05, 5}, "... eased in and out over this");
+  r.number("weightShiftMetres", c.weightShiftMetres, {0, 0.1}, "the hips' sway from foot to foot in a long rest");
+  r.number("weightShiftSeconds", c.weightShiftSeconds, {1, 60}, "one weight shift to each side takes this long");
   r.number("crossingSeconds", c.crossingSeconds, {0.001, 1}, "time constant of a string crossing (the bow arm's height per string)");
   r.number("shiftSeconds", c.shiftSeconds, {0.001, 1}, "time constant of a left-hand shift");
 }
@@ -183,6 +190,24 @@ GeneratedMotion generateMotion(const std::vector<BowNote>& notes, const BeatGrid
   double shift = 0;
   std::size_t stroke = 0, note = 0;
   const double dt = 1.0 / cfg.fps;
+  // A long rest's share at t: 1 inside a rest of restIdleSeconds or more (before the first note
+  // and after the last too), eased over restRampSeconds from its ends; 0 while playing.
+  std::vector<std::pair<double, double>> rests;  // long rests: [start, end)
+  {
+    double lastEnd = -1e9;
+    for (const auto& n : notes) {
+      if (n.start - lastEnd >= cfg.restIdleSeconds) rests.emplace_back(lastEnd, n.start);
+      lastEnd = std::max(lastEnd, n.end);
+    }
+    rests.emplace_back(notes.empty() ? -1e9 : lastEnd, 1e18);
+  }
+  std::size_t restIndex = 0;
+  auto restAt = [&](double t) {
+    while (restIndex + 1 < rests.size() && rests[restIndex].second <= t) ++restIndex;
+    const auto [a, b] = rests[restIndex];
+    if (t < a || t >= b) return 0.0;
+    return std::min(ease((t - a) / cfg.restRampSeconds), ease((b - t) / cfg.restRampSeconds));
+  };
   // One-pole smoothing per frame of string crossings and left-hand shifts.
   const double crossing = 1 - std::exp(-dt / cfg.crossingSeconds), shifting = 1 - std::exp(-dt / cfg.shiftSeconds);
   for (std::size_t k = 0; k < frames; ++k) {
@@ -234,6 +259,17 @@ GeneratedMotion generateMotion(const std::vector<BowNote>& notes, const BeatGrid
     f[kHead].y() -= nod;
     f[kNeck].y() -= 0.6 * nod;
     f[kHead].z() += 0.5 * nod;
+    // Idle: how far into a long rest this frame is (0 playing, 1 resting), the breath, the
+    // head on or off the chin rest, the weight from foot to foot.
+    const double rest = restAt(t);
+    const double breath = cfg.breathMetres * (0.5 + 0.5 * rest) * 0.5 * (1 - std::cos(2 * std::numbers::pi * t / cfg.breathSeconds));
+    for (int j : {kThorax, kNeck, kHead, kLShoulder, kRShoulder}) f[static_cast<std::size_t>(j)].y() += breath;
+    f[kThorax].z() += 0.4 * breath;
+    const double headTilt = cfg.headTiltMetres * (1 - rest);
+    f[kHead] += headTilt * Eigen::Vector3d(0.8, -0.6, -0.1);  // toward the performer's left (the violin) and down
+    const double weight = cfg.weightShiftMetres * rest * std::sin(2 * std::numbers::pi * t / cfg.weightShiftSeconds);
+    for (int j : {kHips, kRHip, kLHip, kSpine}) f[static_cast<std::size_t>(j)].x() += weight;
+    for (int j : {kThorax, kNeck, kHead, kLShoulder, kRShoulder}) f[static_cast<std::size_t>(j)].x() += 0.5 * weight;
     out.poses.times.push_back(t);
     out.poses.frames.push_back(f);
     out.strings.push_back(string);

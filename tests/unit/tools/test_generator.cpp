@@ -103,6 +103,48 @@ TEST(Generator, TheBowLiftsInRestsAndTheArmFollowsTheStringAndTheHandTheNeck) {
   EXPECT_LT((g.poses.frames[frameAt(3.9)][kLWrist] - chin).norm(), (g.poses.frames[frameAt(2.9)][kLWrist] - chin).norm() - 0.05);
 }
 
+TEST(Generator, ItBreathesTheHeadLiftsInLongRestsAndTheWeightShifts) {
+  // Playing 0-4 s, an 8 s rest, playing 12-16 s (the same beat grid throughout).
+  std::vector<BowNote> notes;
+  for (double t = 0; t < 4; t += 0.5) notes.push_back(note(t, t + 0.45));
+  for (double t = 12; t < 16; t += 0.5) notes.push_back(note(t, t + 0.45));
+  GeneratorConfig cfg;
+  const auto g = generateMotion(notes, BeatGrid::regular(0.5, 4, 17), cfg);
+  auto range = [&](double from, double to, int joint, int axis) {
+    double lo = 1e9, hi = -1e9;
+    for (std::size_t k = frameAt(from); k <= frameAt(to); ++k) {
+      const double v = g.poses.frames[k][static_cast<std::size_t>(joint)][axis];
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    return std::pair{lo, hi};
+  };
+  auto mean = [&](double from, double to, int joint, int axis) {
+    double sum = 0;
+    std::size_t n = 0;
+    for (std::size_t k = frameAt(from); k <= frameAt(to); ++k, ++n) sum += g.poses.frames[k][static_cast<std::size_t>(joint)][axis];
+    return sum / double(n);
+  };
+  // The head is on the chin rest while playing (lower, toward the violin at +x) and lifts off it
+  // in the rest: by most of the tilt, both ways.
+  EXPECT_GT(mean(6, 10, kHead, 1) - mean(1, 3, kHead, 1), 0.5 * 0.6 * cfg.headTiltMetres);
+  EXPECT_GT(mean(1, 3, kHead, 0) - mean(6, 10, kHead, 0), 0.5 * 0.8 * cfg.headTiltMetres);
+  EXPECT_GT(mean(6, 10, kHead, 1) - mean(13, 15, kHead, 1), 0.5 * 0.6 * cfg.headTiltMetres) << "back on the chin rest";
+  // The weight shifts in the rest (the hips sway across), not while playing.
+  const auto [restLo, restHi] = range(5, 11, kHips, 0);
+  const auto [playLo, playHi] = range(1, 3, kHips, 0);
+  EXPECT_GT(restHi - restLo, cfg.weightShiftMetres);
+  EXPECT_LT(playHi - playLo, 1e-3);
+  // It breathes: the chest rises and falls in the rest by the breath, and while playing by less.
+  const auto [chestLo, chestHi] = range(6, 10, kThorax, 1);
+  EXPECT_NEAR(chestHi - chestLo, cfg.breathMetres, 0.25 * cfg.breathMetres);
+  // Eased: no joint jumps more than 1 cm between frames anywhere.
+  for (std::size_t k = 1; k < g.poses.frames.size(); ++k)
+    for (int j : {kHead, kHips, kThorax})
+      ASSERT_LT((g.poses.frames[k][static_cast<std::size_t>(j)] - g.poses.frames[k - 1][static_cast<std::size_t>(j)]).norm(), 0.01)
+          << "joint " << kJointNames[static_cast<std::size_t>(j)] << " at frame " << k;
+}
+
 TEST(Generator, ReadsSlurMarksAndChordsFromMidi) {
   using duet::test::TrackBuilder;
   TrackBuilder t0, t1;

@@ -12,6 +12,7 @@
 
 #include "animator/follower.hpp"
 #include "animator/score_player.hpp"
+#include "animator/render/stage.hpp"
 #include "animator/synth/synth.hpp"
 #include "common/bundle.hpp"
 
@@ -29,6 +30,7 @@ struct ConcertOptions {
   FollowerConfig follower;
   ScorePlayerConfig player;
   synth::SynthConfig synth;
+  render::StageConfig stage;  // the look's quality, the props, the camera
   std::filesystem::path soundfont;
 };
 

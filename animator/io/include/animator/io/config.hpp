@@ -6,6 +6,7 @@
 
 #include "animator/console/server.hpp"
 #include "animator/follower.hpp"
+#include "animator/render/stage.hpp"
 #include "animator/score_player.hpp"
 #include "animator/synth/engine.hpp"
 #include "animator/synth/synth.hpp"
@@ -22,6 +23,7 @@ struct Config {
   protocol::v1::GateConfig gate;     // the receiver's judgement of packets
   animator::synth::ControlsConfig controls;  // how the violin obeys the operator
   animator::console::ConsoleConfig console;  // the console's server
+  animator::render::StageConfig stage;       // the window's and the video's look and camera
   std::string soundfont;
   double tailSeconds = 1.5;          // release tail rendered after the last note
   double pacedPeriodSeconds = 0.005;  // without a device: the buffer a paced thread renders

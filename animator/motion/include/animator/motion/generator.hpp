@@ -14,7 +14,10 @@
 //    down for the next stroke, without moving along the bow;
 //  - string crossings: the bow arm's height per string (the bow plane tilts G, D, A, E);
 //  - the left hand moves along the neck with the pitch (higher positions toward the body);
-//  - the body sways with the phrase (phraseBars bars) and nods on the beats, more when louder.
+//  - the body sways with the phrase (phraseBars bars) and nods on the beats, more when louder;
+//  - it breathes (the chest and shoulders rise and fall, a breath every breathSeconds, fuller in
+//    rests); in long rests (restIdleSeconds or more) the weight shifts from foot to foot and the
+//    head lifts off the chin rest, onto which it is tilted while playing.
 // The right wrist's x is the bow stroke alone, so its turns are the strokes' onsets.
 // Pure: notes and beats in, poses out.
 #include <nlohmann/json.hpp>
@@ -65,6 +68,14 @@ struct GeneratorConfig {
   double swayMetres = 0.025;
   double phraseBars = 2;
   double nodMetres = 0.008;
+  // Idle: breathing, the head on the chin rest, the weight shifting in long rests.
+  double breathSeconds = 4.0;
+  double breathMetres = 0.006;     // the chest's rise in a rest (half of it while playing)
+  double headTiltMetres = 0.03;    // the head down and toward the violin while playing
+  double restIdleSeconds = 1.5;    // a rest this long lifts the head and starts the weight shift ...
+  double restRampSeconds = 0.4;    // ... eased in and out over this
+  double weightShiftMetres = 0.018;  // the hips' sway from foot to foot in a long rest
+  double weightShiftSeconds = 6.0;   // one shift to each side
   // Smoothing of string crossings and shifts (seconds).
   double crossingSeconds = 0.04;
   double shiftSeconds = 0.06;
