@@ -266,7 +266,7 @@ GeneratedMotion generateMotion(const std::vector<BowNote>& notes, const BeatGrid
     for (int j : {kThorax, kNeck, kHead, kLShoulder, kRShoulder}) f[static_cast<std::size_t>(j)].y() += breath;
     f[kThorax].z() += 0.4 * breath;
     const double headTilt = cfg.headTiltMetres * (1 - rest);
-    f[kHead] += headTilt * Eigen::Vector3d(0.8, -0.6, -0.1);  // toward the performer's left (the violin) and down
+    f[kHead] += headTilt * Eigen::Vector3d(0.85, -0.5, 0.0);  // toward the performer's left (the violin) and down
     const double weight = cfg.weightShiftMetres * rest * std::sin(2 * std::numbers::pi * t / cfg.weightShiftSeconds);
     for (int j : {kHips, kRHip, kLHip, kSpine}) f[static_cast<std::size_t>(j)].x() += weight;
     for (int j : {kThorax, kNeck, kHead, kLShoulder, kRShoulder}) f[static_cast<std::size_t>(j)].x() += 0.5 * weight;

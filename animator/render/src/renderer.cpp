@@ -90,7 +90,7 @@ void main() {
   vec3 v = normalize(uEye - vWorld);
   vec3 base = uColor.rgb;
   float specPower = 24.0, specStrength = 0.12, wrap = 0.0, sheen = 0.0;
-  if (uMaterial == 1) { wrap = 0.35; specPower = 18.0; specStrength = 0.08; }
+  if (uMaterial == 1) { wrap = 0.5; specPower = 18.0; specStrength = 0.08; }
   else if (uMaterial == 2) { specPower = 40.0; specStrength = 0.18; }
   else if (uMaterial == 3) { specPower = 8.0; specStrength = 0.03; sheen = 0.12; }
   else if (uMaterial == 4) { specPower = 70.0; specStrength = 0.45; }

@@ -127,9 +127,9 @@ TEST(Generator, ItBreathesTheHeadLiftsInLongRestsAndTheWeightShifts) {
   };
   // The head is on the chin rest while playing (lower, toward the violin at +x) and lifts off it
   // in the rest: by most of the tilt, both ways.
-  EXPECT_GT(mean(6, 10, kHead, 1) - mean(1, 3, kHead, 1), 0.5 * 0.6 * cfg.headTiltMetres);
-  EXPECT_GT(mean(1, 3, kHead, 0) - mean(6, 10, kHead, 0), 0.5 * 0.8 * cfg.headTiltMetres);
-  EXPECT_GT(mean(6, 10, kHead, 1) - mean(13, 15, kHead, 1), 0.5 * 0.6 * cfg.headTiltMetres) << "back on the chin rest";
+  EXPECT_GT(mean(6, 10, kHead, 1) - mean(1, 3, kHead, 1), 0.5 * 0.5 * cfg.headTiltMetres);
+  EXPECT_GT(mean(1, 3, kHead, 0) - mean(6, 10, kHead, 0), 0.5 * 0.85 * cfg.headTiltMetres);
+  EXPECT_GT(mean(6, 10, kHead, 1) - mean(13, 15, kHead, 1), 0.5 * 0.5 * cfg.headTiltMetres) << "back on the chin rest";
   // The weight shifts in the rest (the hips sway across), not while playing.
   const auto [restLo, restHi] = range(5, 11, kHips, 0);
   const auto [playLo, playHi] = range(1, 3, kHips, 0);

@@ -71,7 +71,7 @@ struct GeneratorConfig {
   // Idle: breathing, the head on the chin rest, the weight shifting in long rests.
   double breathSeconds = 4.0;
   double breathMetres = 0.006;     // the chest's rise in a rest (half of it while playing)
-  double headTiltMetres = 0.03;    // the head down and toward the violin while playing
+  double headTiltMetres = 0.02;    // the head down and toward the violin while playing
   double restIdleSeconds = 1.5;    // a rest this long lifts the head and starts the weight shift ...
   double restRampSeconds = 0.4;    // ... eased in and out over this
   double weightShiftMetres = 0.018;  // the hips' sway from foot to foot in a long rest
