@@ -115,6 +115,7 @@ int renderFromTrace(const SessionOptions& o, const Extra& x) {
   co.player = o.config.player;
   co.synth = o.config.synth;
   co.stage = o.config.stage;
+  co.hands = o.config.hands;
   co.tailSeconds = o.config.tailSeconds;
   co.soundfont = animator::synth::resolveSoundfont(o.config.soundfont);
   const auto rep = animator::io::renderConcert(co, duet::bundle::Bundle::open(o.bundle));

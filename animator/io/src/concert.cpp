@@ -123,7 +123,9 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   cv::VideoWriter video(silent.string(), cv::VideoWriter::fourcc('a', 'v', 'c', '1'), opt.fps, cv::Size(opt.width, opt.height));
   if (!video.isOpened()) throw duet::Error(silent.string() + ": OpenCV cannot write H.264 video here");
   PositionFollower follower(opt.follower);
-  auto body = motion::Body::forPiece(avatar.rig, midi, m.roles.violinTrack, std::move(poses));
+  motion::BodyConfig bodyCfg;
+  bodyCfg.hands = opt.hands;
+  auto body = motion::Body::forPiece(avatar.rig, midi, m.roles.violinTrack, std::move(poses), bodyCfg);
   std::vector<std::uint8_t> rgb;
   cv::Mat frame(opt.height, opt.width, CV_8UC3);
   std::size_t next = 0;

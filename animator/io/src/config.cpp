@@ -20,6 +20,7 @@ void fields(duet::config::Visitor& r, Config& c) {
   r.section("controls", [&](duet::config::Visitor& v) { animator::synth::fields(v, c.controls); });
   r.section("console", [&](duet::config::Visitor& v) { animator::console::fields(v, c.console); });
   r.section("stage", [&](duet::config::Visitor& v) { animator::render::fields(v, c.stage); });
+  r.section("hands", [&](duet::config::Visitor& v) { animator::motion::fields(v, c.hands); });
   r.check(c.gate.positionJumpSeconds < c.follower.resyncSeconds,
           "animator.gate.positionJumpSeconds = " + std::to_string(c.gate.positionJumpSeconds) +
           ": must be below animator.follower.resyncSeconds (" + std::to_string(c.follower.resyncSeconds) +

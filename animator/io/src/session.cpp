@@ -245,7 +245,9 @@ Session::Session(const SessionOptions& o) {
     s.avatar = std::make_unique<avatar::Avatar>(o.avatar ? avatar::loadGltf(*o.avatar, o.boneMap ? avatar::readBoneMap(*o.boneMap) : avatar::BoneMap{}) : avatar::makeDefaultAvatar());
     std::optional<motion::PoseSequence> poses;
     if (!manifest.motion.empty()) poses = motion::readPoseCsv(s.bundle.file(manifest.motion));
-    s.body = std::make_unique<motion::Body>(motion::Body::forPiece(s.avatar->rig, midi, manifest.roles.violinTrack, std::move(poses)));
+    motion::BodyConfig bodyCfg;
+    bodyCfg.hands = s.cfg.hands;
+    s.body = std::make_unique<motion::Body>(motion::Body::forPiece(s.avatar->rig, midi, manifest.roles.violinTrack, std::move(poses), bodyCfg));
   }
   if (o.window) {
     render::RendererConfig rc;

@@ -5,13 +5,13 @@
 namespace animator::motion {
 
 Body::Body(const Rig& rig, MotionSource source, const BodyConfig& cfg)
-    : m_source(std::move(source)), m_ik(rig, cfg.ik), m_hands(rig), m_binding(cfg.binding) {}
+    : m_source(std::move(source)), m_ik(rig, cfg.ik), m_hands(rig, cfg.hands), m_binding(cfg.binding) {}
 
-Body::Body(const Rig& rig, const BodyConfig& cfg) : m_ik(rig, cfg.ik), m_hands(rig), m_binding(cfg.binding) {}
+Body::Body(const Rig& rig, const BodyConfig& cfg) : m_ik(rig, cfg.ik), m_hands(rig, cfg.hands), m_binding(cfg.binding) {}
 
 Body Body::forPiece(const Rig& rig, const duet::midi::File& score, int violinTrack, std::optional<PoseSequence> poses,
                     const BodyConfig& cfg) {
-  return Body(rig, MotionSource(score, violinTrack, std::move(poses)), cfg);
+  return Body(rig, MotionSource(score, violinTrack, std::move(poses), {}, cfg.hands), cfg);
 }
 
 const Body::Frame& Body::at(double refS) noexcept {

@@ -36,6 +36,25 @@ double ViolinGeometry::fingerboardTop(double y) const {
   return bridgeZ + u * (nutZ - bridgeZ) - fingerboardClearance;
 }
 
+void fields(duet::config::Visitor& v, HandConfig& c) {
+  v.number("pressMetres", c.pressMetres, {0, 0.01}, "a stopped string is pressed this far below its line");
+  v.number("hoverMetres", c.hoverMetres, {0, 0.05}, "lifted fingers stay this far above their places");
+  v.number("pressLeadSeconds", c.pressLeadSeconds, {0, 0.3}, "a finger lands this long before its note's onset");
+  v.number("knuckleOut", c.knuckleOut, {0, 0.08}, "the knuckle line: this far beside the neck's centre (toward the G string) ...");
+  v.number("knuckleUp", c.knuckleUp, {0, 0.15}, "... at this height in the violin's frame ...");
+  v.number("knuckleAlong", c.knuckleAlong, {-0.05, 0.05}, "... and this far along the neck from the position's middle stop, ...");
+  v.number("handFollow", c.handFollow, {0, 1}, "... moved this share of the way to put the playing finger's knuckle at its stop");
+  v.number("vibratoMinSeconds", c.vibratoMinSeconds, {0.05, 10}, "notes at least this long get vibrato ...");
+  v.number("vibratoMetres", c.vibratoMetres, {0, 0.01}, "... rocking this far along the string ...");
+  v.number("vibratoHz", c.vibratoHz, {1, 12}, "... at this rate, ...");
+  v.number("vibratoDelaySeconds", c.vibratoDelaySeconds, {0, 2}, "... starting this long into the note, ...");
+  v.number("vibratoRampSeconds", c.vibratoRampSeconds, {0.01, 2}, "... growing over this (and fading over half of it before the note ends)");
+  v.number("bowChangeFlexDegrees", c.bowChangeFlexDegrees, {0, 45}, "the bow fingers' extra flexion at a bow change");
+  v.number("bowPronationDegrees", c.bowPronationDegrees, {0, 60}, "the bow hand's fingers lean this far toward the tip");
+  v.number("gripDepth", c.gripDepth, {0, 0.05}, "the stick passes this far under the middle finger's middle joint ...");
+  v.number("gripAlong", c.gripAlong, {0, 0.1}, "... this far up the stick from the frog");
+}
+
 HandPoser::HandPoser(const Rig& rig, const HandConfig& cfg, const ViolinGeometry& geo) : m_rig(rig), m_cfg(cfg), m_geo(geo) {}
 
 Vector3d HandPoser::fingertip(const RigPose& pose, int side, int finger) const {
@@ -185,6 +204,7 @@ void HandPoser::apply(RigPose& pose, InstrumentPose& inst, const LeftHand& left,
     br.col(1) = by;
     br.col(2) = bx.cross(by);
     inst.bow = Eigen::Translation3d(grip - m_cfg.gripAlong * by) * Quaterniond(br).normalized();
+    shareForearmTwist(pose, 1, 0.75);  // the forearm pronates with the bow hand
   }
   const Bone rh = kBRHand;
   for (int f = 0; f < kFingers; ++f) {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
+#include <utility>
 
 namespace animator::motion {
 namespace {
@@ -145,18 +147,60 @@ void forwardKinematics(const Rig& rig, RigPose& pose, int first) noexcept {
   }
 }
 
+namespace {
+// The elbow's default pole: below and behind the shoulder, in the chest's frame.
+Vector3d defaultPoleOf(const Vector3d& shoulder, const Quaterniond& chest, double upperLength) {
+  return shoulder + chest * Vector3d(0, -1, -0.5) * upperLength;
+}
+// The upper and lower arm's rotations that lay the rest arm onto a solved two-bone chain from
+// the shoulder S: bone axis to the new bone, rest hinge to the new hinge. The one rule the
+// solver's arms and placeArm() share.
+std::pair<Quaterniond, Quaterniond> armRotations(const Rig& R, int side, const Vector3d& S, const TwoBone& tb) {
+  const Bone up = side == 0 ? kBLUpperArm : kBRUpperArm, lo = side == 0 ? kBLLowerArm : kBRLowerArm,
+             ha = side == 0 ? kBLHand : kBRHand;
+  const Vector3d restAxisU = R.rest[lo] - R.rest[up], restAxisL = R.rest[ha] - R.rest[lo];
+  const Vector3d restHinge = unitOr(restAxisU.cross(Vector3d(0, -1, -0.5)), anyPerpendicular(restAxisU));
+  return {between(frame(tb.elbow - S, tb.hinge), frame(restAxisU, restHinge)),
+          between(frame(tb.wrist - tb.elbow, tb.hinge), frame(restAxisL, restHinge))};
+}
+}  // namespace
+
+namespace {
+// The twist part (about `axis`) of a rotation: its swing-twist decomposition.
+Quaterniond twistAbout(const Quaterniond& q, const Vector3d& axis) {
+  const Vector3d r(q.x(), q.y(), q.z());
+  const Vector3d p = r.dot(axis) * axis;
+  Quaterniond t(q.w(), p.x(), p.y(), p.z());
+  if (t.norm() < 1e-9) return Quaterniond::Identity();
+  t.normalize();
+  return t;
+}
+}  // namespace
+
+double forearmTwistDegrees(const RigPose& pose, int side) noexcept {
+  const Bone lo = side == 0 ? kBLLowerArm : kBRLowerArm, ha = side == 0 ? kBLHand : kBRHand;
+  const Vector3d axis = unitOr(pose.head[ha] - pose.head[lo], Vector3d::UnitX());
+  const Quaterniond t = twistAbout(pose.rotation[ha] * pose.rotation[lo].conjugate(), axis);
+  return 2 * std::acos(std::clamp(std::abs(t.w()), 0.0, 1.0)) * 180 / M_PI;
+}
+
+void shareForearmTwist(RigPose& pose, int side, double share) noexcept {
+  const Bone lo = side == 0 ? kBLLowerArm : kBRLowerArm, ha = side == 0 ? kBLHand : kBRHand;
+  const Vector3d d = pose.head[ha] - pose.head[lo];
+  if (!(d.norm() > 1e-9)) return;
+  const Quaterniond t = twistAbout(pose.rotation[ha] * pose.rotation[lo].conjugate(), d.normalized());
+  const Quaterniond part = Quaterniond::Identity().slerp(std::clamp(share, 0.0, 1.0), t);
+  if (part.coeffs().allFinite()) pose.rotation[lo] = (part * pose.rotation[lo]).normalized();
+}
+
 void placeArm(const Rig& R, RigPose& pose, int side, const Vector3d& wrist, const Vector3d& pole, const Quaterniond& hand,
               const IkConfig& cfg) noexcept {
   const Bone up = side == 0 ? kBLUpperArm : kBRUpperArm, lo = side == 0 ? kBLLowerArm : kBRLowerArm,
              ha = side == 0 ? kBLHand : kBRHand;
   const double a = R.length(lo, up), b = R.length(ha, lo);
   const Vector3d S = pose.head[up];
-  const Vector3d defaultPole = S + pose.rotation[kBChest] * Vector3d(0, -1, -0.5) * a;
-  const TwoBone tb = solveTwoBone(S, wrist, pole, defaultPole, a, b, cfg);
-  const Vector3d restAxisU = R.rest[lo] - R.rest[up], restAxisL = R.rest[ha] - R.rest[lo];
-  const Vector3d restHinge = unitOr(restAxisU.cross(Vector3d(0, -1, -0.5)), anyPerpendicular(restAxisU));
-  const Quaterniond qu = between(frame(tb.elbow - S, tb.hinge), frame(restAxisU, restHinge));
-  const Quaterniond ql = between(frame(tb.wrist - tb.elbow, tb.hinge), frame(restAxisL, restHinge));
+  const TwoBone tb = solveTwoBone(S, wrist, pole, defaultPoleOf(S, pose.rotation[kBChest], a), a, b, cfg);
+  const auto [qu, ql] = armRotations(R, side, S, tb);
   if (!qu.coeffs().allFinite() || !ql.coeffs().allFinite() || !hand.coeffs().allFinite()) return;
   pose.rotation[up] = qu;
   pose.rotation[lo] = ql;
@@ -165,6 +209,7 @@ void placeArm(const Rig& R, RigPose& pose, int side, const Vector3d& wrist, cons
     for (int j = 0; j < 3; ++j) pose.rotation[fingerBone(side, f, j)] = pose.rotation[ha];
   pose.head[lo] = pose.head[up] + qu * (R.rest[lo] - R.rest[up]);
   pose.head[ha] = pose.head[lo] + ql * (R.rest[ha] - R.rest[lo]);
+  shareForearmTwist(pose, side, 0.75);
   forwardKinematics(R, pose, fingerBone(side, 0, 0));
 }
 
@@ -217,7 +262,7 @@ const RigPose& IkSolver::solve(const PoseFrame& src, double sourceScale) noexcep
     const Vector3d S = p[up];
     const Vector3d target = S + (src[jW] - src[jS]) * ratio;
     Vector3d pole = S + (src[jE] - src[jS]) * ratio;
-    const Vector3d defaultPole = S + q[kBChest] * Vector3d(0, -1, -0.5) * a;
+    const Vector3d defaultPole = defaultPoleOf(S, q[kBChest], a);
     // A nearly straight source arm says little about the swivel: blend toward the default.
     const Vector3d u1 = unitOr(src[jE] - src[jS], Vector3d::UnitX()), u2 = unitOr(src[jW] - src[jE], u1);
     const double bend = std::acos(std::clamp(u1.dot(u2), -1.0, 1.0));
@@ -230,11 +275,7 @@ const RigPose& IkSolver::solve(const PoseFrame& src, double sourceScale) noexcep
       pole = S + (w * vs + (1 - w) * vd) * a;
     }
     const TwoBone tb = solveTwoBone(S, target, pole, defaultPole, a, b, m_cfg);
-    // Upper and lower arm: bone axis to the new bone, rest hinge to the new hinge.
-    const Vector3d restAxisU = R.rest[lo] - R.rest[up], restAxisL = R.rest[ha] - R.rest[lo];
-    const Vector3d restHinge = unitOr(restAxisU.cross(Vector3d(0, -1, -0.5)), anyPerpendicular(restAxisU));
-    q[up] = between(frame(tb.elbow - S, tb.hinge), frame(restAxisU, restHinge));
-    q[lo] = between(frame(tb.wrist - tb.elbow, tb.hinge), frame(restAxisL, restHinge));
+    std::tie(q[up], q[lo]) = armRotations(R, side, S, tb);
     q[ha] = q[lo];
     // The fingers move with the hand here (a HandPoser bends them afterwards).
     for (int f = 0; f < kFingers; ++f)

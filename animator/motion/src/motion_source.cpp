@@ -6,8 +6,8 @@
 namespace animator::motion {
 
 MotionSource::MotionSource(const std::vector<BowNote>& notes, const BeatGrid& grid,
-                           std::optional<PoseSequence> poses, const GeneratorConfig& cfg)
-    : m_notes(notes), m_generated(generateMotion(notes, grid, cfg)), m_poses(std::move(poses)) {
+                           std::optional<PoseSequence> poses, const GeneratorConfig& cfg, const HandConfig& hands)
+    : m_notes(notes), m_hand(hands), m_generated(generateMotion(notes, grid, cfg)), m_poses(std::move(poses)) {
   std::vector<int> keys;
   keys.reserve(m_notes.size());
   for (const auto& n : m_notes) keys.push_back(n.key);
@@ -15,8 +15,8 @@ MotionSource::MotionSource(const std::vector<BowNote>& notes, const BeatGrid& gr
 }
 
 MotionSource::MotionSource(const duet::midi::File& f, int violinTrack, std::optional<PoseSequence> poses,
-                           const GeneratorConfig& cfg)
-    : MotionSource(bowNotes(f, violinTrack), BeatGrid::of(f), std::move(poses), cfg) {}
+                           const GeneratorConfig& cfg, const HandConfig& hands)
+    : MotionSource(bowNotes(f, violinTrack), BeatGrid::of(f), std::move(poses), cfg, hands) {}
 
 MotionSource::Frame MotionSource::at(double t) const {
   Frame f;
@@ -57,8 +57,15 @@ MotionSource::Frame MotionSource::at(double t) const {
       const double e = a * a * (3 - 2 * a);
       f.left.handSemitones += e * (positionBase(m_stops[i + 1].position) - positionBase(st.position));
     }
-    if (f.left.pressed && n.end - n.start >= m_hand.vibratoMinSeconds && t - n.start >= m_hand.vibratoDelaySeconds)
-      f.left.vibrato = m_hand.vibratoMetres * std::sin(2 * M_PI * m_hand.vibratoHz * (t - n.start));
+    // Vibrato on a long note: from the delay on, its rocking grows from nothing (so the
+    // fingertip does not step) and fades before the note ends.
+    const double into = t - n.start - m_hand.vibratoDelaySeconds;
+    if (f.left.pressed && n.end - n.start >= m_hand.vibratoMinSeconds && into >= 0) {
+      const double ramp = m_hand.vibratoRampSeconds;
+      const double in = std::clamp(into / ramp, 0.0, 1.0), out = std::clamp((n.end - t) / (0.5 * ramp), 0.0, 1.0);
+      const double grow = in * in * (3 - 2 * in), fade = out * out * (3 - 2 * out);
+      f.left.vibrato = m_hand.vibratoMetres * grow * fade * std::sin(2 * M_PI * m_hand.vibratoHz * into);
+    }
   }
   // A bow change: the nearest stroke boundary.
   double nearest = 1e9;

@@ -258,8 +258,8 @@ Matrix4f perspective(float fovY, float aspect, float n, float f) {
 
 struct Program {
   GLuint id = 0;
-  GLint viewProj = -1, model = -1, lightViewProj = -1, skinned = -1, color = -1, eye = -1, material = -1, shadowTaps = -1,
-        shadowTexel = -1, shadowMap = -1, keyPos = -1, keyDir = -1;
+  GLint viewProj = -1, model = -1, lightViewProj = -1, skinned = -1, color = -1, eye = -1, material = -1, shadowTexel = -1,
+        shadowMap = -1, keyPos = -1, keyDir = -1;
 };
 
 Program link(const char* vertex, const char* fragment) {
@@ -282,7 +282,6 @@ Program link(const char* vertex, const char* fragment) {
   p.color = at("uColor");
   p.eye = at("uEye");
   p.material = at("uMaterial");
-  p.shadowTaps = at("uShadowTaps");
   p.shadowTexel = at("uShadowTexel");
   p.shadowMap = at("uShadowMap");
   p.keyPos = at("uKeyPos");

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <set>
 
 #include "alloc_counter.hpp"
@@ -155,6 +156,17 @@ TEST(Hands, TheHandSlidesOnAShiftAndRocksOnALongNote) {
   }
   EXPECT_GT(hi - lo, 0.003);
   EXPECT_EQ(src.at(0.65).left.vibrato, 0.0);
+  // It grows from nothing and fades before the note ends: the fingertip never steps. At 5.5 Hz
+  // and 2.5 mm the rocking itself moves at most 0.86 mm per 10 ms; before the ramp in, it
+  // stepped 2.1 mm where it began.
+  double prev = 0, steepest = 0;
+  for (double x = high; x < high + 1.6; x += 0.01) {
+    const double v = src.at(x).left.vibrato;
+    steepest = std::max(steepest, std::abs(v - prev));
+    prev = v;
+  }
+  EXPECT_LT(steepest, 0.001) << "metres per 10 ms";
+  EXPECT_LT(std::abs(src.at(high + 1.5 - 0.005).left.vibrato), 0.0005) << "still rocking as the note ends";
   // Between notes the finger lifts.
   EXPECT_FALSE(src.at(0.5 + 0.26).left.pressed);
 }
@@ -218,4 +230,36 @@ TEST(Hands, TheLeftHandMovesSmoothlyBetweenFingersAndShifts) {
               1e3 * worstStill, 1e3 * worst, at);
   EXPECT_LT(worstStill, 0.004);
   EXPECT_LT(worst, 0.012);
+}
+
+TEST(Hands, TheForearmTakesHalfTheHandsTwist) {
+  // A hand turned 80 degrees about its forearm: after sharing, the wrist wrings 40 degrees and
+  // the forearm rolls the rest; no joint moves.
+  const auto rig = motion::Rig::standard();
+  motion::IkSolver ik(rig);
+  auto pose = ik.solve(motion::playingPose(0.0), 1.0);
+  for (int side = 0; side < 2; ++side) {
+    const auto lo = side == 0 ? motion::kBLLowerArm : motion::kBRLowerArm, ha = side == 0 ? motion::kBLHand : motion::kBRHand;
+    const Eigen::Vector3d axis = (pose.head[ha] - pose.head[lo]).normalized();
+    pose.rotation[ha] = Eigen::AngleAxisd(80 * M_PI / 180, axis) * pose.rotation[lo];
+    EXPECT_NEAR(motion::forearmTwistDegrees(pose, side), 80.0, 1e-6);
+    const auto before = pose;
+    motion::shareForearmTwist(pose, side, 0.5);
+    EXPECT_NEAR(motion::forearmTwistDegrees(pose, side), 40.0, 1e-6);
+    for (int b = 0; b < motion::kBoneCount; ++b) EXPECT_LT((pose.head[b] - before.head[b]).norm(), 1e-12);
+    // The forearm's own axis stays where it was: rolled, not swung.
+    const Eigen::Vector3d restAxis = rig.rest[ha] - rig.rest[lo];
+    EXPECT_LT((pose.rotation[lo] * restAxis - before.rotation[lo] * restAxis).norm(), 1e-9);
+  }
+  // Playing a passage, the posed hands' wrists wring less than 45 degrees about the forearm
+  // (the forearm takes three quarters of the holding hands' turn, as a forearm pronates).
+  motion::Body body(rig, motion::MotionSource(passage(), motion::BeatGrid::regular(0.5, 4, 12), std::nullopt));
+  double worst[2] = {0, 0};
+  for (double t = 0; t < 10; t += 0.02) {
+    const auto& f = body.at(t);
+    for (int side = 0; side < 2; ++side) worst[side] = std::max(worst[side], motion::forearmTwistDegrees(*f.pose, side));
+  }
+  std::cout << "wrist twist about the forearm, worst: left " << worst[0] << ", right " << worst[1] << " degrees\n";
+  EXPECT_LT(worst[0], 45.0);
+  EXPECT_LT(worst[1], 45.0);
 }

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "animator/follower.hpp"
+#include "animator/motion/hands.hpp"
 #include "animator/score_player.hpp"
 #include "animator/render/stage.hpp"
 #include "animator/synth/synth.hpp"
@@ -31,6 +32,7 @@ struct ConcertOptions {
   ScorePlayerConfig player;
   synth::SynthConfig synth;
   render::StageConfig stage;  // the look's quality, the props, the camera
+  motion::HandConfig hands;   // the violinist's fingers
   std::filesystem::path soundfont;
 };
 

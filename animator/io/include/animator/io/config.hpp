@@ -6,6 +6,7 @@
 
 #include "animator/console/server.hpp"
 #include "animator/follower.hpp"
+#include "animator/motion/hands.hpp"
 #include "animator/render/stage.hpp"
 #include "animator/score_player.hpp"
 #include "animator/synth/engine.hpp"
@@ -24,6 +25,7 @@ struct Config {
   animator::synth::ControlsConfig controls;  // how the violin obeys the operator
   animator::console::ConsoleConfig console;  // the console's server
   animator::render::StageConfig stage;       // the window's and the video's look and camera
+  animator::motion::HandConfig hands;        // the violinist's fingers (motion/hands.hpp)
   std::string soundfont;
   double tailSeconds = 1.5;          // release tail rendered after the last note
   double pacedPeriodSeconds = 0.005;  // without a device: the buffer a paced thread renders

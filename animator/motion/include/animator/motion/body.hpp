@@ -16,6 +16,7 @@ namespace animator::motion {
 struct BodyConfig {
   IkConfig ik;
   BindingConfig binding;
+  HandConfig hands;  // the fingers on the strings and the bow (the animator's `hands` section)
 };
 
 class Body {

@@ -18,6 +18,7 @@
 #include "animator/motion/binding.hpp"
 #include "animator/motion/fingering.hpp"
 #include "animator/motion/ik.hpp"
+#include "common/config.hpp"
 
 namespace animator::motion {
 
@@ -49,12 +50,16 @@ struct HandConfig {
   double vibratoMinSeconds = 0.35;  // notes at least this long get vibrato ...
   double vibratoMetres = 0.0025;  // ... rocking this far along the string ...
   double vibratoHz = 5.5;         // ... at this rate, after ...
-  double vibratoDelaySeconds = 0.12;  // ... this long into the note
+  double vibratoDelaySeconds = 0.12;  // ... this long into the note, ...
+  double vibratoRampSeconds = 0.15;   // ... growing from nothing over this (and fading over the note's last half of it)
   double bowChangeFlexDegrees = 12;   // the bow fingers' extra flexion at a bow change
   double bowPronationDegrees = 30;    // the bow hand's fingers lean this far toward the tip
   double gripDepth = 0.016;           // the stick passes this far under the middle finger's middle joint ...
   double gripAlong = 0.02;            // ... this far up the stick from the frog
 };
+
+// Every key of the section, once (common/config.hpp): the animator's `hands` section.
+void fields(duet::config::Visitor& v, HandConfig& c);
 
 // What the left hand does at an instant: the note it plays (or is about to), how far into it.
 struct LeftHand {

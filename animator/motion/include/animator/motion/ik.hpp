@@ -121,6 +121,12 @@ void forwardKinematics(const Rig& rig, RigPose& pose, int first = 1) noexcept;
 void placeArm(const Rig& rig, RigPose& pose, int side, const Eigen::Vector3d& wrist, const Eigen::Vector3d& pole,
               const Eigen::Quaterniond& hand, const IkConfig& cfg = {}) noexcept;
 
+// The hand's twist relative to its forearm about the forearm's axis, in degrees (0..180).
+double forearmTwistDegrees(const RigPose& pose, int side) noexcept;
+// Rolls the forearm about its own axis by `share` of that twist, as a forearm pronates and
+// supinates with its hand, so the wrist's skin does not wring. The joints do not move.
+void shareForearmTwist(RigPose& pose, int side, double share) noexcept;
+
 class IkSolver {
  public:
   IkSolver(const Rig& rig, const IkConfig& cfg = {});

@@ -16,10 +16,10 @@ namespace animator::motion {
 class MotionSource {
  public:
   MotionSource(const std::vector<BowNote>& notes, const BeatGrid& grid,
-               std::optional<PoseSequence> poses, const GeneratorConfig& cfg = {});
+               std::optional<PoseSequence> poses, const GeneratorConfig& cfg = {}, const HandConfig& hands = {});
   // From a score: the violin track's notes and the score's beats.
   MotionSource(const duet::midi::File& f, int violinTrack, std::optional<PoseSequence> poses,
-               const GeneratorConfig& cfg = {});
+               const GeneratorConfig& cfg = {}, const HandConfig& hands = {});
   struct Frame {
     PoseFrame pose;
     int string = 2;        // 0 G .. 3 E
