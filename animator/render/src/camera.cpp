@@ -21,7 +21,7 @@ FramingShots shotsOf(Framing f) {
     case Framing::kMedium:  // waist up, the violin toward the camera
       return {{{1.15, 1.6, 2.25}, {0.05, 1.22, 0.0}, 30}, {{1.0, 1.56, 2.1}, {0.05, 1.24, 0.0}, 30}};
     case Framing::kClose:  // the violin, the left hand on the neck and the bow at the string
-      return {{{0.45, 1.78, 1.35}, {0.12, 1.32, 0.12}, 30}, {{0.3, 1.76, 1.3}, {0.12, 1.32, 0.14}, 30}};
+      return {{{0.5, 1.8, 1.5}, {0.1, 1.38, 0.1}, 32}, {{0.35, 1.78, 1.45}, {0.1, 1.38, 0.12}, 32}};
     case Framing::kBowSide:  // from the bow arm's side, a little low
       return {{{-1.35, 1.25, 2.7}, {0.05, 1.15, 0.0}, 30}, {{-1.2, 1.2, 2.8}, {0.05, 1.16, 0.0}, 30}};
   }
