@@ -244,17 +244,10 @@ int cmdAvatar(int argc, char** argv) {
     animator::render::qualityByName(rc.stage.quality);
     rc.stage.stage = !a.has("--no-stage");
     if (auto framing = a.get("--framing")) {
-      bool found = false;
-      for (int i = 0; i < animator::render::kFramings; ++i) {
-        const auto fr = static_cast<animator::render::Framing>(i);
-        if (*framing != animator::render::framingName(fr)) continue;
-        const auto shot = animator::render::shotOf(fr, 0.0);
-        rc.eye = shot.eye;
-        rc.target = shot.target;
-        rc.fovDegrees = shot.fovDegrees;
-        found = true;
-      }
-      if (!found) throw duet::UsageError("--framing '" + *framing + "': expected full, wide, medium, close or bow-side");
+      const auto shot = animator::render::shotOf(animator::render::framingByName(*framing), 0.0);
+      rc.eye = shot.eye;
+      rc.target = shot.target;
+      rc.fovDegrees = shot.fovDegrees;
     }
     if (auto hand = a.get("--close-up")) {
       if (*hand != "left" && *hand != "right") throw duet::UsageError("--close-up must be left or right");

@@ -115,9 +115,7 @@ ConcertReport renderConcert(const ConcertOptions& opt, const duet::bundle::Bundl
   rc.height = opt.height;
   rc.stage = opt.stage;
   render::Renderer renderer(rc, avatar);
-  const render::CameraDirector director(opt.stage, render::phraseStarts(m.roles.violinTrack >= 0 ? motion::bowNotes(midi, m.roles.violinTrack)
-                                                                                                  : std::vector<motion::BowNote>{},
-                                                                         opt.stage.minRestSeconds));
+  const auto director = render::CameraDirector::forPiece(opt.stage, midi, m.roles.violinTrack);
   rep.renderer = renderer.glRenderer();
   const fs::path silent = fs::path(opt.videoOut).replace_extension(".video.mp4");
   cv::VideoWriter video(silent.string(), cv::VideoWriter::fourcc('a', 'v', 'c', '1'), opt.fps, cv::Size(opt.width, opt.height));

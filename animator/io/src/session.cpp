@@ -258,10 +258,7 @@ Session::Session(const SessionOptions& o) {
     rc.title = "Duet: " + manifest.title;
     rc.stage = s.cfg.stage;
     s.stage = std::make_unique<render::Renderer>(rc, *s.avatar);
-    s.camera = std::make_unique<render::CameraDirector>(
-        s.cfg.stage, render::phraseStarts(manifest.roles.violinTrack >= 0 ? motion::bowNotes(midi, manifest.roles.violinTrack)
-                                                                          : std::vector<motion::BowNote>{},
-                                          s.cfg.stage.minRestSeconds));
+    s.camera = std::make_unique<render::CameraDirector>(render::CameraDirector::forPiece(s.cfg.stage, midi, manifest.roles.violinTrack));
     duet::log::info("stage window open (" + s.stage->glRenderer() + ")");
   }
 

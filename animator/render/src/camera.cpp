@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "common/error.hpp"
+
 namespace animator::render {
 namespace {
 using Eigen::Vector3d;
@@ -52,6 +54,12 @@ const char* framingName(Framing f) {
   return "?";
 }
 
+Framing framingByName(const std::string& name) {
+  for (int i = 0; i < kFramings; ++i)
+    if (name == framingName(static_cast<Framing>(i))) return static_cast<Framing>(i);
+  throw duet::UsageError("framing '" + name + "': expected full, wide, medium, close or bow-side");
+}
+
 CameraShot shotOf(Framing f, double u) {
   const auto s = shotsOf(f);
   return mix(s.start, s.end, smooth(u));
@@ -84,6 +92,11 @@ CameraDirector::CameraDirector(const StageConfig& cfg, const std::vector<double>
   }
   m_holds.back().until = m_holds.back().from + (std::isfinite(m_holds.back().from) ? cfg.holdSeconds : 0);
   if (m_holds.size() == 1) m_holds.back().until = inf;
+}
+
+CameraDirector CameraDirector::forPiece(const StageConfig& cfg, const duet::midi::File& score, int violinTrack) {
+  const auto notes = violinTrack >= 0 ? motion::bowNotes(score, violinTrack) : std::vector<motion::BowNote>{};
+  return CameraDirector(cfg, phraseStarts(notes, cfg.minRestSeconds));
 }
 
 CameraShot CameraDirector::holdShot(std::size_t i, double refS) const noexcept {

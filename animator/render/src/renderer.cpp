@@ -121,9 +121,8 @@ void main() {
     base = mix(vec3(0.20, 0.17, 0.14), vec3(0.26, 0.22, 0.18), c);
   }
   else if (uMaterial == 11) { specPower = 200.0; specStrength = 1.0; }
-  // The key: a warm spot from the front left, above, with its shadow.
-  vec3 toKey = uKeyPos - vWorld;
-  vec3 l = normalize(toKey);
+  // The key: a warm spot from the performer's left (the audience's right), above, with its shadow.
+  vec3 l = normalize(uKeyPos - vWorld);
   float cone = smoothstep(0.895, 0.97, dot(-l, uKeyDir));
   float shade = lit();
   float ndl = dot(n, l);
@@ -290,7 +289,7 @@ Program link(const char* vertex, const char* fragment) {
   return p;
 }
 
-// The key light: a spot from the audience's left, above the stage, aimed at the player and the
+// The key light: a spot from the performer's left (the audience's right), above the stage, aimed at the player and the
 // piano; its shadow map is a perspective view from it.
 const Vector3f kKeyPos(2.6f, 4.0f, 4.0f);
 const Vector3f kKeyTarget(-0.35f, 0.9f, -0.6f);
@@ -305,7 +304,6 @@ struct Renderer::Gl {
   GLuint outFbo = 0, outColor = 0, outDepth = 0;  // width x height, when the internal size is smaller
   GLuint shadowFbo = 0, shadowTex = 0;
   std::vector<Mesh> body, violin, bow, props;
-  Mesh floor;  // the plain floor (no stage)
   Matrix4f lightViewProj = Matrix4f::Identity();
   CameraShot camera;
   std::vector<std::uint8_t> readBack;  // GL's bottom-up rows, reused frame after frame
@@ -406,9 +404,8 @@ Renderer::Renderer(const RendererConfig& cfg, const avatar::Avatar& avatar)
       floor.vertices.push_back(v);
     }
     floor.indices = {0, 2, 1, 1, 2, 3};
-    g.floor = upload(floor);
-    g.floor.material = 10;
-    g.props.push_back(g.floor);
+    g.props.push_back(upload(floor));
+    g.props.back().material = 10;
   }
 }
 
@@ -451,7 +448,7 @@ void Renderer::draw(const motion::RigPose& pose, const motion::InstrumentPose& i
       perspective(static_cast<float>(g.camera.fovDegrees * M_PI / 180.0), float(m_cfg.width) / float(m_cfg.height), 0.05f, 50.0f) *
       lookAt(eye, g.camera.target.cast<float>(), Vector3f::UnitY());
   const Matrix4f violinM = inst.violin.matrix().cast<float>(), bowM = inst.bow.matrix().cast<float>();
-  auto drawAll = [&](const Program& p, bool withProps) {
+  auto drawAll = [&](const Program& p) {
     auto drawList = [&](const std::vector<Mesh>& list, const Matrix4f& model, int skinned) {
       glUniformMatrix4fv(p.model, 1, GL_FALSE, model.data());
       glUniform1i(p.skinned, skinned);
@@ -462,7 +459,7 @@ void Renderer::draw(const motion::RigPose& pose, const motion::InstrumentPose& i
         glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
       }
     };
-    if (withProps) drawList(g.props, Matrix4f::Identity(), 0);
+    drawList(g.props, Matrix4f::Identity(), 0);
     drawList(g.body, Matrix4f::Identity(), 1);
     drawList(g.violin, violinM, 0);
     drawList(g.bow, bowM, 0);
@@ -477,8 +474,7 @@ void Renderer::draw(const motion::RigPose& pose, const motion::InstrumentPose& i
     glPolygonOffset(1.5f, 3.0f);
     glUseProgram(g.depthOnly.id);
     glUniformMatrix4fv(g.depthOnly.viewProj, 1, GL_FALSE, g.lightViewProj.data());
-    glUniformMatrix4fv(g.depthOnly.lightViewProj, 1, GL_FALSE, g.lightViewProj.data());
-    drawAll(g.depthOnly, true);
+    drawAll(g.depthOnly);
     glDisable(GL_POLYGON_OFFSET_FILL);
   }
   // The camera's pass, multisampled when MSAA is on, then resolved.
@@ -498,7 +494,7 @@ void Renderer::draw(const motion::RigPose& pose, const motion::InstrumentPose& i
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, g.shadowTex);
   glUniform1i(p.shadowMap, 0);
-  drawAll(p, true);
+  drawAll(p);
   glBindVertexArray(0);
   if (g.msFbo) {
     glBindFramebuffer(GL_READ_FRAMEBUFFER, g.msFbo);

@@ -73,8 +73,8 @@ void rod(Primitive& p, const Vector3f& a, const Vector3f& b, float r, int sides 
   }
 }
 
-// A prism: the outline (x, z in the piano's frame, counter-clockwise seen from above, star-
-// shaped from its centroid) from y0 to y1, through `place` (piano frame -> world).
+// A prism: the outline (x, z in the piano's frame, star-shaped from its centroid: the caps are
+// fans from it) from y0 to y1, through `place` (piano frame -> world).
 template <class Place>
 void prism(Primitive& p, const std::vector<Vector2f>& outline, float y0, float y1, const Place& place, bool top = true,
            bool bottom = false) {
@@ -103,11 +103,11 @@ void prism(Primitive& p, const std::vector<Vector2f>& outline, float y0, float y
 
 // A concert grand's rim seen from above (counter-clockwise): the keyboard's front, the cheek, the
 // bentside's S-curve, the rounded tail and the straight spine.
-std::vector<Vector2f> pianoOutline(float shrink = 0) {
+std::vector<Vector2f> pianoOutline() {
   std::vector<Vector2f> o;
-  const float L = 2.05f - shrink, W = 0.74f - shrink, tailR = 0.24f;
+  const float L = 2.05f, W = 0.74f, tailR = 0.24f;
   const float cx = L - tailR, cz = -W + tailR;
-  o.emplace_back(shrink, -W);  // the front, at the spine
+  o.emplace_back(0.0f, -W);  // the front, at the spine
   for (int i = 0; i <= 6; ++i) {  // the spine's end and the tail's round
     const float a = -kPi / 2 + kPi / 2 * float(i) / 6;
     o.emplace_back(cx + tailR * std::cos(a), cz + tailR * std::sin(a));
@@ -116,7 +116,7 @@ std::vector<Vector2f> pianoOutline(float shrink = 0) {
     const float u = float(i) / 14, s = u * u * (3 - 2 * u);
     o.emplace_back(L + (0.52f - L) * u, cz + (W - cz) * s);
   }
-  o.emplace_back(shrink, W);  // the cheek, back to the front
+  o.emplace_back(0.0f, W);  // the cheek, back to the front
   return o;
 }
 }  // namespace
@@ -193,7 +193,7 @@ std::vector<avatar::Primitive> makeStageProps(const StageConfig& cfg) {
   Primitive felt{"cloth", {0.30f, 0.05f, 0.05f, 1}, {}, {}};
   const auto rim = pianoOutline();
   prism(lacquer, rim, 0.64f, 0.99f, place, false, true);  // the case, open at the top
-  // Inside: the cast-iron frame (gold) and the soundboard beneath the strings, a little lower.
+  // Inside: the cast-iron frame (gold), the rim's outline shrunk toward its centre.
   std::vector<Vector2f> frame = rim;
   Vector2f mid = Vector2f::Zero();
   for (const auto& o : rim) mid += o / float(rim.size());

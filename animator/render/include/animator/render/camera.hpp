@@ -4,6 +4,7 @@
 // minimum time and drifting slowly within it. A pure function of reference time, so the window,
 // the concert video and a rerun agree frame for frame. No OpenGL.
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 #include "animator/motion/generator.hpp"
@@ -20,6 +21,7 @@ struct CameraShot {
 enum class Framing { kFull, kWide, kMedium, kClose, kBowSide };
 constexpr int kFramings = 5;
 const char* framingName(Framing f);
+Framing framingByName(const std::string& name);  // throws duet::UsageError naming the choices
 // A framing's shot at `u` in [0, 1] of its hold (the slow drift from start to end).
 CameraShot shotOf(Framing f, double u = 0.5);
 
@@ -31,6 +33,8 @@ class CameraDirector {
  public:
   // `camera == "fixed"`: always the full framing, no drift.
   CameraDirector(const StageConfig& cfg, const std::vector<double>& phraseStarts);
+  // On the phrase starts of a score's violin track (none: the stage's opening shot throughout).
+  static CameraDirector forPiece(const StageConfig& cfg, const duet::midi::File& score, int violinTrack);
   CameraShot at(double refS) const noexcept;
   // The framing in force at refS (the one being eased into counts from its cut).
   Framing framingAt(double refS) const noexcept;
