@@ -154,14 +154,26 @@ audio = sorted(audio, key=lambda r: (float(r["live_s"]), int(r["key"])))
 d = [t - (float(r["live_s"]) - 0.015) for (t, _), r in zip(ons, audio)]
 c = statistics.median(d)
 res = sorted(abs(x - c) for x in d)
-# Every note within 2 ms of the audio path's, except what a skipped JACK cycle (an xrun of a
-# loaded machine) made late, which is counted: a few at most.
 off = [x for x in res if x > 0.002]
-explained = m["late"] + m["xruns"]
-assert len(off) == 0 or (explained > 0 and len(off) <= max(2, len(res) // 20)), \
-    f"{len(off)} MIDI notes off the audio path's by up to {1e3*res[-1]:.2f} ms ({m['late']} late, {m['xruns']} xruns)"
-print(f"ok: {len(ons)} violin notes as MIDI, each once, paired, none hanging; {len(res) - len(off)} within 2 ms of the "
-      f"audio path's (median {1e3*res[len(res)//2]:.3f} ms, worst {1e3*res[-1]:.2f} ms), {m['late']} late, {m['xruns']} xruns")
+disturbed = m["late"] + m["xruns"]
+if disturbed == 0:
+    # An undisturbed server: every note within 2 ms of the audio path's.
+    assert not off, f"{len(off)} MIDI notes off the audio path's by up to {1e3*res[-1]:.2f} ms, with no xrun or late cycle"
+else:
+    # A cycle the loaded machine skipped (an xrun) steps the JACK frame clock against the wall
+    # clock, and JACK's clock filter then settles back over seconds: the notes after it move
+    # together. What is checked then is the spacing: each interval between two notes within 2 ms
+    # of the audio path's, except one per xrun or late cycle counted.
+    gaps = [abs(y - x) for x, y in zip(d, d[1:])]
+    bad = [g for g in gaps if g > 0.002]
+    assert len(bad) <= disturbed, \
+        f"{len(bad)} intervals between MIDI notes off the audio path's by up to {1e3*max(bad):.2f} ms, " \
+        f"more than the {m['late']} late cycles and {m['xruns']} xruns explain"
+how = (f"each within 2 ms of the audio path's (median {1e3*res[len(res)//2]:.3f} ms, worst {1e3*res[-1]:.2f} ms)"
+       if disturbed == 0 else
+       f"{len(gaps) - len(bad)} of {len(gaps)} intervals within 2 ms of the audio path's; the clock stepped "
+       f"by up to {1e3*res[-1]:.2f} ms over {m['xruns']} xruns, {m['late']} late")
+print(f"ok: {len(ons)} violin notes as MIDI, each once, paired, none hanging; {how}")
 PY
 
 # The server goes away under a running tracker: it says so and ends, nothing hangs.
