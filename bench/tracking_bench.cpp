@@ -605,7 +605,7 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
         const auto j = static_cast<std::size_t>(std::clamp(sec / 0.02 - 1, 0.0, double(rows - 1)));
         return tracker::frameCost(trk.lastFeatures(), piece.rehearsal.row(j), static_cast<int>(piece.rehearsal.cols));
       };
-      std::fprintf(stderr, "t=%.2f truth=%.2f out=%.2f chosen=%d cost=%.3f d(truth)=%.3f d(out)=%.3f det=%.3f lvl=%.0f tempo=%.3f |",
+      std::fprintf(stderr, "t=%.2f truth=%.3f out=%.3f chosen=%d cost=%.3f d(truth)=%.3f d(out)=%.3f det=%.3f lvl=%.0f tempo=%.3f |",
                    e.liveS, s ? s->map(e.liveS) : -1.0, e.rehearsalS, e.chosen, e.cost, s ? costAt(s->map(e.liveS)) : -1.0,
                    costAt(e.rehearsalS),
                    trk.detector().cost(), e.levelDb, e.tempoRatio);
@@ -1041,7 +1041,7 @@ int runAlignment(const fs::path& work, const fs::path& shared, const std::functi
       const auto fa = tracker::alignmentFrames(a.first, nr, dims, &a.second, fc, ac);
       const auto fb = tracker::alignmentFrames(b.first, mr, dims, &b.second, fc, ac);
       const auto path = tracker::alignFrames(fa, fb, fc, ac);
-      const MonotoneMap map(tracker::pathToPoints(path, fc.hopSeconds()));
+      const MonotoneMap map(tracker::pathToPoints(path, fc.hopSeconds(), fc.centreSeconds()));
       std::vector<double> e, xs, signedMs;
       for (const auto& [t, r] : c.truth) {
         e.push_back(std::abs(map(t) - r) * 1000);

@@ -18,12 +18,14 @@ MonotoneMap align(const std::vector<float>& live, const std::vector<float>& ref,
     throw Error("eval tracking: a recording or a reference is too short to align");
   const auto path = tracker::alignRecordings(live, ref, fc, ac, dtw);
   *cost = path.meanCost;
-  const double hop = fc.hopSeconds();
+  // Frames at their content's centre (tracker::pathToPoints says why).
+  const double hop = fc.hopSeconds(), centre = fc.centreSeconds();
   std::vector<std::pair<double, double>> pts{{0.0, 0.0}};
   int lastJ = -1;
   for (const auto& [i, j] : path.points)  // sorted by i, then j: the first i of each j comes first
     if (j != lastJ) {
-      pts.emplace_back((j + 1) * hop, (i + 1) * hop);
+      const double x = (j + 1) * hop - centre, y = (i + 1) * hop - centre;
+      if (x > 0 && y > 0) pts.emplace_back(x, y);
       lastJ = j;
     }
   return MonotoneMap(std::move(pts));

@@ -79,7 +79,7 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
     rep.dtwCells = path.cellsVisited;
     rep.meanCost = path.meanCost;
     // One point per rehearsal frame: the mean reference frame the path pairs it with.
-    points = tracker::pathToPoints(path, hop);
+    points = tracker::pathToPoints(path, hop, opt.features.centreSeconds());
   } else {
     say("[5/5] identity alignment (the rehearsal is the reference)");
     points = {{0.0, 0.0}, {rep.rehearsalSeconds, rep.rehearsalSeconds}};
@@ -164,7 +164,7 @@ PrepareReport prepare(const PrepareOptions& opt, const std::function<void(const 
       if (take.size() < static_cast<std::size_t>(rate)) throw Error(opt.motionAudio->string() + ": the motion's audio is shorter than 1 s");
       const auto path = tracker::alignRecordings(take, refAll, opt.features, opt.alignment, opt.dtw);
       rep.motionAlignCost = path.meanCost;
-      const MonotoneMap takeToRef(tracker::pathToPoints(path, hop));
+      const MonotoneMap takeToRef(tracker::pathToPoints(path, hop, opt.features.centreSeconds()));
       // Resample onto the reference timeline: the pose at reference time tau is the take's pose
       // at the moment the take played tau.
       mo::PoseSequence onRef;

@@ -243,3 +243,30 @@ TEST(Alignment, OnsetAnchorsPairOnsetsAndDrawLinesBetween) {
   expectValidPath(none, good.points.back());
   EXPECT_EQ(none.points.size(), 100u);
 }
+
+// A path pairs what two frames hold, and a frame holds what sounded half a window before its
+// stamp. A rehearsal at 0.7x the score's tempo, aligned to the score's render: its map read at
+// frame ends is about (1 - 0.7) x 46 ms ahead everywhere (18 ms); read at the frames' centres
+// (pathToPoints' centreSeconds) 4 ms are left, which the window does not explain.
+TEST(Alignment, APathsTimesAreItsFramesCentresSoATempoGivesNoBias) {
+  const auto reh = renderPiano("fluid", "beat,ratio\n0,0.7\n");
+  const auto ref = renderPiano("fluid", "");
+  const tracker::FeatureConfig fc;
+  tracker::AlignmentConfig ac;
+  const auto path = tracker::alignRecordings(mono(reh.audio), mono(ref.audio), fc, ac);
+  auto signedMedianMs = [&](double centre) {
+    const MonotoneMap map(tracker::pathToPoints(path, fc.hopSeconds(), centre));
+    std::vector<double> err;
+    const double end = reh.liveToReference.inverse(excerpt().durationSeconds) - 0.5;
+    for (double t = reh.liveToReference.inverse(0.0) + 0.5; t < end; t += 0.02)
+      err.push_back((map(t) - ref.liveToReference.inverse(reh.liveToReference(t))) * 1000);
+    EXPECT_GT(err.size(), 400u);
+    std::nth_element(err.begin(), err.begin() + long(err.size() / 2), err.end());
+    return err[err.size() / 2];
+  };
+  const double ends = signedMedianMs(0.0), centres = signedMedianMs(fc.centreSeconds());
+  std::cout << "a rehearsal at 0.7x: the map's median signed error " << ends << " ms at frame ends, " << centres
+            << " ms at their centres\n";
+  EXPECT_GT(ends, 10.0);
+  EXPECT_LT(std::abs(centres), 0.4 * ends);
+}

@@ -15,15 +15,17 @@
 using namespace tracker;
 
 namespace {
-// A random "piece" at 22.05 kHz: a tone every 250 ms, so chroma folding has content.
-std::vector<float> tones(unsigned seed, double seconds) {
+// A random "piece" at 22.05 kHz: a tone every `ioiSeconds` (250 ms), so chroma folding has
+// content. The same seed gives the same tones at any spacing; each decays in real time.
+std::vector<float> tones(unsigned seed, double seconds, double ioiSeconds = 0.25) {
   constexpr int rate = 22050;
   std::mt19937 rng(seed);
   std::vector<float> x(static_cast<std::size_t>(seconds * rate));
+  const auto ioi = static_cast<std::size_t>(ioiSeconds * rate);  // 5512 samples at 250 ms
   double f = 220;
   for (std::size_t i = 0; i < x.size(); ++i) {
-    if (i % (rate / 4) == 0) f = 110.0 * std::pow(2.0, (rng() % 36) / 12.0);
-    const double env = std::exp(-double(i % (rate / 4)) / rate * 6);
+    if (i % ioi == 0) f = 110.0 * std::pow(2.0, (rng() % 36) / 12.0);
+    const double env = std::exp(-double(i % ioi) / rate * 6);
     x[i] = static_cast<float>(0.3 * env * (std::sin(2 * M_PI * f * i / rate) + 0.5 * std::sin(4 * M_PI * f * i / rate)));
   }
   return x;
@@ -598,4 +600,49 @@ TEST(Runner, OfflineFromTheDecodingThreadEqualsOfflineFromMemory) {
   EXPECT_GT(memory.size(), 10000u);
   EXPECT_EQ(memory, streamed);
   fs::remove_all(dir);
+}
+
+namespace {
+// The median of (reported - true rehearsal position) in ms, over frames from 5 s on, the live
+// playing the rehearsal's tones `factor` times as fast after a second of silence.
+double signedErrorMs(double factor, const TrackerConfig& cfg) {
+  Piece piece;
+  FeatureExtractor fx(piece.features);
+  const auto reh = tones(21, 40.0);
+  piece.rehearsal.cols = static_cast<std::size_t>(fx.dimensions());
+  piece.rehearsal.data = fx.computeAll(reh, &piece.rehearsal.rows);
+  piece.rehearsalToReference = duet::MonotoneMap({{0.0, 0.0}, {1000.0, 1000.0}});
+  std::vector<float> live(22050, 0.f);
+  const auto played = tones(21, 30.0 / factor, 0.25 / factor);
+  live.insert(live.end(), played.begin(), played.end());
+  Tracker trk(cfg, piece);
+  std::vector<double> err;
+  for (std::size_t pos = 0; pos + 441 <= live.size(); pos += 441) {
+    const auto& e = trk.process(&live[pos]);
+    if (e.state != State::kWaiting && e.liveS >= 5.0) err.push_back(1000.0 * (e.rehearsalS - (e.liveS - 1.0) * factor));
+  }
+  if (err.size() < 100) return 1e9;
+  std::nth_element(err.begin(), err.begin() + long(err.size() / 2), err.end());
+  return err[err.size() / 2];
+}
+}  // namespace
+
+TEST(Tracker, ThePositionHasNoTempoBiasFromTheWindowsCentre) {
+  // A frame holds what sounded half a window (46 ms) before its stamp, live as in the rehearsal:
+  // matched content at 0.7x the rehearsal's tempo put the position about (1 - 0.7) x 46 ms
+  // ahead, at 1.3x about 0.3 x 46 ms behind. windowDelayShare carries the half window forward
+  // at the tempo: what depends on the tempo goes. A few ms ahead at both tempi is left (it is
+  // not the window's: measured, not explained).
+  TrackerConfig before;
+  before.windowDelayShare = 0;
+  const TrackerConfig now;
+  ASSERT_GT(now.windowDelayShare, 0.5);
+  const double bSlow = signedErrorMs(0.7, before), nSlow = signedErrorMs(0.7, now);
+  const double bFast = signedErrorMs(1.3, before), nFast = signedErrorMs(1.3, now);
+  std::cout << "median signed error without the window's delay / with it: at 0.7x " << bSlow << " / " << nSlow
+            << " ms, at 1.3x " << bFast << " / " << nFast << " ms\n";
+  EXPECT_GT(bSlow - bFast, 15.0);  // the tempo-dependent bias this removes is there
+  EXPECT_LT(std::abs(nSlow - nFast), 0.4 * (bSlow - bFast));
+  EXPECT_LT(std::abs(nSlow), 0.5 * std::abs(bSlow));
+  EXPECT_LT(std::max(std::abs(nSlow), std::abs(nFast)), 10.0);
 }

@@ -127,7 +127,7 @@ DtwPath multiscaleDtw(const float* a, std::size_t n, const float* b, std::size_t
   return solve(a, n, b, m, dims, cfg, 0, progress);
 }
 
-std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double hop) {
+std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double hop, double centre) {
   std::vector<std::pair<double, double>> points{{0.0, 0.0}};
   std::size_t k = 0;
   while (k < path.points.size()) {
@@ -139,7 +139,8 @@ std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double 
       ++count;
       ++k;
     }
-    points.emplace_back((i + 1) * hop, (sum / double(count) + 1) * hop);
+    const double x = (i + 1) * hop - centre, y = (sum / double(count) + 1) * hop - centre;
+    if (x > 0 && y > 0) points.emplace_back(x, y);
   }
   return points;
 }

@@ -98,6 +98,10 @@ void fields(duet::config::Visitor& r, TrackerConfig& c) {
           "1 − cost / lostCost");
   r.number("lostHoldSeconds", c.lostHoldSeconds, {0, 60}, "the recent cost stays above `lostCost` this long before the state is `lost`");
   r.number("mapSlopeSeconds", c.mapSlopeSeconds, {0.02, 30}, "half-span used to read the rehearsal→reference slope for the tempo");
+  r.number("windowDelayShare", c.windowDelayShare, {0, 4},
+           "share of the analysis window's half length (a frame's content is centred that long before its time stamp, "
+           "live as in the rehearsal) carried forward at the tempo: without it the position runs (1 - tempo) x that "
+           "delay ahead where the live is slower than the rehearsal, behind where faster. 0: none");
   r.number("tempoScaledOnsetsAfter", c.tempoScaledOnsetsAfter, {0, 600}, "once the tempo model has run this long since its last reset or jump (and the chosen "
           "tracker is not in trouble), the live onset memory decays in rehearsal time (its time "
           "constant divided by the tempo), so a slow take's onset tails match the rehearsal's; 0: "
@@ -199,6 +203,7 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
       m_piece(piece),
       m_exec(executor ? executor : &m_sequential),
       m_features(piece.features),
+      m_windowDelayFrames(cfg.windowDelayShare * 0.5 * piece.features.windowSamples / double(piece.features.hopSamples)),
       m_startFrame(firstSoundingFrame(piece, m_features.bins())),
       m_mask(cfg.violin, piece.features, piece.violin, piece.rehearsalToReference, piece.rehearsal.rows, piece.piano),
       m_masked(maskedCopy(m_mask, piece)),
@@ -766,10 +771,11 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     onset *= m_cfg.tempo.referenceOnsetFloor + (1.0 - m_cfg.tempo.referenceOnsetFloor) * atRow(m_refOnset, chosen.position());
   m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
-  // A front end that looks ahead delays every frame by delayFrames(): the position found is where
-  // the pianist was that long ago, so it is carried forward at the tempo (the rehearsal's
-  // frames were delayed alike, which cancels the delay at the rehearsal's own tempo).
-  const double ahead = (m_model.tempo() - 1.0) * m_features.delayFrames();
+  // A front end that looks ahead delays every frame by delayFrames(), and every frame's content
+  // is centred half a window before its stamp: the position found is where the pianist was that
+  // long ago, so it is carried forward at the tempo (the rehearsal's frames were delayed alike,
+  // which cancels the delay at the rehearsal's own tempo).
+  const double ahead = (m_model.tempo() - 1.0) * (m_features.delayFrames() + m_windowDelayFrames);
   const double found = (m_model.position() + 1 + ahead) * hopS;
   m_est.rehearsalS = std::min(ahead != 0.0 ? std::max(0.0, found) : found, m_piece.rehearsal.rows * hopS);
   m_est.cost = chosen.recentCost();

@@ -33,8 +33,11 @@ DtwPath multiscaleDtw(const float* a, std::size_t n, const float* b, std::size_t
                       const std::function<void(double)>& progress = {});
 
 // The path as a map of times: one point per row of `a`, at the mean column it is paired with,
-// both in seconds of frame ends ((index + 1) * hop), starting at (0, 0).
-std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double hopSeconds);
+// starting at (0, 0). Both in seconds of frame ends ((index + 1) * hop) less `centreSeconds`:
+// a path pairs what two frames hold, and that is centred half a window before a frame's stamp.
+// Where the two sides' tempi differ by a factor s, frame ends would put the map (1 - s) x that
+// half window off; centres put it right. Points before 0 on either side are left out.
+std::vector<std::pair<double, double>> pathToPoints(const DtwPath& path, double hopSeconds, double centreSeconds);
 
 // The path with every stretch of at least minSteps steps without a diagonal one, that still
 // moves both ways (a staircase: one side lingers, then the other catches up), replaced by the

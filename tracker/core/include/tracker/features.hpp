@@ -70,6 +70,8 @@ struct FeatureConfig {
   double transcriptionFloor = 0.05;
 
   double hopSeconds() const { return double(hopSamples) / sampleRate; }
+  // A frame is stamped at its window's end; what it holds is centred this long before.
+  double centreSeconds() const { return 0.5 * windowSamples / sampleRate; }
   double spectrumWeight() const { return 1.0 - onsetWeight - chromaWeight - embeddingWeight - transcriptionWeight; }
 };
 // Every key of the section, once: name, range, doc (common/config.hpp).

@@ -141,6 +141,12 @@ struct TrackerConfig {
   double lostCost = 0.55;           // recent cost above which the state is "lost"
   double lostHoldSeconds = 1.0;
   double mapSlopeSeconds = 1.0;     // half-span used to read the rehearsal->reference slope
+  // A frame is stamped at its window's end, but what it holds is centred half a window earlier,
+  // on the live side as in the rehearsal. Matched content is at one place, so where the live
+  // plays at tempo s (rehearsal seconds per live second) the frame found is (1 - s) x that delay
+  // off: ahead when the live is slower. This share of the half window is carried forward at the
+  // tempo with the front end's own delay. 0: none (before the twenty-fourth session).
+  double windowDelayShare = 1.0;
   // The live onset memory decays in rehearsal time (FeatureExtractor::setTempo) once the tempo
   // model has run this long since its last reset or jump and the chosen tracker is not in
   // trouble; 0: never.
@@ -261,6 +267,7 @@ class Tracker {
   SequentialExecutor m_sequential;
   StepExecutor* m_exec;
   FeatureExtractor m_features;
+  double m_windowDelayFrames = 0;  // windowDelayShare x half the analysis window, in frames
   std::vector<float> m_frame;
   std::size_t m_startFrame = 0;  // first sounding rehearsal frame
   ViolinMask m_mask;
