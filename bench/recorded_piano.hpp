@@ -6,6 +6,8 @@
 #include <map>
 #include <string>
 
+#include <unistd.h>
+
 #include "animator/synth/synth.hpp"
 #include "duet/sampled_piano.hpp"
 
@@ -22,7 +24,12 @@ inline std::filesystem::path pianoSound(const std::filesystem::path& work, const
   if (auto it = built.find(name); it != built.end()) return it->second;
   const auto out = work / "pianos" / (name + ".sf2");
   std::cerr << "bench: building " << out.string() << " from bench/pianos/" << name << "\n";
-  return built[name] = tools::writeSampledSoundfont(std::filesystem::path(DUET_SOURCE_DIR) / "bench/pianos" / name, out, name);
+  // Built under this process's own name and renamed into place: two benchmarks started at once
+  // (say tracking and --alignment) each get a whole file, never one the other is still writing.
+  const auto mine = work / "pianos" / (name + "." + std::to_string(::getpid()) + ".sf2");
+  tools::writeSampledSoundfont(std::filesystem::path(DUET_SOURCE_DIR) / "bench/pianos" / name, mine, name);
+  std::filesystem::rename(mine, out);
+  return built[name] = out;
 }
 
 }  // namespace duet::bench
