@@ -47,9 +47,9 @@ Quaterniond clampAngle(const Quaterniond& q, double maxRad) {
 
 Rig Rig::standard() {
   Rig r;
-  auto set = [&](Bone b, Bone parent, double x, double y, double z) {
+  auto set = [&](Bone b, Bone up, double x, double y, double z) {
     r.rest[b] = Vector3d(x, y, z);
-    r.parent[b] = parent;
+    r.parent[b] = up;
   };
   set(kBHips, kBHips, 0, 0.95, 0);
   r.parent[kBHips] = -1;
