@@ -606,12 +606,7 @@ namespace {
 // The median of (reported - true rehearsal position) in ms, over frames from 5 s on, the live
 // playing the rehearsal's tones `factor` times as fast after a second of silence.
 double signedErrorMs(double factor, const TrackerConfig& cfg) {
-  Piece piece;
-  FeatureExtractor fx(piece.features);
-  const auto reh = tones(21, 40.0);
-  piece.rehearsal.cols = static_cast<std::size_t>(fx.dimensions());
-  piece.rehearsal.data = fx.computeAll(reh, &piece.rehearsal.rows);
-  piece.rehearsalToReference = duet::MonotoneMap({{0.0, 0.0}, {1000.0, 1000.0}});
+  const Piece piece = tonesPiece(tones(21, 40.0));
   std::vector<float> live(22050, 0.f);
   const auto played = tones(21, 30.0 / factor, 0.25 / factor);
   live.insert(live.end(), played.begin(), played.end());
