@@ -89,7 +89,8 @@ struct Case {
 
 struct Result {
   std::string name;
-  double mean = 0, median = 0, p95 = 0, w50 = 0, w100 = 0, lockBars = -1, rtf = 0, p50us = 0, p99us = 0;
+  double mean = 0, median = 0, p95 = 0, w50 = 0, w100 = 0, lockBars = -1, lockBarsMusic = -1, rtf = 0, p50us = 0,
+         p99us = 0;
   // Within 100 ms in the score's time: the reported rehearsal position through the bundle's own
   // alignment (duet prepare's) against the exact score time; what the violin plays to. NaN: the
   // rehearsal's exact timing is not known at every frame (ASAP).
@@ -605,10 +606,11 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
         const auto j = static_cast<std::size_t>(std::clamp(sec / 0.02 - 1, 0.0, double(rows - 1)));
         return tracker::frameCost(trk.lastFeatures(), piece.rehearsal.row(j), static_cast<int>(piece.rehearsal.cols));
       };
-      std::fprintf(stderr, "t=%.2f truth=%.3f out=%.3f chosen=%d cost=%.3f d(truth)=%.3f d(out)=%.3f det=%.3f lvl=%.0f tempo=%.3f |",
+      std::fprintf(stderr, "t=%.2f truth=%.3f out=%.3f chosen=%d cost=%.3f d(truth)=%.3f d(out)=%.3f det=%.3f mf=%zu/%zu lvl=%.0f tempo=%.3f w=%.2f |",
                    e.liveS, s ? s->map(e.liveS) : -1.0, e.rehearsalS, e.chosen, e.cost, s ? costAt(s->map(e.liveS)) : -1.0,
                    costAt(e.rehearsalS),
-                   trk.detector().cost(), e.levelDb, e.tempoRatio);
+                   trk.detector().cost(), trk.detector().matchFrames(), trk.detector().templateLength(), e.levelDb,
+                   e.tempoRatio, trk.lastOnsetWeight());
       for (int i = 0; i < trk.trackerCount(); ++i)
         if (trk.odtw(i).started()) std::fprintf(stderr, " [%d] %.2f c=%.3f", i, (trk.odtw(i).position() + 1) * 0.02, trk.odtw(i).recentCost());
       auto candidates = [](const tracker::RoughEstimator& scan) {
@@ -769,11 +771,21 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
     res.violinW50 = 100.0 * std::count_if(violinErrs.begin(), violinErrs.end(), [](double e) { return std::abs(e) <= 50; }) /
                     violinErrs.size();
   }
-  // Lock-on: bars from the first note to the first moment after which the error stays within
-  // 100 ms for 3 s (in the first segment; -1: never).
+  // Lock-on: bars from the piano's first note to the first moment after which the error stays
+  // within 100 ms for 3 s (in the first segment; -1: never). The tracker hears the piano: before
+  // it enters (Kreutzer b200 opens with the violin alone) it has nothing of its own to follow.
+  // lockBarsMusic counts from the first note of either part.
   {
     double runStart = -1;
-    res.lockBars = -1;
+    res.lockBars = res.lockBarsMusic = -1;
+    double pianoStart = musicStart;
+    if (!piece.piano.empty()) {
+      double firstRef = piece.piano.front().onSeconds;
+      for (const auto& n : piece.piano) firstRef = std::min(firstRef, n.onSeconds);
+      const double reh =
+          exactRehearsalToRef ? exactRehearsalToRef->inverse(firstRef) : piece.rehearsalToReference.inverse(firstRef);
+      pianoStart = std::max(musicStart, c.truth.segments.front().map.inverse(reh));
+    }
     const auto& first = c.truth.segments.front();
     for (std::size_t i = 0; i < tt.size(); ++i) {
       if (tt[i] >= first.liveEnd - 0.5) break;
@@ -784,8 +796,11 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       }
       if (runStart < 0) runStart = tt[i];
       if (tt[i] - runStart >= 3.0) {
-        res.lockBars = std::max(0.0, c.truth.barAt(runStart) - c.truth.barAt(musicStart));
-        if (std::getenv("DUET_BENCH_DEBUG")) std::fprintf(stderr, "lock: run from %.2f s, music from %.2f s\n", runStart, musicStart);
+        res.lockBars = std::max(0.0, c.truth.barAt(runStart) - c.truth.barAt(pianoStart));
+        res.lockBarsMusic = std::max(0.0, c.truth.barAt(runStart) - c.truth.barAt(musicStart));
+        if (std::getenv("DUET_BENCH_DEBUG"))
+          std::fprintf(stderr, "lock: run from %.2f s, music from %.2f s, piano from %.2f s\n", runStart, musicStart,
+                       pianoStart);
         break;
       }
     }
@@ -1309,8 +1324,9 @@ int main(int argc, char** argv) {
     }
     // Summary: medians over cases, and the cases that miss the targets.
     std::vector<double> means, medians, w100s;
-    int misses = 0;
+    int misses = 0, withinBar = 0;
     for (const auto& r : results) {
+      withinBar += r.lockBars >= 0 && r.lockBars <= 1.0;
       means.push_back(r.mean);
       medians.push_back(r.median);
       w100s.push_back(r.w100);
@@ -1319,11 +1335,13 @@ int main(int argc, char** argv) {
     std::printf("\n%zu cases: median of means %.0f ms, median of medians %.0f ms, median within-100 %.1f%%; "
                 "%d miss a target (mean<=100, median<=40, >=85%% within 100 ms, lock<=2 bars)\n",
                 results.size(), pct(means, 0.5), pct(medians, 0.5), pct(w100s, 0.5), misses);
+    std::printf("lock-on within a bar of the piano's first note: %d of %zu cases\n", withinBar, results.size());
     if (auto j = a.get("--json")) {
       nlohmann::json out = nlohmann::json::array();
       for (const auto& r : results)
         out.push_back({{"case", r.name}, {"mean_ms", r.mean}, {"median_ms", r.median}, {"p95_ms", r.p95},
                        {"within_50_pct", r.w50}, {"within_100_pct", r.w100}, {"lock_bars", r.lockBars},
+                       {"lock_bars_from_music", r.lockBarsMusic},
                        {"rtf", r.rtf}, {"compute_us_p50", r.p50us}, {"compute_us_p99", r.p99us},
                        {"back_s", std::isnan(r.backS) ? nlohmann::json(nullptr) : nlohmann::json(r.backS)},
                        {"ceiling_back_s", std::isnan(r.ceilBackS) ? nlohmann::json(nullptr) : nlohmann::json(r.ceilBackS)},

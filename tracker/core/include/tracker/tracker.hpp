@@ -149,8 +149,9 @@ struct TrackerConfig {
   double windowDelayShare = 1.0;
   // The live onset memory decays in rehearsal time (FeatureExtractor::setTempo) once the tempo
   // model has run this long since its last reset or jump and the chosen tracker is not in
-  // trouble; 0: never.
-  double tempoScaledOnsetsAfter = 5.0;
+  // trouble; 0: never. 2 s by measurement (twenty-fifth session; 5 s before): a take begun at
+  // 0.64x ran 50 ms ahead of the music for its first 4-8 s.
+  double tempoScaledOnsetsAfter = 2.0;
   ViolinMaskConfig violin;  // the violin part's bins masked out (its sound leaks into the microphone)
   // When the bundle has the rehearsal's features with the violin mixed in (`duet prepare`), every
   // cell costs the cheaper of the two: a microphone that hears the violin matches the one, a
@@ -236,6 +237,7 @@ class Tracker {
   int trackerCount() const { return static_cast<int>(m_odtw.size()); }
   const OnlineDtw& odtw(int i) const { return *m_odtw[static_cast<std::size_t>(i)]; }
   const float* lastFeatures() const { return m_frame.data(); }  // the last live frame's vector
+  double lastOnsetWeight() const { return m_lastOnset; }  // the tempo model's weight of the last frame
   const FeatureExtractor& features() const { return m_features; }  // delayFrames(): how late frames come
   const MusicDetector& detector() const { return m_detector; }
   const RoughEstimator& estimator() const { return m_estimator; }
@@ -316,6 +318,7 @@ class Tracker {
   std::vector<std::pair<std::size_t, std::size_t>> m_windows;     // the trackers' windows, merged
   std::vector<std::pair<std::size_t, std::size_t>> m_costChunks;  // [lo, hi) pieces for the executor
   TempoModel m_model;
+  double m_lastOnset = 0;
   OnsetWeight m_onsetWeight;
   BackwardGuard m_backward;
   std::vector<float> m_refOnset;  // the reference's own onset weight near each row (referenceOnsetFloor)
