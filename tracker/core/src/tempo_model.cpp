@@ -9,6 +9,10 @@ void fields(duet::config::Visitor& r, TempoModelConfig& c) {
   r.number("gain", c.gain, {0, 1}, "share of the model–tracker disagreement corrected per frame with a clear onset");
   r.number("baseWeight", c.baseWeight, {0, 1}, "the same for a frame without onsets");
   r.number("tempoWindowSeconds", c.tempoWindowSeconds, {0.5, 30}, "live time of the onset-weighted tempo regression");
+  r.number("regressionWeight", c.regressionWeight, {0.1, 100},
+           "the regression sets the tempo only on this much evidence: the sum of its points' squared onset weights");
+  r.number("regressionSpreadSeconds", c.regressionSpreadSeconds, {0.05, 30},
+           "... and a weighted spread of their times as wide as a uniform spread this long");
   r.number("jumpSeconds", c.jumpSeconds, {0.05, 60}, "a larger disagreement lasting this long (and backed by the evidence) makes the model jump");
   r.number("jumpHoldSeconds", c.jumpHoldSeconds, {0, 10}, "a larger disagreement lasting this long (and backed by the evidence) makes the model jump");
   r.number("minTempo", c.minTempo, {0.05, 1}, "bounds of the tempo (rehearsal seconds per live second)");
@@ -148,6 +152,7 @@ TempoModel::TempoModel(const TempoModelConfig& cfg, double hopSeconds) : m_cfg(c
   m_m.assign(n, 0);
   m_w.assign(n, 0);
   m_evidenceAlpha = 1.0 - std::exp(-hopSeconds / cfg.evidenceSeconds);
+  m_spreadFrames = cfg.regressionSpreadSeconds / hopSeconds;
   const auto a = static_cast<std::size_t>(std::lround(cfg.accelerationSeconds / hopSeconds));
   if (a >= 4) {
     m_slopeT.assign(a, 0);
@@ -172,15 +177,14 @@ void TempoModel::regress() noexcept {
     st += m_w[i] * m_t[i];
     sm += m_w[i] * m_m[i];
   }
-  if (sw < 3.0) return;  // too little evidence: keep the tempo
+  if (sw < m_cfg.regressionWeight) return;  // too little evidence: keep the tempo
   const double mt = st / sw, mm = sm / sw;
   double stt = 0, stm = 0;
   for (std::size_t i = 0; i < m_count; ++i) {
     stt += m_w[i] * (m_t[i] - mt) * (m_t[i] - mt);
     stm += m_w[i] * (m_t[i] - mt) * (m_m[i] - mm);
   }
-  // Need at least ~1 s of spread in the weighted points.
-  if (stt / sw < 25.0 * 25.0 / 12.0) return;
+  if (stt / sw < m_spreadFrames * m_spreadFrames / 12.0) return;
   const double slope = stm / stt;
   m_tempo = m_current = std::clamp(slope, m_cfg.minTempo, m_cfg.maxTempo);
   // The slope is the tempo at the points' weighted mean time mt; carry it to now by the trend

@@ -21,6 +21,11 @@ struct TempoModelConfig {
   double gain = 0.35;               // share of the disagreement corrected on a frame with a clear onset
   double baseWeight = 0.03;         // weight of a frame without any onset
   double tempoWindowSeconds = 4.0;  // live time of the tempo regression
+  // The regression sets the tempo only on this much evidence: a sum of squared onset weights
+  // (a struck chord gives about 3) and a weighted spread of the points' times (the standard
+  // deviation of a uniform spread this long).
+  double regressionWeight = 3.0;
+  double regressionSpreadSeconds = 0.5;
   double jumpSeconds = 0.8;         // disagreements larger than this (in rehearsal time) ...
   double jumpHoldSeconds = 0.3;     // ... lasting this long make the model jump
   double minTempo = 0.3, maxTempo = 3.0;  // rehearsal seconds per live second
@@ -163,6 +168,7 @@ class TempoModel {
   std::size_t m_head = 0, m_count = 0;
   double m_clock = 0, m_resetClock = 0;
   double m_evidenceAlpha = 0.04, m_trackerCost = 0, m_modelCost = 0;
+  double m_spreadFrames = 25;
 };
 
 }  // namespace tracker
