@@ -221,6 +221,35 @@ TEST(TempoModel, KeepsTheTempoThroughAHeldChord) {
   EXPECT_NEAR(m.position(), truth, 8.0);
 }
 
+TEST(TempoModel, WithNewsShareAStallOnAnOnsetsMemoryDoesNotDragThePosition) {
+  // Onsets every 0.5 s at tempo 1, matched; then the tracker stalls for 0.3 s on a chord whose
+  // onset memory (a hall's tail) keeps the weight at 0.9 -> 0.6. The plain weight pulls the
+  // model toward the stall on every one of those frames; the news share pulls on the rise only.
+  auto run = [](double newsShare) {
+    TempoModelConfig cfg;
+    cfg.newsShare = newsShare;
+    TempoModel m(cfg, 0.02);
+    m.reset(0, 1.0);
+    double truth = 0;
+    for (int i = 0; i < 200; ++i) {
+      truth += 1.0;
+      m.update(truth, i % 25 == 0 ? 1.0 : 0.0, 0.1, 0.1);
+    }
+    const double stall = truth + 1.0;
+    m.update(truth += 1.0, 1.0, 0.1, 0.1);  // the chord's onset, matched
+    for (int k = 0; k < 15; ++k) {
+      truth += 1.0;
+      m.update(stall, 0.9 - 0.02 * k, 0.1, 0.2);  // the tracker stays, the memory decays
+    }
+    return truth - m.position();  // frames behind the music
+  };
+  const double plain = run(0.0), news = run(0.8);
+  std::cout << "stall on an onset's memory: " << plain << " frames behind with the plain weight, " << news
+            << " with the news share\n";
+  EXPECT_GT(plain, 5.0);
+  EXPECT_LT(news, 0.5 * plain);
+}
+
 TEST(TempoModel, CarriesAnAccelerandosTempoToNowInsteadOfHalfAWindowAgo) {
   // An accelerando 0.85 -> 1.0 over 10 s (the loopback test's), onsets every 0.25 s; the
   // regression's slope alone is the tempo of about 2 s ago.

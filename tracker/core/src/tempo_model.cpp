@@ -8,6 +8,9 @@ namespace tracker {
 void fields(duet::config::Visitor& r, TempoModelConfig& c) {
   r.number("gain", c.gain, {0, 1}, "share of the model–tracker disagreement corrected per frame with a clear onset");
   r.number("baseWeight", c.baseWeight, {0, 1}, "the same for a frame without onsets");
+  r.number("newsShare", c.newsShare, {0, 1},
+           "a frame pulls with its onset weight less this share of the last frame's (the onset's news, not its memory "
+           "or a hall's tail); the regression keeps the weight. 0: off");
   r.number("tempoWindowSeconds", c.tempoWindowSeconds, {0.5, 30}, "live time of the onset-weighted tempo regression");
   r.number("regressionWeight", c.regressionWeight, {0.1, 100},
            "the regression sets the tempo only on this much evidence: the sum of its points' squared onset weights");
@@ -166,6 +169,7 @@ void TempoModel::reset(double position, double tempo) noexcept {
   m_count = m_head = 0;
   m_slopeCount = m_slopeHead = 0;
   m_far = 0;
+  m_lastW = 0;
   m_trackerCost = m_modelCost = 0;
   m_resetClock = m_clock;
 }
@@ -236,8 +240,10 @@ void TempoModel::update(double measured, double onset, double trackerCost, doubl
     }
   } else {
     m_far = 0;
-    m_pos += m_cfg.gain * std::max(w, m_cfg.baseWeight) * evidence * err;
+    const double pull = m_cfg.newsShare > 0 ? std::max(0.0, w - m_cfg.newsShare * m_lastW) : w;
+    m_pos += m_cfg.gain * std::max(pull, m_cfg.baseWeight) * evidence * err;
   }
+  m_lastW = w;
   m_t[m_head] = m_clock;
   m_m[m_head] = measured;
   m_w[m_head] = w * w;

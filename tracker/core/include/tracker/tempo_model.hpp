@@ -20,6 +20,10 @@ namespace tracker {
 struct TempoModelConfig {
   double gain = 0.35;               // share of the disagreement corrected on a frame with a clear onset
   double baseWeight = 0.03;         // weight of a frame without any onset
+  // The pull counts an onset's news, not its memory: a frame pulls with max(0, w - newsShare x
+  // the last frame's w), so the frames after an onset (the onset memory, a hall's tail) do not
+  // pull again toward a tracker that has stalled on it. The regression keeps w. 0: off.
+  double newsShare = 0.0;
   double tempoWindowSeconds = 4.0;  // live time of the tempo regression
   // The regression sets the tempo only on this much evidence: a sum of squared onset weights
   // (a struck chord gives about 3) and a weighted spread of the points' times (the standard
@@ -169,6 +173,7 @@ class TempoModel {
   double m_clock = 0, m_resetClock = 0;
   double m_evidenceAlpha = 0.04, m_trackerCost = 0, m_modelCost = 0;
   double m_spreadFrames = 25;
+  double m_lastW = 0;
 };
 
 }  // namespace tracker
