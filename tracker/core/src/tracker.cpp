@@ -769,7 +769,6 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   // ... nor one where the reference has none near the tracker's place.
   if (!m_refOnset.empty())
     onset *= m_cfg.tempo.referenceOnsetFloor + (1.0 - m_cfg.tempo.referenceOnsetFloor) * atRow(m_refOnset, chosen.position());
-  m_lastOnset = onset;
   m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost);
   m_est.chosen = m_chosen;
   // A front end that looks ahead delays every frame by delayFrames(), and every frame's content

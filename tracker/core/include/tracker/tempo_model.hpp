@@ -155,6 +155,7 @@ class TempoModel {
   double predicted() const { return m_pos + m_tempo; }
   double position() const { return m_pos; }
   double tempo() const { return m_tempo; }  // the regression's slope: what the model advances at
+  double lastWeight() const { return m_lastW; }  // the last update()'s onset weight, clamped to [0, 1]
   // The slope carried forward to now by its trend (accelerationSeconds): what the packets say.
   double currentTempo() const { return m_current; }
   // Live frames since the last reset or jump (how much evidence the tempo rests on).

@@ -237,7 +237,7 @@ class Tracker {
   int trackerCount() const { return static_cast<int>(m_odtw.size()); }
   const OnlineDtw& odtw(int i) const { return *m_odtw[static_cast<std::size_t>(i)]; }
   const float* lastFeatures() const { return m_frame.data(); }  // the last live frame's vector
-  double lastOnsetWeight() const { return m_lastOnset; }  // the tempo model's weight of the last frame
+  double lastOnsetWeight() const { return m_model.lastWeight(); }  // the tempo model's weight of the last frame
   const FeatureExtractor& features() const { return m_features; }  // delayFrames(): how late frames come
   const MusicDetector& detector() const { return m_detector; }
   const RoughEstimator& estimator() const { return m_estimator; }
@@ -318,7 +318,6 @@ class Tracker {
   std::vector<std::pair<std::size_t, std::size_t>> m_windows;     // the trackers' windows, merged
   std::vector<std::pair<std::size_t, std::size_t>> m_costChunks;  // [lo, hi) pieces for the executor
   TempoModel m_model;
-  double m_lastOnset = 0;
   OnsetWeight m_onsetWeight;
   BackwardGuard m_backward;
   std::vector<float> m_refOnset;  // the reference's own onset weight near each row (referenceOnsetFloor)
