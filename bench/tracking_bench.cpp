@@ -95,9 +95,10 @@ struct Result {
   // alignment (duet prepare's) against the exact score time; what the violin plays to. NaN: the
   // rehearsal's exact timing is not known at every frame (ASAP).
   double w100score = std::numeric_limits<double>::quiet_NaN();
-  // Jumps (a restart, a skip): seconds from the first notes of each later segment until the error
+  // Jumps (a restart, a skip): seconds from the piano's first note in each later segment until the error
   // stays within 100 ms for 2 s, the worst over segments; -1: never; NaN: the take has no jump.
   double backS = std::numeric_limits<double>::quiet_NaN();
+  double backMusicS = std::numeric_limits<double>::quiet_NaN();  // backS counted from the jump, not the piano
   // Seconds until the features name the new place: an offline matcher that knows when the jump
   // came but not where it went (the live features since the jump against the whole rehearsal,
   // live-synchronous DTW, free start and end, the trackers' steps) has its best end within
@@ -805,9 +806,23 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       }
     }
   }
+  // Jumps: seconds from the piano's first note after the jump (the "first notes there":
+  // the adagio's restart lands on two seconds of the piano's rests) until the error stays within
+  // 100 ms for 2 s. backMusic counts from the jump itself, as before the twenty-sixth session.
   for (std::size_t k = 1; k < c.truth.segments.size(); ++k) {
     const auto& seg = c.truth.segments[k];
-    double runStart = -1, back = -1;
+    double pianoFrom = seg.liveStart;
+    if (!piece.piano.empty()) {
+      const double r0 = seg.map(seg.liveStart) - 0.05;  // a chord on the jump's own beat counts
+      double first = std::numeric_limits<double>::infinity();
+      for (const auto& n : piece.piano) {
+        const double reh = exactRehearsalToRef ? exactRehearsalToRef->inverse(n.onSeconds)
+                                               : piece.rehearsalToReference.inverse(n.onSeconds);
+        if (reh >= r0) first = std::min(first, reh);
+      }
+      if (std::isfinite(first)) pianoFrom = std::clamp(seg.map.inverse(first), seg.liveStart, seg.liveEnd);
+    }
+    double runStart = -1, back = -1, backMusic = -1;
     for (std::size_t i = 0; i < tt.size() && tt[i] < seg.liveEnd - 0.5; ++i) {
       if (tt[i] < seg.liveStart) continue;
       if (std::abs(lagAt[i]) > 100) {
@@ -816,10 +831,13 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       }
       if (runStart < 0) runStart = tt[i];
       if (tt[i] - runStart >= 2.0) {
-        back = runStart - seg.liveStart;
+        back = std::max(0.0, runStart - pianoFrom);
+        backMusic = runStart - seg.liveStart;
         break;
       }
     }
+    if (std::getenv("DUET_BENCH_DEBUG"))
+      std::fprintf(stderr, "jump %zu: music from %.2f s, piano from %.2f s, back %.2f s\n", k, seg.liveStart, pianoFrom, back);
     // The worst over the take's jumps; one never recovered makes the case's figure "never" (-1).
     auto worst = [](double& acc, double v) {
       if (v < 0) acc = -1;
@@ -827,7 +845,9 @@ Result runCase(const Case& c, const fs::path& bundleDir, const tracker::TrackerC
       else if (acc >= 0) acc = std::max(acc, v);
     };
     worst(res.backS, back);
-    worst(res.ceilBackS, jumpCeiling(seg, liveT, liveRows, piece));
+    worst(res.backMusicS, backMusic);
+    const double ceilingBack = jumpCeiling(seg, liveT, liveRows, piece);
+    worst(res.ceilBackS, ceilingBack < 0 ? ceilingBack : std::max(0.0, ceilingBack - (pianoFrom - seg.liveStart)));
   }
   res.rtf = (double(c.live.size()) / kRate) / wall;
   res.p50us = pct(us, 0.5);
@@ -1324,9 +1344,13 @@ int main(int argc, char** argv) {
     }
     // Summary: medians over cases, and the cases that miss the targets.
     std::vector<double> means, medians, w100s;
-    int misses = 0, withinBar = 0;
+    int misses = 0, withinBar = 0, jumps = 0, jumpsBack = 0;
     for (const auto& r : results) {
       withinBar += r.lockBars >= 0 && r.lockBars <= 1.0;
+      if (!std::isnan(r.backS)) {
+        ++jumps;
+        jumpsBack += r.backS >= 0 && r.backS <= 1.5;
+      }
       means.push_back(r.mean);
       medians.push_back(r.median);
       w100s.push_back(r.w100);
@@ -1336,6 +1360,8 @@ int main(int argc, char** argv) {
                 "%d miss a target (mean<=100, median<=40, >=85%% within 100 ms, lock<=2 bars)\n",
                 results.size(), pct(means, 0.5), pct(medians, 0.5), pct(w100s, 0.5), misses);
     std::printf("lock-on within a bar of the piano's first note: %d of %zu cases\n", withinBar, results.size());
+    if (jumps > 0)
+      std::printf("back within 1.5 s of the piano's first note after a jump: %d of %d jump cases\n", jumpsBack, jumps);
     if (auto j = a.get("--json")) {
       nlohmann::json out = nlohmann::json::array();
       for (const auto& r : results)
@@ -1344,6 +1370,7 @@ int main(int argc, char** argv) {
                        {"lock_bars_from_music", r.lockBarsMusic},
                        {"rtf", r.rtf}, {"compute_us_p50", r.p50us}, {"compute_us_p99", r.p99us},
                        {"back_s", std::isnan(r.backS) ? nlohmann::json(nullptr) : nlohmann::json(r.backS)},
+                       {"back_from_music_s", std::isnan(r.backMusicS) ? nlohmann::json(nullptr) : nlohmann::json(r.backMusicS)},
                        {"ceiling_back_s", std::isnan(r.ceilBackS) ? nlohmann::json(nullptr) : nlohmann::json(r.ceilBackS)},
                        {"violin_lag_ms", std::isnan(r.violinLagMs) ? nlohmann::json(nullptr) : nlohmann::json(r.violinLagMs)},
                        {"violin_within_50ms_pct", std::isnan(r.violinW50) ? nlohmann::json(nullptr) : nlohmann::json(r.violinW50)},
