@@ -6,9 +6,14 @@
 //   duet-bench-midi --shared ../shared/data [--json out.json] [--config tracker.json] [--filter S]
 //
 // Prints one row per case and the groups' summaries. Errors are in reference seconds, at every
-// beat of the live performance, from the last 20 ms estimate before the beat carried to it at
-// its tempo (what the animator does between packets: strictly causal). The pieces are split in
-// two: the tuning set (Bach, Mozart, Beethoven Op. 10/1, Chopin) and the held-out set
+// beat of the live performance, from the estimate with the notes up to the beat (the audio
+// benchmark's measure at its frames); the "ahead" column is the median from the last 20 ms
+// estimate before the beat carried to it at its tempo (what the animator does between packets:
+// strictly causal). The groups also split the beats in two: those with a live note in the 30 ms
+// before them ("at note": their share, and the share of them within 100 ms) and the others
+// ("gap": a held note or a rest, where the position is the tempo's extrapolation from the last
+// note). The pieces are
+// split in two: the tuning set (Bach, Mozart, Beethoven Op. 10/1, Chopin) and the held-out set
 // (Schubert, Debussy, Rachmaninoff, Pathetique), reported separately.
 #include <algorithm>
 #include <chrono>
@@ -127,7 +132,14 @@ struct Result {
   double lockBeats = 0;  // beats from the first until right for 3 s
   double realtime = 0;
   int beats = 0;
+  // The beats with a live note in the kAtNoteSeconds before them (heard by then), and the others
+  // (a held note, a rest, a note just after the beat: the position there is the tempo's
+  // extrapolation from the last note).
+  int beatsAtNote = 0;
+  double within100AtNote = 0, within100Between = 0;
 };
+
+constexpr double kAtNoteSeconds = 0.03;
 
 double pct(std::vector<double> v, double p) {
   if (v.empty()) return 0;
@@ -226,7 +238,7 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
   Result r;
   r.realtime = wall > 0 ? end / wall : 0;
   // Beats of the live take: each original beat at its live time(s).
-  std::vector<double> err, errAfter;
+  std::vector<double> err, errAfter, atNoteErr, betweenErr;
   std::vector<std::pair<double, double>> beatErr;  // live time, error
   std::ofstream beatsOut;
   if (!g_traceDir.empty()) {
@@ -249,6 +261,12 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
       const double en = now == nowMap.end() || now->second < -1e5 ? 1e3 : std::abs(now->second - truth);
       errAfter.push_back(e);
       err.push_back(en);
+      {
+        const auto first = std::lower_bound(take.notes.begin(), take.notes.end(), live - kAtNoteSeconds,
+                                            [](const LiveNote& n, double t) { return n.t < t; });
+        const bool atNote = first != take.notes.end() && first->t <= live + 1e-9;
+        (atNote ? atNoteErr : betweenErr).push_back(en);
+      }
       if (beatsOut) {
         // Seconds since the last live note at or before the beat.
         const auto it = std::upper_bound(take.notes.begin(), take.notes.end(), live + 1e-9,
@@ -275,6 +293,12 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
   r.after = 1e3 * pct(errAfter, 0.5);
   r.within50 = err.empty() ? 0 : 100.0 * w50 / double(err.size());
   r.within100 = err.empty() ? 0 : 100.0 * w100 / double(err.size());
+  auto within100 = [](const std::vector<double>& v) {
+    return v.empty() ? 100.0 : 100.0 * double(std::count_if(v.begin(), v.end(), [](double e) { return e <= 0.1; })) / double(v.size());
+  };
+  r.beatsAtNote = static_cast<int>(atNoteErr.size());
+  r.within100AtNote = within100(atNoteErr);
+  r.within100Between = within100(betweenErr);
   // Frames: the truth at every frame between the first and last notes.
   int fn = 0, fw = 0;
   std::vector<std::pair<double, double>> frameErr;
@@ -419,8 +443,8 @@ int main(int argc, char** argv) {
       }
     }
     // Summaries: per (reference kind, condition, tuning/held-out).
-    std::printf("\n%-40s %5s %9s %9s %9s %9s %9s %9s\n", "group", "cases", "mean", "median", "<100ms", "worst<100", "back med",
-                "back max");
+    std::printf("\n%-40s %5s %9s %9s %9s %9s %9s %9s %9s %9s %9s\n", "group", "cases", "mean", "median", "<100ms", "worst<100", "back med",
+                "back max", "at note", "<100 note", "<100 gap");
     nlohmann::json out = nlohmann::json::array();
     std::map<std::string, std::vector<const Result*>> groups;
     for (const auto& r : results) {
@@ -428,12 +452,19 @@ int main(int argc, char** argv) {
       out.push_back({{"case", r.name}, {"group", r.group}, {"condition", r.condition}, {"held_out", r.heldOut},
                      {"mean_ms", r.mean}, {"median_ms", r.median}, {"p95_ms", r.p95}, {"within50", r.within50},
                      {"within100", r.within100}, {"ahead_median_ms", r.after}, {"frames_within100", r.framesWithin100},
-                     {"back_s", r.backS}, {"lock_beats", r.lockBeats}, {"realtime", r.realtime}, {"beats", r.beats}});
+                     {"back_s", r.backS}, {"lock_beats", r.lockBeats}, {"realtime", r.realtime}, {"beats", r.beats},
+                     {"beats_at_note", r.beatsAtNote}, {"within100_at_note", r.within100AtNote},
+                     {"within100_between_notes", r.within100Between}});
     }
     for (const auto& [g, v] : groups) {
       std::vector<double> mean, med, w, back;
-      double worst = 100;
+      double worst = 100, atNote = 0, beats = 0, okAtNote = 0, okBetween = 0;
       for (const auto* r : v) {
+        // Pooled over the group's beats (each case's share weighted by its beats).
+        atNote += r->beatsAtNote;
+        beats += r->beats;
+        okAtNote += r->within100AtNote / 100.0 * r->beatsAtNote;
+        okBetween += r->within100Between / 100.0 * (r->beats - r->beatsAtNote);
         mean.push_back(r->mean);
         med.push_back(r->median);
         w.push_back(r->within100);
@@ -442,8 +473,10 @@ int main(int argc, char** argv) {
       }
       double wm = 0;
       for (double x : w) wm += x;
-      std::printf("%-40s %5zu %9.1f %9.1f %8.1f%% %8.1f%% %9.2f %9.2f\n", g.c_str(), v.size(), pct(mean, 0.5), pct(med, 0.5),
-                  wm / double(w.size()), worst, back.empty() ? -1.0 : pct(back, 0.5), back.empty() ? -1.0 : pct(back, 1.0));
+      std::printf("%-40s %5zu %9.1f %9.1f %8.1f%% %8.1f%% %9.2f %9.2f %8.1f%% %8.1f%% %8.1f%%\n", g.c_str(), v.size(), pct(mean, 0.5),
+                  pct(med, 0.5), wm / double(w.size()), worst, back.empty() ? -1.0 : pct(back, 0.5),
+                  back.empty() ? -1.0 : pct(back, 1.0), beats > 0 ? 100.0 * atNote / beats : 0.0,
+                  atNote > 0 ? 100.0 * okAtNote / atNote : 100.0, beats > atNote ? 100.0 * okBetween / (beats - atNote) : 100.0);
     }
     if (!json.empty()) std::ofstream(json) << out.dump(1) << "\n";
     return 0;
