@@ -14,9 +14,11 @@
 namespace duet::bench {
 
 // `choice`: fluid / timgm / musescore / csound or a soundfont file (animator::synth::
-// resolveSoundfont), or "recorded:NAME" for bench/pianos/NAME, built once per process into
-// `work`/pianos/NAME.sf2.
+// resolveSoundfont), "sonivox" for bench/pianos/sonivox's soundfont, or "recorded:NAME" for
+// bench/pianos/NAME, built once per process into `work`/pianos/NAME.sf2.
 inline std::filesystem::path pianoSound(const std::filesystem::path& work, const std::string& choice) {
+  // The piano no choice has seen (bench/pianos/README.md): a soundfont kept in the repository.
+  if (choice == "sonivox") return std::filesystem::path(DUET_SOURCE_DIR) / "bench/pianos/sonivox/sonivox.sf3";
   static const std::string kRecorded = "recorded:";
   if (choice.rfind(kRecorded, 0) != 0) return animator::synth::resolveSoundfont(choice);
   const std::string name = choice.substr(kRecorded.size());

@@ -259,6 +259,9 @@ struct LiveSpec {
   bool closedLoop = false;  // the leak follows the tracker's own packets (LoopViolin), not the truth
 };
 
+// The concert cases' live piano as played (csound's, or MuseScore's when it is missing).
+std::string g_concertPiano;
+
 Case renderScoreCase(const std::string& name, const Piece& p, const LiveSpec& s) {
   Case c;
   c.name = name;
@@ -1188,7 +1191,8 @@ int main(int argc, char** argv) {
       for (const char* c : {"self", "normal", "slow", "fast", "accel", "sf-musescore", "sf-timgm", "room-noise", "leadin-tuning",
                             "restart", "skip", "concert", "concert-noleak", "concert-accel", "concert-score", "concert-score-noleak",
                             "concert-salamander", "concert-salamander-score", "concert-tonejs", "concert-tonejs-score",
-                            "concert-salamander-loop", "concert-tonejs-score-loop", "concert-recreh", "concert-tonejs-recreh"})
+                            "concert-salamander-loop", "concert-tonejs-score-loop", "concert-recreh", "concert-tonejs-recreh",
+                            "sf-sonivox", "concert-sonivox", "concert-sonivox-score"})
         any |= want(name + "/" + c);
       if (!any) continue;
       std::cerr << "bench: preparing " << name << "\n";
@@ -1228,6 +1232,10 @@ int main(int argc, char** argv) {
         s.soundfont = "timgm";  // MuseScore's soundfont is not installed
       }
       specs.push_back({"sf-" + s.soundfont, s});
+      // The piano no choice has seen (bench/pianos/README.md), in the same room.
+      s = LiveSpec{};
+      s.soundfont = "sonivox";
+      specs.push_back({"sf-sonivox", s});
       s = LiveSpec{};
       s.rt60 = 1.6;
       s.noiseDb = -38;
@@ -1262,8 +1270,11 @@ int main(int argc, char** argv) {
       try {
         bench::pianoSound(g_work, cs.soundfont);
       } catch (const duet::Error&) {
+        std::cerr << "bench: warning: " << cs.soundfont << " is not installed (scripts/deps bench installs csound-soundfont); "
+                  << "the concert cases play MuseScore's piano, which the sf-musescore cases use too\n";
         cs.soundfont = "musescore";
       }
+      g_concertPiano = cs.soundfont;
       cs.curve = "beat,ratio\n0,1.0\n16,1.04\n32,0.97\n48,1.02\n";
       cs.rt60 = 1.8;
       cs.noiseDb = -45;
@@ -1284,6 +1295,13 @@ int main(int argc, char** argv) {
         r.soundfont = std::string("recorded:") + recorded;
         concert.emplace_back(std::string("concert-") + recorded, r, Rehearsal::kSmallRoom);
         concert.emplace_back(std::string("concert-") + recorded + "-score", r, Rehearsal::kNone);
+      }
+      // The same concert on the piano no choice has seen, with a rehearsal and from the score.
+      {
+        LiveSpec r = cs;
+        r.soundfont = "sonivox";
+        concert.emplace_back("concert-sonivox", r, Rehearsal::kSmallRoom);
+        concert.emplace_back("concert-sonivox-score", r, Rehearsal::kNone);
       }
       // The leak in a closed loop (LoopViolin): the violin is where the tracker says, errors and
       // all, on both recorded pianos (a rehearsal for the one, the score alone for the other).
@@ -1343,9 +1361,14 @@ int main(int argc, char** argv) {
       }
     }
     // Summary: medians over cases, and the cases that miss the targets.
-    std::vector<double> means, medians, w100s;
-    int misses = 0, withinBar = 0, jumps = 0, jumpsBack = 0;
+    std::vector<double> means, medians, w100s, heldW100, heldMedians;
+    int misses = 0, withinBar = 0, jumps = 0, jumpsBack = 0, heldBar = 0;
     for (const auto& r : results) {
+      if (r.name.find("sonivox") != std::string::npos) {
+        heldW100.push_back(r.w100);
+        heldMedians.push_back(r.median);
+        heldBar += r.lockBars >= 0 && r.lockBars <= 1.0;
+      }
       withinBar += r.lockBars >= 0 && r.lockBars <= 1.0;
       if (!std::isnan(r.backS)) {
         ++jumps;
@@ -1362,6 +1385,15 @@ int main(int argc, char** argv) {
     std::printf("lock-on within a bar of the piano's first note: %d of %zu cases\n", withinBar, results.size());
     if (jumps > 0)
       std::printf("back within 1.5 s of the piano's first note after a jump: %d of %d jump cases\n", jumpsBack, jumps);
+    if (!g_concertPiano.empty()) std::printf("the concert cases' live piano: %s\n", g_concertPiano.c_str());
+    if (!heldW100.empty()) {
+      double sum = 0;
+      for (double w : heldW100) sum += w;
+      std::printf("held-out piano (sonivox, seen by no choice): %zu cases, mean within 100 ms %.2f%%, worst %.1f%%, "
+                  "median of medians %.0f ms, lock-on within a bar %d\n",
+                  heldW100.size(), sum / double(heldW100.size()), *std::min_element(heldW100.begin(), heldW100.end()),
+                  pct(heldMedians, 0.5), heldBar);
+    }
     if (auto j = a.get("--json")) {
       nlohmann::json out = nlohmann::json::array();
       for (const auto& r : results)
