@@ -250,6 +250,33 @@ TEST(TempoModel, WithNewsShareAStallOnAnOnsetsMemoryDoesNotDragThePosition) {
   EXPECT_LT(news, 0.5 * plain);
 }
 
+TEST(TempoModel, ARestInBothIsCoastedAtTheTempoNotPulledTowardAStalledPath) {
+  // Onsets every 0.5 s at tempo 1.03, matched; then 4 s of a rest in both, in which the path
+  // stalls at the rest's start (silence matches silence anywhere) and the model's place costs a
+  // little more than the path's. Pulled, the model falls behind; coasting, it keeps the tempo.
+  // Then the rest ends at the right place: the next onset is matched where the tempo puts it.
+  auto run = [](bool coast) {
+    TempoModel m(TempoModelConfig{}, 0.02);
+    m.reset(0, 1.0);
+    double truth = 0;
+    for (int i = 0; i < 300; ++i) {
+      truth += 1.03;
+      m.update(truth, i % 25 == 0 ? 1.0 : 0.0, 0.1, 0.1);
+    }
+    const double tempo = m.tempo(), stall = truth;
+    for (int k = 0; k < 200; ++k) {
+      truth += 1.03;
+      m.update(stall, 0.0, 0.05, 0.15, coast);  // the model's frame costs more: evidence 1
+    }
+    EXPECT_NEAR(m.tempo(), tempo, 1e-12) << "a rest gives the regression no point";
+    return truth - m.position();  // frames behind the music
+  };
+  const double pulled = run(false), coasted = run(true);
+  std::cout << "after a 4 s rest in both: " << pulled << " frames behind pulled, " << coasted << " coasted\n";
+  EXPECT_GT(pulled, 10.0);
+  EXPECT_LT(std::abs(coasted), 3.0);
+}
+
 TEST(TempoModel, CarriesAnAccelerandosTempoToNowInsteadOfHalfAWindowAgo) {
   // An accelerando 0.85 -> 1.0 over 10 s (the loopback test's), onsets every 0.25 s; the
   // regression's slope alone is the tempo of about 2 s ago.

@@ -55,6 +55,10 @@ void fields(duet::config::Visitor& r, TempoModelConfig& c) {
   r.number("maxAccelerationShare", c.maxAccelerationShare, {0, 0.5}, "that carry is at most this share of the tempo");
   r.number("referenceOnsetWindowSeconds", c.referenceOnsetWindowSeconds, {0, 10}, "the window, either side, of that largest energy (at least `onsetEnergy`, so a rest's "
           "noise is no onset)");
+  r.boolean("coastInRests", c.coastInRests,
+            "while the live is silent (below the features' silence level + 10 dB) and the reference is silent at the "
+            "model's place, the model runs on at its tempo and is not pulled: silence matches silence anywhere in a rest. "
+            "A live silence where the reference sounds (a pause) still pulls");
 }
 
 void readConfig(duet::config::Reader& r, TempoModelConfig& c) {
@@ -218,8 +222,15 @@ void TempoModel::regress() noexcept {
   m_current = std::clamp(slope + carry, m_cfg.minTempo, m_cfg.maxTempo);
 }
 
-void TempoModel::update(double measured, double onset, double trackerCost, double modelCost) noexcept {
+void TempoModel::update(double measured, double onset, double trackerCost, double modelCost, bool coast) noexcept {
   m_clock += 1.0;
+  if (coast) {
+    // A rest in both: on at the tempo. The evidence's averages and the jump count stand still
+    // (nothing was compared), and the regression gets no point.
+    m_pos += m_tempo;
+    m_lastW = 0;
+    return;
+  }
   m_trackerCost += m_evidenceAlpha * (trackerCost - m_trackerCost);
   m_modelCost += m_evidenceAlpha * (modelCost - m_modelCost);
   const double evidence = m_cfg.evidenceScale > 0

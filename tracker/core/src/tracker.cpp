@@ -258,6 +258,11 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   };
   if (cfg.tempo.onsetReferenceBackground > 0 && cfg.tempo.onsetBackground > 0) m_refBackground = perRow(&OnsetWeight::backgrounds);
   if (cfg.tempo.referenceOnsetFloor < 1) m_refOnset = perRow(&OnsetWeight::referenceOnsets);
+  if (cfg.tempo.coastInRests) {
+    const float silent = 0.99f * std::sqrt(static_cast<float>(std::max(0.0, piece.features.spectrumWeight())));
+    m_refSilent.resize(piece.rehearsal.rows);
+    for (std::size_t j = 0; j < piece.rehearsal.rows; ++j) m_refSilent[j] = piece.rehearsal.row(j)[m_features.bins()] >= silent;
+  }
   m_windows.resize(m_odtw.size());
   m_costChunks.resize(2 * m_odtw.size());
   const double hop = piece.features.hopSeconds();
@@ -769,7 +774,12 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   // ... nor one where the reference has none near the tracker's place.
   if (!m_refOnset.empty())
     onset *= m_cfg.tempo.referenceOnsetFloor + (1.0 - m_cfg.tempo.referenceOnsetFloor) * atRow(m_refOnset, chosen.position());
-  m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost);
+  // A rest in both says nothing about where in it the pianist is (coastInRests). The live's
+  // level, not its features: after the noise floor's subtraction a hall's rest still holds its
+  // tail, and the features' own silence test missed the adagio's rests in the hall.
+  const bool coast = !m_refSilent.empty() && m_est.state == State::kTracking &&
+                     m_est.levelDb < m_piece.features.silenceDb + 10.0 && m_refSilent[predicted] != 0;
+  m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost, coast);
   m_est.chosen = m_chosen;
   // A front end that looks ahead delays every frame by delayFrames(), and every frame's content
   // is centred half a window before its stamp: the position found is where the pianist was that

@@ -93,6 +93,13 @@ struct TempoModelConfig {
   // noisier than the lag it removes. 0: off.
   double accelerationSeconds = 0.0;
   double maxAccelerationShare = 0.08;
+  // A rest in both: while the live is silent (below the features' silence level + 10 dB) and the
+  // reference is silent at the model's place, the model runs on at its tempo and is not pulled.
+  // Silence matches silence anywhere in the rest, so the path's place there says nothing (the
+  // adagio's 4 s piano rests without the leak: the path stalls at the rest's start, and the
+  // model, pulled toward it, fell 0.25 s behind). A live silence where the reference sounds (a
+  // pause the rehearsal did not make) still pulls: the path waits there, and so must the model.
+  bool coastInRests = true;
 };
 // Every key of the section, once: name, range, doc (common/config.hpp).
 void fields(duet::config::Visitor& v, TempoModelConfig& c);
@@ -150,7 +157,8 @@ class TempoModel {
   void reset(double position, double tempo) noexcept;
   // One live frame: the tracker's position, the frame's onset strength in [0, 1], and the
   // local costs of this frame at the tracker's position and at the model's predicted position.
-  void update(double measured, double onset, double trackerCost, double modelCost) noexcept;
+  // `coast`: a rest in both (coastInRests): no pull, no regression point, the model runs on.
+  void update(double measured, double onset, double trackerCost, double modelCost, bool coast = false) noexcept;
   // Where the model expects the next frame (for reading modelCost before update()).
   double predicted() const { return m_pos + m_tempo; }
   double position() const { return m_pos; }

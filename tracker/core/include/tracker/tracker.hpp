@@ -321,6 +321,7 @@ class Tracker {
   OnsetWeight m_onsetWeight;
   BackwardGuard m_backward;
   std::vector<float> m_refOnset;  // the reference's own onset weight near each row (referenceOnsetFloor)
+  std::vector<std::uint8_t> m_refSilent;  // per row: the reference is silent there (TempoModelConfig::coastInRests)
   std::vector<float> m_refBackground;  // the reference's own onset background per row (onsetReferenceBackground)
   int m_chosen = -1;
   double m_reference = -1, m_referenceAlpha = 0;
