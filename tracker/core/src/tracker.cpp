@@ -173,9 +173,12 @@ Piece Piece::load(const duet::bundle::Bundle& b) {
 }
 
 namespace {
+// A frame whose spectrum part's "nothing here" value is this or more is silent.
+float silentValue(const Piece& piece) {
+  return 0.99f * std::sqrt(static_cast<float>(std::max(0.0, piece.features.spectrumWeight())));
+}
 std::size_t firstSoundingFrame(const Piece& piece, int bins) {
-  const float silent =
-      0.99f * std::sqrt(static_cast<float>(std::max(0.0, piece.features.spectrumWeight())));
+  const float silent = silentValue(piece);
   for (std::size_t j = 0; j < piece.rehearsal.rows; ++j)
     if (piece.rehearsal.row(j)[bins] < silent) return j;
   return 0;
@@ -259,7 +262,7 @@ Tracker::Tracker(const TrackerConfig& cfg, const Piece& piece, StepExecutor* exe
   if (cfg.tempo.onsetReferenceBackground > 0 && cfg.tempo.onsetBackground > 0) m_refBackground = perRow(&OnsetWeight::backgrounds);
   if (cfg.tempo.referenceOnsetFloor < 1) m_refOnset = perRow(&OnsetWeight::referenceOnsets);
   if (cfg.tempo.coastInRests) {
-    const float silent = 0.99f * std::sqrt(static_cast<float>(std::max(0.0, piece.features.spectrumWeight())));
+    const float silent = silentValue(piece);
     m_refSilent.resize(piece.rehearsal.rows);
     for (std::size_t j = 0; j < piece.rehearsal.rows; ++j) m_refSilent[j] = piece.rehearsal.row(j)[m_features.bins()] >= silent;
   }
