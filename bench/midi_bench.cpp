@@ -12,9 +12,8 @@
 // strictly causal). The groups also split the beats in two: those with a live note in the 30 ms
 // before them ("at note": their share, and the share of them within 100 ms) and the others
 // ("gap": a held note or a rest, where the position is the tempo's extrapolation from the last
-// note). The pieces are
-// split in two: the tuning set (Bach, Mozart, Beethoven Op. 10/1, Chopin) and the held-out set
-// (Schubert, Debussy, Rachmaninoff, Pathetique), reported separately.
+// note). The pieces are split in two: the tuning set (Bach, Mozart, Beethoven Op. 10/1, Chopin)
+// and the held-out set (Schubert, Debussy, Rachmaninoff, Pathetique), reported separately.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -135,8 +134,7 @@ struct Result {
   // The beats with a live note in the kAtNoteSeconds before them (heard by then), and the others
   // (a held note, a rest, a note just after the beat: the position there is the tempo's
   // extrapolation from the last note).
-  int beatsAtNote = 0;
-  double within100AtNote = 0, within100Between = 0;
+  int beatsAtNote = 0, okAtNote = 0, okBetween = 0;  // okAtNote / okBetween: those within 100 ms
 };
 
 constexpr double kAtNoteSeconds = 0.03;
@@ -294,11 +292,11 @@ Result run(const tracker::SymbolicConfig& cfg, const tracker::SymbolicPiece& ref
   r.within50 = err.empty() ? 0 : 100.0 * w50 / double(err.size());
   r.within100 = err.empty() ? 0 : 100.0 * w100 / double(err.size());
   auto within100 = [](const std::vector<double>& v) {
-    return v.empty() ? 100.0 : 100.0 * double(std::count_if(v.begin(), v.end(), [](double e) { return e <= 0.1; })) / double(v.size());
+    return static_cast<int>(std::count_if(v.begin(), v.end(), [](double e) { return e <= 0.1; }));
   };
   r.beatsAtNote = static_cast<int>(atNoteErr.size());
-  r.within100AtNote = within100(atNoteErr);
-  r.within100Between = within100(betweenErr);
+  r.okAtNote = within100(atNoteErr);
+  r.okBetween = within100(betweenErr);
   // Frames: the truth at every frame between the first and last notes.
   int fn = 0, fw = 0;
   std::vector<std::pair<double, double>> frameErr;
@@ -453,18 +451,20 @@ int main(int argc, char** argv) {
                      {"mean_ms", r.mean}, {"median_ms", r.median}, {"p95_ms", r.p95}, {"within50", r.within50},
                      {"within100", r.within100}, {"ahead_median_ms", r.after}, {"frames_within100", r.framesWithin100},
                      {"back_s", r.backS}, {"lock_beats", r.lockBeats}, {"realtime", r.realtime}, {"beats", r.beats},
-                     {"beats_at_note", r.beatsAtNote}, {"within100_at_note", r.within100AtNote},
-                     {"within100_between_notes", r.within100Between}});
+                     {"beats_at_note", r.beatsAtNote},
+                     {"within100_at_note", r.beatsAtNote ? 100.0 * r.okAtNote / r.beatsAtNote : 100.0},
+                     {"within100_between_notes",
+                      r.beats > r.beatsAtNote ? 100.0 * r.okBetween / (r.beats - r.beatsAtNote) : 100.0}});
     }
     for (const auto& [g, v] : groups) {
       std::vector<double> mean, med, w, back;
       double worst = 100, atNote = 0, beats = 0, okAtNote = 0, okBetween = 0;
       for (const auto* r : v) {
-        // Pooled over the group's beats (each case's share weighted by its beats).
+        // Pooled over the group's beats.
         atNote += r->beatsAtNote;
         beats += r->beats;
-        okAtNote += r->within100AtNote / 100.0 * r->beatsAtNote;
-        okBetween += r->within100Between / 100.0 * (r->beats - r->beatsAtNote);
+        okAtNote += r->okAtNote;
+        okBetween += r->okBetween;
         mean.push_back(r->mean);
         med.push_back(r->median);
         w.push_back(r->within100);

@@ -221,6 +221,20 @@ TEST(TempoModel, KeepsTheTempoThroughAHeldChord) {
   EXPECT_NEAR(m.position(), truth, 8.0);
 }
 
+namespace {
+// From a reset at tempo 1.0: `frames` frames of a take at `tempo`, the tracker on the music and
+// a matched onset every 0.5 s. Returns the take's position (frames).
+double matchedOnsets(TempoModel& m, double tempo, int frames) {
+  m.reset(0, 1.0);
+  double truth = 0;
+  for (int i = 0; i < frames; ++i) {
+    truth += tempo;
+    m.update(truth, i % 25 == 0 ? 1.0 : 0.0, 0.1, 0.1);
+  }
+  return truth;
+}
+}  // namespace
+
 TEST(TempoModel, WithNewsShareAStallOnAnOnsetsMemoryDoesNotDragThePosition) {
   // Onsets every 0.5 s at tempo 1, matched; then the tracker stalls for 0.3 s on a chord whose
   // onset memory (a hall's tail) keeps the weight at 0.9 -> 0.6. The plain weight pulls the
@@ -229,12 +243,7 @@ TEST(TempoModel, WithNewsShareAStallOnAnOnsetsMemoryDoesNotDragThePosition) {
     TempoModelConfig cfg;
     cfg.newsShare = newsShare;
     TempoModel m(cfg, 0.02);
-    m.reset(0, 1.0);
-    double truth = 0;
-    for (int i = 0; i < 200; ++i) {
-      truth += 1.0;
-      m.update(truth, i % 25 == 0 ? 1.0 : 0.0, 0.1, 0.1);
-    }
+    double truth = matchedOnsets(m, 1.0, 200);
     const double stall = truth + 1.0;
     m.update(truth += 1.0, 1.0, 0.1, 0.1);  // the chord's onset, matched
     for (int k = 0; k < 15; ++k) {
@@ -254,15 +263,9 @@ TEST(TempoModel, ARestInBothIsCoastedAtTheTempoNotPulledTowardAStalledPath) {
   // Onsets every 0.5 s at tempo 1.03, matched; then 4 s of a rest in both, in which the path
   // stalls at the rest's start (silence matches silence anywhere) and the model's place costs a
   // little more than the path's. Pulled, the model falls behind; coasting, it keeps the tempo.
-  // Then the rest ends at the right place: the next onset is matched where the tempo puts it.
   auto run = [](bool coast) {
     TempoModel m(TempoModelConfig{}, 0.02);
-    m.reset(0, 1.0);
-    double truth = 0;
-    for (int i = 0; i < 300; ++i) {
-      truth += 1.03;
-      m.update(truth, i % 25 == 0 ? 1.0 : 0.0, 0.1, 0.1);
-    }
+    double truth = matchedOnsets(m, 1.03, 300);
     const double tempo = m.tempo(), stall = truth;
     for (int k = 0; k < 200; ++k) {
       truth += 1.03;

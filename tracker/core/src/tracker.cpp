@@ -679,7 +679,8 @@ const Estimate& Tracker::process(const float* hop) noexcept {
     m_features.setTempo(settled ? m_model.tempo() : 1.0);
   }
   m_est.levelDb = m_features.process(hop, m_frame.data());
-  if (m_est.levelDb >= m_piece.features.silenceDb + 10.0) {
+  const bool sounding = m_est.levelDb >= m_piece.features.silenceDb + 10.0;
+  if (sounding) {
     ++m_sounding;
     if (m_silentRun >= m_gapFrames) m_gapEnd = m_est.frame + 1;  // this frame's index, counted below
     m_silentRun = 0;
@@ -781,7 +782,7 @@ const Estimate& Tracker::process(const float* hop) noexcept {
   // level, not its features: after the noise floor's subtraction a hall's rest still holds its
   // tail, and the features' own silence test missed the adagio's rests in the hall.
   const bool coast = !m_refSilent.empty() && m_est.state == State::kTracking &&
-                     m_est.levelDb < m_piece.features.silenceDb + 10.0 && m_refSilent[predicted] != 0;
+                     !sounding && m_refSilent[predicted] != 0;
   m_model.update(double(chosen.position()), onset, chosen.localCost(), modelCost, coast);
   m_est.chosen = m_chosen;
   // A front end that looks ahead delays every frame by delayFrames(), and every frame's content
