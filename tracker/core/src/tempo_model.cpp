@@ -16,6 +16,12 @@ void fields(duet::config::Visitor& r, TempoModelConfig& c) {
            "the regression sets the tempo only on this much evidence: the sum of its points' squared onset weights");
   r.number("regressionSpreadSeconds", c.regressionSpreadSeconds, {0.05, 30},
            "... and a weighted spread of their times as wide as a uniform spread this long");
+  r.number("priorWindowSeconds", c.priorWindowSeconds, {0, 120},
+           "a slope from little evidence is shrunk toward the slope of this long a window (where the regression's own "
+           "window has too little evidence, that slope is the tempo). 0: off, the last slope is kept");
+  r.number("priorWeight", c.priorWeight, {0, 1000},
+           "how much the longer window's slope counts, in units of the evidence threshold (regressionWeight x the "
+           "spread's variance)");
   r.number("jumpSeconds", c.jumpSeconds, {0.05, 60}, "a larger disagreement lasting this long (and backed by the evidence) makes the model jump");
   r.number("jumpHoldSeconds", c.jumpHoldSeconds, {0, 10}, "a larger disagreement lasting this long (and backed by the evidence) makes the model jump");
   r.number("minTempo", c.minTempo, {0.05, 1}, "bounds of the tempo (rehearsal seconds per live second)");
@@ -155,9 +161,12 @@ TempoModel::TempoModel(const TempoModelConfig& cfg, double hopSeconds) : m_cfg(c
   m_jumpFrames = static_cast<std::size_t>(std::lround(cfg.jumpSeconds / hopSeconds));
   m_holdFrames = static_cast<std::size_t>(std::lround(cfg.jumpHoldSeconds / hopSeconds));
   const auto n = std::max<std::size_t>(4, static_cast<std::size_t>(std::lround(cfg.tempoWindowSeconds / hopSeconds)));
-  m_t.assign(n, 0);
-  m_m.assign(n, 0);
-  m_w.assign(n, 0);
+  m_shortFrames = n;
+  const auto prior = static_cast<std::size_t>(std::lround(cfg.priorWindowSeconds / hopSeconds));
+  const auto ring = cfg.priorWindowSeconds > 0 ? std::max(n, prior) : n;
+  m_t.assign(ring, 0);
+  m_m.assign(ring, 0);
+  m_w.assign(ring, 0);
   m_evidenceAlpha = 1.0 - std::exp(-hopSeconds / cfg.evidenceSeconds);
   m_spreadFrames = cfg.regressionSpreadSeconds / hopSeconds;
   const auto a = static_cast<std::size_t>(std::lround(cfg.accelerationSeconds / hopSeconds));
@@ -178,27 +187,63 @@ void TempoModel::reset(double position, double tempo) noexcept {
   m_resetClock = m_clock;
 }
 
+namespace {
+// A weighted least-squares line's sums: weight, the weighted mean time, S_tt and S_tm.
+struct LineSums {
+  double sw = 0, mt = 0, stt = 0, stm = 0;
+  double slope() const { return stm / stt; }
+};
+}  // namespace
+
 void TempoModel::regress() noexcept {
-  double sw = 0, st = 0, sm = 0;
-  for (std::size_t i = 0; i < m_count; ++i) {
-    sw += m_w[i];
-    st += m_w[i] * m_t[i];
-    sm += m_w[i] * m_m[i];
+  // The ring's entries are consecutive frames; the regression's own window is the newest
+  // m_shortFrames of them, the prior's all of them.
+  const double shortFrom = m_clock - double(m_shortFrames);
+  auto sums = [&](bool shortOnly) {
+    LineSums l;
+    double st = 0, sm = 0;
+    for (std::size_t i = 0; i < m_count; ++i) {
+      if (shortOnly && m_t[i] <= shortFrom) continue;
+      l.sw += m_w[i];
+      st += m_w[i] * m_t[i];
+      sm += m_w[i] * m_m[i];
+    }
+    if (!(l.sw > 0)) return l;
+    l.mt = st / l.sw;
+    const double mm = sm / l.sw;
+    for (std::size_t i = 0; i < m_count; ++i) {
+      if (shortOnly && m_t[i] <= shortFrom) continue;
+      l.stt += m_w[i] * (m_t[i] - l.mt) * (m_t[i] - l.mt);
+      l.stm += m_w[i] * (m_t[i] - l.mt) * (m_m[i] - mm);
+    }
+    return l;
+  };
+  const double minSpread = m_spreadFrames * m_spreadFrames / 12.0;
+  auto enough = [&](const LineSums& l) { return l.sw >= m_cfg.regressionWeight && l.stt / l.sw >= minSpread; };
+  const LineSums own = sums(true);
+  const bool ownEnough = enough(own);
+  double slope = 0;
+  if (m_t.size() > m_shortFrames) {
+    const LineSums prior = sums(false);
+    if (!enough(prior)) {
+      if (!ownEnough) return;  // too little evidence anywhere: keep the tempo
+      slope = own.slope();
+    } else if (!ownEnough) {
+      slope = prior.slope();
+    } else {
+      const double k = m_cfg.priorWeight * m_cfg.regressionWeight * minSpread;
+      slope = (own.stm + k * prior.slope()) / (own.stt + k);
+    }
+  } else {
+    if (!ownEnough) return;  // too little evidence: keep the tempo
+    slope = own.slope();
   }
-  if (sw < m_cfg.regressionWeight) return;  // too little evidence: keep the tempo
-  const double mt = st / sw, mm = sm / sw;
-  double stt = 0, stm = 0;
-  for (std::size_t i = 0; i < m_count; ++i) {
-    stt += m_w[i] * (m_t[i] - mt) * (m_t[i] - mt);
-    stm += m_w[i] * (m_t[i] - mt) * (m_m[i] - mm);
-  }
-  if (stt / sw < m_spreadFrames * m_spreadFrames / 12.0) return;
-  const double slope = stm / stt;
+  const double mt = own.sw > 0 ? own.mt : m_clock;
   m_tempo = m_current = std::clamp(slope, m_cfg.minTempo, m_cfg.maxTempo);
   // The slope is the tempo at the points' weighted mean time mt; carry it to now by the trend
   // of the recent slopes (each at its own mean time), of full windows only (while the window
   // fills, after a start or a jump, the slopes' trend is the lock-on's).
-  if (m_slopeT.empty() || m_count < m_t.size()) return;
+  if (m_slopeT.empty() || m_count < m_shortFrames) return;
   m_slopeT[m_slopeHead] = mt;
   m_slopeV[m_slopeHead] = slope;
   m_slopeHead = (m_slopeHead + 1) % m_slopeT.size();

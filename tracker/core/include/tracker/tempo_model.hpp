@@ -30,6 +30,19 @@ struct TempoModelConfig {
   // deviation of a uniform spread this long).
   double regressionWeight = 3.0;
   double regressionSpreadSeconds = 0.5;
+  // A slope from little evidence is shrunk toward the slope of a longer window: the tempo is
+  //   (S_tm + k x long slope) / (S_tt + k),  k = priorWeight x regressionWeight x spread^2 / 12,
+  // S_tm and S_tt the short window's weighted sums (the slope's numerator and denominator). At
+  // the evidence threshold the long window counts priorWeight times as much as the short one; a
+  // window of ten struck chords spread over 4 s outweighs it about tenfold. Where the short
+  // window has too little evidence, the long one's slope is the tempo (if it has enough).
+  // Sparse music (the adagio's chords 3 s apart, a hall's tail that leaves onsets no weight)
+  // otherwise held the last slope of two clusters of points for seconds: 1.44 for 8 s where
+  // the pianist played at 1.03. Chosen by measurement on the benchmark's 119 cases (8 s and 64
+  // against 12 and 20 s, 0-256; tracker/README.md, twenty-seventh session). 0 s: off (the last
+  // slope is kept).
+  double priorWindowSeconds = 8.0;
+  double priorWeight = 64.0;
   double jumpSeconds = 0.8;         // disagreements larger than this (in rehearsal time) ...
   double jumpHoldSeconds = 0.3;     // ... lasting this long make the model jump
   double minTempo = 0.3, maxTempo = 3.0;  // rehearsal seconds per live second
@@ -182,6 +195,7 @@ class TempoModel {
   double m_clock = 0, m_resetClock = 0;
   double m_evidenceAlpha = 0.04, m_trackerCost = 0, m_modelCost = 0;
   double m_spreadFrames = 25;
+  std::size_t m_shortFrames = 200;  // the regression's own window; the ring holds the prior's
   double m_lastW = 0;
 };
 
