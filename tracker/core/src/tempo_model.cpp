@@ -196,14 +196,15 @@ struct LineSums {
 }  // namespace
 
 void TempoModel::regress() noexcept {
-  // The ring's entries are consecutive frames; the regression's own window is the newest
-  // m_shortFrames of them, the prior's all of them.
-  const double shortFrom = m_clock - double(m_shortFrames);
-  auto sums = [&](bool shortOnly) {
+  // Without the prior the ring holds the regression's points, the last m_shortFrames of them
+  // (a coasted rest adds none, so they may reach back further in time). With it the ring holds
+  // the prior's, and each window takes the points of its own span of live time.
+  const bool withPrior = m_t.size() > m_shortFrames;
+  auto sums = [&](double from) {
     LineSums l;
     double st = 0, sm = 0;
     for (std::size_t i = 0; i < m_count; ++i) {
-      if (shortOnly && m_t[i] <= shortFrom) continue;
+      if (m_t[i] <= from) continue;
       l.sw += m_w[i];
       st += m_w[i] * m_t[i];
       sm += m_w[i] * m_m[i];
@@ -212,7 +213,7 @@ void TempoModel::regress() noexcept {
     l.mt = st / l.sw;
     const double mm = sm / l.sw;
     for (std::size_t i = 0; i < m_count; ++i) {
-      if (shortOnly && m_t[i] <= shortFrom) continue;
+      if (m_t[i] <= from) continue;
       l.stt += m_w[i] * (m_t[i] - l.mt) * (m_t[i] - l.mt);
       l.stm += m_w[i] * (m_t[i] - l.mt) * (m_m[i] - mm);
     }
@@ -220,11 +221,11 @@ void TempoModel::regress() noexcept {
   };
   const double minSpread = m_spreadFrames * m_spreadFrames / 12.0;
   auto enough = [&](const LineSums& l) { return l.sw >= m_cfg.regressionWeight && l.stt / l.sw >= minSpread; };
-  const LineSums own = sums(true);
+  const LineSums own = sums(withPrior ? m_clock - double(m_shortFrames) : -1.0);
   const bool ownEnough = enough(own);
   double slope = 0;
-  if (m_t.size() > m_shortFrames) {
-    const LineSums prior = sums(false);
+  if (withPrior) {
+    const LineSums prior = sums(m_clock - double(m_t.size()));
     if (!enough(prior)) {
       if (!ownEnough) return;  // too little evidence anywhere: keep the tempo
       slope = own.slope();
