@@ -1125,7 +1125,8 @@ int main(int argc, char** argv) {
     const std::vector<cli::Option> opts = {
         {"--shared", "DIR", "shared data folder (default ../shared/data if it exists)"},
         {"--work", "DIR", "scratch folder (default build/bench-tracking)"},
-        {"--filter", "TEXT", "only cases whose name contains TEXT"},
+        {"--filter", "TEXT", "only cases whose name contains TEXT (without the held-out piano's, unless --held-out)"},
+        {"--held-out", "", "a filtered run takes the held-out piano's cases (*-sonivox*) too; a full run always does"},
         {"--plots", "DIR", "write one PNG per case"},
         {"--json", "FILE", "write the results as JSON"},
         {"--config", "FILE", "tracker config JSON (as duet-tracker --config); also \"features\" and \"alignment\" for the bundles"},
@@ -1160,7 +1161,18 @@ int main(int argc, char** argv) {
       root.finish();
       errors.throwIfErrors(*p);
     }
-    auto want = [&](const std::string& n) { return filter.empty() || n.find(filter) != std::string::npos; };
+    // The held-out piano's cases are for the full run's report, not for a tuning subset: a filter
+    // by piece would pick them up (bench/pianos/README.md).
+    const bool heldOut = a.has("--held-out");
+    bool skippedHeldOut = false;
+    auto want = [&](const std::string& n) {
+      if (!filter.empty() && n.find(filter) == std::string::npos) return false;
+      if (!filter.empty() && !heldOut && n.find("sonivox") != std::string::npos) {
+        skippedHeldOut = true;
+        return false;
+      }
+      return true;
+    };
     if (a.has("--alignment")) return runAlignment(work, shared, want, a.value("--json", ""), plots);
 
     std::vector<Result> results;
@@ -1389,11 +1401,13 @@ int main(int argc, char** argv) {
     if (!heldW100.empty()) {
       double sum = 0;
       for (double w : heldW100) sum += w;
-      std::printf("held-out piano (sonivox, seen by no choice): %zu cases, mean within 100 ms %.2f%%, worst %.1f%%, "
+      std::printf("held-out piano (sonivox, kept out of tuning): %zu cases, mean within 100 ms %.2f%%, worst %.1f%%, "
                   "median of medians %.0f ms, lock-on within a bar %d\n",
                   heldW100.size(), sum / double(heldW100.size()), *std::min_element(heldW100.begin(), heldW100.end()),
                   pct(heldMedians, 0.5), heldBar);
     }
+    if (skippedHeldOut)
+      std::printf("the held-out piano's cases were left out of this filtered run (--held-out takes them)\n");
     if (auto j = a.get("--json")) {
       nlohmann::json out = nlohmann::json::array();
       for (const auto& r : results)
