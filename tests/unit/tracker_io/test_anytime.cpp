@@ -233,6 +233,21 @@ double matchedOnsets(TempoModel& m, double tempo, int frames) {
   }
   return truth;
 }
+// An accelerando 0.85 -> 1.0 over 10 s (the loopback test's), onsets every 0.25 s: the largest
+// relative error of the model's slope (or, `carried`, of its current tempo) once the windows
+// are full.
+double accelerandoTempoError(const TempoModelConfig& cfg, bool carried) {
+  TempoModel m(cfg, 0.02);
+  m.reset(0, 0.85);
+  double pos = 0, worst = 0;
+  for (int i = 0; i < 500; ++i) {
+    const double tempo = 0.85 + 0.15 * std::min(1.0, i / 500.0);
+    pos += tempo;
+    m.update(pos, i % 12 == 0 ? 1.0 : 0.0, 0.1, 0.1);
+    if (i >= 350) worst = std::max(worst, std::abs((carried ? m.currentTempo() : m.tempo()) - tempo) / tempo);
+  }
+  return worst;
+}
 }  // namespace
 
 TEST(TempoModel, WithNewsShareAStallOnAnOnsetsMemoryDoesNotDragThePosition) {
@@ -309,21 +324,9 @@ TEST(TempoModel, ASlopeFromTwoWeakClustersIsShrunkTowardTheLongerWindowsTempo) {
   EXPECT_LT(shrunk, 0.75 * plain);
   // Where onsets are plenty the shrinking costs little: an accelerando 0.85 -> 1.0 over 10 s
   // with an onset every 0.25 s, whose slope lags anyway (the test below).
-  auto accel = [](double priorWindowSeconds) {
-    TempoModelConfig cfg;
-    cfg.priorWindowSeconds = priorWindowSeconds;
-    TempoModel m(cfg, 0.02);
-    m.reset(0, 0.85);
-    double pos = 0, worst = 0;
-    for (int i = 0; i < 500; ++i) {
-      const double tempo = 0.85 + 0.15 * std::min(1.0, i / 500.0);
-      pos += tempo;
-      m.update(pos, i % 12 == 0 ? 1.0 : 0.0, 0.1, 0.1);
-      if (i >= 350) worst = std::max(worst, std::abs(m.tempo() - tempo) / tempo);
-    }
-    return worst;
-  };
-  const double own = accel(0.0), withPrior = accel(TempoModelConfig{}.priorWindowSeconds);
+  TempoModelConfig alone;
+  alone.priorWindowSeconds = 0;
+  const double own = accelerandoTempoError(alone, false), withPrior = accelerandoTempoError(TempoModelConfig{}, false);
   std::cout << "accelerando: the slope lags by " << 100 * own << "% alone, " << 100 * withPrior << "% shrunk\n";
   EXPECT_LT(withPrior - own, 0.01);
 }
@@ -335,16 +338,7 @@ TEST(TempoModel, CarriesAnAccelerandosTempoToNowInsteadOfHalfAWindowAgo) {
     TempoModelConfig cfg;
     cfg.accelerationSeconds = accelerationSeconds;
     cfg.priorWindowSeconds = 0;  // the slope alone (the prior adds its own lag: the test above)
-    TempoModel m(cfg, 0.02);
-    m.reset(0, 0.85);
-    double pos = 0, worst = 0;
-    for (int i = 0; i < 500; ++i) {
-      const double tempo = 0.85 + 0.15 * std::min(1.0, i / 500.0);
-      pos += tempo;
-      m.update(pos, i % 12 == 0 ? 1.0 : 0.0, 0.1, 0.1);
-      if (i >= 350) worst = std::max(worst, std::abs(m.currentTempo() - tempo) / tempo);  // windows full
-    }
-    return worst;
+    return accelerandoTempoError(cfg, true);
   };
   const double slope = run(0.0), carried = run(2.0);
   std::cout << "accelerando: tempo error " << 100 * slope << "% by the slope, " << 100 * carried << "% carried\n";
