@@ -644,9 +644,10 @@ double recoveryAfterASkipWithAPause(const TrackerConfig& cfg, double to = 55.0) 
 TEST(Tracker, TheAnchoredScanFollowsASkipSooner) {
   // After a pause and a skip the short scan's fixed second holds the pause and the music before
   // it for a while; the anchored scan matches the music since the pause only. Five skips, to
-  // five places. Which young tracker holds the slot the right candidate needs is a detail that
-  // a 0.2% change of the tempo flips (the skip to 55 s: back after 1.7 or 2.6 s), so the test
-  // asks for the five together: none later, 1.5 s sooner in all.
+  // five places. Whether a young tracker at the wrong place holds the slot the right candidate
+  // needs was a detail a 0.2% change of the tempo flipped (the skip to 55 s: back after 1.7 or
+  // 2.6 s) until it yields to a candidate far cheaper than its own start (yieldStartShare:
+  // 1.46 s). The test asks for each: none later, each within 2 s, and 1.5 s sooner in all.
   TrackerConfig off;
   off.anchoredScan = false;
   const TrackerConfig on;
@@ -657,7 +658,7 @@ TEST(Tracker, TheAnchoredScanFollowsASkipSooner) {
     std::cout << "skip to " << to << " s after a pause: back after " << s << " s without the anchored scan, " << f
               << " s with it\n";
     ASSERT_GT(f, 0.0);
-    EXPECT_LE(f, 3.0);
+    EXPECT_LE(f, 2.0);
     EXPECT_LE(f, (s < 0 ? 1e9 : s) + 0.05) << "the skip to " << to << " s";
     slow += s < 0 ? 20.0 : s;
     fast += f;

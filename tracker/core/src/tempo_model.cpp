@@ -18,7 +18,8 @@ void fields(duet::config::Visitor& r, TempoModelConfig& c) {
            "... and a weighted spread of their times as wide as a uniform spread this long");
   r.number("priorWindowSeconds", c.priorWindowSeconds, {0, 120},
            "a slope from little evidence is shrunk toward the slope of this long a window (where the regression's own "
-           "window has too little evidence, that slope is the tempo). 0: off, the last slope is kept");
+           "window has too little evidence, that slope is the tempo). 0, or no longer than tempoWindowSeconds: off, the "
+           "last slope is kept");
   r.number("priorWeight", c.priorWeight, {0, 1000},
            "how much the longer window's slope counts, in units of the evidence threshold (regressionWeight x the "
            "spread's variance)");

@@ -36,6 +36,9 @@ void fields(duet::config::Visitor& r, TrackerConfig& c) {
     dm.number("switchMargin", c.decision.switchMargin, {0, 1}, "a nearby tracker must be this much cheaper (recent cost) ...");
     dm.number("switchHoldSeconds", c.decision.switchHoldSeconds, {0, 10}, "... for this long before the decision switches");
     dm.number("minAgeSeconds", c.decision.minAgeSeconds, {0, 30}, "a new tracker runs this long before it can be chosen");
+    dm.number("yieldStartShare", c.decision.yieldStartShare, {0, 1},
+              "a young tracker also yields its slot to an anchored-scan candidate cheaper than this share of the candidate "
+              "it started at (the absolute margin misses it where both are cheap). 0: off");
     dm.number("spawnCost", c.decision.spawnCost, {0, 1}, "estimator candidates costlier than this start no tracker");
     dm.number("startCost", c.decision.startCost, {0, 1}, "while waiting, a candidate this good starts tracking (the pianist began elsewhere)");
     dm.number("spawnPenalty", c.decision.spawnPenalty, {0, 1}, "a new tracker's recent cost starts at its candidate's cost plus this");
@@ -490,7 +493,8 @@ void Tracker::considerCandidates(const std::vector<Candidate>& candidates, bool 
       // With preempt (the anchored scan's candidates: new music only, while the chosen tracker
       // is in trouble), a young tracker is spared unless it has failed: after half the minimum
       // age it has stood still with local costs over its life above the chosen tracker's recent
-      // cost, or it started at a candidate clearly worse than this one. (After the demo's skip
+      // cost, or it started at a candidate clearly worse than this one (by the margin, or by
+      // yieldStartShare where both are cheap). (After the demo's skip
       // two trackers at look-alikes, one stuck at the rehearsal's end, held both slots for a
       // second while the right candidate waited; after Kreutzer b200's restart two short-scan
       // candidates at 0.08 and 0.11 held the slots that the anchored scan's 0.04 needed. A
@@ -500,7 +504,8 @@ void Tracker::considerCandidates(const std::vector<Candidate>& candidates, bool 
       const bool failing =
           preempt && o.started() &&
           ((age >= m_minAgeFrames / 2 && age > 0 && m_sum[u] / double(age) > chosen && !moving(i, false)) ||
-           (m_startCost[u] >= 0 && c.cost < m_startCost[u] - m_cfg.decision.switchMargin));
+           (m_startCost[u] >= 0 && (c.cost < m_startCost[u] - m_cfg.decision.switchMargin ||
+                                    c.cost < m_cfg.decision.yieldStartShare * m_startCost[u])));
       const bool young = o.started() && age < 2 * m_minAgeFrames && !failing;
       // (Keeping every tracker cheaper than a chosen one in trouble was tried: after a skip both
       // stale trackers qualify and the right candidate waits for a slot for seconds.)

@@ -39,8 +39,8 @@ struct TempoModelConfig {
   // Sparse music (the adagio's chords 3 s apart, a hall's tail that leaves onsets no weight)
   // otherwise held the last slope of two clusters of points for seconds: 1.44 for 8 s where
   // the pianist played at 1.03. Chosen by measurement on the benchmark's 119 cases (8 s and 64
-  // against 12 and 20 s, 0-256; tracker/README.md, twenty-seventh session). 0 s: off (the last
-  // slope is kept).
+  // against 12 and 20 s, 0-256; tracker/README.md, twenty-seventh session). 0 s, or a window
+  // no longer than tempoWindowSeconds: off (the last slope is kept).
   double priorWindowSeconds = 8.0;
   double priorWeight = 64.0;
   double jumpSeconds = 0.8;         // disagreements larger than this (in rehearsal time) ...

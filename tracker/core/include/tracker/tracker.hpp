@@ -42,6 +42,12 @@ struct DecisionConfig {
   double switchMargin = 0.03;       // another tracker must be this much cheaper ...
   double switchHoldSeconds = 0.5;   // ... for this long before the decision switches
   double minAgeSeconds = 0.5;       // a new tracker runs this long before it can be chosen
+  // A young tracker also yields its slot to an anchored-scan candidate that costs less than this
+  // share of the candidate it started at. The absolute switchMargin misses a clearly better one
+  // where both are cheap: a synthetic skip's right candidate at 0.002 waited 1 s behind a young
+  // tracker started at 0.023 (tracker/README.md, twenty-seventh session). On the benchmark's
+  // 134 cases it changes no figure. 0: off.
+  double yieldStartShare = 0.25;
   double spawnCost = 0.45;          // candidates costlier than this start no tracker
   double startCost = 0.25;          // while waiting, a candidate this good starts tracking
   double spawnPenalty = 0.05;       // a new tracker's recent cost starts at candidate + this
