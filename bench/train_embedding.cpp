@@ -19,6 +19,11 @@
 //       [--pianos fluid,timgm,musescore,FILE,recorded:NAME] [--eval-piano csound] [--work DIR]
 //       [--evaluate MODEL]   (only the held-out check, of a weight file)
 //       [--eq]   (the random conditions also colour the piano: random shelves and a peak)
+//       [--export FILE]   (also writes every rendering's inputs: "DUETEMBX", then per texture
+//                          uint32 frames, renderings, inputs and the float32 rows; for
+//                          scripts/train_embedding.py)
+//       [--perform SHARE]   (that share of the random renderings is another performance of the
+//                            same notes: loudness, lengths, a chord's spread, the pedal)
 //
 // --pianos: the training pianos (a soundfont's name or file, or recorded:NAME for a piano of
 // bench/pianos, built into --work); --eval-piano: the held-out check's live piano.
@@ -28,6 +33,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <unistd.h>
@@ -53,9 +59,23 @@ constexpr int kRate = 22050;
 
 using bench::event;
 
-// A random piano texture with a violin line over it.
-midi::File randomTexture(unsigned seed, double seconds) {
+// How another pianist might play the same notes at the same moments: each note's loudness
+// (a global level, the hands' balance, every note its own), its length (legato or detached),
+// a chord's spread (each note a few ms early or late) and the sustain pedal (a bar pedalled or
+// not, a change a little early or late). Frame t of a variant is still frame t of the original.
+struct Performance {
+  unsigned seed = 0;  // 0: the texture as written
+};
+
+// A random piano texture with a violin line over it, played as `perf` says.
+midi::File randomTexture(unsigned seed, double seconds, Performance perf = {}) {
   std::mt19937 rng(seed);
+  std::mt19937 prng(perf.seed);  // the performance's own draws: the notes stay those of `seed`
+  auto puni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(prng); };
+  const bool varied = perf.seed != 0;
+  const double level = varied ? puni(-18, 12) : 0, balance = varied ? puni(-12, 12) : 0;
+  const double lengthScale = varied ? std::exp(puni(std::log(0.45), std::log(1.4))) : 1;
+  const double spreadMs = varied ? puni(0, 12) : 0, pedalFlip = varied ? puni(0, 0.4) : 0;
   auto uni = [&](int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); };
   const double bpm = std::uniform_real_distribution<double>(58, 150)(rng);
   const int bars = std::max(4, static_cast<int>(seconds * bpm / 60 / 4));
@@ -70,8 +90,15 @@ midi::File randomTexture(unsigned seed, double seconds) {
   bench::DuetTracks d(bpm);
   auto& violin = d.violin;
   auto& piano = d.piano;
+  const double ticksPerMs = 480 * bpm / 60000;
   auto note = [&](midi::Track& t, int ch, std::uint32_t on, std::uint32_t len, int pitch, int vel) {
     if (pitch < 21 || pitch > 108) return;
+    if (varied && &t == &piano) {  // the violin is the animator's: it keeps its part as written
+      vel = static_cast<int>(std::lround(vel + level + (pitch < 60 ? balance : -balance) + puni(-10, 10)));
+      len = static_cast<std::uint32_t>(std::max(30.0, len * lengthScale * puni(0.8, 1.2)));
+      const auto shift = static_cast<long>(std::lround(puni(-spreadMs, spreadMs) * ticksPerMs));
+      on = static_cast<std::uint32_t>(std::max(0L, static_cast<long>(on) + shift));
+    }
     t.events.push_back(event(on, midi::EventKind::kNoteOn, ch, pitch, std::clamp(vel, 1, 127)));
     t.events.push_back(event(on + std::max<std::uint32_t>(len, 30), midi::EventKind::kNoteOff, ch, pitch, 0));
   };
@@ -85,10 +112,13 @@ midi::File randomTexture(unsigned seed, double seconds) {
     const int sevenths = uni(0, 3) == 0 ? 4 : 3;
     const int octave = uni(3, 4);
     const int texture = uni(0, 6);
-    const bool pedal = texture == 4 || uni(0, 3) == 0;
+    bool pedal = texture == 4 || uni(0, 3) == 0;
+    if (varied && puni(0, 1) < pedalFlip) pedal = !pedal;
     if (pedal) {
-      piano.events.push_back(event(t0 + 10, midi::EventKind::kControlChange, 1, 64, 127));
-      piano.events.push_back(event(t0 + bar - 20, midi::EventKind::kControlChange, 1, 64, 0));
+      const auto early = static_cast<std::uint32_t>(varied ? puni(0, 60) * ticksPerMs : 0);
+      const auto late = static_cast<std::uint32_t>(varied ? puni(0, 80) * ticksPerMs : 0);
+      piano.events.push_back(event(t0 + 10 + late, midi::EventKind::kControlChange, 1, 64, 127));
+      piano.events.push_back(event(t0 + bar - 20 - std::min<std::uint32_t>(early, bar / 4), midi::EventKind::kControlChange, 1, 64, 0));
     }
     auto v = [&] { return dyn + uni(-12, 12); };
     switch (texture) {
@@ -269,6 +299,8 @@ int main(int argc, char** argv) try {
   std::string pianoList = "fluid,timgm,musescore,/usr/share/sounds/sf3/FluidR3Mono_GM.sf3", evalPiano = "csound";
   fs::path work = fs::temp_directory_path() / "duet-train-embedding";
   bool eq = false;  // the random conditions also colour the piano (Condition::eq)
+  double perform = 0;  // the share of the random renderings played as another performance
+  fs::path exportPath;  // the training inputs, for scripts/train_embedding.py
   fs::path evaluate;  // a weight file to check on the held-out textures instead of training one
   bool onsets = true;
   for (int i = 1; i < argc; ++i) {
@@ -289,6 +321,8 @@ int main(int argc, char** argv) try {
     else if (a == "--work") work = next();
     else if (a == "--evaluate") evaluate = next();
     else if (a == "--eq") eq = true;
+    else if (a == "--perform") perform = std::stod(next());
+    else if (a == "--export") exportPath = next();
     else if (a == "--regularisation") reg = std::stod(next());
     else throw Error("unknown option " + a + " (see the comment at the top of bench/train_embedding.cpp)");
   }
@@ -338,6 +372,14 @@ int main(int argc, char** argv) try {
     onsets = model.onsets;
     if (model.specLags != lags) throw Error(evaluate.string() + ": its lags differ from --lags");
   } else {
+    std::unique_ptr<FILE, int (*)(FILE*)> exportOwner(nullptr, &std::fclose);
+    FILE* exportFile = nullptr;
+    if (!exportPath.empty()) {
+      exportOwner.reset(std::fopen(exportPath.string().c_str(), "wb"));
+      if (!exportOwner) throw Error(exportPath.string() + ": cannot write");
+      exportFile = exportOwner.get();
+      std::fwrite("DUETEMBX", 8, 1, exportFile);
+    }
     tracker::EmbeddingTrainer trainer(0);
     bool trainerMade = false;
     const int conditionsPerTexture = 6;
@@ -347,7 +389,12 @@ int main(int argc, char** argv) try {
       std::vector<Condition> conds;
       conds.push_back({pianos[static_cast<std::size_t>(t) % pianos.size()], 0, -200, std::nan(""), "fluid", 1});
       for (int k = 1; k < conditionsPerTexture; ++k) conds.push_back(randomCondition(static_cast<unsigned>(100 * t + k)));
-      for (const auto& c : conds) r.push_back(frames(renderCondition(f, c), fc, lags, onsets));
+      std::vector<midi::File> played{f};
+      for (int k = 1; k < conditionsPerTexture; ++k)
+        played.push_back(perform > 0 && std::uniform_real_distribution<double>(0, 1)(rng) < perform
+                             ? randomTexture(1000 + static_cast<unsigned>(t), seconds, {static_cast<unsigned>(7000 + 100 * t + k)})
+                             : f);
+      for (std::size_t k = 0; k < conds.size(); ++k) r.push_back(frames(renderCondition(played[k], conds[k]), fc, lags, onsets));
       if (!trainerMade) {
         model.bins = (r[0].dims - 13) / 2 - 1;
         trainer = tracker::EmbeddingTrainer(r[0].inDims);
@@ -356,6 +403,13 @@ int main(int argc, char** argv) try {
       std::size_t n = r[0].count;
       for (const auto& x : r) n = std::min(n, x.count);
       const auto in = static_cast<std::size_t>(r[0].inDims);
+      if (exportFile) {  // texture: frames, renderings, then each rendering's n x inDims inputs
+        const std::uint32_t head[3] = {static_cast<std::uint32_t>(n), static_cast<std::uint32_t>(r.size()),
+                                       static_cast<std::uint32_t>(in)};
+        std::fwrite(head, sizeof head, 1, exportFile);
+        for (const auto& x : r) std::fwrite(x.x.data(), sizeof(float), n * in, exportFile);
+        if (std::ferror(exportFile)) throw Error(exportPath.string() + ": write failed (disk full?)");
+      }
       std::uniform_int_distribution<std::size_t> pick(0, r.size() - 1);
       std::uniform_int_distribution<int> off(5, 100);
       for (std::size_t i = 0; i < n; i += 2) {
@@ -387,8 +441,9 @@ int main(int argc, char** argv) try {
   }
 
   // Held out: other textures, the csound piano in a hall with the violin leaking, against a dry FluidR3.
-  std::printf("%-28s %8s %8s %8s\n", "representation", "top1%", "margin", "costTrue");
-  std::vector<std::vector<double>> top(5), margin(5), costTrue(5);
+  std::printf("%-40s %8s %8s %8s\n", "representation", "top1%", "margin", "costTrue");
+  // [m]: the same performance live; [5 + m]: another performance of the same notes.
+  std::vector<std::vector<double>> top(10), margin(10), costTrue(10);
   const double mixes[] = {0.0, 0.25, 0.5, 0.75, 1.0};
   const fs::path tmp = fs::temp_directory_path() / ("duet-embedding-" + std::to_string(::getpid()) + ".bin");
   model.write(tmp);
@@ -396,12 +451,15 @@ int main(int argc, char** argv) try {
     const auto f = randomTexture(900000 + static_cast<unsigned>(t), seconds);
     const Condition ref{"fluid", 0, -200, std::nan(""), "fluid", 1};
     const Condition live{evalPiano, 1.8, -45, 6, "fluid", 7};
-    const auto refAudio = renderCondition(f, ref), liveAudio = renderCondition(f, live);
-    for (int m = 0; m < 5; ++m) {
+    const auto refAudio = renderCondition(f, ref);
+    const std::vector<float> lives[2] = {renderCondition(f, live),
+                                         renderCondition(randomTexture(900000 + static_cast<unsigned>(t), seconds, {990000 + static_cast<unsigned>(t)}), live)};
+    for (int m = 0; m < 10; ++m) {
+      const auto& liveAudio = lives[m / 5];
       tracker::FeatureConfig c = fc;
       c.embedding = tmp.string();
       // The embedding takes that share from every part alike (all but a trace at 1).
-      const double share = std::min(mixes[m], 0.999);
+      const double share = std::min(mixes[m % 5], 0.999);
       c.embeddingWeight = share;
       c.onsetWeight = fc.onsetWeight * (1 - share);
       c.chromaWeight = fc.chromaWeight * (1 - share);
@@ -423,15 +481,15 @@ int main(int argc, char** argv) try {
     }
   }
   fs::remove(tmp);
-  for (int m = 0; m < 5; ++m) {
+  for (int m = 0; m < 10; ++m) {
     auto mean = [](const std::vector<double>& v) {
       double s = 0;
       for (double x : v) s += x;
       return v.empty() ? 0 : s / v.size();
     };
     char name[64];
-    std::snprintf(name, sizeof name, "embedding share %.2f", mixes[m]);
-    std::printf("%-28s %8.1f %8.4f %8.4f\n", name, 100 * mean(top[m]), mean(margin[m]), mean(costTrue[m]));
+    std::snprintf(name, sizeof name, "embedding share %.2f, %s", mixes[m % 5], m < 5 ? "same performance" : "another");
+    std::printf("%-40s %8.1f %8.4f %8.4f\n", name, 100 * mean(top[m]), mean(margin[m]), mean(costTrue[m]));
   }
   return 0;
 } catch (const std::exception& e) {

@@ -70,9 +70,12 @@ TEST(Embedding, AModelFileRoundTripsAndBadFilesAreNamed) {
   expectError("GLTF1234", "bad magic");
   expectError(good.substr(0, good.size() - 7), "truncated");
   expectError(good + "x", "trailing bytes");
-  std::string v2 = good;
+  std::string v3 = good;
+  v3[8] = 3;
+  expectError(v3, "version 3");
+  std::string v2 = good;  // a version 2 file must go on with its hidden layer
   v2[8] = 2;
-  expectError(v2, "version 2");
+  expectError(v2, "truncated");
   std::string huge = good;  // 4000 bins, 1024 outputs: 12M weights promised
   const std::uint32_t bins = 4000, outs = 1024;
   std::memcpy(&huge[12], &bins, 4);
@@ -131,6 +134,65 @@ TEST(Embedding, ThePartIsAUnitShareAppendedAfterTheChromaAndProcessDoesNotAlloca
   } catch (const duet::Error& e) {
     EXPECT_NE(std::string(e.what()).find("spectrum bins"), std::string::npos) << e.what();
   }
+  fs::remove(p2);
+}
+
+// Version 2: e = W z + W2 relu(W1 z + b1). With W = 0, W1 = the projection, b1 = 0 and W2 the
+// identity, each output is the linear model's where that is positive and 0 where it is not.
+TEST(Embedding, AHiddenLayerAddsItsRectifiedUnitsToTheProjection) {
+  FeatureConfig base;
+  base.embeddingWeight = 0;
+  const FeatureExtractor plain(base);
+  const auto linear = smallModel(plain.bins());
+  auto layered = linear;
+  layered.hidden = linear.outDims;
+  layered.w1 = linear.w;
+  layered.b1.assign(static_cast<std::size_t>(layered.hidden), 0.f);
+  layered.w2.assign(static_cast<std::size_t>(layered.outDims * layered.hidden), 0.f);
+  for (int k = 0; k < layered.outDims; ++k) layered.w2[static_cast<std::size_t>(k * layered.hidden + k)] = 1.f;
+  layered.w.assign(layered.w.size(), 0.f);
+  const auto p1 = tempFile("linear.bin"), p2 = tempFile("layered.bin");
+  linear.write(p1);
+  layered.write(p2);
+  const auto back = EmbeddingModel::read(p2);
+  EXPECT_EQ(back.hidden, layered.hidden);
+  EXPECT_EQ(back.w1, layered.w1);
+  EXPECT_EQ(back.b1, layered.b1);
+  EXPECT_EQ(back.w2, layered.w2);
+  auto bad = layered;
+  bad.w2.pop_back();
+  EXPECT_THROW(bad.write(tempFile("bad-layer.bin")), duet::Error);
+  auto run = [&](const fs::path& model) {
+    FeatureConfig cfg = base;
+    cfg.embedding = model.string();
+    cfg.embeddingWeight = 0.2;
+    FeatureExtractor fx(cfg);
+    std::vector<float> x = tone(440, 0.6);
+    const auto low = tone(110, 0.6, 0.5);
+    x.insert(x.end(), low.begin(), low.end());
+    std::vector<float> f(static_cast<std::size_t>(fx.dimensions())), parts;
+    parts.reserve(x.size() / 441 * static_cast<std::size_t>(linear.outDims));
+    const auto before = duet::test::allocationsOnThisThread();
+    for (std::size_t t = 0; t + 441 <= x.size(); t += 441) {
+      fx.process(x.data() + t, f.data());
+      // The raw outputs, from the normalised part and its constant 1e-3 last entry.
+      const float* e = f.data() + fx.embeddingOffset();
+      for (int k = 0; k < linear.outDims; ++k) parts.push_back(1e-3f * e[k] / e[linear.outDims]);
+    }
+    EXPECT_EQ(duet::test::allocationsOnThisThread(), before);
+    return parts;
+  };
+  const auto a = run(p1), b = run(p2);
+  ASSERT_EQ(a.size(), b.size());
+  int positive = 0, negative = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_NEAR(b[i], std::max(0.f, a[i]), 1e-4f + 1e-3f * std::abs(a[i])) << "output " << i;
+    if (a[i] > 1e-3f) ++positive;
+    if (a[i] < -1e-3f) ++negative;
+  }
+  EXPECT_GT(positive, 10);  // both sides of the rectifier were seen
+  EXPECT_GT(negative, 10);
+  fs::remove(p1);
   fs::remove(p2);
 }
 

@@ -55,7 +55,7 @@ EmbeddingModel EmbeddingModel::read(const std::filesystem::path& path) {
   if (!r.in.read(magic, 8) || std::memcmp(magic, kMagic, 8) != 0)
     throw duet::Error(path.string() + ": not a frame-embedding model (bad magic)");
   const auto version = r.get<std::uint32_t>("version");
-  if (version != kVersion)
+  if (version < 1 || version > kVersion)
     throw duet::Error(path.string() + ": frame-embedding model version " + std::to_string(version) + ", this build reads " +
                       std::to_string(kVersion));
   EmbeddingModel m;
@@ -93,6 +93,15 @@ EmbeddingModel EmbeddingModel::read(const std::filesystem::path& path) {
   m.eigenvalues = r.floats(static_cast<std::size_t>(m.outDims), "eigenvalues");
   m.mean = r.floats(n, "mean");
   m.w = r.floats(n * static_cast<std::size_t>(m.outDims), "weights");
+  if (version >= 2) {
+    const auto h = r.get<std::uint32_t>("hidden units");
+    if (h == 0 || h > 4096 || static_cast<std::size_t>(h) * (n + static_cast<std::size_t>(m.outDims)) > (std::size_t{1} << 22))
+      throw duet::Error(path.string() + ": implausible hidden layer (" + std::to_string(h) + " units)");
+    m.hidden = static_cast<int>(h);
+    m.b1 = r.floats(h, "hidden biases");
+    m.w1 = r.floats(static_cast<std::size_t>(h) * n, "hidden weights");
+    m.w2 = r.floats(static_cast<std::size_t>(m.outDims) * h, "output weights");
+  }
   if (r.in.peek() != std::char_traits<char>::eof()) throw duet::Error(path.string() + ": trailing bytes after the weights");
   return m;
 }
@@ -101,10 +110,13 @@ void EmbeddingModel::write(const std::filesystem::path& path) const {
   if (static_cast<int>(mean.size()) != inDims() || static_cast<int>(w.size()) != inDims() * outDims ||
       static_cast<int>(eigenvalues.size()) != outDims)
     throw duet::Error("frame-embedding model: inconsistent sizes, not written to " + path.string());
+  const auto h = static_cast<std::size_t>(std::max(0, hidden));
+  if (b1.size() != h || w1.size() != h * mean.size() || w2.size() != h * static_cast<std::size_t>(outDims))
+    throw duet::Error("frame-embedding model: inconsistent hidden layer, not written to " + path.string());
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw duet::Error(path.string() + ": cannot write");
   out.write(kMagic, 8);
-  put(out, kVersion);
+  put(out, static_cast<std::uint32_t>(hidden > 0 ? 2 : 1));
   put(out, static_cast<std::uint32_t>(bins));
   put(out, static_cast<std::uint32_t>(specLags.size()));
   put(out, static_cast<std::uint32_t>(onsets ? 1 : 0));
@@ -116,6 +128,12 @@ void EmbeddingModel::write(const std::filesystem::path& path) const {
   putFloats(out, eigenvalues);
   putFloats(out, mean);
   putFloats(out, w);
+  if (hidden > 0) {
+    put(out, static_cast<std::uint32_t>(hidden));
+    putFloats(out, b1);
+    putFloats(out, w1);
+    putFloats(out, w2);
+  }
   out.flush();
   if (!out) throw duet::Error(path.string() + ": write failed (disk full?)");
 }

@@ -124,6 +124,12 @@ FeatureExtractor::FeatureExtractor(const FeatureConfig& cfg) : m_cfg(cfg) {
     for (int k = 0; k < m_model->outDims; ++k)
       m_embBias[static_cast<std::size_t>(k)] =
           duet::dot(m_model->w.data() + static_cast<std::size_t>(k) * m_embX.size(), m_model->mean.data(), m_model->inDims());
+    m_embH.assign(static_cast<std::size_t>(m_model->hidden), 0.f);
+    m_embHBias.resize(m_embH.size());
+    for (int k = 0; k < m_model->hidden; ++k)
+      m_embHBias[static_cast<std::size_t>(k)] =
+          duet::dot(m_model->w1.data() + static_cast<std::size_t>(k) * m_embX.size(), m_model->mean.data(), m_model->inDims()) -
+          m_model->b1[static_cast<std::size_t>(k)];
     m_unitSpec.assign(static_cast<std::size_t>(m_bins + 1), 0.f);
     m_unitOnset.assign(static_cast<std::size_t>(m_bins + 1), 0.f);
     m_embOffset = m_dims;
@@ -293,10 +299,17 @@ DUET_SIMD_CLONES double FeatureExtractor::computeFrame(const float* hop, float* 
     m_embIn->push(m_unitSpec.data(), m_unitOnset.data(), m_embX.data());
     float* e = out + m_embOffset;
     const int outDims = m_model->outDims, inDims = m_model->inDims();
+    const int hidden = m_model->hidden;
+    for (int u = 0; u < hidden; ++u)
+      m_embH[static_cast<std::size_t>(u)] = std::max(
+          0.f, duet::dot(m_model->w1.data() + static_cast<std::size_t>(u) * static_cast<std::size_t>(inDims), m_embX.data(), inDims) -
+                   m_embHBias[static_cast<std::size_t>(u)]);
     double es = 0;
     for (int j = 0; j < outDims; ++j) {
       e[j] = duet::dot(m_model->w.data() + static_cast<std::size_t>(j) * static_cast<std::size_t>(inDims), m_embX.data(), inDims) -
              m_embBias[static_cast<std::size_t>(j)];
+      if (hidden > 0)
+        e[j] += duet::dot(m_model->w2.data() + static_cast<std::size_t>(j) * static_cast<std::size_t>(hidden), m_embH.data(), hidden);
       es += double(e[j]) * e[j];
     }
     // A small constant: a frame at the mean (rare) is still a unit vector.

@@ -6,7 +6,11 @@
 // moments of a piece; see tracker/README.md "A representation for any piano").
 //
 //   x(t) = [s(t - lag_0), ..., s(t - lag_n), o(t)]   s, o: the unit spectrum / onset parts
-//   e(t) = W (x(t) - mean)                            (outDims), then normalised
+//   z    = x(t) - mean
+//   e(t) = W z + W2 relu(W1 z + b1)                   (outDims), then normalised
+//
+// Version 1 files are the linear projection alone (no hidden layer); version 2 adds the hidden
+// layer of `hidden` units (a residual on the projection, trained by scripts/train_embedding.py).
 //
 // The model is a versioned binary file (models/frame-embedding-v1.bin, made by
 // duet-train-embedding); FeatureConfig::embedding names it and a bundle's manifest records the
@@ -24,7 +28,7 @@
 namespace tracker {
 
 struct EmbeddingModel {
-  static constexpr std::uint32_t kVersion = 1;
+  static constexpr std::uint32_t kVersion = 2;  // reads 1 and 2; writes 1 without a hidden layer
   int bins = 0;                 // spectrum bins of the features it was trained on (+1 floor each part)
   int sampleRate = 22050, hopSamples = 441, windowSamples = 2048;  // ... and their analysis
   std::vector<int> specLags;    // frames back of each spectrum copy in the input (0 = now)
@@ -33,6 +37,10 @@ struct EmbeddingModel {
   std::vector<float> mean;      // inDims()
   std::vector<float> w;         // outDims x inDims, row-major
   std::vector<float> eigenvalues;  // outDims, informational (between / within variance)
+  int hidden = 0;               // units of the hidden layer; 0: the linear projection alone
+  std::vector<float> b1;        // hidden
+  std::vector<float> w1;        // hidden x inDims, row-major
+  std::vector<float> w2;        // outDims x hidden, row-major
 
   int partDims() const { return bins + 1; }
   int inDims() const { return partDims() * (static_cast<int>(specLags.size()) + (onsets ? 1 : 0)); }

@@ -135,6 +135,7 @@ class FeatureExtractor {
   std::shared_ptr<const EmbeddingModel> m_model;
   std::unique_ptr<EmbeddingInput> m_embIn;
   std::vector<float> m_embX, m_embBias, m_unitSpec, m_unitOnset;  // bias = W * mean
+  std::vector<float> m_embH, m_embHBias;  // the hidden layer's units and W1 mean - b1 (version 2 models)
   int m_embOffset = 0;
   double computeFrame(const float* hop, float* out) noexcept;  // every part but the transcription
   std::unique_ptr<StreamingTranscriber> m_stream;
