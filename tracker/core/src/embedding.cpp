@@ -56,8 +56,8 @@ EmbeddingModel EmbeddingModel::read(const std::filesystem::path& path) {
     throw duet::Error(path.string() + ": not a frame-embedding model (bad magic)");
   const auto version = r.get<std::uint32_t>("version");
   if (version < 1 || version > kVersion)
-    throw duet::Error(path.string() + ": frame-embedding model version " + std::to_string(version) + ", this build reads " +
-                      std::to_string(kVersion));
+    throw duet::Error(path.string() + ": frame-embedding model version " + std::to_string(version) +
+                      ", this build reads versions 1 to " + std::to_string(kVersion));
   EmbeddingModel m;
   const auto bins = r.get<std::uint32_t>("bins");
   const auto lags = r.get<std::uint32_t>("lag count");
