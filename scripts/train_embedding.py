@@ -17,7 +17,7 @@ training starts from the version 1 model's embedding.
 Usage: scripts/train_embedding.py --data FILE --init models/frame-embedding-v1.bin --out FILE
            [--hidden 128] [--steps 4000] [--batch 256] [--negatives 32] [--lr 1e-3]
            [--temperature 0.1] [--val-textures 2] [--threads 2] [--seed 1] [--weight-decay 1e-4]
-           [--eval-every 1000]
+           [--eval-every 1000] [--keep-scale 0]
 The weights written are those of the best held-out check (the first --val-textures textures of
 the export, never trained on), so a longer run cannot make the file worse.
 """
@@ -146,6 +146,9 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--weight-decay", type=float, default=1e-4)
     ap.add_argument("--eval-every", type=int, default=1000)
+    ap.add_argument("--keep-scale", type=float, default=0.0,
+                    help="adds this x the mean squared difference between the batch's cosine similarities and "
+                         "those of the --init model: the tracker's thresholds are costs on that model's scale")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
@@ -157,6 +160,9 @@ def main():
     val, train = textures[:a.val_textures], textures[a.val_textures:]
     print(f"{len(train)} training textures, {len(val)} held out; {textures[0].shape[0]} renderings each", flush=True)
     model = Embedding(m, a.hidden)
+    w0, mean0 = torch.tensor(m["w"]), torch.tensor(m["mean"])
+    def initial(x):  # the --init model's embedding (its projection alone), fixed
+        return torch.nn.functional.normalize((x - mean0) @ w0.T, dim=-1)
     print(f"start: held-out top-1 {top1(model, val):.1f}%", flush=True)
     opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=a.lr, weight_decay=a.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, a.steps)
@@ -166,6 +172,11 @@ def main():
         ea, ep, en = model(xa), model(xp), model(xn)
         logits = torch.cat([(ea * ep).sum(-1, keepdim=True), torch.einsum("bd,bkd->bk", ea, en)], 1) / a.temperature
         loss = torch.nn.functional.cross_entropy(logits, torch.zeros(a.batch, dtype=torch.long))
+        if a.keep_scale > 0:
+            with torch.no_grad():
+                ia, ip, inn = initial(xa), initial(xp), initial(xn)
+                s0 = torch.cat([(ia * ip).sum(-1, keepdim=True), torch.einsum("bd,bkd->bk", ia, inn)], 1)
+            loss = loss + a.keep_scale * ((logits * a.temperature - s0) ** 2).mean()
         opt.zero_grad()
         loss.backward()
         opt.step()
