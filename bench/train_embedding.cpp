@@ -426,6 +426,8 @@ int main(int argc, char** argv) try {
       std::fprintf(stderr, "texture %d/%d: %zu frames, %zu same / %zu different pairs so far\n", t + 1, textures, n,
                    trainer.samePairs(), trainer.differentPairs());
     }
+    if (exportFile && (std::fflush(exportFile) != 0 || std::ferror(exportFile)))
+      throw Error(exportPath.string() + ": write failed (disk full?)");
     model.specLags = lags;
     model.sampleRate = fc.sampleRate;
     model.hopSamples = fc.hopSamples;
