@@ -456,29 +456,32 @@ int main(int argc, char** argv) try {
     const auto refAudio = renderCondition(f, ref);
     const std::vector<float> lives[2] = {renderCondition(f, live),
                                          renderCondition(randomTexture(900000 + static_cast<unsigned>(t), seconds, {990000 + static_cast<unsigned>(t)}), live)};
-    for (int m = 0; m < 10; ++m) {
-      const auto& liveAudio = lives[m / 5];
+    for (int share5 = 0; share5 < 5; ++share5) {
       tracker::FeatureConfig c = fc;
       c.embedding = tmp.string();
       // The embedding takes that share from every part alike (all but a trace at 1).
-      const double share = std::min(mixes[m % 5], 0.999);
+      const double share = std::min(mixes[share5], 0.999);
       c.embeddingWeight = share;
       c.onsetWeight = fc.onsetWeight * (1 - share);
       c.chromaWeight = fc.chromaWeight * (1 - share);
-      const auto a = frames(refAudio, c, lags, onsets), b = frames(liveAudio, c, lags, onsets);
-      const std::size_t n = std::min(a.count, b.count);
-      const auto d = static_cast<std::size_t>(a.dims);
-      for (std::size_t i = 60; i + 60 < n; i += 3) {
-        const float* lv = b.feat.data() + i * d;
-        const double ct = tracker::frameCost(lv, a.feat.data() + i * d, a.dims);
-        double best = 1e9;
-        for (int k = -50; k <= 50; ++k) {
-          if (std::abs(k) <= 2) continue;
-          best = std::min(best, double(tracker::frameCost(lv, a.feat.data() + (i + k) * d, a.dims)));
+      const auto a = frames(refAudio, c, lags, onsets);  // the reference once, for both lives
+      for (int which = 0; which < 2; ++which) {
+        const int m = 5 * which + share5;
+        const auto b = frames(lives[which], c, lags, onsets);
+        const std::size_t n = std::min(a.count, b.count);
+        const auto d = static_cast<std::size_t>(a.dims);
+        for (std::size_t i = 60; i + 60 < n; i += 3) {
+          const float* lv = b.feat.data() + i * d;
+          const double ct = tracker::frameCost(lv, a.feat.data() + i * d, a.dims);
+          double best = 1e9;
+          for (int k = -50; k <= 50; ++k) {
+            if (std::abs(k) <= 2) continue;
+            best = std::min(best, double(tracker::frameCost(lv, a.feat.data() + (i + k) * d, a.dims)));
+          }
+          top[m].push_back(ct < best ? 1 : 0);
+          margin[m].push_back(best - ct);
+          costTrue[m].push_back(ct);
         }
-        top[m].push_back(ct < best ? 1 : 0);
-        margin[m].push_back(best - ct);
-        costTrue[m].push_back(ct);
       }
     }
   }
